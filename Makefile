@@ -1,0 +1,27 @@
+# fivelink-drake: every target creates the virtual environment itself.
+PY ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+OUT ?= out
+STAMP := $(VENV)/.installed
+
+.PHONY: venv demo test bench parity mesh clean
+
+venv: $(STAMP)
+
+$(STAMP): pyproject.toml
+	$(PY) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+demo: $(STAMP)
+	mkdir -p $(OUT)
+	$(BIN)/fivelink walk --controller 1 --steps 8 --terrain sine --json $(OUT)/walk1.json --html $(OUT)/walk1.html --plots $(OUT)/plots1
+	$(BIN)/fivelink walk --controller 2 --steps 8 --terrain sine --json $(OUT)/walk2.json --html $(OUT)/walk2.html --plots $(OUT)/plots2
+
+test: $(STAMP)
+	$(BIN)/python -m pytest
+
+clean:
+	rm -rf $(VENV) $(OUT) .pytest_cache

@@ -1,0 +1,30 @@
+"""The control law of Section III in plain numpy (eqs. 4–9).
+
+Computed torque (eq. 4): ``u = (S D⁻¹ B)⁻¹ (v + S D⁻¹ H)``, H = C q̇ + G, S = [0 I4] (eq. 5),
+which gives ``q̈c = v`` (eq. 6) for qc = S q = [q2, q3, q4, q5].
+Sliding mode (eqs. 7–9): ``e = qc - qc_ref``, ``σ = ė + e/τ``, ``v = -k |σ|^(2α-1) sign σ``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+S = np.hstack([np.zeros((4, 1)), np.eye(4)])
+
+
+def sliding_mode_v(params, phase: int, q, qd) -> np.ndarray:
+    """v (rad/s²) of eq. 9 for state (q, q̇) and the q4 reference phase (eq. 10)."""
+    e = S @ q - params.reference(phase)
+    sigma = S @ qd + e / np.asarray(params.tau)
+    return -np.asarray(params.k) * np.abs(sigma) ** (2 * np.asarray(params.alpha) - 1) * np.sign(sigma)
+
+
+def computed_torque(D, H, B, v) -> np.ndarray:
+    """u (N m) of eq. 4."""
+    Dinv_B = np.linalg.solve(D, B)
+    Dinv_H = np.linalg.solve(D, H)
+    return np.linalg.solve(S @ Dinv_B, v + S @ Dinv_H)
+
+
+def phase_of(q) -> int:
+    """The phase of eq. 10 at a state where it is not latched: 0 while q2 < q1, else 1."""
+    return 0 if q[1] < q[0] else 1

@@ -1,0 +1,47 @@
+"""The computed-torque sliding-mode controller as a Drake `LeafSystem` (eqs. 4–10).
+
+Input ports:
+  ``state`` (10): x = [q; q̇] in the paper's coordinates (rad, rad/s);
+  ``mode`` (2): [controller id, q4 reference phase] — the phase is 0 while the swing leg is
+  behind (q2 < q1, q4_ref1) and 1 after (q4_ref2). It is a latched mode of the hybrid
+  system (`sim.hybrid`), switched by a witness function, so the law never chatters on q2 = q1.
+Output port:
+  ``torque`` (4): u = [u1..u4] (N m) on q1..q4, eq. 4 with v from eq. 9.
+
+D and C q̇ + G come from the pinned MultibodyPlant (`model.dynamics.SwingDynamics`).
+"""
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from ..model.dynamics import SwingDynamics
+from .law import computed_torque, sliding_mode_v
+from .params import CONTROLLERS
+
+
+class SlidingModeController(LeafSystem):
+    def __init__(self, controllers=None, dynamics: SwingDynamics | None = None):
+        super().__init__()
+        self.controllers = dict(CONTROLLERS if controllers is None else controllers)
+        self.dynamics = dynamics if dynamics is not None else SwingDynamics()
+        self.state_port = self.DeclareVectorInputPort("state", 10)
+        self.mode_port = self.DeclareVectorInputPort("mode", 2)
+        self.DeclareVectorOutputPort("torque", BasicVector(4), self._calc_torque)
+
+    def params(self, cid):
+        cid = int(round(cid))
+        if cid not in self.controllers:
+            raise ValueError(f"unknown controller {cid!r}: choose one of {sorted(self.controllers)}")
+        return self.controllers[cid]
+
+    def torque(self, x, cid, phase) -> np.ndarray:
+        q, qd = np.asarray(x[:5]), np.asarray(x[5:])
+        v = sliding_mode_v(self.params(cid), int(round(phase)), q, qd)
+        d = self.dynamics
+        return computed_torque(d.mass_matrix(q), d.bias(q, qd), d.B, v)
+
+    def _calc_torque(self, context, output):
+        x = self.state_port.Eval(context)
+        cid, phase = self.mode_port.Eval(context)
+        output.SetFromVector(self.torque(x, cid, phase))
