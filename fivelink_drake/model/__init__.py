@@ -1,0 +1,1 @@
+"""The robot: URDF plants, the paper's coordinates, swing dynamics, impact, terrains (no control)."""

@@ -116,6 +116,7 @@ class ModelParameters:
 
     @classmethod
     def from_plant(cls, plant: MultibodyPlant | None = None) -> "ModelParameters":
+        """Read Table I from a finalized plant built from the URDF (floating by default)."""
         if plant is None:
             plant = make_floating_plant()
 
@@ -125,8 +126,11 @@ class ModelParameters:
             I_com = M.Shift(com).CalcRotationalInertia().CopyToFullMatrix3()
             return M.get_mass(), I_com[1, 1], com[2]
 
-        def length(joint):
-            return -plant.GetJointByName(joint).frame_on_parent().GetFixedPoseInBodyFrame().translation()[2]
+        context = plant.CreateDefaultContext()  # every joint angle zero: links along their z axes
+
+        def length(parent, child):
+            X = plant.CalcRelativeTransform(context, plant.GetFrameByName(parent), plant.GetFrameByName(child))
+            return float(np.linalg.norm(X.translation()))
 
         mT, IT, cT = inertia("torso")
         mf, If, cf = inertia("femur_a")
@@ -135,8 +139,8 @@ class ModelParameters:
             if (inertia(f"femur_{leg}"), inertia(f"tip_{leg}")) != ((mf, If, cf), (mt, It, ct)):
                 raise ValueError(f"{URDF_PATH}: leg {leg} differs from leg a; the model needs identical legs")
         g = float(np.linalg.norm(plant.gravity_field().gravity_vector()))
-        return cls(mT, mf, mt, IT, If, It, -length("torso_top"), length("knee_a"), length("foot_a"),
-                   cT, -cf, -ct, g)
+        return cls(mT, mf, mt, IT, If, It, length("torso", "torso_top"), length("femur_a", "tip_a"),
+                   length("tip_a", "foot_a"), cT, -cf, -ct, g)
 
     @property
     def total_mass(self) -> float:

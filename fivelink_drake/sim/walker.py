@@ -64,10 +64,11 @@ class Walker:
         self.impact = ImpactModel(self.dynamics)
         self._terrain, self._policy = Level(), make_policy(1, self.controllers)
         self._events: list[ImpactEvent] = []
+        self._progress = None
         builder = DiagramBuilder()
         self.hybrid = builder.AddSystem(FiveLinkHybrid(
             _Delegate(self, "_terrain"), lambda *a: self._policy(*a), self.dynamics, self.impact,
-            self.options.max_step_time, self._events.append, self._impact_failure))
+            self.options.max_step_time, self._on_event, self._impact_failure))
         self.controller = builder.AddSystem(SlidingModeController(self.controllers, SwingDynamics()))
         builder.Connect(self.hybrid.GetOutputPort("state"), self.controller.state_port)
         builder.Connect(self.hybrid.GetOutputPort("mode"), self.controller.mode_port)
@@ -96,18 +97,25 @@ class Walker:
         log = self._run(x_pre, 1, make_policy(controller, self.controllers), _SingleRamp(slope_deg))
         return log.records[0]
 
-    def walk(self, x0, steps: int, controller=1, terrain: Terrain | None = None, seed: int = 0) -> WalkLog:
+    def walk(self, x0, steps: int, controller=1, terrain: Terrain | None = None, seed: int = 0,
+             progress=None) -> WalkLog:
         """Walk up to `steps` steps from pre-impact x0.
 
         controller: an id (1, 2), ``"random"`` (uniform each step, seeded), or a policy
         ``f(x_pre, ground, step) -> id``. terrain: a `Terrain` (default level).
+        progress: optional callable, called with each touchdown's `ImpactEvent`.
         """
         if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
             raise ValueError(f"steps must be a positive integer, got {steps!r}")
         policy = make_policy(controller, self.controllers, seed)
-        return self._run(x0, int(steps), policy, terrain if terrain is not None else Level())
+        return self._run(x0, int(steps), policy, terrain if terrain is not None else Level(), progress)
 
     # --- internals ------------------------------------------------------------------------------------
+    def _on_event(self, event: ImpactEvent):
+        self._events.append(event)
+        if self._progress is not None:
+            self._progress(event)
+
     def _check_controller(self, cid):
         if isinstance(cid, bool) or cid not in self.controllers:
             raise ValueError(f"unknown controller {cid!r}: choose one of {sorted(self.controllers)}")
@@ -123,9 +131,9 @@ class Walker:
             return "no_liftoff"
         return None
 
-    def _run(self, x0, steps, policy, terrain) -> WalkLog:
+    def _run(self, x0, steps, policy, terrain, progress=None) -> WalkLog:
         x0 = check_state(x0)
-        self._terrain, self._policy = terrain, policy
+        self._terrain, self._policy, self._progress = terrain, policy, progress
         self._events.clear()
         self._log = WalkLog(record_trajectory=self.options.record_trajectory)
         self._acc = {}

@@ -1,0 +1,116 @@
+"""The ``fivelink`` command line: parsing and printing only; the work lives in the package.
+
+Subcommands: ``walk`` (simulate and log a walk; playback HTML and plots).
+Bad input ends with one line ``fivelink: error: …`` on stderr and exit status 2.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+DEG = 180 / math.pi
+
+
+class CliError(Exception):
+    pass
+
+
+def _positive_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
+    return value
+
+
+def _finite_float(text):
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="fivelink", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    walk = sub.add_parser("walk", help="simulate a walk with the Drake diagram")
+    walk.add_argument("--controller", default="1", choices=["1", "2", "random"])
+    walk.add_argument("--steps", type=_positive_int, default=20)
+    walk.add_argument("--terrain", default="sine", choices=["flat", "sine", "slopes"])
+    walk.add_argument("--mu", type=_finite_float, default=0.0, help="mean slope (deg) for --terrain slopes")
+    walk.add_argument("--sigma", type=_finite_float, default=1.0, help="slope std (deg) for --terrain slopes")
+    walk.add_argument("--seed", type=int, default=0)
+    walk.add_argument("--accuracy", type=_finite_float, default=1e-4, help="integrator accuracy")
+    walk.add_argument("--json", metavar="PATH", help="write the per-step log (degrees) here")
+    walk.add_argument("--html", metavar="PATH", help="write a self-contained meshcat playback here")
+    walk.add_argument("--plots", metavar="DIR", help="write Fig. 3 and Fig. 4 PNGs here")
+    walk.add_argument("--quiet", action="store_true", help="no progress bar")
+    walk.set_defaults(func=cmd_walk)
+    return parser
+
+
+def cmd_walk(args):
+    import numpy as np
+    from tqdm import tqdm
+
+    from .model.terrain import make_terrain
+    from .sim.nominal import reference_guess
+    from .sim.walker import Walker, WalkerOptions
+    from .control.params import CONTROLLERS
+
+    if args.terrain == "slopes" and args.sigma < 0:
+        raise CliError(f"--sigma must be >= 0, got {args.sigma}")
+    terrain = make_terrain(args.terrain, **({"mu": args.mu, "sigma": args.sigma, "seed": args.seed}
+                                           if args.terrain == "slopes" else {}))
+    controller = args.controller if args.controller == "random" else int(args.controller)
+    meshcat = None
+    if args.html:
+        from pydrake.geometry import Meshcat
+        meshcat = Meshcat()
+    options = WalkerOptions(accuracy=args.accuracy, record_trajectory=bool(args.plots))
+    walker = Walker(options=options, meshcat=meshcat)
+    start = 1 if controller == "random" else controller
+    x0 = reference_guess(CONTROLLERS[start])
+    bar = tqdm(total=args.steps, unit="step", disable=args.quiet, file=sys.stderr)
+    log = walker.walk(x0, args.steps, controller, terrain, args.seed, progress=lambda ev: bar.update(1))
+    bar.close()
+    s = log.summary()
+    print(f"steps taken: {s['steps']} of {args.steps}"
+          + (f"; FAILED at step {s['failed_at_step']}: {s['failure']}" if s["failure"] else "; no fall"))
+    if s["steps"]:
+        print(f"speed {s['speed_m_s']:.3f} m/s, period {s['period_s']:.3f} s")
+        print("mean pre-impact q (deg): " + " ".join(f"{v:.2f}" for v in s["mean_pre_impact_q_deg"]))
+        print("mean pre-impact qdot (deg/s): " + " ".join(f"{v:.2f}" for v in s["mean_pre_impact_qdot_deg_s"]))
+    if args.json:
+        log.to_json(args.json, controller=args.controller, terrain=args.terrain, seed=args.seed,
+                    mu_deg=args.mu, sigma_deg=args.sigma, engine="drake")
+        print(f"wrote {args.json}")
+    if args.html:
+        from .sim.playback import write_html
+        write_html(meshcat, args.html)
+        print(f"wrote {args.html}")
+    if args.plots:
+        from .plots.figures import write_walk_plots
+        for path in write_walk_plots(log, args.plots):
+            print(f"wrote {path}")
+    return 0 if not s["failure"] else 1
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except (CliError, ValueError, OSError) as err:
+        print(f"fivelink: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

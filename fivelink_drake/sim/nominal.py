@@ -1,0 +1,40 @@
+"""Nominal pre-impact states: where each controller settles on level ground.
+
+`reference_guess` builds a pre-impact state from a controller's references alone: qc at its
+phase-1 reference (q2_ref, q3_ref, q4_ref2, q5_ref), q1 closing the level-ground geometry of
+straight-kneed legs (both feet on the ground: q1 + q2 = 2π - 2 q5), q̇c = 0 and a typical
+stance-leg rate q̇1 = -2.2 rad/s (≈ -126 °/s, the middle of Fig. 4's range).
+`nominal_state` iterates a step map on level ground from that guess until it settles.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+GUESS_QD1 = -2.2  # rad/s
+
+
+def reference_guess(params) -> np.ndarray:
+    ref = params.reference(1)
+    q2, q3, q4, q5 = ref
+    q = np.array([2 * np.pi - 2 * q5 - q2, q2, q3, q4, q5])
+    return np.concatenate([q, [GUESS_QD1, 0.0, 0.0, 0.0, 0.0]])
+
+
+def nominal_state(controller: int, step, controllers=None, steps: int = 15, tol: float = 1e-6) -> np.ndarray:
+    """Iterate ``step(x, controller, 0.0) -> StepRecord`` from the reference guess.
+
+    Stops after `steps` steps or when successive pre-impact states differ by less than tol
+    (max norm, rad and rad/s); raises RuntimeError if the walker falls.
+    """
+    from ..control.params import CONTROLLERS
+    params = (controllers or CONTROLLERS)[controller]
+    x = reference_guess(params)
+    for _ in range(steps):
+        rec = step(x, controller, 0.0)
+        if rec.failure:
+            raise RuntimeError(f"controller {controller} fell ({rec.failure}) while settling on level ground")
+        done = np.max(np.abs(rec.x_pre - x)) < tol
+        x = rec.x_pre
+        if done:
+            break
+    return x

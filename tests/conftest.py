@@ -1,0 +1,41 @@
+import numpy as np
+import pytest
+
+DEG = np.pi / 180
+
+
+@pytest.fixture(scope="session")
+def dynamics():
+    from fivelink_drake.model.dynamics import SwingDynamics
+    return SwingDynamics()
+
+
+@pytest.fixture(scope="session")
+def impact(dynamics):
+    from fivelink_drake.model.impact import ImpactModel
+    return ImpactModel(dynamics)
+
+
+@pytest.fixture(scope="session")
+def walker():
+    from fivelink_drake.sim.walker import Walker
+    return Walker()
+
+
+def random_states(n, seed=0):
+    """Random states around the gait: q within ±40° of a pre-impact pose, rates ±3 rad/s."""
+    rng = np.random.default_rng(seed)
+    q0 = np.array([212.5, 267.5, 0.0, -20.0, -60.0]) * DEG
+    q = q0 + rng.uniform(-40, 40, (n, 5)) * DEG
+    qd = rng.uniform(-3, 3, (n, 5))
+    return np.hstack([q, qd])
+
+
+@pytest.fixture(scope="session")
+def nominal():
+    """Settled level-ground pre-impact states of controllers 1 and 2 (Drake walker)."""
+    from fivelink_drake.control.params import CONTROLLERS
+    from fivelink_drake.sim.nominal import reference_guess
+    from fivelink_drake.sim.walker import Walker
+    w = Walker()
+    return {c: w.walk(reference_guess(CONTROLLERS[c]), 4, c).records[-1].x_pre for c in (1, 2)}
