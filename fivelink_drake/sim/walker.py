@@ -144,12 +144,15 @@ class Walker:
         x_plus, mode, self._first_impact = self.hybrid.next_step(x0, prior, 0.0)
         self.hybrid.set_initial(self.hybrid_context, x_plus, mode)
         if self.visualizer is not None:
+            self.meshcat.DeleteRecording()
             self.visualizer.StartRecording()
         if not mode.done:
             self._advance()
         self._finish()
         if self.visualizer is not None:
+            from .playback import draw_walk_ground
             self.visualizer.StopRecording()
+            draw_walk_ground(self.meshcat, self._log, terrain)
             self.visualizer.PublishRecording()
         return self._log
 

@@ -1,0 +1,158 @@
+"""The paper's Figs. 3 and 4 from walks (matplotlib, Agg backend; degrees in every plot).
+
+* `fig3(log, path, step=None)`: one typical step (Fig. 3) from a `WalkLog` recorded with
+  ``WalkerOptions(record_trajectory=True)``: relative angles q1..q5 (deg), velocities (deg/s),
+  torques u1..u4 (N m), and the swing tip's height, the ground height under it and their
+  difference, the clearance (m), against the walk's time (s).
+* `fig4(states, controllers, path)`: Poincaré sections (Fig. 4): pre-impact q2..q5 (deg) and
+  q̇2..q̇5 (deg/s) against q1 (left) and against q̇1 (right); colour by variable, marker by
+  the controller that took the step ending in the state (o: 1, x: 2).
+* `write_walk_plots(log, directory)`: fig3.png and fig4.png for a walk.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+
+DEG = 180.0 / math.pi
+ANGLE_LABELS = ["q1", "q2", "q3", "q4", "q5"]
+RATE_LABELS = ["q̇1", "q̇2", "q̇3", "q̇4", "q̇5"]
+TORQUE_LABELS = ["u1 (stance hip)", "u2 (swing hip)", "u3 (stance knee)", "u4 (swing knee)"]
+COLOURS = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple"]
+# Fig. 4: q2..q5 and q̇2..q̇5, eight distinct colours (index j = 1..4 angles, 6..9 rates).
+FIG4_COLOURS = {1: "tab:orange", 2: "tab:green", 3: "tab:red", 4: "tab:purple",
+                6: "tab:brown", 7: "tab:pink", 8: "tab:gray", 9: "tab:olive"}
+CONTROLLER_MARKERS = {1: "o", 2: "x"}
+_FALLBACK_MARKERS = "s^v<>dP*"
+
+
+def _step_samples(log, step=None):
+    """(step index, samples of that step) — a middle completed step by default."""
+    samples = getattr(log, "samples", None) or []
+    if not samples:
+        raise ValueError("fig3 needs a log recorded with WalkerOptions(record_trajectory=True)")
+    recorded = sorted({s[2] for s in samples if s[2] >= 0})
+    if step is None:
+        done = {r.index for r in log.records if r.failure is None}
+        complete = [k for k in recorded if k in done] or recorded
+        step = complete[len(complete) // 2]
+    chosen = [s for s in samples if s[2] == step]
+    if len(chosen) < 2:
+        raise ValueError(f"step {step} has {len(chosen)} trajectory samples; recorded steps: {recorded}")
+    return step, chosen
+
+
+def step_trajectory(log, step=None, dynamics=None) -> dict:
+    """Arrays of one step's trajectory: t (s), x (rad, rad/s), u (N m), tip z, ground z (m)."""
+    from ..model.dynamics import SwingDynamics
+
+    step, samples = _step_samples(log, step)
+    dyn = dynamics if dynamics is not None else SwingDynamics()
+    t = np.array([s[0] for s in samples])
+    x = np.array([s[1] for s in samples])
+    u = np.array([s[5] for s in samples])
+    tip_z, ground_z = np.empty(len(t)), np.empty(len(t))
+    for i, s in enumerate(samples):
+        rel = dyn.points(s[1][:5])["swing_foot"]
+        xw, zw = s[3][0] + rel[0], s[3][1] + rel[1]
+        tip_z[i], ground_z[i] = zw, s[6].height(xw)
+    controller = next((r.controller for r in log.records if r.index == step), None)
+    return {"step": step, "controller": controller, "t": t, "x": x, "u": u, "tip_z": tip_z,
+            "ground_z": ground_z, "clearance": tip_z - ground_z}
+
+
+def fig3(log, path, step=None, dynamics=None) -> Path:
+    """Fig. 3: angles, velocities, torques and swing-tip height during one step."""
+    tr = step_trajectory(log, step, dynamics)
+    t, x, u = tr["t"], tr["x"], tr["u"]
+    fig, axes = plt.subplots(2, 2, figsize=(12, 8), sharex=True)
+    ax = axes[0, 0]
+    for i in range(5):
+        ax.plot(t, x[:, i] * DEG, color=COLOURS[i], label=ANGLE_LABELS[i])
+    ax.set_ylabel("Relative angles (deg)")
+    ax = axes[0, 1]
+    for i in range(5):
+        ax.plot(t, x[:, 5 + i] * DEG, color=COLOURS[i], label=RATE_LABELS[i])
+    ax.set_ylabel("Relative velocities (deg/s)")
+    ax = axes[1, 0]
+    for i in range(4):
+        ax.plot(t, u[:, i], color=COLOURS[i], label=TORQUE_LABELS[i])
+    ax.set_ylabel("Controller output (N m)")
+    ax = axes[1, 1]
+    ax.plot(t, tr["tip_z"], color="tab:blue", label="swing tip height")
+    ax.plot(t, tr["ground_z"], color="saddlebrown", label="ground height (under the tip)")
+    ax.plot(t, tr["clearance"], color="tab:green", ls="--", label="clearance (tip − ground)")
+    ax.axhline(0.0, color="0.6", lw=0.8)
+    ax.set_ylabel("Heights (m)")
+    for ax in axes.flat:
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8, loc="best")
+    for ax in axes[1]:
+        ax.set_xlabel("Time (s)")
+    who = f", controller {tr['controller']}" if tr["controller"] is not None else ""
+    fig.suptitle(f"A typical step (step {tr['step']}{who}), cf. Saglam & Byl 2013 Fig. 3")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def fig4(states, controllers, path) -> Path:
+    """Fig. 4: pre-impact states' q2..q5, q̇2..q̇5 against q1 (left) and q̇1 (right).
+
+    states: (N, 10) pre-impact [q; q̇] in rad, rad/s; controllers: N controller ids (or one id).
+    """
+    X = np.asarray(states, dtype=float).reshape(-1, 10)
+    c = np.broadcast_to(np.asarray(controllers), (len(X),))
+    if len(X) == 0:
+        raise ValueError("fig4 needs at least one pre-impact state")
+    Xd = X * DEG
+    ids = sorted(set(c.tolist()))
+    markers = {cid: CONTROLLER_MARKERS.get(cid, _FALLBACK_MARKERS[k % len(_FALLBACK_MARKERS)])
+               for k, cid in enumerate(ids)}
+    fig, axes = plt.subplots(1, 2, figsize=(13, 6), sharey=True)
+    for ax, xi, xlabel in ((axes[0], 0, "q1 (deg)"), (axes[1], 5, "q̇1 (deg/s)")):
+        for cid in ids:
+            sel = c == cid
+            for j, colour in FIG4_COLOURS.items():
+                ax.scatter(Xd[sel, xi], Xd[sel, j], s=16, marker=markers[cid], color=colour,
+                           linewidths=0.9, alpha=0.85)
+        ax.set_xlabel(xlabel)
+        ax.grid(True, alpha=0.3)
+    axes[0].set_ylabel("Pre-impact angles (deg) and velocities (deg/s)")
+    # Legends: variables by colour, controllers by marker.
+    labels = ANGLE_LABELS + RATE_LABELS
+    var_handles = [Line2D([], [], ls="", marker="s", color=colour, label=labels[j])
+                   for j, colour in FIG4_COLOURS.items()]
+    ctl_handles = [Line2D([], [], ls="", marker=markers[cid], color="k",
+                          label=f"controller {cid} (n={int(np.sum(c == cid))})") for cid in ids]
+    axes[0].legend(handles=var_handles, fontsize=8, ncol=2, loc="center left")
+    axes[1].legend(handles=ctl_handles, fontsize=9, loc="center right")
+    fig.suptitle(f"Poincaré section: {len(X)} pre-impact states, cf. Saglam & Byl 2013 Fig. 4")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def write_walk_plots(log, directory) -> list[Path]:
+    """fig3.png (a middle step) and fig4.png (the walk's pre-impact states) in `directory`."""
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    steps = log.steps
+    if not steps:
+        raise ValueError("the walk has no completed step to plot")
+    states = np.array([r.x_pre for r in steps])
+    controllers = np.array([r.controller for r in steps])
+    return [fig3(log, directory / "fig3.png"), fig4(states, controllers, directory / "fig4.png")]
+
+
+def _save(fig, path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
