@@ -1,0 +1,316 @@
+"""`FastStepMap`: the compiled, batched one-step (Poincaré) map of the walker.
+
+Same semantics as `sim.walker.Walker.step` (impact at the pre-impact state, relabeling, one
+swing phase on the ramp of the given slope through the new stance foot, stopped at the next
+touchdown; phase latch of eq. 10, touchdown armed once the swing foot passes the stance foot,
+failures when a knee, the hip or the torso top reaches the ground, a 3 s timeout), with the
+physics in `fast.kernels` (numba, no pydrake) and the numbers read at construction from the
+URDF plant (`ModelParameters.from_plant`) and the controller dataclasses
+(`ControllerParams.as_array`).
+
+Integration choice (measured, see `scripts/bench.py`): fixed-step classical RK4 with step
+`h` (default `DEFAULT_H` s), every guard checked after each step, a crossing located by the
+Illinois method on a re-integrated RK4 sub-step (bracket ≤ 1e-10 s) and the integration cut and
+restarted at every event (arming, the q4-reference switch of eq. 10, touchdown, failures).
+The |σ|^0.5 law is non-Lipschitz only on σ_i = 0, where RK4's local error degrades to
+O(h^1.5) for the few steps that straddle a zero; error-controlled schemes spend most of their
+evaluations there (Drake's RK3 goes down to ~1e-5 s) for no gain at the step's end.
+Measured against `reference_step` (scipy DOP853, rtol = atol = 1e-12, the same right-hand side
+and the same events, each segment restarted at an event) on real pre-impact states of both
+controllers and slopes -10…10 (`scripts/bench.py` prints the current numbers):
+
+    h (s)      rows   max |Δq| (deg)   max |Δq̇| (deg/s)   RHS evals/step (mixed)
+    5e-4       30     1.4e-4           3.3e-3
+    8e-4       6      3.0e-4           5.1e-3             ~3700  (the default)
+    1e-3       30     5.8e-4           1.0e-2             ~2900
+    1.25e-3    30     8.6e-4           1.5e-2
+    1.5e-3     30     1.5e-3           2.3e-2   (over the 2e-2 target)
+
+(30 rows: 15 per controller, slopes -10…10, states from walks; all outcomes agreed.) The
+error is dominated by RK4 chattering on the sliding surfaces (the law's stiffness k/(2√|σ|)
+exceeds RK4's stability bound there), so it falls roughly as h², not h⁴; h = 8e-4 keeps a 3–4×
+margin to the targets (2e-3°, 2e-2°/s). Events are located to 1e-10 s on the discrete
+solution. Speed (2 cores, no other load): ~1000 steps/s per core at h = 8e-4 (0.23–0.27 µs
+per RHS evaluation), so ~2000 steps/s on 2 cores for a mixed batch.
+
+Failure codes (`FAILURE_NAMES[code]`): 0 ok, 1 stance_knee, 2 swing_knee, 3 hip, 4 torso_top,
+5 timeout, 6 non_finite (the integration blew up), 7 invalid_state (a non-finite input row).
+
+Diagnostics are sampled at the post-impact state and after every RK4 step and event (Drake's
+walker samples after every error-controlled step), so peak torques, friction ratios and the
+scuff depth agree with the Drake walker's to the sampling resolution, not to 1e-10.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+
+from ..control.params import CONTROLLERS, ControllerParams
+from ..model.terrain import MAX_SLOPE_DEG
+from ..sim.log import StepDiagnostics, StepRecord, check_state
+from . import kernels as kn
+
+FAILURE_NAMES = kn.FAILURE_NAMES
+FAILURE_CODES = {name: code for code, name in enumerate(FAILURE_NAMES)}
+DEFAULT_H = 8e-4  # s, RK4 step (see the module docstring)
+
+
+@dataclasses.dataclass
+class BatchResult:
+    """Result of `FastStepMap.step_batch` for N rows (rad, rad/s, SI).
+
+    x_next (N, 10): next pre-impact state, NaN where the step failed; x_end (N, 10): where the
+    step ended (== x_next on success); codes (N,) int: failure code, 0 = ok (`FAILURE_NAMES`);
+    the StepDiagnostics fields as arrays (peak_torque is (N, 4)); rhs_evals (N,) per row.
+    """
+
+    x_next: np.ndarray
+    x_end: np.ndarray
+    codes: np.ndarray
+    duration: np.ndarray
+    length: np.ndarray
+    peak_torque: np.ndarray
+    max_friction_ratio: np.ndarray
+    min_normal_force: np.ndarray
+    impulse_ratio: np.ndarray
+    liftoff_velocity: np.ndarray
+    scuff_depth: np.ndarray
+    rhs_evals: np.ndarray
+    controllers: np.ndarray
+    slopes_deg: np.ndarray
+
+    @property
+    def failure_names(self) -> list:
+        return [FAILURE_NAMES[c] for c in self.codes]
+
+    @property
+    def ok(self) -> np.ndarray:
+        return self.codes == 0
+
+    def __len__(self):
+        return len(self.codes)
+
+    def diagnostics(self, i: int) -> StepDiagnostics:
+        return StepDiagnostics(duration=float(self.duration[i]), length=float(self.length[i]),
+                               peak_torque=self.peak_torque[i].copy(),
+                               max_friction_ratio=float(self.max_friction_ratio[i]),
+                               min_normal_force=float(self.min_normal_force[i]),
+                               impulse_ratio=float(self.impulse_ratio[i]),
+                               liftoff_velocity=float(self.liftoff_velocity[i]),
+                               scuff_depth=float(self.scuff_depth[i]))
+
+
+class FastStepMap:
+    """The compiled step map. ``step_batch(X, controllers, slopes_deg)`` runs N rows in parallel.
+
+    controllers: {id: ControllerParams} (default: the shipped `CONTROLLERS`); plant: a Drake
+    plant to read Table I from (default: the URDF's floating plant); h: RK4 step (s), a float or
+    {id: float}.
+    """
+
+    def __init__(self, controllers=None, plant=None, params=None, h=DEFAULT_H):
+        if params is None:
+            from ..model.urdf import ModelParameters
+            params = ModelParameters.from_plant(plant)
+        self.params = params
+        self.P = np.ascontiguousarray(params.as_array(), dtype=np.float64)
+        if self.P.shape != (kn.NP,):
+            raise ValueError(f"model parameters must have {kn.NP} entries, got {self.P.shape}")
+        self.K = kn.model_constants(self.P)
+        self.controllers = dict(CONTROLLERS if controllers is None else controllers)
+        if not self.controllers:
+            raise ValueError("FastStepMap needs at least one controller")
+        self.ids = sorted(self.controllers)
+        for cid in self.ids:
+            if not isinstance(self.controllers[cid], ControllerParams):
+                raise ValueError(f"controller {cid!r} must be a ControllerParams")
+        self.CP = np.ascontiguousarray([self.controllers[c].as_array() for c in self.ids], dtype=np.float64)
+        hs = h if isinstance(h, dict) else {c: h for c in self.ids}
+        self.h = np.array([float(hs[c]) for c in self.ids])
+        if not np.all((self.h > 0) & (self.h <= 0.01)):
+            raise ValueError(f"RK4 step h must lie in (0, 0.01] s, got {self.h}")
+        self._row = {c: i for i, c in enumerate(self.ids)}
+
+    # --- validation ---------------------------------------------------------------------------
+    def _validate(self, X, controllers, slopes_deg):
+        try:
+            X = np.asarray(X, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError("states must be a numeric (N, 10) array") from None
+        if X.ndim != 2 or X.shape[1] != 10:
+            raise ValueError(f"states must have shape (N, 10) [q1..q5, q̇1..q̇5] in rad, rad/s; got {X.shape}")
+        n = X.shape[0]
+        c = np.asarray(controllers)
+        if c.ndim == 0:
+            c = np.full(n, c.item())
+        if c.shape != (n,):
+            raise ValueError(f"controllers must have shape ({n},), got {c.shape}")
+        try:
+            cf = c.astype(np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"controller ids must be integers among {self.ids}") from None
+        bad = ~np.isin(cf, self.ids) | (c.dtype == bool)
+        if np.any(bad):
+            raise ValueError(f"unknown controller id(s) {sorted(set(c[bad].tolist()))!r}: choose among {self.ids}")
+        cidx = np.array([self._row[int(v)] for v in cf], dtype=np.int64) if n else np.zeros(0, np.int64)
+        s = np.asarray(slopes_deg, dtype=np.float64)
+        if s.ndim == 0:
+            s = np.full(n, float(s))
+        if s.shape != (n,):
+            raise ValueError(f"slopes_deg must have shape ({n},), got {s.shape}")
+        bad = ~np.isfinite(s) | (np.abs(s) >= MAX_SLOPE_DEG)
+        if np.any(bad):
+            raise ValueError(f"slope(s) {s[bad][:5].tolist()} deg (rows {np.flatnonzero(bad)[:5].tolist()}) "
+                             f"are outside the supported range (-{MAX_SLOPE_DEG}, {MAX_SLOPE_DEG})")
+        return np.ascontiguousarray(X), cidx, np.ascontiguousarray(s), cf.astype(np.int64)
+
+    # --- the map ------------------------------------------------------------------------------
+    def step_batch(self, X, controllers, slopes_deg) -> BatchResult:
+        X, cidx, s, cids = self._validate(X, controllers, slopes_deg)
+        n = X.shape[0]
+        x_next = np.empty((n, 10)); x_end = np.empty((n, 10))
+        diag = np.empty((n, kn.NDIAG)); codes = np.empty(n, np.int64); counts = np.zeros((n, 2))
+        if n:
+            kn.step_batch(X, self.K, self.CP, cidx, s, self.h, x_next, x_end, diag, codes, counts)
+        return BatchResult(x_next, x_end, codes, diag[:, kn.D_DUR], diag[:, kn.D_LEN],
+                           diag[:, kn.D_PEAK:kn.D_PEAK + 4], diag[:, kn.D_RATIO], diag[:, kn.D_MINFN],
+                           diag[:, kn.D_IMPR], diag[:, kn.D_LIFT], diag[:, kn.D_SCUFF], counts[:, 0],
+                           cids, s)
+
+    def step(self, x_pre, controller: int, slope_deg: float, index: int = 0) -> StepRecord:
+        """One step, as a `StepRecord` like `Walker.step` (stance foot at the origin)."""
+        x = check_state(x_pre)
+        r = self.step_batch(x[None], [controller], [slope_deg])
+        code = int(r.codes[0])
+        failure = None if code == 0 else FAILURE_NAMES[code]
+        return StepRecord(index=index, controller=int(controller), slope_deg=float(slope_deg),
+                          x_pre=None if failure else r.x_next[0].copy(), failure=failure,
+                          x_end=r.x_end[0].copy(), t_end=float(r.duration[0]), foot=(0.0, 0.0),
+                          diagnostics=r.diagnostics(0))
+
+    def walk(self, x0, controllers, slopes_deg):
+        """Iterate the map along given per-step controllers and slopes; stops at a failure.
+
+        Returns (states (k+1, 10) starting with x0, codes of the k steps taken)."""
+        x = check_state(x0)
+        states, codes = [x], []
+        for c, s in zip(controllers, slopes_deg):
+            r = self.step_batch(x[None], [c], [s])
+            codes.append(int(r.codes[0]))
+            if r.codes[0]:
+                break
+            x = r.x_next[0]
+            states.append(x)
+        return np.array(states), codes
+
+
+def nominal_state(controller: int = 1, engine_step=None, steps: int = 30) -> np.ndarray:
+    """A converged pre-impact state (rad, rad/s) of `controller` on level ground.
+
+    Starts from the guesses q = [212.5, 267.5, 0, 0, -60]°, q̇1 = -130°/s (controller 1) or
+    q = [200, 240, 0, 0, -40]°, q̇1 = -120°/s (controller 2) and iterates
+    ``engine_step(x, controller, 0.0)`` (a `StepRecord`-returning step, default a `FastStepMap`)
+    `steps` times.
+    """
+    guesses = {1: ([212.5, 267.5, 0, 0, -60], -130.0), 2: ([200.0, 240.0, 0, 0, -40], -120.0)}
+    if controller not in guesses:
+        raise ValueError(f"no nominal guess for controller {controller!r}: choose one of {sorted(guesses)}")
+    q, qd1 = guesses[controller]
+    x = np.deg2rad(np.r_[q, qd1, 0, 0, 0, 0])
+    if engine_step is None:
+        engine_step = FastStepMap().step
+    for _ in range(steps):
+        rec = engine_step(x, controller, 0.0)
+        if rec.failure:
+            raise RuntimeError(f"controller {controller} fell ({rec.failure}) while converging to its nominal gait")
+        x = rec.x_pre
+    return x
+
+
+def walk_rows(n: int, fast: "FastStepMap | None" = None, seed: int = 0, sigma_deg: float = 3.0,
+              walkers: int = 64, slopes=None, nominal=None):
+    """n (state, controller, slope) rows from real walks of the fast map.
+
+    `walkers` walkers start from the nominal states (`nominal_state`, or the given
+    {id: state}); each step a walker takes a uniformly random controller and a slope from
+    N(0, sigma_deg) (or a random entry of `slopes`); every (pre-impact state, controller,
+    slope) it is fed is a row, a walker that fell restarts from a nominal state.
+    Returns (X (n, 10) rad, controllers (n,), slopes_deg (n,)).
+    """
+    fast = fast if fast is not None else FastStepMap()
+    rng = np.random.default_rng(seed)
+    ids = np.array(fast.ids)
+    if nominal is None:
+        nominal = {c: nominal_state(c, fast.step) for c in fast.ids}
+    starts = np.array([nominal[c] for c in fast.ids])
+    X = starts[rng.integers(len(ids), size=walkers)]
+    rows_x, rows_c, rows_s = [], [], []
+    while sum(len(r) for r in rows_x) < n:
+        c = ids[rng.integers(len(ids), size=walkers)]
+        if slopes is None:
+            s = np.clip(rng.normal(0.0, sigma_deg, walkers), -10.0, 10.0)
+        else:
+            s = np.asarray(slopes, float)[rng.integers(len(slopes), size=walkers)]
+        r = fast.step_batch(X, c, s)
+        rows_x.append(X.copy()); rows_c.append(c); rows_s.append(s)
+        fell = r.codes != 0
+        X = np.where(fell[:, None], starts[rng.integers(len(ids), size=walkers)], r.x_next)
+    return (np.concatenate(rows_x)[:n], np.concatenate(rows_c)[:n], np.concatenate(rows_s)[:n])
+
+
+# --- tight reference (scipy) --------------------------------------------------------------------
+def reference_step(x_pre, cp: np.ndarray, slope_deg: float, K: np.ndarray, rtol: float = 1e-12,
+                   atol: float = 1e-12):
+    """The same step with scipy's DOP853 on the same right-hand side and events (a reference
+    for the integrator only, slow). Returns (code, x_end (10,), duration)."""
+    from scipy.integrate import solve_ivp
+
+    x = np.asarray(x_pre, float)
+    if not np.all(np.isfinite(x)):
+        return kn.INVALID_STATE, np.full(10, np.nan), math.nan
+    tan_s = math.tan(math.radians(slope_deg))
+    xp, _, _ = kn.impact_alloc(K, x)
+    x = xp
+    phase = 1 if x[1] >= x[0] else 0
+    armed = kn.swing_foot_x(x, K) > 0
+    t = 0.0
+    gv = np.empty(kn.NG)
+    codes = {kn.G_TOUCH: kn.OK, kn.G_SKNEE: kn.STANCE_KNEE, kn.G_WKNEE: kn.SWING_KNEE, kn.G_HIP: kn.HIP,
+             kn.G_TOP: kn.TORSO_TOP}
+    while True:
+        active = [g for g in range(kn.NG) if not ((g == kn.G_ARM and armed) or (g == kn.G_PHASE and phase)
+                                                  or (g == kn.G_TOUCH and not armed))]
+
+        def make(g, ph=phase, ar=armed):
+            def ev(_t, y):
+                kn.guards(y, K, tan_s, ph, ar, gv)
+                return gv[g]
+            ev.terminal, ev.direction = True, -1
+            return ev
+        events = [make(g) for g in active]
+        sol = solve_ivp(lambda _t, y, ph=phase: kn.closed_loop_rhs(y, K, cp, ph), (t, kn.MAX_STEP_TIME), x,
+                        method="DOP853", rtol=rtol, atol=atol, events=events)
+        if not np.all(np.isfinite(sol.y[:, -1])):
+            return kn.NON_FINITE, sol.y[:, -1], sol.t[-1]
+        if sol.status != 1:
+            return kn.TIMEOUT, sol.y[:, -1], sol.t[-1]
+        times = [(te[0], i) for i, te in enumerate(sol.t_events) if len(te)]
+        te, i = min(times)
+        g = active[i]
+        x, t = sol.y_events[i][0], te
+        if g == kn.G_ARM:
+            armed = True
+        elif g == kn.G_PHASE:
+            phase = 1
+        else:
+            return codes[g], x, t
+
+
+def timed(fn, *args, repeat=1):
+    t0 = time.perf_counter()
+    for _ in range(repeat):
+        out = fn(*args)
+    return out, (time.perf_counter() - t0) / repeat

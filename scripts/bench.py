@@ -1,0 +1,161 @@
+"""`make bench`: steps/s of the Drake diagram and of the compiled step map, with accuracy.
+
+One table, for controller 1, controller 2 and a mixed batch (random controller per row), all
+on slopes uniform in -10…10° from realistic pre-impact states (walks of the fast map on slopes
+from N(0, 3°)): (a) `Walker.step` (the Drake diagram, default accuracy 1e-4, a few steps),
+(b) the compiled map on one core, (c) on all cores. Errors are the largest pre-impact
+differences (angles in deg, rates in deg/s) against `reference_step` (scipy DOP853,
+rtol = atol = 1e-12, the same right-hand side and events) on a few rows per case — that
+reference is slow (~20 s a step: the |σ|^0.5 law makes explicit integrators take tiny steps),
+so it runs on a process pool after the timings. Also: first-compile and warm-start times of the
+numba cache (fresh processes), and the projected time of an 800,000-step mesh.
+
+    python scripts/bench.py [--rows 4000] [--drake-steps 3] [--ref-rows 2] [--no-compile-times]
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from multiprocessing import Pool
+
+import numpy as np
+
+MESH_STEPS = 800_000
+DEG = 180 / np.pi
+
+_COMPILE_SNIPPET = """
+import time; t0 = time.perf_counter()
+import numpy as np
+from fivelink_drake.fast.stepmap import FastStepMap
+f = FastStepMap(); t1 = time.perf_counter()
+x = np.deg2rad([212.73, 267.5, 0, 0, -60.1, -130.8, 0, 0.24, 0.05, 0.5])
+f.step_batch(np.array([x, x]), [1, 2], [0.0, 1.0]); t2 = time.perf_counter()
+print(t1 - t0, t2 - t1, t2 - t0)
+"""
+
+
+def compile_times():
+    """(cold, warm) seconds from process start to a first finished batch."""
+    out = []
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        for _ in range(2):
+            r = subprocess.run([sys.executable, "-c", _COMPILE_SNIPPET], env=env, capture_output=True, text=True,
+                               check=True)
+            out.append([float(v) for v in r.stdout.split()])
+    return out
+
+
+def _ref(args):
+    from fivelink_drake.fast.stepmap import FastStepMap, reference_step
+    x, c, s = args
+    f = FastStepMap()
+    code, xe, _ = reference_step(x, f.CP[f.ids.index(int(c))], float(s), f.K)
+    return code, xe
+
+
+def err(a, b):
+    d = (np.asarray(a) - np.asarray(b)) * DEG
+    d = d.reshape(-1, 10)
+    return np.nanmax(np.abs(d[:, :5])), np.nanmax(np.abs(d[:, 5:]))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rows", type=int, default=4000, help="rows per batch case (default 4000)")
+    ap.add_argument("--drake-steps", type=int, default=3, help="Drake steps per case (default 3)")
+    ap.add_argument("--ref-rows", type=int, default=2, help="reference rows per case (default 2; ~20 s each)")
+    ap.add_argument("--no-compile-times", action="store_true")
+    ap.add_argument("--seed", type=int, default=0)
+    a = ap.parse_args(argv)
+
+    import numba
+    from fivelink_drake.fast.stepmap import FastStepMap, walk_rows
+    from fivelink_drake.sim.walker import Walker
+
+    if not a.no_compile_times:
+        (c0, c1, ct), (w0, w1, wt) = compile_times()
+        print(f"numba cache: first compile {ct:.1f} s (construct {c0:.1f} s + first batch {c1:.1f} s); "
+              f"warm start {wt:.2f} s (construct {w0:.2f} s + first batch {w1:.2f} s)")
+
+    fast = FastStepMap()
+    rng = np.random.default_rng(a.seed)
+    X, _, _ = walk_rows(a.rows, fast, seed=a.seed)
+    cases = {}
+    for name in ("controller 1", "controller 2", "mixed"):
+        if name == "mixed":
+            C = rng.integers(1, 3, a.rows)
+        else:
+            C = np.full(a.rows, int(name[-1]))
+        S = rng.uniform(-10, 10, a.rows)
+        cases[name] = (X[rng.permutation(a.rows)], C, S)
+
+    ncores = numba.config.NUMBA_NUM_THREADS
+    results = {}
+    for name, (Xc, C, S) in cases.items():
+        row = {}
+        for threads in (1, ncores):
+            numba.set_num_threads(threads)
+            fast.step_batch(Xc[:8], C[:8], S[:8])  # warm
+            t = time.perf_counter()
+            r = fast.step_batch(Xc, C, S)
+            row[threads] = a.rows / (time.perf_counter() - t)
+        numba.set_num_threads(ncores)
+        row["fail_frac"] = float(np.mean(r.codes != 0))
+        row["rhs"] = float(np.mean(r.rhs_evals))
+        results[name] = row
+
+    walker = Walker()
+    drake_rows = {}
+    for name, (Xc, C, S) in cases.items():
+        idx = np.arange(max(a.drake_steps, a.ref_rows))
+        recs, t = [], time.perf_counter()
+        for i in idx[:a.drake_steps]:
+            recs.append(walker.step(Xc[i], int(C[i]), float(S[i])))
+        results[name]["drake"] = a.drake_steps / (time.perf_counter() - t)
+        for i in idx[a.drake_steps:a.ref_rows]:
+            recs.append(walker.step(Xc[i], int(C[i]), float(S[i])))
+        drake_rows[name] = recs
+
+    jobs = [(cases[n][0][i], cases[n][1][i], cases[n][2][i]) for n in cases for i in range(a.ref_rows)]
+    t = time.perf_counter()
+    with Pool(2) as pool:
+        refs = pool.map(_ref, jobs)
+    print(f"(reference: {len(jobs)} rows in {time.perf_counter() - t:.0f} s)")
+    k = 0
+    for name, (Xc, C, S) in cases.items():
+        ref = refs[k:k + a.ref_rows]
+        k += a.ref_rows
+        fr = fast.step_batch(Xc[:a.ref_rows], C[:a.ref_rows], S[:a.ref_rows])
+        xe_ref = np.array([x for _, x in ref])
+        same = np.array([c for c, _ in ref]) == fr.codes
+        results[name]["fast_err"] = err(fr.x_end[same], xe_ref[same]) if same.any() else (np.nan, np.nan)
+        dr = drake_rows[name][:a.ref_rows]
+        xd = np.array([r.x_end for r in dr])
+        results[name]["drake_err"] = err(xd, xe_ref)
+        results[name]["agree"] = f"{int(same.sum())}/{a.ref_rows}"
+
+    hdr = (f"{'case':14s} {'engine':18s} {'steps/s':>10s} {'x drake':>9s} {'800k mesh':>11s} "
+           f"{'err deg':>9s} {'err deg/s':>10s}")
+    print(f"\nslopes uniform -10..10 deg, {a.rows} rows per batch, {ncores} cores; errors vs DOP853 rtol 1e-12 "
+          f"on {a.ref_rows} rows per case")
+    print(hdr)
+    print("-" * len(hdr))
+    for name, r in results.items():
+        for label, sps, e in (("drake (acc 1e-4)", r["drake"], r["drake_err"]),
+                              ("fast, 1 core", r[1], r["fast_err"]),
+                              (f"fast, {ncores} cores", r[ncores], r["fast_err"])):
+            mesh = MESH_STEPS / sps
+            mesh_s = f"{mesh / 3600:.1f} h" if mesh > 3600 else f"{mesh / 60:.1f} min"
+            print(f"{name:14s} {label:18s} {sps:10.1f} {sps / r['drake']:9.0f} {mesh_s:>11s} "
+                  f"{e[0]:9.1e} {e[1]:10.1e}")
+        print(f"{'':14s} (fast: {r['rhs']:.0f} RHS evals/step, {100 * r['fail_frac']:.1f}% of rows fail; "
+              f"reference agrees on outcome {r['agree']})")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,217 @@
+"""The compiled step map (`fivelink_drake.fast`) against the Drake model and walker."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fivelink_drake.control.params import CONTROLLERS
+from fivelink_drake.fast import kernels as kn
+from fivelink_drake.fast.rows import read_rows, write_results
+from fivelink_drake.fast.stepmap import FAILURE_NAMES, FastStepMap, nominal_state
+from fivelink_drake.model.dynamics import SwingDynamics
+from fivelink_drake.model.impact import ImpactModel
+from fivelink_drake.model.urdf import ModelParameters
+
+POINT_NAMES = ("stance_foot", "stance_knee", "hip", "torso_top", "swing_knee", "swing_foot")
+DEG = np.pi / 180
+
+
+@pytest.fixture(scope="module")
+def swing():
+    return SwingDynamics()
+
+
+@pytest.fixture(scope="module")
+def K():
+    return kn.model_constants(ModelParameters.from_plant().as_array())
+
+
+@pytest.fixture(scope="module")
+def fast():
+    return FastStepMap()
+
+
+@pytest.fixture(scope="module")
+def nominal(fast):
+    return {c: nominal_state(c, fast.step) for c in (1, 2)}
+
+
+def random_states(n, seed):
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-2 * np.pi, 2 * np.pi, (n, 5)), rng.normal(0.0, 4.0, (n, 5))
+
+
+def test_dynamics_and_kinematics_match_multibody_plant(swing, K):
+    Q, QD = random_states(1000, 0)
+    worst = dict(D=0.0, H=0.0, p=0.0, J=0.0, v=0.0, a=0.0)
+    for q, qd in zip(Q, QD):
+        worst["D"] = max(worst["D"], np.abs(kn.mass_matrix(K, q) - swing.mass_matrix(q)).max())
+        worst["H"] = max(worst["H"], np.abs(kn.bias(K, q, qd) - swing.bias(q, qd)).max()
+                         / max(1.0, np.abs(swing.bias(q, qd)).max()))
+        pts, P, J = swing.points(q), kn.points(K, q), kn.point_jacobians(K, q)
+        V = kn.point_velocities(K, q, qd)
+        for i, name in enumerate(POINT_NAMES):
+            Jd = swing.point_jacobian(q, name)
+            worst["p"] = max(worst["p"], np.abs(P[i] - pts[name]).max())
+            worst["J"] = max(worst["J"], np.abs(J[i] - Jd).max())
+            worst["v"] = max(worst["v"], np.abs(V[i] - Jd @ qd).max())
+    for key, value in worst.items():
+        assert value < 1e-10, (key, value)
+
+
+def test_point_bias_acceleration_by_finite_difference(K):
+    Q, QD = random_states(50, 1)
+    for q, qd in zip(Q, QD):
+        eps = 1e-6
+        # d/dt (J q̇) at fixed q̇ along q̇: (J(q + eps q̇) - J(q - eps q̇)) q̇ / 2 eps
+        Jp, Jm = kn.point_jacobians(K, q + eps * qd), kn.point_jacobians(K, q - eps * qd)
+        fd = np.einsum("pij,j->pi", (Jp - Jm) / (2 * eps), qd)
+        assert np.allclose(kn.point_bias_accelerations(K, q, qd), fd, atol=1e-5)
+
+
+def test_closed_loop_matches_drake_controller(swing):
+    from fivelink_drake.control.smc import SlidingModeController
+    smc = SlidingModeController(dynamics=swing)
+    K = kn.model_constants(ModelParameters.from_plant().as_array())
+    rng = np.random.default_rng(2)
+    for _ in range(200):
+        x = np.r_[rng.uniform(-4, 4, 5), rng.normal(0, 3, 5)]
+        cid, phase = int(rng.integers(1, 3)), int(rng.integers(0, 2))
+        u = smc.torque(x, cid, phase)
+        qdd = swing.accelerations(x[:5], x[5:], u)
+        F = swing.ground_reaction(x[:5], x[5:], qdd)
+        cp = CONTROLLERS[cid].as_array()
+        xd = kn.closed_loop_rhs(x, K, cp, phase)
+        uk, Fk = kn.closed_loop_aux(x, K, cp, phase)
+        scale = max(1.0, np.abs(qdd).max())
+        assert np.abs(xd[:5] - x[5:]).max() == 0
+        assert np.abs(xd[5:] - qdd).max() < 1e-10 * scale
+        assert np.abs(uk - u).max() < 1e-10 * max(1.0, np.abs(u).max())
+        assert np.abs(Fk - F).max() < 1e-9 * max(1.0, np.abs(F).max())
+
+
+def test_impact_matches_drake(swing, K):
+    impact = ImpactModel(swing)
+    Q, QD = random_states(200, 3)
+    for q, qd in zip(Q, QD):
+        x = np.r_[q, qd]
+        ref = impact(x)
+        xp, F, vt = kn.impact_alloc(K, x)
+        scale = max(1.0, np.abs(ref.x_plus).max())
+        assert np.abs(xp - ref.x_plus).max() < 1e-10 * scale
+        assert np.abs(F - ref.impulse).max() < 1e-10 * max(1.0, np.abs(ref.impulse).max())
+        assert np.abs(vt - ref.trailing_foot_velocity).max() < 1e-10 * max(1.0, np.abs(vt).max())
+
+
+def test_nominal_gait_is_the_drake_one(nominal):
+    # the Drake walker converges to q1 ≈ 212.73°, q̇1 ≈ -130.8°/s for controller 1
+    x1 = nominal[1] / DEG
+    assert abs(x1[0] - 212.73) < 0.05 and abs(x1[5] + 130.8) < 0.3
+    x2 = nominal[2] / DEG
+    assert 195 < x2[0] < 205 and -125 < x2[5] < -115
+
+
+def test_parity_with_drake_walker(fast, nominal):
+    """A handful of rows from real walks against `Walker.step` at accuracy 1e-6."""
+    from fivelink_drake.sim.walker import Walker, WalkerOptions
+    walker = Walker(options=WalkerOptions(accuracy=1e-6))
+    rows = []
+    x1, x2 = nominal[1], nominal[2]
+    x1b = fast.step(x1, 2, -3.0).x_pre  # after a controller switch on a slope
+    x2b = fast.step(x2, 1, 2.0).x_pre
+    rows = [(x1, 1, 0.0), (x1, 1, -6.0), (x2, 2, 3.0), (x2, 2, -9.0), (x1b, 1, 1.5), (x2b, 2, -2.0),
+            (x1, 1, 9.0)]
+    X = np.array([r[0] for r in rows])
+    C = np.array([r[1] for r in rows])
+    S = np.array([r[2] for r in rows])
+    res = fast.step_batch(X, C, S)
+    for i, (x, c, s) in enumerate(rows):
+        rec = walker.step(x, c, s)
+        assert FAILURE_NAMES[res.codes[i]] == (rec.failure or "ok"), (i, rec.failure, res.codes[i])
+        d = (res.x_end[i] - rec.x_end) / DEG
+        assert np.abs(d[:5]).max() < 2e-3, (i, d)
+        assert np.abs(d[5:]).max() < 2e-2, (i, d)
+        dg, fd = rec.diagnostics, res.diagnostics(i)
+        assert abs(fd.duration - dg.duration) < 1e-5
+        assert abs(fd.length - dg.length) < 1e-5
+        assert abs(fd.impulse_ratio - dg.impulse_ratio) < 1e-9
+        assert abs(fd.liftoff_velocity - dg.liftoff_velocity) < 1e-9
+        assert np.allclose(fd.peak_torque, dg.peak_torque, rtol=0.02)
+        assert abs(fd.scuff_depth - dg.scuff_depth) < 1e-4
+
+
+def test_step_record_type(fast, nominal):
+    from fivelink_drake.sim.log import StepRecord
+    rec = fast.step(nominal[1], 1, 0.0)
+    assert isinstance(rec, StepRecord) and rec.failure is None
+    assert np.allclose(rec.x_pre, nominal[1], atol=1e-6)
+
+
+def test_bad_inputs_raise(fast, nominal):
+    x = nominal[1]
+    with pytest.raises(ValueError, match="shape"):
+        fast.step_batch(np.zeros((3, 9)), [1, 1, 1], [0, 0, 0])
+    with pytest.raises(ValueError, match="shape"):
+        fast.step_batch(np.zeros(10), [1], [0])
+    with pytest.raises(ValueError, match="controllers must have shape"):
+        fast.step_batch(x[None], [1, 2], [0])
+    with pytest.raises(ValueError, match="unknown controller"):
+        fast.step_batch(np.array([x, x]), [1, 3], [0, 0])
+    with pytest.raises(ValueError, match="unknown controller"):
+        fast.step_batch(x[None], [1.5], [0])
+    with pytest.raises(ValueError, match="outside the supported range"):
+        fast.step_batch(x[None], [1], [45.0])
+    with pytest.raises(ValueError, match="outside the supported range"):
+        fast.step_batch(x[None], [1], [np.nan])
+    with pytest.raises(ValueError, match="slopes_deg must have shape"):
+        fast.step_batch(x[None], [1], [0.0, 1.0])
+    with pytest.raises(ValueError):
+        fast.step(np.r_[x[:9], np.nan], 1, 0.0)  # single-state API refuses non-finite states
+
+
+def test_non_finite_rows_get_invalid_state(fast, nominal):
+    x = nominal[1]
+    X = np.array([x, x, x, x])
+    X[1, 3] = np.nan
+    X[2, 7] = np.inf
+    res = fast.step_batch(X, [1, 1, 2, 2], [0.0, 0.0, 0.0, 0.0])
+    assert [FAILURE_NAMES[c] for c in res.codes] == ["ok", "invalid_state", "invalid_state", "ok"]
+    assert np.all(np.isnan(res.x_next[1:3]))
+    assert np.all(np.isfinite(res.x_next[[0, 3]]))
+
+
+def test_wild_state_fails_cleanly(fast, nominal):
+    x = nominal[1].copy()
+    x[5:] = [50.0, -80.0, 60.0, 90.0, -40.0]  # absurd rates: must end with a code, not hang/NaN
+    res = fast.step_batch(np.array([x, nominal[2] + [0, 0, 0, 0, 1.5, 0, 0, 0, 0, 0]]), [1, 2], [0.0, 0.0])
+    assert np.all(res.codes != 0)
+    assert np.all(np.isnan(res.x_next))
+
+
+def test_rows_roundtrip(tmp_path, fast, nominal):
+    x = nominal[2] / DEG
+    path = tmp_path / "rows.csv"
+    path.write_text("controller,slope_deg,q1,q2,q3,q4,q5,qd1,qd2,qd3,qd4,qd5\n"
+                    + "2,1.0," + ",".join(str(float(v)) for v in x) + "\n"
+                    + "1,0,nan," + ",".join(str(float(v)) for v in x[1:]) + "\n")
+    X, C, S = read_rows(path)
+    assert X.shape == (2, 10) and C.tolist() == [2, 1] and S.tolist() == [1.0, 0.0]
+    res = fast.step_batch(X, C, S)
+    for ext in (".csv", ".npy"):
+        out = tmp_path / f"out{ext}"
+        write_results(out, res)
+        assert out.stat().st_size > 0
+    np.save(tmp_path / "rows.npy", np.c_[C, S, X / DEG])
+    X2, C2, S2 = read_rows(tmp_path / "rows.npy")
+    assert np.array_equal(C2, C) and np.allclose(X2[0], X[0])
+    bad = tmp_path / "bad.csv"
+    bad.write_text("1,0,1,2,3\n")
+    with pytest.raises(ValueError, match="expected 12 fields"):
+        read_rows(bad)
+    bad.write_text("1.5,0" + ",0" * 10 + "\n")
+    with pytest.raises(ValueError, match="integer"):
+        read_rows(bad)
+    with pytest.raises(ValueError, match="does not exist"):
+        read_rows(tmp_path / "missing.csv")
+    with pytest.raises(ValueError, match="extension"):
+        read_rows(path.with_suffix(".txt")) if path.with_suffix(".txt").write_text("x") else None
