@@ -23,5 +23,15 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest
 
+bench: $(STAMP)
+	$(BIN)/python scripts/bench.py
+
+parity: $(STAMP)
+	$(BIN)/python scripts/parity.py --rows 500
+
+mesh: $(STAMP)
+	mkdir -p $(OUT)
+	$(BIN)/fivelink mesh --config paper --out $(OUT)/mesh_paper.npz $(if $(wildcard $(OUT)/mesh_paper.npz.ckpt),--resume,)
+
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache

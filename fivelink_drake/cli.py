@@ -1,6 +1,7 @@
 """The ``fivelink`` command line: parsing and printing only; the work lives in the package.
 
-Subcommands: ``walk`` (simulate and log a walk; playback HTML and plots).
+Subcommands: ``walk`` (simulate and log a walk; playback HTML and plots), ``step`` (the
+step-to-step map on a file of rows), ``mesh`` (mesh the reachable pre-impact states).
 Bad input ends with one line ``fivelink: error: …`` on stderr and exit status 2.
 """
 from __future__ import annotations
@@ -8,6 +9,8 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+
+import numpy as np
 
 DEG = 180 / math.pi
 
@@ -50,19 +53,38 @@ def build_parser() -> argparse.ArgumentParser:
     walk.add_argument("--json", metavar="PATH", help="write the per-step log (degrees) here")
     walk.add_argument("--html", metavar="PATH", help="write a self-contained meshcat playback here")
     walk.add_argument("--plots", metavar="DIR", help="write Fig. 3 and Fig. 4 PNGs here")
+    walk.add_argument("--engine", default="drake", choices=["drake", "fast"],
+                      help="drake (reference, playback) or fast (compiled; no --html/--plots)")
     walk.add_argument("--quiet", action="store_true", help="no progress bar")
     walk.set_defaults(func=cmd_walk)
+
+    step = sub.add_parser("step", help="one step of the Poincaré map per row of a file")
+    step.add_argument("--engine", default="fast", choices=["fast", "drake"])
+    step.add_argument("--in", dest="rows", required=True, metavar="ROWS",
+                      help="CSV or .npy rows: controller, slope_deg, q1..q5 (deg), qd1..qd5 (deg/s)")
+    step.add_argument("--out", dest="results", required=True, metavar="RESULTS", help="CSV or .npy results")
+    step.set_defaults(func=cmd_step)
+
+    mesh = sub.add_parser("mesh", help="mesh the reachable pre-impact states (Section IV-B)")
+    mesh.add_argument("--out", required=True, metavar="FILE", help="the mesh artifact (.npz)")
+    mesh.add_argument("--config", default="paper", help="paper, ci, or a TOML file (default paper)")
+    mesh.add_argument("--executor", default="process", choices=["serial", "process", "dask"])
+    mesh.add_argument("--workers", type=_positive_int, default=None, help="processes (default: all cores)")
+    mesh.add_argument("--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler address")
+    mesh.add_argument("--resume", action="store_true", help="continue from FILE.ckpt")
+    mesh.add_argument("--quiet", action="store_true", help="no progress bar")
+    mesh.set_defaults(func=cmd_mesh)
     return parser
 
 
 def cmd_walk(args):
-    import numpy as np
     from tqdm import tqdm
 
+    from .control.params import CONTROLLERS
+    from .engines import make_walker
     from .model.terrain import make_terrain
     from .sim.nominal import reference_guess
-    from .sim.walker import Walker, WalkerOptions
-    from .control.params import CONTROLLERS
+    from .sim.walker import WalkerOptions
 
     if args.terrain == "slopes" and args.sigma < 0:
         raise CliError(f"--sigma must be >= 0, got {args.sigma}")
@@ -70,11 +92,16 @@ def cmd_walk(args):
                                            if args.terrain == "slopes" else {}))
     controller = args.controller if args.controller == "random" else int(args.controller)
     meshcat = None
-    if args.html:
-        from pydrake.geometry import Meshcat
-        meshcat = Meshcat()
-    options = WalkerOptions(accuracy=args.accuracy, record_trajectory=bool(args.plots))
-    walker = Walker(options=options, meshcat=meshcat)
+    if args.engine == "fast":
+        if args.html or args.plots:
+            raise CliError("--html and --plots need the Drake diagram: use --engine drake")
+        walker = make_walker("fast")
+    else:
+        if args.html:
+            from pydrake.geometry import Meshcat
+            meshcat = Meshcat()
+        options = WalkerOptions(accuracy=args.accuracy, record_trajectory=bool(args.plots))
+        walker = make_walker("drake", options=options, meshcat=meshcat)
     start = 1 if controller == "random" else controller
     x0 = reference_guess(CONTROLLERS[start])
     bar = tqdm(total=args.steps, unit="step", disable=args.quiet, file=sys.stderr)
@@ -89,7 +116,7 @@ def cmd_walk(args):
         print("mean pre-impact qdot (deg/s): " + " ".join(f"{v:.2f}" for v in s["mean_pre_impact_qdot_deg_s"]))
     if args.json:
         log.to_json(args.json, controller=args.controller, terrain=args.terrain, seed=args.seed,
-                    mu_deg=args.mu, sigma_deg=args.sigma, engine="drake")
+                    mu_deg=args.mu, sigma_deg=args.sigma, engine=args.engine)
         print(f"wrote {args.json}")
     if args.html:
         from .sim.playback import write_html
@@ -100,6 +127,41 @@ def cmd_walk(args):
         for path in write_walk_plots(log, args.plots):
             print(f"wrote {path}")
     return 0 if not s["failure"] else 1
+
+
+def cmd_step(args):
+    from tqdm import tqdm
+
+    from .engines import step_rows
+    from .fast.rows import read_rows, write_results
+    from .fast.stepmap import FAILURE_NAMES
+
+    X, controllers, slopes = read_rows(args.rows)
+    bar = tqdm(total=len(X), unit="step", disable=args.engine == "fast", file=sys.stderr)
+    result = step_rows(args.engine, X, controllers, slopes, progress=bar.update)
+    bar.close()
+    write_results(args.results, result)
+    names, counts = np.unique([FAILURE_NAMES[c] for c in result.codes], return_counts=True)
+    print(f"{len(X)} rows: " + ", ".join(f"{n} {k}" for n, k in zip(names, counts)) + f"; wrote {args.results}")
+    return 0
+
+
+def cmd_mesh(args):
+    from .analysis.config import MeshConfig
+    from .analysis.executors import make_executor
+    from .analysis.mesh import build_mesh
+
+    config = MeshConfig.named(args.config)
+    if args.scheduler and args.executor != "dask":
+        raise CliError("--scheduler needs --executor dask")
+    executor = make_executor(args.executor, args.workers, args.scheduler)
+    try:
+        result = build_mesh(config, args.out, executor, resume=args.resume, progress=not args.quiet)
+    finally:
+        executor.close()
+    print(result.summary())
+    print(f"wrote {result.path}")
+    return 0
 
 
 def main(argv=None) -> int:

@@ -1,0 +1,96 @@
+"""Mesh configuration (TOML) — the meshing recipe of Section IV-B as data.
+
+``[mesh]`` holds what determines the mesh (and enters its hash); ``[run]`` holds how it is
+computed (batch size), which never changes the result. See configs/paper.toml.
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+TABLE_IV_E3 = (3.5, 12.6, 2.6, 4.7, 1.4, 36.0, 2.4, 15.4, 66.6, 2.4)
+CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
+
+
+@dataclasses.dataclass(frozen=True)
+class MeshConfig:
+    controllers: tuple = (1, 2)
+    slope_min_deg: float = -10.0
+    slope_max_deg: float = 10.0
+    slope_step_deg: float = 1.0
+    threshold: float = 2.89
+    radius_scale: float = 1.0
+    radii_e3: tuple = TABLE_IV_E3
+    seed_states: int = 100
+    seed: int = 0
+    max_iterations: int = 0
+    batch_rows: int = 16384
+
+    MESH_FIELDS = ("controllers", "slope_min_deg", "slope_max_deg", "slope_step_deg", "threshold",
+                   "radius_scale", "radii_e3", "seed_states", "seed", "max_iterations")
+
+    def __post_init__(self):
+        object.__setattr__(self, "controllers", tuple(int(c) for c in self.controllers))
+        object.__setattr__(self, "radii_e3", tuple(float(r) for r in self.radii_e3))
+        if not self.controllers or len(set(self.controllers)) != len(self.controllers):
+            raise ValueError(f"mesh config: controllers must be distinct ids, got {self.controllers}")
+        if len(self.radii_e3) != 10 or min(self.radii_e3) <= 0:
+            raise ValueError("mesh config: radii_e3 must be 10 positive numbers (Table IV)")
+        if not (self.slope_step_deg > 0 and self.slope_max_deg >= self.slope_min_deg):
+            raise ValueError("mesh config: need slope_step_deg > 0 and slope_max_deg >= slope_min_deg")
+        if max(abs(self.slope_min_deg), abs(self.slope_max_deg)) >= 45:
+            raise ValueError("mesh config: slopes must lie within (-45, 45) deg")
+        for name in ("threshold", "radius_scale"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"mesh config: {name} must be positive")
+        for name, low in (("seed_states", 1), ("max_iterations", 0), ("batch_rows", 1)):
+            if int(getattr(self, name)) < low:
+                raise ValueError(f"mesh config: {name} must be >= {low}")
+
+    @property
+    def slopes_deg(self) -> np.ndarray:
+        n = int(round((self.slope_max_deg - self.slope_min_deg) / self.slope_step_deg)) + 1
+        return self.slope_min_deg + self.slope_step_deg * np.arange(n)
+
+    @property
+    def columns(self) -> np.ndarray:
+        """(n_columns, 2): column -> (controller id, slope deg), controller-major (eq. 14)."""
+        s = self.slopes_deg
+        return np.array([(c, v) for c in self.controllers for v in s], dtype=float)
+
+    @property
+    def radii(self) -> np.ndarray:
+        return np.asarray(self.radii_e3) * 1e-3 * self.radius_scale
+
+    def mesh_dict(self) -> dict:
+        return {k: getattr(self, k) for k in self.MESH_FIELDS}
+
+    def digest(self) -> str:
+        return hashlib.sha256(json.dumps(self.mesh_dict(), sort_keys=True).encode()).hexdigest()[:16]
+
+    @classmethod
+    def load(cls, path) -> "MeshConfig":
+        path = Path(path)
+        try:
+            doc = tomllib.loads(path.read_text())
+        except (OSError, tomllib.TOMLDecodeError) as err:
+            raise ValueError(f"cannot read mesh config {path}: {err}") from None
+        fields = {**doc.get("mesh", {}), **doc.get("run", {})}
+        unknown = set(fields) - {f.name for f in dataclasses.fields(cls)}
+        if unknown:
+            raise ValueError(f"mesh config {path}: unknown setting(s) {sorted(unknown)}")
+        try:
+            return cls(**fields)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"mesh config {path}: {err}") from None
+
+    @classmethod
+    def named(cls, name: str) -> "MeshConfig":
+        """`paper` or `ci` from configs/, or a path."""
+        path = CONFIG_DIR / f"{name}.toml"
+        return cls.load(path if path.exists() else name)

@@ -1,0 +1,117 @@
+"""Where mesh batches run: in this process, a local process pool, or a Dask cluster.
+
+Every executor runs the same pure task, `step_rows(X, controllers, slopes)`: the compiled step
+map on a batch of rows, returning plain arrays. A row's result depends on that row only, so
+any executor, worker count or batch size gives identical meshes. Dask (``dask.distributed``)
+resubmits a task whose worker died; the local pool is recreated once if a worker dies.
+"""
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing as mp
+import os
+
+import numpy as np
+
+_MAP = None
+RESULT_FIELDS = ("x_next", "codes", "max_friction_ratio", "min_normal_force", "scuff_depth",
+                 "liftoff_velocity", "impulse_ratio", "duration")
+
+
+def step_rows(X, controllers, slopes_deg) -> dict:
+    """The compiled step map on one batch (built once per process)."""
+    global _MAP
+    if _MAP is None:
+        from ..fast.stepmap import FastStepMap
+        _MAP = FastStepMap()
+    r = _MAP.step_batch(X, controllers, slopes_deg)
+    return {f: np.asarray(getattr(r, f)) for f in RESULT_FIELDS}
+
+
+def _single_thread():
+    os.environ["NUMBA_NUM_THREADS"] = "1"
+
+
+class SerialExecutor:
+    """In this process (the compiled map still uses every core through its own threads)."""
+
+    name = "serial"
+
+    def run(self, tasks):
+        for key, args in tasks:
+            yield key, step_rows(*args)
+
+    def close(self):
+        pass
+
+
+class ProcessExecutor:
+    """A local pool of `workers` single-threaded processes (spawned, so numba starts clean)."""
+
+    name = "process"
+
+    def __init__(self, workers: int | None = None):
+        self.workers = workers or os.cpu_count() or 1
+        self.pool = self._pool()
+
+    def _pool(self):
+        return cf.ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn"), initializer=_single_thread)
+
+    def run(self, tasks):
+        tasks = list(tasks)
+        for attempt in range(2):
+            futures = {self.pool.submit(step_rows, *args): key for key, args in tasks}
+            done = set()
+            try:
+                for fut in cf.as_completed(futures):
+                    yield futures[fut], fut.result()
+                    done.add(futures[fut])
+                return
+            except cf.process.BrokenProcessPool:
+                if attempt:
+                    raise
+                self.pool = self._pool()
+                tasks = [(k, a) for k, a in tasks if k not in done]
+
+    def close(self):
+        self.pool.shutdown(cancel_futures=True)
+
+
+class DaskExecutor:
+    """A Dask cluster: the scheduler at `address`, or a LocalCluster of `workers` processes."""
+
+    name = "dask"
+
+    def __init__(self, address: str | None = None, workers: int | None = None):
+        from dask.distributed import Client, LocalCluster
+        self.cluster = None
+        if address is None:
+            n = workers or os.cpu_count() or 1
+            self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                        dashboard_address=None, env={"NUMBA_NUM_THREADS": "1"})
+            address = self.cluster
+        self.client = Client(address)
+
+    def run(self, tasks):
+        from dask.distributed import as_completed
+        futures = {}
+        for key, args in tasks:
+            fut = self.client.submit(step_rows, *args, key=f"fivelink-rows-{key}", pure=False, retries=3)
+            futures[fut] = key
+        for fut in as_completed(list(futures)):
+            yield futures[fut], fut.result()
+
+    def close(self):
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+def make_executor(kind: str = "process", workers: int | None = None, scheduler: str | None = None):
+    if kind == "serial":
+        return SerialExecutor()
+    if kind == "process":
+        return ProcessExecutor(workers)
+    if kind == "dask":
+        return DaskExecutor(scheduler, workers)
+    raise ValueError(f"unknown executor {kind!r}: choose serial, process or dask")

@@ -1,0 +1,296 @@
+"""Meshing the reachable pre-impact states into a step-to-step Markov map (Section IV-B).
+
+Recipe (paper, NOTES.md): start from `seed_states` pre-impact states observed while walking on
+the eq. 11 terrain with the controller picked at random each step; for every mesh point, every
+controller and every slope of the slope set, take one step of the compiled map; a resulting
+state x is a new point when ``d_closest(x) = min_p Σ_i ((x_i - p_i)/R_i)² > threshold`` (eqs.
+12–13, R of Table IV times ``radius_scale``); repeat on the new points until none is added.
+Nearest neighbours come from a KD-tree (scipy) in the R-scaled coordinates.
+
+Determinism: an iteration's rows are (parent index, column) in that order; its new points are
+admitted in that order (a candidate is admitted unless it lies within the threshold of an
+existing point or of a candidate admitted before it), so the mesh depends on neither batch
+size nor executor. The final map M points every transition at its nearest point of the final
+mesh (``n`` for the absorbing failure state).
+
+Checkpoints (``OUT.ckpt/``): ``meta.json`` (config and model hashes), ``seeds.npy``,
+``state.npz`` (points and per-iteration statistics at the start of the current iteration) and
+one ``itKKK_bBBBBB.npz`` per finished batch, each written atomically (temp file + rename), so
+a run killed at any moment resumes with ``resume=True`` without redoing finished batches.
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .artifact import ArtifactError, atomic_savez, atomic_write_text, load_npz, save_mesh
+from .config import MeshConfig
+from .executors import RESULT_FIELDS, SerialExecutor
+
+SEED_WARMUP_STEPS = 5  # steps walked before the seed states are recorded (start-up transient)
+
+
+def model_hash(config: MeshConfig) -> str:
+    """Hash of Table I (from the URDF), the meshed controllers' parameters and the compiled
+    map's integration settings: what a mesh's transitions depend on besides its config."""
+    from ..control.params import CONTROLLERS
+    from ..fast import stepmap
+    from ..model.urdf import ModelParameters
+    parts = [ModelParameters.from_plant().as_array()]
+    parts += [np.r_[c, CONTROLLERS[c].as_array()] for c in config.controllers]
+    parts.append(np.array([stepmap.DEFAULT_H]))
+    h = hashlib.sha256(np.concatenate(parts).tobytes())
+    h.update(getattr(stepmap, "KERNEL_VERSION", "1").encode())
+    return h.hexdigest()[:16]
+
+
+def observe_seed_states(config: MeshConfig) -> np.ndarray:
+    """Pre-impact states of a walk on the eq. 11 terrain, controller random each step (seeded)."""
+    from ..control.params import CONTROLLERS
+    from ..model.terrain import SineTerrain
+    from ..sim.nominal import reference_guess
+    from ..sim.walker import Walker
+    n = config.seed_states
+    steps = n + SEED_WARMUP_STEPS
+    ids = list(config.controllers)
+    policy = lambda x, ground, step: ids[int(np.random.default_rng([config.seed, step]).integers(len(ids)))]
+    log = Walker().walk(reference_guess(CONTROLLERS[ids[0]]), steps, policy, SineTerrain(), seed=config.seed)
+    if log.failure:
+        raise RuntimeError(f"the seeding walk fell at step {len(log.steps)} ({log.failure})")
+    return log.pre_impact_states()[SEED_WARMUP_STEPS:]
+
+
+@dataclasses.dataclass
+class MeshResult:
+    path: Path
+    points: int
+    iterations: list
+    total_steps: int
+    failures: dict
+    wall_s: float
+
+    def summary(self) -> str:
+        lines = [f"mesh: {self.points} points after {len(self.iterations)} iterations, "
+                 f"{self.total_steps} steps, {self.wall_s:.1f} s wall"]
+        for it in self.iterations:
+            lines.append(f"  iteration {it['iteration']}: {it['rows']} steps from {it['parents']} points, "
+                         f"{it['added']} added, {it['failures']} failed")
+        lines.append("  failures by cause: " + (", ".join(f"{k} {v}" for k, v in sorted(self.failures.items()))
+                                                 or "none"))
+        return "\n".join(lines)
+
+
+class MeshBuilder:
+    def __init__(self, config: MeshConfig, out, executor=None, resume: bool = False,
+                 progress: bool = True, seed_fn=observe_seed_states):
+        self.config, self.out = config, Path(out)
+        self.executor = executor or SerialExecutor()
+        self.ckpt = Path(str(self.out) + ".ckpt")
+        self.resume, self.progress, self.seed_fn = resume, progress, seed_fn
+        self.columns = config.columns
+        self.scale = config.radii
+        self.meta = {"config": config.mesh_dict(), "config_digest": config.digest(),
+                     "model_hash": model_hash(config)}
+
+    # --- checkpoint -------------------------------------------------------------------------------
+    def _open_checkpoint(self):
+        meta_path = self.ckpt / "meta.json"
+        if self.ckpt.exists() and not self.resume:
+            raise ArtifactError(f"a checkpoint {self.ckpt} exists from an unfinished run: "
+                                "pass --resume to continue it, or delete it to start over")
+        if self.resume and meta_path.exists():
+            try:
+                old = json.loads(meta_path.read_text())
+            except (OSError, json.JSONDecodeError):
+                raise ArtifactError(f"checkpoint {self.ckpt}: meta.json is corrupt") from None
+            for key, what in (("config_digest", "mesh config"), ("model_hash", "model/controllers")):
+                if old.get(key) != self.meta[key]:
+                    raise ArtifactError(f"checkpoint {self.ckpt} was made with another {what} "
+                                        f"({old.get(key)} != {self.meta[key]}); refusing to mix them")
+            return
+        self.ckpt.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(meta_path, json.dumps(self.meta, sort_keys=True))
+
+    def _seeds(self) -> np.ndarray:
+        path = self.ckpt / "seeds.npz"
+        if path.exists():
+            return load_npz(path, "checkpoint seeds")["seeds"]
+        seeds = np.asarray(self.seed_fn(self.config), dtype=float)
+        if seeds.shape != (self.config.seed_states, 10) or not np.all(np.isfinite(seeds)):
+            raise RuntimeError(f"seed states have shape {seeds.shape}, expected ({self.config.seed_states}, 10)")
+        atomic_savez(path, seeds=seeds)
+        return seeds
+
+    def _state(self):
+        path = self.ckpt / "state.npz"
+        if path.exists():
+            s = load_npz(path, "checkpoint state")
+            return s["P"], [dict(zip(s["stat_keys"], row)) for row in s["stats"].tolist()]
+        return self._seeds(), []
+
+    def _save_state(self, P, stats):
+        keys = ["iteration", "start", "parents", "rows", "added", "failures", "wall_s"]
+        atomic_savez(self.ckpt / "state.npz", P=P, stat_keys=np.array(keys),
+                     stats=np.array([[s[k] for k in keys] for s in stats], dtype=float).reshape(-1, len(keys)))
+
+    def _batch_path(self, it, b):
+        return self.ckpt / f"it{it:03d}_b{b:06d}.npz"
+
+    # --- the algorithm --------------------------------------------------------------------------------
+    def run(self) -> MeshResult:
+        t0 = time.perf_counter()
+        self._open_checkpoint()
+        P, stats = self._state()
+        start = int(stats[-1]["start"] + stats[-1]["parents"]) if stats else 0
+        while start < len(P) and (not self.config.max_iterations or len(stats) < self.config.max_iterations):
+            it = len(stats) + 1
+            t_it = time.perf_counter()
+            res = self._iterate(it, P, start)
+            new = self._admit(P, res["x_next"][res["codes"] == 0])
+            stats.append({"iteration": it, "start": start, "parents": len(P) - start,
+                          "rows": len(res["codes"]), "added": len(new), "failures": int(np.sum(res["codes"] != 0)),
+                          "wall_s": time.perf_counter() - t_it})
+            start = len(P)
+            P = np.vstack([P, new])
+            self._save_state(P, stats)
+        return self._finish(P, stats, time.perf_counter() - t0)
+
+    def _rows(self, P, start, it):
+        parents = np.arange(start, len(P))
+        ncol = len(self.columns)
+        X = np.repeat(P[start:], ncol, axis=0)
+        cols = np.tile(np.arange(ncol), len(parents))
+        return X, self.columns[cols, 0].astype(np.int64), self.columns[cols, 1]
+
+    def _iterate(self, it, P, start) -> dict:
+        X, c, s = self._rows(P, start, it)
+        B = self.config.batch_rows
+        nb = math.ceil(len(X) / B)
+        todo = [b for b in range(nb) if not self._batch_ok(it, b)]
+        tag = self.meta["config_digest"]
+        tasks = ((f"{tag}-{it}-{b}", (X[b * B:(b + 1) * B], c[b * B:(b + 1) * B], s[b * B:(b + 1) * B]))
+                 for b in todo)
+        bar = self._bar(it, len(X), len(P), (nb - len(todo)) * B)
+        for key, res in self.executor.run(tasks):
+            b = int(key.rsplit("-", 1)[1])
+            atomic_savez(self._batch_path(it, b), **res)
+            bar.update(len(res["codes"]))
+        bar.close()
+        parts = [load_npz(self._batch_path(it, b), "checkpoint batch") for b in range(nb)]
+        return {f: np.concatenate([p[f] for p in parts]) for f in RESULT_FIELDS}
+
+    def _batch_ok(self, it, b) -> bool:
+        path = self._batch_path(it, b)
+        if not path.exists():
+            return False
+        try:
+            load_npz(path)
+            return True
+        except ArtifactError:
+            path.unlink()
+            return False
+
+    def _bar(self, it, total, points, done):
+        from tqdm import tqdm
+        return tqdm(total=total, initial=min(done, total), unit="step", disable=not self.progress,
+                    desc=f"iteration {it} ({points} points)", file=sys.stderr, smoothing=0.1)
+
+    def _admit(self, P, candidates) -> np.ndarray:
+        """New points among candidates, in order (see the module docstring)."""
+        if len(candidates) == 0:
+            return np.zeros((0, 10))
+        thr = math.sqrt(self.config.threshold)
+        Y = candidates / self.scale
+        d, _ = cKDTree(P / self.scale).query(Y)
+        idx = np.flatnonzero(d ** 2 > self.config.threshold)
+        Y = Y[idx]
+        tree = cKDTree(Y)
+        keep = np.ones(len(idx), bool)
+        for i in range(len(idx)):
+            if keep[i]:
+                near = np.asarray(tree.query_ball_point(Y[i], thr), dtype=np.int64)
+                keep[near[near > i]] = False
+        # query_ball_point uses <=, the admission rule is "> threshold": a point at exactly the
+        # threshold is suppressed, as an existing point at that distance would suppress it.
+        return candidates[idx[keep]]
+
+    def _finish(self, P, stats, wall) -> MeshResult:
+        n, ncol = len(P), len(self.columns)
+        closed = not stats or stats[-1]["added"] == 0
+        fields = {f: np.full((n, ncol), np.nan, np.float32) for f in
+                  ("max_friction_ratio", "min_normal_force", "scuff_depth", "liftoff_velocity", "impulse_ratio",
+                   "duration")}
+        M = np.full((n, ncol), -1, np.int32)
+        cause = np.full((n, ncol), -1, np.int8)
+        dist = np.full((n, ncol), np.nan, np.float32)
+        tree = cKDTree(P / self.scale)
+        for st in stats:
+            it, start, parents = int(st["iteration"]), int(st["start"]), int(st["parents"])
+            nb = math.ceil(parents * ncol / self.config.batch_rows)
+            res = [load_npz(self._batch_path(it, b), "checkpoint batch") for b in range(nb)]
+            res = {f: np.concatenate([r[f] for r in res]) for f in RESULT_FIELDS}
+            rows = slice(start, start + parents)
+            codes = res["codes"].reshape(parents, ncol)
+            cause[rows] = codes
+            ok = codes == 0
+            d, j = tree.query(np.nan_to_num(res["x_next"].reshape(parents, ncol, 10)) / self.scale)
+            M[rows] = np.where(ok, j, n)
+            dist[rows] = np.where(ok, d ** 2, np.nan)
+            for f in fields:
+                fields[f][rows] = res[f].reshape(parents, ncol)
+        failures = self._failure_counts(cause)
+        arrays = {"P": P, "M": M, "cause": cause, "dist": dist, "columns": self.columns,
+                  "parent_iteration": self._point_iterations(stats, n),
+                  "iter_points": np.array([s["start"] + s["parents"] for s in stats], np.int64),
+                  "iter_added": np.array([s["added"] for s in stats], np.int64),
+                  "iter_rows": np.array([s["rows"] for s in stats], np.int64),
+                  "iter_failures": np.array([s["failures"] for s in stats], np.int64),
+                  "iter_wall_s": np.array([s["wall_s"] for s in stats]),
+                  **{("friction_ratio" if f == "max_friction_ratio" else f): v for f, v in fields.items()}}
+        save_mesh(self.out, arrays, {**self.meta, "seed": self.config.seed, "closed": bool(closed),
+                                     "failure_names": self._failure_names(), "versions": _versions()})
+        shutil.rmtree(self.ckpt, ignore_errors=True)
+        iters = [{"iteration": int(s["iteration"]), "parents": int(s["parents"]), "rows": int(s["rows"]),
+                  "added": int(s["added"]), "failures": int(s["failures"])} for s in stats]
+        return MeshResult(self.out, n, iters, int(sum(s["rows"] for s in stats)), failures, wall)
+
+    @staticmethod
+    def _point_iterations(stats, n):
+        out = np.zeros(n, np.int16)
+        for s in stats:
+            out[int(s["start"] + s["parents"]):] = int(s["iteration"])
+        return out
+
+    @staticmethod
+    def _failure_names():
+        from ..fast.stepmap import FAILURE_NAMES
+        return list(FAILURE_NAMES)
+
+    def _failure_counts(self, cause) -> dict:
+        names = self._failure_names()
+        codes, counts = np.unique(cause[cause > 0], return_counts=True)
+        return {names[int(c)]: int(k) for c, k in zip(codes, counts)}
+
+
+def _versions() -> dict:
+    from importlib import metadata
+    out = {}
+    for pkg in ("fivelink-drake", "numpy", "scipy", "numba", "drake"):
+        try:
+            out[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            out[pkg] = None
+    return out
+
+
+def build_mesh(config: MeshConfig, out, executor=None, resume=False, progress=True, seed_fn=observe_seed_states):
+    return MeshBuilder(config, out, executor, resume, progress, seed_fn).run()
