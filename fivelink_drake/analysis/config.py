@@ -29,10 +29,11 @@ class MeshConfig:
     seed_states: int = 100
     seed: int = 0
     max_iterations: int = 0
+    check_liftoff: bool = False
     batch_rows: int = 16384
 
     MESH_FIELDS = ("controllers", "slope_min_deg", "slope_max_deg", "slope_step_deg", "threshold",
-                   "radius_scale", "radii_e3", "seed_states", "seed", "max_iterations")
+                   "radius_scale", "radii_e3", "seed_states", "seed", "max_iterations", "check_liftoff")
 
     def __post_init__(self):
         object.__setattr__(self, "controllers", tuple(int(c) for c in self.controllers))

@@ -16,16 +16,38 @@ import numpy as np
 _MAP = None
 RESULT_FIELDS = ("x_next", "codes", "max_friction_ratio", "min_normal_force", "scuff_depth",
                  "liftoff_velocity", "impulse_ratio", "duration")
+# Failure codes the mesh adds to the step map's (`fast.stepmap.FAILURE_NAMES`) when the config
+# asks for unilateral-contact checks: the names match the Drake walker's.
+CONTACT_FAILURES = ("no_liftoff", "stance_liftoff")
 
 
-def step_rows(X, controllers, slopes_deg) -> dict:
-    """The compiled step map on one batch (built once per process)."""
+def failure_names() -> list:
+    from ..fast.stepmap import FAILURE_NAMES
+    return list(FAILURE_NAMES) + list(CONTACT_FAILURES)
+
+
+def step_rows(X, controllers, slopes_deg, check_liftoff: bool = False) -> dict:
+    """The compiled step map on one batch (built once per process).
+
+    check_liftoff: a step whose starting impact leaves the trailing foot on or into the ground
+    (lift-off velocity ≤ 0) fails as ``no_liftoff``; one whose stance foot would need a pulling
+    normal force (min Fn ≤ 0) fails as ``stance_liftoff`` — the unilateral-contact conditions
+    of Westervelt et al. (ch. 3), as `WalkerOptions(check_liftoff=True)` does in the Drake walker.
+    """
     global _MAP
     if _MAP is None:
         from ..fast.stepmap import FastStepMap
         _MAP = FastStepMap()
     r = _MAP.step_batch(X, controllers, slopes_deg)
-    return {f: np.asarray(getattr(r, f)) for f in RESULT_FIELDS}
+    out = {f: np.asarray(getattr(r, f)) for f in RESULT_FIELDS}
+    if check_liftoff:
+        names = failure_names()
+        ok = out["codes"] == 0
+        out["codes"] = out["codes"].copy()
+        out["codes"][ok & ~(out["min_normal_force"] > 0)] = names.index("stance_liftoff")
+        out["codes"][ok & ~(out["liftoff_velocity"] > 0)] = names.index("no_liftoff")
+        out["x_next"] = np.where((out["codes"] == 0)[:, None], out["x_next"], np.nan)
+    return out
 
 
 def _single_thread():

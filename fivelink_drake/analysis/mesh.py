@@ -34,7 +34,7 @@ from scipy.spatial import cKDTree
 
 from .artifact import ArtifactError, atomic_savez, atomic_write_text, load_npz, save_mesh
 from .config import MeshConfig
-from .executors import RESULT_FIELDS, SerialExecutor
+from .executors import RESULT_FIELDS, SerialExecutor, failure_names
 
 SEED_WARMUP_STEPS = 5  # steps walked before the seed states are recorded (start-up transient)
 
@@ -177,7 +177,8 @@ class MeshBuilder:
         nb = math.ceil(len(X) / B)
         todo = [b for b in range(nb) if not self._batch_ok(it, b)]
         tag = self.meta["config_digest"]
-        tasks = ((f"{tag}-{it}-{b}", (X[b * B:(b + 1) * B], c[b * B:(b + 1) * B], s[b * B:(b + 1) * B]))
+        check = self.config.check_liftoff
+        tasks = ((f"{tag}-{it}-{b}", (X[b * B:(b + 1) * B], c[b * B:(b + 1) * B], s[b * B:(b + 1) * B], check))
                  for b in todo)
         bar = self._bar(it, len(X), len(P), (nb - len(todo)) * B)
         for key, res in self.executor.run(tasks):
@@ -272,8 +273,7 @@ class MeshBuilder:
 
     @staticmethod
     def _failure_names():
-        from ..fast.stepmap import FAILURE_NAMES
-        return list(FAILURE_NAMES)
+        return failure_names()
 
     def _failure_counts(self, cause) -> dict:
         names = self._failure_names()

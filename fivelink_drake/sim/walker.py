@@ -42,9 +42,10 @@ class WalkerOptions:
 
     accuracy: error-controlled integrator's accuracy (also sets witness isolation).
     friction_limit: µ; when set, |Ft/Fn| > µ during the swing or at the impact is a failure
-    (``slip``, ``impact_slip``), and so is a non-positive normal force (``stance_liftoff``).
-    check_liftoff: when set, a trailing foot that does not leave the ground after impact is
-    a failure (``no_liftoff``).
+    (``slip``, ``impact_slip``).
+    check_liftoff: when set, unilateral contact is enforced: a trailing foot that does not
+    leave the ground after impact fails (``no_liftoff``), and so does a stance foot that would
+    need a pulling normal force during the swing (``stance_liftoff``; also with friction_limit).
     """
 
     integrator: str = "runge_kutta3"
@@ -185,8 +186,9 @@ class Walker:
         if self.options.record_trajectory:
             self._log.add_sample(root_context.get_time(), x, m, u)
         o = self.options
-        if o.friction_limit is not None and not m.done:
-            cause = "stance_liftoff" if fn <= 0 else ("slip" if abs(ft) > o.friction_limit * fn else None)
+        if (o.friction_limit is not None or o.check_liftoff) and not m.done:
+            cause = "stance_liftoff" if fn <= 0 else (
+                "slip" if o.friction_limit is not None and abs(ft) > o.friction_limit * fn else None)
             if cause:
                 self._fail_now(cause)
                 return EventStatus.ReachedTermination(self.hybrid, cause)

@@ -1,0 +1,174 @@
+"""Meshing: closure, executor independence, resume after a kill, the artifact and its checks."""
+import dataclasses
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fivelink_drake.analysis.artifact import ArtifactError, checksum, load_mesh, save_mesh
+from fivelink_drake.analysis.config import MeshConfig
+from fivelink_drake.analysis.executors import make_executor
+from fivelink_drake.analysis.mesh import build_mesh, model_hash, observe_seed_states
+
+TINY = """
+[mesh]
+controllers = [1, 2]
+slope_min_deg = -2.0
+slope_max_deg = 2.0
+slope_step_deg = 2.0
+radius_scale = 3.0
+seed_states = 6
+seed = 1
+[run]
+batch_rows = 40
+"""
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    path = tmp_path_factory.mktemp("cfg") / "tiny.toml"
+    path.write_text(TINY)
+    return path, MeshConfig.load(path)
+
+
+@pytest.fixture(scope="module")
+def seeds(tiny):
+    s = observe_seed_states(tiny[1])
+    return lambda config: s
+
+
+@pytest.fixture(scope="module")
+def serial_mesh(tiny, seeds, tmp_path_factory):
+    out = tmp_path_factory.mktemp("serial") / "mesh.npz"
+    result = build_mesh(tiny[1], out, make_executor("serial"), progress=False, seed_fn=seeds)
+    return result, load_mesh(out, model_hash(tiny[1]))
+
+
+def _same(a, b):
+    assert set(a) == set(b)
+    for k in a:
+        if k != "iter_wall_s":
+            np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+
+
+def test_mesh_is_closed(serial_mesh, tiny):
+    from fivelink_drake.fast.stepmap import FastStepMap
+    result, (arrays, meta) = serial_mesh
+    cfg = tiny[1]
+    P, M, cols = arrays["P"], arrays["M"], arrays["columns"]
+    n = len(P)
+    assert meta["closed"] and result.iterations[-1]["added"] == 0 and n > cfg.seed_states
+    rows = np.repeat(np.arange(n), len(cols))
+    j = np.tile(np.arange(len(cols)), n)
+    r = FastStepMap().step_batch(P[rows], cols[j, 0].astype(int), cols[j, 1])
+    ok = r.codes == 0
+    np.testing.assert_array_equal(M.ravel() == n, ~ok)
+    d = np.sum(((r.x_next[ok] - P[M.ravel()[ok]]) / cfg.radii) ** 2, axis=1)
+    assert np.all(d <= cfg.threshold)
+    np.testing.assert_allclose(arrays["dist"].ravel()[ok], d, rtol=1e-5)
+    # every point but the seeds is farther than the threshold from every other point
+    from scipy.spatial import cKDTree
+    dd, _ = cKDTree(P / cfg.radii).query(P[cfg.seed_states:] / cfg.radii, k=2)
+    assert np.all(dd[:, 1] ** 2 > cfg.threshold)
+
+
+def test_artifact_round_trip_and_metadata(serial_mesh, tiny, tmp_path):
+    _, (arrays, meta) = serial_mesh
+    assert MeshConfig(**meta["config"]).digest() == tiny[1].digest() == meta["config_digest"] and meta["seed"] == 1
+    assert meta["model_hash"] == model_hash(tiny[1]) and meta["format_version"] == 1
+    assert {"numpy", "numba", "drake"} <= set(meta["versions"])
+    path = tmp_path / "copy.npz"
+    save_mesh(path, arrays, {k: v for k, v in meta.items() if k not in ("checksum", "format_version")})
+    again, meta2 = load_mesh(path)
+    _same(arrays, again)
+    assert arrays["M"].dtype == np.int32 and arrays["P"].shape[1] == 10
+
+
+def test_executors_agree(serial_mesh, tiny, seeds, tmp_path):
+    _, (arrays, _) = serial_mesh
+    for kind in ("process", "dask"):
+        ex = make_executor(kind, workers=2)
+        try:
+            build_mesh(tiny[1], tmp_path / f"{kind}.npz", ex, progress=False, seed_fn=seeds)
+        finally:
+            ex.close()
+        _same(arrays, load_mesh(tmp_path / f"{kind}.npz")[0])
+
+
+def test_batch_size_does_not_change_the_mesh(serial_mesh, tiny, seeds, tmp_path):
+    _, (arrays, _) = serial_mesh
+    cfg = dataclasses.replace(tiny[1], batch_rows=7)
+    build_mesh(cfg, tmp_path / "b7.npz", make_executor("serial"), progress=False, seed_fn=seeds)
+    _same(arrays, load_mesh(tmp_path / "b7.npz")[0])
+
+
+def test_resume_after_kill_gives_the_same_mesh(serial_mesh, tiny, tmp_path):
+    _, (arrays, _) = serial_mesh
+    out = tmp_path / "killed.npz"
+    cmd = [sys.executable, "-m", "fivelink_drake.cli", "mesh", "--config", str(tiny[0]), "--out", str(out),
+           "--executor", "serial", "--quiet"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    ckpt = Path(str(out) + ".ckpt")
+    deadline = time.time() + 120
+    while time.time() < deadline and not list(ckpt.glob("it002_b*.npz")):
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert not out.exists() and list(ckpt.glob("it00*_b*.npz")), "the run was not killed mid-way"
+    again = subprocess.run(cmd, capture_output=True, text=True)
+    assert again.returncode != 0 and "--resume" in again.stderr  # refuses to start over silently
+    done = subprocess.run(cmd + ["--resume"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    _same(arrays, load_mesh(out)[0])
+    assert not ckpt.exists()
+
+
+def test_checkpoint_of_another_config_is_refused(tiny, seeds, tmp_path):
+    out = tmp_path / "m.npz"
+    ckpt = Path(str(out) + ".ckpt")
+    ckpt.mkdir()
+    other = dataclasses.replace(tiny[1], threshold=3.0)
+    (ckpt / "meta.json").write_text(json.dumps({"config_digest": other.digest(), "model_hash": model_hash(other)}))
+    with pytest.raises(ArtifactError, match="another mesh config"):
+        build_mesh(tiny[1], out, make_executor("serial"), resume=True, progress=False, seed_fn=seeds)
+
+
+def test_corrupt_files_are_refused(serial_mesh, tmp_path):
+    result, (arrays, meta) = serial_mesh
+    data = Path(result.path).read_bytes()
+    trunc = tmp_path / "trunc.npz"
+    trunc.write_bytes(data[: len(data) // 2])
+    with pytest.raises(ArtifactError, match="corrupt or truncated"):
+        load_mesh(trunc)
+    tampered = dict(arrays)
+    tampered["M"] = arrays["M"].copy()
+    tampered["M"][0, 0] += 1
+    path = tmp_path / "tampered.npz"
+    np.savez(path, meta=np.array(json.dumps(meta)), **tampered)
+    with pytest.raises(ArtifactError, match="checksum mismatch"):
+        load_mesh(path)
+    with pytest.raises(ArtifactError, match="model/controller hash"):
+        load_mesh(result.path, expect_model_hash="0" * 16)
+    old = dict(meta, format_version=0)
+    np.savez(path, meta=np.array(json.dumps(old)), **arrays)
+    with pytest.raises(ArtifactError, match="format version"):
+        load_mesh(path)
+    with pytest.raises(ArtifactError, match="does not exist"):
+        load_mesh(tmp_path / "missing.npz")
+
+
+def test_bad_config_is_named(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[mesh]\nradii_e3 = [1, 2]\n")
+    with pytest.raises(ValueError, match="radii_e3"):
+        MeshConfig.load(bad)
+    bad.write_text("[mesh]\nthreshhold = 2\n")
+    with pytest.raises(ValueError, match="unknown setting"):
+        MeshConfig.load(bad)
