@@ -74,6 +74,13 @@ def build_parser() -> argparse.ArgumentParser:
     mesh.add_argument("--resume", action="store_true", help="continue from FILE.ckpt")
     mesh.add_argument("--quiet", action="store_true", help="no progress bar")
     mesh.set_defaults(func=cmd_mesh)
+
+    stab = sub.add_parser("stability", help="expected steps before failure from a mesh (eq. 15)")
+    stab.add_argument("--mesh", required=True, metavar="FILE")
+    stab.add_argument("--controller", type=int, default=1)
+    stab.add_argument("--mu", type=_finite_float, default=0.0, help="mean slope (deg)")
+    stab.add_argument("--sigma", type=_finite_float, default=1.0, help="slope std (deg)")
+    stab.set_defaults(func=cmd_stability)
     return parser
 
 
@@ -161,6 +168,26 @@ def cmd_mesh(args):
         executor.close()
     print(result.summary())
     print(f"wrote {result.path}")
+    return 0
+
+
+def cmd_stability(args):
+    from .analysis.artifact import load_mesh
+    from .analysis.markov import expected_steps, metastable_steps, quasi_stationary, transition_matrix
+    from .analysis.mesh import model_hash
+    from .analysis.config import MeshConfig
+
+    arrays, meta = load_mesh(args.mesh)
+    load_mesh(args.mesh, model_hash(MeshConfig(**meta["config"])))
+    T = transition_matrix(arrays, args.controller, args.mu, args.sigma)
+    lam, n_eig = metastable_steps(T)
+    m = expected_steps(T)
+    qsd = quasi_stationary(T)
+    print(f"mesh {args.mesh}: {len(arrays['P'])} points; controller {args.controller}, "
+          f"slopes ~ N({args.mu:g}, {args.sigma:g}) deg")
+    print(f"lambda2 = {lam:.6f}; expected steps before failure 1/(1-lambda2) = {n_eig:.4g}")
+    print(f"exact mean steps to failure: from the quasi-stationary distribution {float(qsd @ m):.4g}, "
+          f"from the seed states {float(np.mean(m[:meta['config']['seed_states']])):.4g}")
     return 0
 
 

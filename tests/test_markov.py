@@ -1,0 +1,68 @@
+"""Markov chain of a mesh: slope binning, λ2, exact expected steps — two ways that must agree."""
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from fivelink_drake.analysis.markov import (expected_steps, metastable_steps, quasi_stationary,
+                                            slope_probabilities, transition_matrix)
+
+
+def test_slope_bins_follow_eq14_rounding():
+    p = slope_probabilities(np.arange(-10, 11), 0.0, 1.0)
+    assert p.sum() == pytest.approx(1.0)
+    assert p[10] == pytest.approx(0.3829, abs=1e-4)  # P(|s| < 0.5) for N(0, 1)
+    p = slope_probabilities([-2, 0, 2], 5.0, 1.0)  # tails go to the end column
+    assert p[2] == pytest.approx(1.0 - 3.167e-5, abs=1e-7)  # P(s > 1) for N(5, 1)
+    with pytest.raises(ValueError):
+        slope_probabilities([0], 0, -1)
+
+
+def _toy_mesh():
+    """3 points, 1 controller, 2 slopes; failure index 3."""
+    M = np.array([[1, 3], [2, 0], [0, 1]], np.int32)
+    return {"M": M, "columns": np.array([[1, -1.0], [1, 1.0]])}
+
+
+def test_toy_chain_exact_and_eigen_agree():
+    mesh = _toy_mesh()
+    T = transition_matrix(mesh, 1, 0.0, 1.0)
+    p = slope_probabilities([-1, 1], 0.0, 1.0)
+    assert T.shape == (4, 4) and np.allclose(T.sum(axis=1), 1)
+    assert T[0, 3] == pytest.approx(p[1])
+    m = expected_steps(T)
+    Q = T[:3, :3].toarray()
+    np.testing.assert_allclose(m, np.linalg.solve(np.eye(3) - Q, np.ones(3)))
+    lam, n = metastable_steps(T)
+    assert lam == pytest.approx(np.max(np.abs(np.linalg.eigvals(Q))))
+    # from the quasi-stationary distribution, failure is geometric: mean exactly 1/(1-λ2)
+    assert quasi_stationary(T) @ m == pytest.approx(n, rel=1e-9)
+
+
+def test_large_random_chain_sparse_paths_agree():
+    rng = np.random.default_rng(0)
+    n, cols = 500, 5
+    M = rng.integers(0, n, (n, cols)).astype(np.int32)
+    M[rng.random((n, cols)) < 0.01] = n
+    mesh = {"M": M, "columns": np.column_stack([np.ones(cols), np.arange(cols) - 2.0])}
+    T = transition_matrix(mesh, 1, 0.3, 1.2)
+    lam, nsteps = metastable_steps(T)
+    dense = np.max(np.abs(np.linalg.eigvals(T[:n, :n].toarray())))
+    assert lam == pytest.approx(dense, rel=1e-9)
+    assert quasi_stationary(T) @ expected_steps(T) == pytest.approx(nsteps, rel=1e-6)
+
+
+def test_never_failing_state_is_infinite():
+    mesh = {"M": np.array([[0], [1]], np.int32), "columns": np.array([[1, 0.0]])}
+    mesh["M"][1, 0] = 2
+    m = expected_steps(transition_matrix(mesh, 1, 0, 1))
+    assert m[0] == np.inf and m[1] == pytest.approx(1.0)
+
+
+def test_unclosed_mesh_and_unknown_controller_refused():
+    mesh = _toy_mesh()
+    with pytest.raises(ValueError, match="controller 2"):
+        transition_matrix(mesh, 2, 0, 1)
+    mesh["M"] = mesh["M"].copy()
+    mesh["M"][0, 0] = -1
+    with pytest.raises(ValueError, match="not closed"):
+        transition_matrix(mesh, 1, 0, 1)
