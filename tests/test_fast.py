@@ -215,3 +215,55 @@ def test_rows_roundtrip(tmp_path, fast, nominal):
         read_rows(tmp_path / "missing.csv")
     with pytest.raises(ValueError, match="extension"):
         read_rows(path.with_suffix(".txt")) if path.with_suffix(".txt").write_text("x") else None
+
+
+def test_ramp_rows_do_not_depend_on_foot_world(fast, nominal):
+    """Ramp rows: the height-field arguments leave the ramp-only arithmetic untouched (bit for bit)."""
+    X = np.array([nominal[1], nominal[2], nominal[1], nominal[2]])
+    C, S = [1, 2, 2, 1], [0.0, -4.0, 3.0, 7.5]
+    base = fast.step_batch(X, C, S)
+    feet = np.array([[0.3, -0.2], [12.0, 1.5], [-4.0, 0.0], [1e3, -7.0]])
+    for kw in (dict(foot_world=feet), dict(foot_world=feet, sine_terms=np.zeros((0, 2))),
+               dict(foot_world=feet, ground_z=feet[:, 1]), dict(foot_world=feet, sine_terms=[[0.0, 9.0]])):
+        r = fast.step_batch(X, C, S, **kw)
+        for name in ("x_next", "x_end", "codes", "duration", "peak_torque", "max_friction_ratio", "min_normal_force",
+                     "impulse_ratio", "liftoff_velocity", "scuff_depth", "rhs_evals"):
+            assert np.array_equal(getattr(r, name), getattr(base, name), equal_nan=True), (kw, name)
+
+
+def test_sine_ground_rows(fast, nominal):
+    from fivelink_drake.model.terrain import SINE_TERMS, SineTerrain
+    terrain = SineTerrain()
+    X = np.array([nominal[1], nominal[2], nominal[1]])
+    xf = np.array([0.0, 0.37, 2.1])
+    feet = np.c_[xf, [terrain.h(v) for v in xf]]
+    r = fast.step_batch(X, [1, 2, 1], [0.0, 0.0, 2.0], foot_world=feet, sine_terms=SINE_TERMS,
+                        ground_z=[0.0, 0.0, 0.0])
+    assert np.all(r.codes == 0)
+    # touchdown on h(x) = tan(s) (x - x_f) + Σ a sin(w x) (ground_z = 0 is eq. 11 itself for s = 0)
+    for i, s in enumerate([0.0, 0.0, 2.0]):
+        p = kn.points(fast.K, r.x_next[i, :5])[5]
+        x, z = feet[i, 0] + p[0], feet[i, 1] + p[1]
+        assert abs(z - (np.tan(np.radians(s)) * (x - feet[i, 0]) + terrain.h(x))) < 1e-9
+    # the default ground_z puts the stance foot on the ground: the same as ground_z = 0 here
+    r2 = fast.step_batch(X, [1, 2, 1], [0.0, 0.0, 2.0], foot_world=feet, sine_terms=SINE_TERMS)
+    assert np.abs(r2.x_next - r.x_next).max() < 1e-9
+    # and a sine ground is not the ramp
+    flat = fast.step_batch(X, [1, 2, 1], [0.0, 0.0, 2.0])
+    assert np.abs(flat.x_next - r.x_next).max() > 1e-5
+    # diagnostics use the local slope at the stance foot: the impact's liftoff velocity changes
+    assert abs(r.liftoff_velocity[1] - flat.liftoff_velocity[1]) > 1e-6
+
+
+def test_bad_ground_inputs_raise(fast, nominal):
+    x = nominal[1][None]
+    with pytest.raises(ValueError, match="sine_terms must have shape"):
+        fast.step_batch(x, [1], [0.0], sine_terms=[1.0, 2.0, 3.0])
+    with pytest.raises(ValueError, match="sine_terms must be finite"):
+        fast.step_batch(x, [1], [0.0], sine_terms=[[np.nan, 1.0]])
+    with pytest.raises(ValueError, match="foot_world must have shape"):
+        fast.step_batch(x, [1], [0.0], foot_world=np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="foot_world must be finite"):
+        fast.step_batch(x, [1], [0.0], foot_world=[[np.inf, 0.0]])
+    with pytest.raises(ValueError, match="ground_z must have shape"):
+        fast.step_batch(x, [1], [0.0], ground_z=[0.0, 1.0])

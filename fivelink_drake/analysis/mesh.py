@@ -53,17 +53,18 @@ def model_hash(config: MeshConfig) -> str:
     return h.hexdigest()[:16]
 
 
-def observe_seed_states(config: MeshConfig) -> np.ndarray:
-    """Pre-impact states of a walk on the eq. 11 terrain, controller random each step (seeded)."""
+def observe_seed_states(config: MeshConfig, engine: str = "fast") -> np.ndarray:
+    """Pre-impact states of a walk on the eq. 11 terrain, controller random each step (seeded),
+    after `SEED_WARMUP_STEPS` steps from the first controller's reference guess."""
     from ..control.params import CONTROLLERS
+    from ..engines import make_walker
     from ..model.terrain import SineTerrain
     from ..sim.nominal import reference_guess
-    from ..sim.walker import Walker
     n = config.seed_states
-    steps = n + SEED_WARMUP_STEPS
     ids = list(config.controllers)
     policy = lambda x, ground, step: ids[int(np.random.default_rng([config.seed, step]).integers(len(ids)))]
-    log = Walker().walk(reference_guess(CONTROLLERS[ids[0]]), steps, policy, SineTerrain(), seed=config.seed)
+    log = make_walker(engine).walk(reference_guess(CONTROLLERS[ids[0]]), n + SEED_WARMUP_STEPS, policy,
+                                   SineTerrain(), seed=config.seed)
     if log.failure:
         raise RuntimeError(f"the seeding walk fell at step {len(log.steps)} ({log.failure})")
     return log.pre_impact_states()[SEED_WARMUP_STEPS:]

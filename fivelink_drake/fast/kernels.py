@@ -28,6 +28,14 @@ sub-step of size θh and θ is found by the Illinois method (bracket ≤ `EVENT_
 cut there, the event applied and the integration restarted (so the q4-reference jump of eq. 10
 and the arming never sit inside an RK4 step).
 
+Ground of a step (world x, z; stance foot at (x_f, z_f)):
+  h(x) = z_r + tan(s) (x - x_f) + Σ_j a_j sin(w_j x)
+(a ramp of slope s through (x_f, z_r) plus eq. 11's kind of sum of sines, shared terms
+ST = [(a_j, w_j)]). Kernels see it relative to the stance foot: a point p (relative to the
+foot) has clearance z_f + p_z - h(x_f + p_x) = p_z - tan(s) p_x + gc0 - Σ_j a_j sin(w_j (gx + p_x))
+with gx = x_f and gc0 = z_f - z_r. A plain ramp through the stance foot is gc0 = 0 with no
+terms, and then the sums are skipped (the ramp-only arithmetic, bit for bit).
+
 Layouts (flat float arrays):
   P (13): `ModelParameters.as_array()` = [m_torso, m_femur, m_tip, I_torso, I_femur, I_tip,
           l_torso, l_femur, l_tip, p_torso, p_femur, p_tip, g];
@@ -367,9 +375,32 @@ def closed_loop_aux(x, K, cp, phase):
 
 # --- guards ---------------------------------------------------------------------------------------
 @njit(cache=True)
-def guards(x, K, tan_s, phase, armed, gv):
+def ground_offset(px, gx, gc0, ST):
+    """The height-field part of a clearance: gc0 - Σ_j a_j sin(w_j (gx + px)) (ST rows (a_j, w_j))."""
+    off = gc0
+    for j in range(ST.shape[0]):
+        off -= ST[j, 0] * math.sin(ST[j, 1] * (gx + px))
+    return off
+
+
+@njit(cache=True)
+def ground_slope(tan_s, gx, ST):
+    """dh/dx of the step's ground at the stance foot: tan_s + Σ_j a_j w_j cos(w_j gx)."""
+    s = tan_s
+    for j in range(ST.shape[0]):
+        s += ST[j, 0] * ST[j, 1] * math.cos(ST[j, 1] * gx)
+    return s
+
+
+@njit(cache=True)
+def guards_h(x, K, tan_s, gx, gc0, ST, phase, armed, gv):
     """Guard values (fire on > 0 → ≤ 0); inactive guards are +1. Returns the swing foot's
-    clearance (for the scuff diagnostic)."""
+    clearance (for the scuff diagnostic).
+
+    Ground (module docstring): the clearance of a point p (relative to the stance foot) is
+    p_z - tan_s p_x + ground_offset(p_x, gx, gc0, ST); the offset is skipped when it is
+    identically zero (ramp rows: gc0 = 0 and no sine terms), so ramp rows are bit-identical
+    to the ramp-only kernel."""
     lT, lf, lt = K[K_LT], K[K_LF], K[K_LTIP]
     q1, q2, q3, q4, q5 = x[0], x[1], x[2], x[3], x[4]
     ph0 = q5 + q1 + q3; ph1 = q5 + q1; ph3 = q5 + q2; ph4 = q5 + q2 + q4
@@ -380,14 +411,30 @@ def guards(x, K, tan_s, phase, armed, gv):
     wx = hx - lf * math.sin(ph3); wz = hz + lf * math.cos(ph3)
     fx = wx - lt * math.sin(ph4); fz = wz + lt * math.cos(ph4)
     clr = fz - tan_s * fx
+    ck = kz - tan_s * kx
+    cw = wz - tan_s * wx
+    ch = hz - tan_s * hx
+    ct = tz - tan_s * tx
+    if gc0 != 0.0 or ST.shape[0] > 0:
+        clr += ground_offset(fx, gx, gc0, ST)
+        ck += ground_offset(kx, gx, gc0, ST)
+        cw += ground_offset(wx, gx, gc0, ST)
+        ch += ground_offset(hx, gx, gc0, ST)
+        ct += ground_offset(tx, gx, gc0, ST)
     gv[G_ARM] = 1.0 if armed else -fx
     gv[G_PHASE] = 1.0 if phase == 1 else -(q2 - q1)
     gv[G_TOUCH] = clr if armed else 1.0
-    gv[G_SKNEE] = kz - tan_s * kx
-    gv[G_WKNEE] = wz - tan_s * wx
-    gv[G_HIP] = hz - tan_s * hx
-    gv[G_TOP] = tz - tan_s * tx
+    gv[G_SKNEE] = ck
+    gv[G_WKNEE] = cw
+    gv[G_HIP] = ch
+    gv[G_TOP] = ct
     return clr
+
+
+@njit(cache=True)
+def guards(x, K, tan_s, phase, armed, gv):
+    """`guards_h` on the ramp of slope atan(tan_s) through the stance foot (no height field)."""
+    return guards_h(x, K, tan_s, 0.0, 0.0, np.zeros((0, 2)), phase, armed, gv)
 
 
 @njit(cache=True)
@@ -501,8 +548,12 @@ def _sample(x, K, cp, phase, armed, clr, tn, nn, diag, xd, aux):
 
 
 @njit(cache=True)
-def step_one(x_pre, K, cp, slope_deg, h, x_next, x_end, diag, counts):
+def step_one(x_pre, K, cp, slope_deg, gx, gc0, ST, h, x_next, x_end, diag, counts):
     """One step of the Poincaré map. Returns the failure code (0 = ok).
+
+    Ground (module docstring): slope_deg, gx = the stance foot's world x, gc0 = the stance
+    foot's height over the ramp part of the ground, ST (K, 2) the sine terms (a_j m, w_j rad/m).
+    The ground frame of the diagnostics is the local one at the stance foot (`ground_slope`).
 
     x_next: next pre-impact state (NaN on failure); x_end: the state where the step ended;
     diag (NDIAG) as in the module docstring; counts[0] += right-hand-side evaluations,
@@ -514,14 +565,15 @@ def step_one(x_pre, K, cp, slope_deg, h, x_next, x_end, diag, counts):
     for i in range(10):
         x_next[i] = math.nan
         x_end[i] = math.nan
-    if not _all_finite(x_pre) or not math.isfinite(slope_deg):
+    if not _all_finite(x_pre) or not math.isfinite(slope_deg) or not math.isfinite(gx) or not math.isfinite(gc0):
         for i in range(NDIAG):
             diag[i] = math.nan
         return INVALID_STATE
     tan_s = math.tan(slope_deg * math.pi / 180.0)
-    hyp = math.sqrt(1.0 + tan_s * tan_s)
-    tn = np.array([1.0 / hyp, tan_s / hyp])
-    nn = np.array([-tan_s / hyp, 1.0 / hyp])
+    ls = ground_slope(tan_s, gx, ST)  # == tan_s without sine terms
+    hyp = math.sqrt(1.0 + ls * ls)
+    tn = np.array([1.0 / hyp, ls / hyp])
+    nn = np.array([-ls / hyp, 1.0 / hyp])
     x = np.empty(10)
     F = np.empty(2)
     vt = np.empty(2)
@@ -539,7 +591,7 @@ def step_one(x_pre, K, cp, slope_deg, h, x_next, x_end, diag, counts):
     k1 = np.empty(10); k2 = np.empty(10); k3 = np.empty(10); k4 = np.empty(10)
     tmp = np.empty(10); aux = np.empty(6); xn = np.empty(10); xs = np.empty(10)
     gv = np.empty(NG); gn = np.empty(NG); gs = np.empty(NG)
-    clr = guards(x, K, tan_s, phase, armed, gv)
+    clr = guards_h(x, K, tan_s, gx, gc0, ST, phase, armed, gv)
     t = 0.0
     code = -1
     nrhs = 0
@@ -561,7 +613,7 @@ def step_one(x_pre, K, cp, slope_deg, h, x_next, x_end, diag, counts):
             t += hs
             code = NON_FINITE
             break
-        clr = guards(xn, K, tan_s, phase, armed, gn)
+        clr = guards_h(xn, K, tan_s, gx, gc0, ST, phase, armed, gn)
         # earliest guard crossing in this step
         best = 2.0
         which = -1
@@ -587,7 +639,7 @@ def step_one(x_pre, K, cp, slope_deg, h, x_next, x_end, diag, counts):
                         break
                     rk4(x, th * hs, K, cp, phase, xs, k1, k2, k3, k4, tmp, aux)
                     nrhs += 3
-                    guards(xs, K, tan_s, phase, armed, gs)
+                    guards_h(xs, K, tan_s, gx, gc0, ST, phase, armed, gs)
                     gth = gs[gi]
                     if gth > 0.0:
                         lo = th; glo = gth
@@ -638,7 +690,7 @@ def step_one(x_pre, K, cp, slope_deg, h, x_next, x_end, diag, counts):
             code = HIP
         else:
             code = TORSO_TOP
-        clr = guards(x, K, tan_s, phase, armed, gv)
+        clr = guards_h(x, K, tan_s, gx, gc0, ST, phase, armed, gv)
     if code != NON_FINITE:
         _sample(x, K, cp, phase, armed, clr, tn, nn, diag, k1, aux)  # the step's end
         nrhs += 1
@@ -655,12 +707,13 @@ def step_one(x_pre, K, cp, slope_deg, h, x_next, x_end, diag, counts):
 
 
 @njit(cache=True, parallel=True)
-def step_batch(X, K, CP, cidx, slopes_deg, h, x_next, x_end, diag, codes, counts):
-    """Batch driver: row r uses controller row CP[cidx[r]] and step size h[cidx[r]].
+def step_batch(X, K, CP, cidx, slopes_deg, GX, GC, ST, h, x_next, x_end, diag, codes, counts):
+    """Batch driver: row r uses controller row CP[cidx[r]] and step size h[cidx[r]], the ground
+    of (slopes_deg[r], GX[r], GC[r]) and the shared sine terms ST (K, 2) (see `step_one`).
 
     counts (N, 2): RHS evaluations and events per row.
     """
     n = X.shape[0]
     for r in prange(n):
-        codes[r] = step_one(X[r], K, CP[cidx[r]], slopes_deg[r], h[cidx[r]], x_next[r], x_end[r],
-                            diag[r], counts[r])
+        codes[r] = step_one(X[r], K, CP[cidx[r]], slopes_deg[r], GX[r], GC[r], ST, h[cidx[r]], x_next[r],
+                            x_end[r], diag[r], counts[r])

@@ -6,7 +6,9 @@ touchdown; phase latch of eq. 10, touchdown armed once the swing foot passes the
 failures when a knee, the hip or the torso top reaches the ground, a 3 s timeout), with the
 physics in `fast.kernels` (numba, no pydrake) and the numbers read at construction from the
 URDF plant (`ModelParameters.from_plant`) and the controller dataclasses
-(`ControllerParams.as_array`).
+(`ControllerParams.as_array`). The ground may also carry a sum of sines in world x (eq. 11's
+terrain; `step_batch`'s foot_world, sine_terms, ground_z), which is what `fast.walker.FastWalker`
+uses to walk the height-field terrains; ramp rows run the unchanged ramp-only arithmetic.
 
 Integration choice (measured, see `scripts/bench.py`): fixed-step classical RK4 with step
 `h` (default `DEFAULT_H` s), every guard checked after each step, a crossing located by the
@@ -56,6 +58,7 @@ from . import kernels as kn
 FAILURE_NAMES = kn.FAILURE_NAMES
 FAILURE_CODES = {name: code for code, name in enumerate(FAILURE_NAMES)}
 DEFAULT_H = 8e-4  # s, RK4 step (see the module docstring)
+_NO_TERMS = np.zeros((0, 2))
 
 
 @dataclasses.dataclass
@@ -167,29 +170,91 @@ class FastStepMap:
                              f"are outside the supported range (-{MAX_SLOPE_DEG}, {MAX_SLOPE_DEG})")
         return np.ascontiguousarray(X), cidx, np.ascontiguousarray(s), cf.astype(np.int64)
 
+    def _validate_ground(self, n, foot_world, sine_terms, ground_z):
+        """(GX (n,), GC (n,), ST (K, 2)) for the kernel (module docstring of `fast.kernels`)."""
+        if sine_terms is None:
+            ST = _NO_TERMS
+        else:
+            try:
+                ST = np.asarray(sine_terms, dtype=np.float64)
+            except (TypeError, ValueError):
+                raise ValueError("sine_terms must be a numeric (K, 2) array of (amplitude m, wavenumber rad/m)") from None
+            if ST.size == 0:
+                ST = _NO_TERMS
+            if ST.ndim != 2 or ST.shape[1] != 2:
+                raise ValueError(f"sine_terms must have shape (K, 2) [(amplitude m, wavenumber rad/m)], got {ST.shape}")
+            if not np.all(np.isfinite(ST)):
+                raise ValueError("sine_terms must be finite")
+            ST = np.ascontiguousarray(ST)
+        if foot_world is None:
+            F = np.zeros((n, 2))
+        else:
+            try:
+                F = np.asarray(foot_world, dtype=np.float64)
+            except (TypeError, ValueError):
+                raise ValueError("foot_world must be a numeric (N, 2) array") from None
+            if F.shape == (2,):
+                F = np.broadcast_to(F, (n, 2))
+            if F.shape != (n, 2):
+                raise ValueError(f"foot_world must have shape ({n}, 2) [stance foot world x, z in m], got {F.shape}")
+            if not np.all(np.isfinite(F)):
+                raise ValueError("foot_world must be finite")
+        GX = np.ascontiguousarray(F[:, 0], dtype=np.float64)
+        if ground_z is None:
+            # the ground passes through the stance foot
+            GC = (ST[:, 0][None, :] * np.sin(ST[:, 1][None, :] * GX[:, None])).sum(1) if len(ST) else np.zeros(n)
+        else:
+            z = np.asarray(ground_z, dtype=np.float64)
+            if z.ndim == 0:
+                z = np.full(n, float(z))
+            if z.shape != (n,):
+                raise ValueError(f"ground_z must have shape ({n},), got {z.shape}")
+            if not np.all(np.isfinite(z)):
+                raise ValueError("ground_z must be finite")
+            GC = F[:, 1] - z
+        return GX, np.ascontiguousarray(GC, dtype=np.float64), ST
+
     # --- the map ------------------------------------------------------------------------------
-    def step_batch(self, X, controllers, slopes_deg) -> BatchResult:
+    def step_batch(self, X, controllers, slopes_deg, *, foot_world=None, sine_terms=None,
+                   ground_z=None) -> BatchResult:
+        """N steps in parallel. Row r's ground (world x, z) is
+
+            h(x) = ground_z[r] + tan(slopes_deg[r]) (x - foot_world[r, 0]) + Σ_j a_j sin(w_j x)
+
+        with the stance foot at foot_world[r] (N, 2) (default (0, 0)) and sine_terms (K, 2)
+        = [(a_j m, w_j rad/m)] shared by all rows (default none: eq. 11 is
+        `model.terrain.SINE_TERMS`). ground_z (N,) defaults to the value that puts the stance
+        foot on the ground (foot z - Σ a_j sin(w_j x_foot)), i.e. a ramp through the stance
+        foot; eq. 11's terrain itself is slope 0, ground_z 0. Clearances (touchdown, failures,
+        scuff) are heights over h; the diagnostics' ground frame is h's at the stance foot.
+        Without sine terms and with the default ground_z the result does not depend on
+        foot_world and is bit-identical to the plain ramp map.
+        """
         X, cidx, s, cids = self._validate(X, controllers, slopes_deg)
         n = X.shape[0]
+        GX, GC, ST = self._validate_ground(n, foot_world, sine_terms, ground_z)
         x_next = np.empty((n, 10)); x_end = np.empty((n, 10))
         diag = np.empty((n, kn.NDIAG)); codes = np.empty(n, np.int64); counts = np.zeros((n, 2))
         if n:
-            kn.step_batch(X, self.K, self.CP, cidx, s, self.h, x_next, x_end, diag, codes, counts)
+            kn.step_batch(X, self.K, self.CP, cidx, s, GX, GC, ST, self.h, x_next, x_end, diag, codes, counts)
         return BatchResult(x_next, x_end, codes, diag[:, kn.D_DUR], diag[:, kn.D_LEN],
                            diag[:, kn.D_PEAK:kn.D_PEAK + 4], diag[:, kn.D_RATIO], diag[:, kn.D_MINFN],
                            diag[:, kn.D_IMPR], diag[:, kn.D_LIFT], diag[:, kn.D_SCUFF], counts[:, 0],
                            cids, s)
 
-    def step(self, x_pre, controller: int, slope_deg: float, index: int = 0) -> StepRecord:
-        """One step, as a `StepRecord` like `Walker.step` (stance foot at the origin)."""
+    def step(self, x_pre, controller: int, slope_deg: float, index: int = 0, *, foot_world=(0.0, 0.0),
+             sine_terms=None, ground_z=None) -> StepRecord:
+        """One step, as a `StepRecord` like `Walker.step` (stance foot at foot_world, default the
+        origin; ground as in `step_batch`)."""
         x = check_state(x_pre)
-        r = self.step_batch(x[None], [controller], [slope_deg])
+        r = self.step_batch(x[None], [controller], [slope_deg], foot_world=np.asarray(foot_world, float)[None],
+                            sine_terms=sine_terms, ground_z=None if ground_z is None else [ground_z])
         code = int(r.codes[0])
         failure = None if code == 0 else FAILURE_NAMES[code]
         return StepRecord(index=index, controller=int(controller), slope_deg=float(slope_deg),
                           x_pre=None if failure else r.x_next[0].copy(), failure=failure,
-                          x_end=r.x_end[0].copy(), t_end=float(r.duration[0]), foot=(0.0, 0.0),
-                          diagnostics=r.diagnostics(0))
+                          x_end=r.x_end[0].copy(), t_end=float(r.duration[0]),
+                          foot=(float(foot_world[0]), float(foot_world[1])), diagnostics=r.diagnostics(0))
 
     def walk(self, x0, controllers, slopes_deg):
         """Iterate the map along given per-step controllers and slopes; stops at a failure.
@@ -263,9 +328,11 @@ def walk_rows(n: int, fast: "FastStepMap | None" = None, seed: int = 0, sigma_de
 
 # --- tight reference (scipy) --------------------------------------------------------------------
 def reference_step(x_pre, cp: np.ndarray, slope_deg: float, K: np.ndarray, rtol: float = 1e-12,
-                   atol: float = 1e-12):
+                   atol: float = 1e-12, gx: float = 0.0, gc0: float = 0.0, sine_terms=None):
     """The same step with scipy's DOP853 on the same right-hand side and events (a reference
-    for the integrator only, slow). Returns (code, x_end (10,), duration)."""
+    for the integrator only, slow). Ground: the kernel's (gx, gc0, sine_terms), see
+    `fast.kernels`; default the ramp through the stance foot. Returns (code, x_end (10,), duration)."""
+    ST = _NO_TERMS if sine_terms is None else np.ascontiguousarray(sine_terms, dtype=np.float64).reshape(-1, 2)
     from scipy.integrate import solve_ivp
 
     x = np.asarray(x_pre, float)
@@ -286,7 +353,7 @@ def reference_step(x_pre, cp: np.ndarray, slope_deg: float, K: np.ndarray, rtol:
 
         def make(g, ph=phase, ar=armed):
             def ev(_t, y):
-                kn.guards(y, K, tan_s, ph, ar, gv)
+                kn.guards_h(y, K, tan_s, float(gx), float(gc0), ST, ph, ar, gv)
                 return gv[g]
             ev.terminal, ev.direction = True, -1
             return ev

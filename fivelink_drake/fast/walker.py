@@ -1,0 +1,202 @@
+"""`FastWalker`: `sim.walker.Walker`'s API on the compiled step map (`fast.kernels`).
+
+``walk(x0, steps, controller, terrain, seed, progress)`` and ``step(x_pre, controller,
+slope_deg)`` return the same `WalkLog` / `StepRecord` objects as the Drake walker, with the same
+conventions: the walk starts with the impact at x0 with the impacting foot at the world origin
+(the first stance foot is (0, 0)); the stance foot of step k+1 is the swing foot's world position
+at step k's touchdown; step k's ground is ``terrain.ground_for_step(k, stance_foot)`` and its
+controller ``policy(x_pre, ground, k)`` (`sim.policy.make_policy`: an id, ``"random"`` or a
+callable); `StepRecord.foot` is the stance foot in the world, ``t_end`` the cumulative time of the
+step's end, ``slope_deg`` the ground's nominal slope (for a height field: the local slope at the
+stance foot, as `HeightFunction.ground_for_step` gives it).
+
+Terrains: whatever the kernel's ground (a ramp plus a sum of sines in world x) represents —
+`Level`, `SineTerrain` (eq. 11, or other sine terms), and any terrain whose grounds are ramps
+(`Ramps`, `RandomSlopes`, ...). An arbitrary `HeightFunction` raises a ValueError (use
+engine="drake").
+
+Failure names are the fast map's (`fast.kernels.FAILURE_NAMES`: stance_knee, swing_knee, hip,
+torso_top, timeout, non_finite), plus ``no_liftoff`` with ``check_liftoff`` (the trailing foot's
+velocity along the ground normal after the impact that starts a step is ≤ 0; the record's x_end
+is then the post-impact state, as the Drake walker's) and ``stance_liftoff`` (the stance foot's
+normal force reached zero during the swing; the record ends at the touchdown). ``friction_limit`` is not supported by
+the fast engine (it raises). The Drake walker's integration settings (integrator, accuracy,
+max_step_size) do not apply: the fast engine's accuracy is set by its RK4 step ``h``.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from ..model.terrain import Ground, HeightFunction, Level, SineTerrain, Terrain, check_slope
+from ..sim.log import StepDiagnostics, StepRecord, WalkLog, check_state
+from ..sim.policy import make_policy
+from . import kernels as kn
+from .stepmap import DEFAULT_H, FAILURE_NAMES, FastStepMap
+
+_NO_TERMS = np.zeros((0, 2))
+
+
+@dataclasses.dataclass
+class FastImpactEvent:
+    """What `FastWalker.walk` passes to `progress` at each touchdown (the Drake walker passes its
+    `ImpactEvent`; the fields step, time and x_minus are common)."""
+
+    step: int
+    time: float
+    x_minus: np.ndarray
+    controller: int
+    foot: tuple
+    ground: Ground
+
+
+class FastWalker:
+    """The walker on the compiled step map.
+
+    controllers: {id: ControllerParams} (default the shipped ones); options: a
+    `sim.walker.WalkerOptions` (only check_liftoff and max_step_time = 3 s are meaningful here;
+    friction_limit and record_trajectory raise); check_liftoff: overrides options'; h: RK4 step
+    (s); fast: an existing `FastStepMap` to reuse (then controllers and h are its own).
+    """
+
+    def __init__(self, controllers=None, options=None, *, check_liftoff=None, friction_limit=None,
+                 h=DEFAULT_H, fast: FastStepMap | None = None, params=None):
+        if options is not None:
+            if getattr(options, "friction_limit", None) is not None:
+                friction_limit = options.friction_limit
+            if getattr(options, "record_trajectory", False):
+                raise ValueError("record_trajectory is not supported by the fast engine: use engine='drake'")
+            mst = getattr(options, "max_step_time", kn.MAX_STEP_TIME)
+            if mst != kn.MAX_STEP_TIME:
+                raise ValueError(f"max_step_time={mst!r} is not supported by the fast engine "
+                                 f"(fixed at {kn.MAX_STEP_TIME} s): use engine='drake'")
+            if check_liftoff is None:
+                check_liftoff = bool(getattr(options, "check_liftoff", False))
+        if friction_limit is not None:
+            raise ValueError("friction_limit is not supported by the fast engine: use engine='drake'")
+        self.check_liftoff = bool(check_liftoff)
+        self.fast = fast if fast is not None else FastStepMap(controllers, params=params, h=h)
+        self.controllers = self.fast.controllers
+        self.K = self.fast.K
+        self._cp = {c: np.ascontiguousarray(self.fast.CP[i]) for i, c in enumerate(self.fast.ids)}
+        self._h = {c: float(self.fast.h[i]) for i, c in enumerate(self.fast.ids)}
+
+    # --- public API ---------------------------------------------------------------------------------
+    def step(self, x_pre, controller: int, slope_deg: float) -> StepRecord:
+        """One step of the Poincaré map from pre-impact x_pre on a ramp of slope_deg through the
+        stance foot (at the origin), like `Walker.step`."""
+        self._check_controller(controller)
+        check_slope(slope_deg)
+        return self.fast.step(x_pre, controller, slope_deg)
+
+    def walk(self, x0, steps: int, controller=1, terrain: Terrain | None = None, seed: int = 0,
+             progress=None) -> WalkLog:
+        """Walk up to `steps` steps from pre-impact x0 (see `Walker.walk`); progress, if given, is
+        called with a `FastImpactEvent` at each touchdown."""
+        if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
+            raise ValueError(f"steps must be a positive integer, got {steps!r}")
+        policy = make_policy(controller, self.controllers, seed)
+        terrain = terrain if terrain is not None else Level()
+        terms = self._terrain_terms(terrain)
+        x = check_state(x0)
+        log = WalkLog()
+        K, cps, hs = self.K, self._cp, self._h
+        foot = (0.0, 0.0)
+        t = 0.0
+        diag = np.empty(kn.NDIAG)
+        counts = np.zeros(2)
+        for k in range(int(steps)):
+            ground = terrain.ground_for_step(k, foot)
+            cid = int(policy(x, ground, k))
+            slope, gc0, ST = self._kernel_ground(terrain, terms, ground, foot, k)
+            if self.check_liftoff:
+                rec = self._liftoff_failure(x, ground, foot, k, cid, t)
+                if rec is not None:
+                    log.records.append(rec)
+                    log.failure = rec.failure
+                    break
+            x_next = np.empty(10)
+            x_end = np.empty(10)
+            code = kn.step_one(x, K, cps[cid], slope, foot[0], gc0, ST, hs[cid], x_next, x_end, diag, counts)
+            t_end = t + diag[kn.D_DUR]
+            failure = None if code == kn.OK else FAILURE_NAMES[code]
+            if failure is None and self.check_liftoff and not diag[kn.D_MINFN] > 0:
+                failure = "stance_liftoff"  # the stance foot would have to pull on the ground
+            log.records.append(StepRecord(
+                index=k, controller=cid, slope_deg=ground.slope_deg, x_pre=None if failure else x_next,
+                failure=failure, x_end=x_end, t_end=t_end, foot=foot, diagnostics=_diagnostics(diag)))
+            if failure:
+                log.failure = failure
+                break
+            if progress is not None:
+                progress(FastImpactEvent(k, t_end, x_next, cid, foot, ground))
+            fx, fz = _swing_foot(K, x_next)
+            foot = (foot[0] + fx, foot[1] + fz)
+            x, t = x_next, t_end
+        return log
+
+    # --- internals ------------------------------------------------------------------------------------
+    def _check_controller(self, cid):
+        if isinstance(cid, bool) or cid not in self.controllers:
+            raise ValueError(f"unknown controller {cid!r}: choose one of {sorted(self.controllers)}")
+
+    @staticmethod
+    def _terrain_terms(terrain):
+        """The sine terms (K, 2) of a height-field terrain, None for per-step-ramp terrains."""
+        if not isinstance(terrain, Terrain):
+            raise ValueError(f"terrain must be a Terrain, got {terrain!r}")
+        if isinstance(terrain, SineTerrain):
+            terms = np.ascontiguousarray(np.asarray(terrain.terms, dtype=np.float64).reshape(-1, 2))
+            if not np.all(np.isfinite(terms)):
+                raise ValueError("SineTerrain terms must be finite")
+            return terms if len(terms) else _NO_TERMS
+        if isinstance(terrain, Level):
+            return _NO_TERMS
+        if isinstance(terrain, HeightFunction):
+            raise ValueError(f"the fast engine supports level, sine and ramp terrains, not an arbitrary "
+                             f"height function ({type(terrain).__name__}): use engine='drake'")
+        return None
+
+    @staticmethod
+    def _kernel_ground(terrain, terms, ground, foot, k):
+        """(ramp slope deg, gc0, sine terms) of step k's ground for the kernel (`fast.kernels`)."""
+        if terms is not None:  # a height field h(x) = Σ a sin(w x): ramp part 0 through z = 0
+            return 0.0, foot[1], terms
+        if not ground.is_ramp:
+            raise ValueError(f"the fast engine supports level, sine and ramp terrains; step {k}'s ground from "
+                             f"{type(terrain).__name__} is not a ramp: use engine='drake'")
+        s = ground.slope_deg
+        ax, az = ground.anchor
+        gc0 = 0.0 if (ax == foot[0] and az == foot[1]) else foot[1] - (az + math.tan(math.radians(s)) * (foot[0] - ax))
+        return s, gc0, _NO_TERMS
+
+    def _liftoff_failure(self, x, ground, foot, k, cid, t):
+        x_plus, F, vt = kn.impact_alloc(self.K, x)
+        tan, n = ground.frame(foot[0])
+        lift = float(vt @ n)
+        if not lift <= 0:
+            return None
+        fn = float(F @ n)
+        ratio = abs(float(F @ tan)) / fn if fn > 0 else math.inf
+        length = float(kn.swing_foot_x(x_plus, self.K)) if np.all(np.isfinite(x_plus)) else math.nan
+        diag = StepDiagnostics(duration=0.0, length=length, peak_torque=np.zeros(4), max_friction_ratio=0.0,
+                               min_normal_force=math.inf, impulse_ratio=ratio, liftoff_velocity=lift,
+                               scuff_depth=0.0)
+        return StepRecord(index=k, controller=cid, slope_deg=ground.slope_deg, x_pre=None, failure="no_liftoff",
+                          x_end=x_plus, t_end=t, foot=foot, diagnostics=diag)
+
+
+def _diagnostics(d) -> StepDiagnostics:
+    return StepDiagnostics(duration=float(d[kn.D_DUR]), length=float(d[kn.D_LEN]),
+                           peak_torque=d[kn.D_PEAK:kn.D_PEAK + 4].copy(),
+                           max_friction_ratio=float(d[kn.D_RATIO]), min_normal_force=float(d[kn.D_MINFN]),
+                           impulse_ratio=float(d[kn.D_IMPR]), liftoff_velocity=float(d[kn.D_LIFT]),
+                           scuff_depth=float(d[kn.D_SCUFF]))
+
+
+def _swing_foot(K, x):
+    """Swing foot (x, z) relative to the stance foot at state x (m)."""
+    p = kn.points(K, x[:5])
+    return float(p[5, 0]), float(p[5, 1])
