@@ -7,7 +7,8 @@ import pytest
 from fivelink_drake.control.params import CONTROLLERS
 from fivelink_drake.fast import kernels as kn
 from fivelink_drake.fast.rows import read_rows, write_results
-from fivelink_drake.fast.stepmap import FAILURE_NAMES, FastStepMap, nominal_state
+from fivelink_drake.fast.stepmap import FAILURE_NAMES, FastStepMap
+from fivelink_drake.sim.nominal import nominal_state
 from fivelink_drake.model.dynamics import SwingDynamics
 from fivelink_drake.model.impact import ImpactModel
 from fivelink_drake.model.urdf import ModelParameters

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from fivelink_drake.fast.stepmap import nominal_state
+from fivelink_drake.sim.nominal import nominal_state
 from fivelink_drake.fast.walker import FastWalker
 from fivelink_drake.model.terrain import HeightFunction, Level, Ramps, RandomSlopes, SineTerrain
 from fivelink_drake.sim.log import StepRecord, WalkLog

@@ -272,29 +272,6 @@ class FastStepMap:
         return np.array(states), codes
 
 
-def nominal_state(controller: int = 1, engine_step=None, steps: int = 30) -> np.ndarray:
-    """A converged pre-impact state (rad, rad/s) of `controller` on level ground.
-
-    Starts from the guesses q = [212.5, 267.5, 0, 0, -60]°, q̇1 = -130°/s (controller 1) or
-    q = [200, 240, 0, 0, -40]°, q̇1 = -120°/s (controller 2) and iterates
-    ``engine_step(x, controller, 0.0)`` (a `StepRecord`-returning step, default a `FastStepMap`)
-    `steps` times.
-    """
-    guesses = {1: ([212.5, 267.5, 0, 0, -60], -130.0), 2: ([200.0, 240.0, 0, 0, -40], -120.0)}
-    if controller not in guesses:
-        raise ValueError(f"no nominal guess for controller {controller!r}: choose one of {sorted(guesses)}")
-    q, qd1 = guesses[controller]
-    x = np.deg2rad(np.r_[q, qd1, 0, 0, 0, 0])
-    if engine_step is None:
-        engine_step = FastStepMap().step
-    for _ in range(steps):
-        rec = engine_step(x, controller, 0.0)
-        if rec.failure:
-            raise RuntimeError(f"controller {controller} fell ({rec.failure}) while converging to its nominal gait")
-        x = rec.x_pre
-    return x
-
-
 def walk_rows(n: int, fast: "FastStepMap | None" = None, seed: int = 0, sigma_deg: float = 3.0,
               walkers: int = 64, slopes=None, nominal=None):
     """n (state, controller, slope) rows from real walks of the fast map.
@@ -309,6 +286,7 @@ def walk_rows(n: int, fast: "FastStepMap | None" = None, seed: int = 0, sigma_de
     rng = np.random.default_rng(seed)
     ids = np.array(fast.ids)
     if nominal is None:
+        from ..sim.nominal import nominal_state
         nominal = {c: nominal_state(c, fast.step) for c in fast.ids}
     starts = np.array([nominal[c] for c in fast.ids])
     X = starts[rng.integers(len(ids), size=walkers)]
