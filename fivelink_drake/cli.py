@@ -75,6 +75,10 @@ def build_parser() -> argparse.ArgumentParser:
     mesh.add_argument("--quiet", action="store_true", help="no progress bar")
     mesh.set_defaults(func=cmd_mesh)
 
+    info = sub.add_parser("mesh-info", help="size, closure, failures and quasi-2-D structure of a mesh")
+    info.add_argument("--mesh", required=True, metavar="FILE")
+    info.set_defaults(func=cmd_mesh_info)
+
     stab = sub.add_parser("stability", help="expected steps before failure from a mesh (eq. 15)")
     stab.add_argument("--mesh", required=True, metavar="FILE")
     stab.add_argument("--controller", type=int, default=1)
@@ -168,6 +172,23 @@ def cmd_mesh(args):
         executor.close()
     print(result.summary())
     print(f"wrote {result.path}")
+    return 0
+
+
+def cmd_mesh_info(args):
+    from .analysis.artifact import load_mesh
+    from .analysis.structure import format_table, quasi_2d_spread
+
+    arrays, meta = load_mesh(args.mesh)
+    names = meta["failure_names"]
+    cause = arrays["cause"]
+    codes, counts = np.unique(cause[cause > 0], return_counts=True)
+    print(f"{args.mesh}: {len(arrays['P'])} points, {arrays['M'].shape[1]} columns, "
+          f"{'closed' if meta['closed'] else 'NOT closed'}; points per iteration: "
+          + " ".join(str(int(v)) for v in arrays["iter_points"]))
+    print("failed transitions: " + (", ".join(f"{names[c]} {k}" for c, k in zip(codes, counts)) or "none"))
+    print("quasi-2-D structure (deg, deg/s): spread and residual after a quadratic fit over (q1, qd4)")
+    print(format_table(quasi_2d_spread(arrays)))
     return 0
 
 

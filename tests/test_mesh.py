@@ -172,3 +172,24 @@ def test_bad_config_is_named(tmp_path):
     bad.write_text("[mesh]\nthreshhold = 2\n")
     with pytest.raises(ValueError, match="unknown setting"):
         MeshConfig.load(bad)
+
+
+def test_point_guard_marks_the_mesh_not_closed(tiny, seeds, tmp_path):
+    from fivelink_drake.analysis.markov import transition_matrix
+    cfg = dataclasses.replace(tiny[1], max_points=8)
+    result = build_mesh(cfg, tmp_path / "g.npz", make_executor("serial"), progress=False, seed_fn=seeds)
+    arrays, meta = load_mesh(tmp_path / "g.npz")
+    assert not meta["closed"] and not result.closed and "NOT CLOSED" in result.summary()
+    assert len(result.iterations) == 1 and np.any(arrays["M"] < 0)
+    with pytest.raises(ValueError, match="not closed"):
+        transition_matrix(arrays, 1, 0, 1)
+
+
+def test_origins_and_structure_report(serial_mesh):
+    from fivelink_drake.analysis.structure import quasi_2d_spread
+    _, (arrays, _) = serial_mesh
+    seeds = arrays["parent_iteration"] == 0
+    assert np.all(arrays["origin_parent"][seeds] == -1) and np.all(arrays["origin_parent"][~seeds] >= 0)
+    assert np.all(arrays["origin_parent"][~seeds] < np.flatnonzero(~seeds))  # parents come first
+    rows = quasi_2d_spread(arrays, min_points=3)
+    assert rows and all(r["residual_std"] <= r["std"] + 1e-9 for r in rows)

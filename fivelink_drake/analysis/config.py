@@ -29,11 +29,12 @@ class MeshConfig:
     seed_states: int = 100
     seed: int = 0
     max_iterations: int = 0
+    max_points: int = 0
     check_liftoff: bool = False
     batch_rows: int = 16384
 
     MESH_FIELDS = ("controllers", "slope_min_deg", "slope_max_deg", "slope_step_deg", "threshold",
-                   "radius_scale", "radii_e3", "seed_states", "seed", "max_iterations", "check_liftoff")
+                   "radius_scale", "radii_e3", "seed_states", "seed", "max_iterations", "max_points", "check_liftoff")
 
     def __post_init__(self):
         object.__setattr__(self, "controllers", tuple(int(c) for c in self.controllers))
@@ -49,7 +50,7 @@ class MeshConfig:
         for name in ("threshold", "radius_scale"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"mesh config: {name} must be positive")
-        for name, low in (("seed_states", 1), ("max_iterations", 0), ("batch_rows", 1)):
+        for name, low in (("seed_states", 1), ("max_iterations", 0), ("max_points", 0), ("batch_rows", 1)):
             if int(getattr(self, name)) < low:
                 raise ValueError(f"mesh config: {name} must be >= {low}")
 

@@ -4,7 +4,8 @@ Recipe (paper, NOTES.md): start from `seed_states` pre-impact states observed wh
 the eq. 11 terrain with the controller picked at random each step; for every mesh point, every
 controller and every slope of the slope set, take one step of the compiled map; a resulting
 state x is a new point when ``d_closest(x) = min_p Σ_i ((x_i - p_i)/R_i)² > threshold`` (eqs.
-12–13, R of Table IV times ``radius_scale``); repeat on the new points until none is added.
+12–13, R of Table IV times ``radius_scale``); repeat on the new points until none is added (or, as a guard, until ``max_iterations``
+iterations or more than ``max_points`` points: the artifact is then marked not closed).
 Nearest neighbours come from a KD-tree (scipy) in the R-scaled coordinates.
 
 Determinism: an iteration's rows are (parent index, column) in that order; its new points are
@@ -78,10 +79,13 @@ class MeshResult:
     total_steps: int
     failures: dict
     wall_s: float
+    closed: bool = True
 
     def summary(self) -> str:
         lines = [f"mesh: {self.points} points after {len(self.iterations)} iterations, "
-                 f"{self.total_steps} steps, {self.wall_s:.1f} s wall"]
+                 f"{self.total_steps} steps, {self.wall_s:.1f} s wall"
+                 + ("" if self.closed else " — NOT CLOSED (stopped by max_iterations/max_points; "
+                                           "the last points were not expanded)")]
         for it in self.iterations:
             lines.append(f"  iteration {it['iteration']}: {it['rows']} steps from {it['parents']} points, "
                          f"{it['added']} added, {it['failures']} failed")
@@ -135,12 +139,13 @@ class MeshBuilder:
         path = self.ckpt / "state.npz"
         if path.exists():
             s = load_npz(path, "checkpoint state")
-            return s["P"], [dict(zip(s["stat_keys"], row)) for row in s["stats"].tolist()]
-        return self._seeds(), []
+            return s["P"], s["origin"], [dict(zip(s["stat_keys"], row)) for row in s["stats"].tolist()]
+        seeds = self._seeds()
+        return seeds, np.full((len(seeds), 2), -1, np.int64), []
 
-    def _save_state(self, P, stats):
+    def _save_state(self, P, origin, stats):
         keys = ["iteration", "start", "parents", "rows", "added", "failures", "wall_s"]
-        atomic_savez(self.ckpt / "state.npz", P=P, stat_keys=np.array(keys),
+        atomic_savez(self.ckpt / "state.npz", P=P, origin=origin, stat_keys=np.array(keys),
                      stats=np.array([[s[k] for k in keys] for s in stats], dtype=float).reshape(-1, len(keys)))
 
     def _batch_path(self, it, b):
@@ -150,20 +155,26 @@ class MeshBuilder:
     def run(self) -> MeshResult:
         t0 = time.perf_counter()
         self._open_checkpoint()
-        P, stats = self._state()
+        P, origin, stats = self._state()
         start = int(stats[-1]["start"] + stats[-1]["parents"]) if stats else 0
-        while start < len(P) and (not self.config.max_iterations or len(stats) < self.config.max_iterations):
+        while start < len(P) and not self._guard_hit(P, stats):
             it = len(stats) + 1
             t_it = time.perf_counter()
             res = self._iterate(it, P, start)
-            new = self._admit(P, res["x_next"][res["codes"] == 0])
+            rows = self._admit(P, res["x_next"], np.flatnonzero(res["codes"] == 0))
+            ncol = len(self.columns)
             stats.append({"iteration": it, "start": start, "parents": len(P) - start,
-                          "rows": len(res["codes"]), "added": len(new), "failures": int(np.sum(res["codes"] != 0)),
+                          "rows": len(res["codes"]), "added": len(rows), "failures": int(np.sum(res["codes"] != 0)),
                           "wall_s": time.perf_counter() - t_it})
             start = len(P)
-            P = np.vstack([P, new])
-            self._save_state(P, stats)
-        return self._finish(P, stats, time.perf_counter() - t0)
+            P = np.vstack([P, res["x_next"][rows]])
+            origin = np.vstack([origin, np.column_stack([stats[-1]["start"] + rows // ncol, rows % ncol])])
+            self._save_state(P, origin, stats)
+        return self._finish(P, origin, stats, time.perf_counter() - t0)
+
+    def _guard_hit(self, P, stats) -> bool:
+        c = self.config
+        return bool((c.max_iterations and len(stats) >= c.max_iterations) or (c.max_points and len(P) > c.max_points))
 
     def _rows(self, P, start, it):
         parents = np.arange(start, len(P))
@@ -206,12 +217,12 @@ class MeshBuilder:
         return tqdm(total=total, initial=min(done, total), unit="step", disable=not self.progress,
                     desc=f"iteration {it} ({points} points)", file=sys.stderr, smoothing=0.1)
 
-    def _admit(self, P, candidates) -> np.ndarray:
-        """New points among candidates, in order (see the module docstring)."""
-        if len(candidates) == 0:
-            return np.zeros((0, 10))
+    def _admit(self, P, x_next, rows) -> np.ndarray:
+        """The rows (in order) whose next states become new points (see the module docstring)."""
+        if len(rows) == 0:
+            return rows
         thr = math.sqrt(self.config.threshold)
-        Y = candidates / self.scale
+        Y = x_next[rows] / self.scale
         d, _ = cKDTree(P / self.scale).query(Y)
         idx = np.flatnonzero(d ** 2 > self.config.threshold)
         Y = Y[idx]
@@ -221,11 +232,11 @@ class MeshBuilder:
             if keep[i]:
                 near = np.asarray(tree.query_ball_point(Y[i], thr), dtype=np.int64)
                 keep[near[near > i]] = False
-        # query_ball_point uses <=, the admission rule is "> threshold": a point at exactly the
-        # threshold is suppressed, as an existing point at that distance would suppress it.
-        return candidates[idx[keep]]
+        # query_ball_point counts distances <= thr: a candidate at exactly the threshold of an
+        # admitted one is not new, as the rule "> threshold" says.
+        return rows[idx[keep]]
 
-    def _finish(self, P, stats, wall) -> MeshResult:
+    def _finish(self, P, origin, stats, wall) -> MeshResult:
         n, ncol = len(P), len(self.columns)
         closed = not stats or stats[-1]["added"] == 0
         fields = {f: np.full((n, ncol), np.nan, np.float32) for f in
@@ -251,6 +262,7 @@ class MeshBuilder:
                 fields[f][rows] = res[f].reshape(parents, ncol)
         failures = self._failure_counts(cause)
         arrays = {"P": P, "M": M, "cause": cause, "dist": dist, "columns": self.columns,
+                  "origin_parent": origin[:, 0].astype(np.int32), "origin_column": origin[:, 1].astype(np.int16),
                   "parent_iteration": self._point_iterations(stats, n),
                   "iter_points": np.array([s["start"] + s["parents"] for s in stats], np.int64),
                   "iter_added": np.array([s["added"] for s in stats], np.int64),
@@ -263,7 +275,7 @@ class MeshBuilder:
         shutil.rmtree(self.ckpt, ignore_errors=True)
         iters = [{"iteration": int(s["iteration"]), "parents": int(s["parents"]), "rows": int(s["rows"]),
                   "added": int(s["added"]), "failures": int(s["failures"])} for s in stats]
-        return MeshResult(self.out, n, iters, int(sum(s["rows"] for s in stats)), failures, wall)
+        return MeshResult(self.out, n, iters, int(sum(s["rows"] for s in stats)), failures, wall, bool(closed))
 
     @staticmethod
     def _point_iterations(stats, n):
