@@ -61,11 +61,10 @@ def observe_seed_states(config: MeshConfig, engine: str = "fast") -> np.ndarray:
     from ..engines import make_walker
     from ..model.terrain import SineTerrain
     from ..sim.nominal import reference_guess
-    n = config.seed_states
-    ids = list(config.controllers)
-    policy = lambda x, ground, step: ids[int(np.random.default_rng([config.seed, step]).integers(len(ids)))]
-    log = make_walker(engine).walk(reference_guess(CONTROLLERS[ids[0]]), n + SEED_WARMUP_STEPS, policy,
-                                   SineTerrain(), seed=config.seed)
+    controllers = {c: CONTROLLERS[c] for c in config.controllers}
+    walker = make_walker(engine, controllers=controllers)
+    x0 = reference_guess(controllers[config.controllers[0]])
+    log = walker.walk(x0, config.seed_states + SEED_WARMUP_STEPS, "random", SineTerrain(), seed=config.seed)
     if log.failure:
         raise RuntimeError(f"the seeding walk fell at step {len(log.steps)} ({log.failure})")
     return log.pre_impact_states()[SEED_WARMUP_STEPS:]
