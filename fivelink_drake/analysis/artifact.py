@@ -76,6 +76,8 @@ def load_npz(path, what: str = "file") -> dict:
     path = Path(path)
     if not path.exists():
         raise ArtifactError(f"{what} {path} does not exist")
+    if not zipfile.is_zipfile(path):
+        raise ArtifactError(f"{what} {path} is corrupt or truncated (not an .npz archive)")
     try:
         with np.load(path, allow_pickle=False) as z:
             return {k: z[k] for k in z.files}

@@ -48,7 +48,7 @@ def transition_matrix(mesh: dict, controller: int, mu: float, sigma: float) -> s
     _check_closed(M, n)
     mine = np.flatnonzero(cols[:, 0] == controller)
     if len(mine) == 0:
-        raise ValueError(f"controller {controller!r} is not in this mesh (it has {sorted(set(cols[:, 0].astype(int)))})")
+        raise ValueError(f"controller {controller!r} is not in this mesh (it has {sorted(set(cols[:, 0].astype(int).tolist()))})")
     order = mine[np.argsort(cols[mine, 1])]
     p = slope_probabilities(cols[order, 1], mu, sigma)
     rows = np.repeat(np.arange(n), len(order))
