@@ -124,7 +124,7 @@ def main(argv=None):
               f"{int((agree & m & (f_out != 'ok')).sum()):9d} {stats}")
     fails = {}
     for o in f_out[agree & (f_out != "ok")]:
-        fails[o] = fails.get(o, 0) + 1
+        fails[str(o)] = fails.get(str(o), 0) + 1
     print(f"agreed failures by cause: {fails or 'none'}")
 
     bad = np.flatnonzero(~agree)

@@ -22,18 +22,20 @@ and the same events, each segment restarted at an event) on real pre-impact stat
 controllers and slopes -10…10 (`scripts/bench.py` prints the current numbers):
 
     h (s)      rows   max |Δq| (deg)   max |Δq̇| (deg/s)   RHS evals/step (mixed)
-    5e-4       30     1.4e-4           3.3e-3
-    8e-4       6      3.0e-4           5.1e-3             ~3700  (the default)
+    5e-4       30     1.4e-4           3.3e-3             ~5900  (the default)
+    8e-4       6      3.0e-4           5.1e-3             ~3700
     1e-3       30     5.8e-4           1.0e-2             ~2900
     1.25e-3    30     8.6e-4           1.5e-2
     1.5e-3     30     1.5e-3           2.3e-2   (over the 2e-2 target)
 
 (30 rows: 15 per controller, slopes -10…10, states from walks; all outcomes agreed.) The
 error is dominated by RK4 chattering on the sliding surfaces (the law's stiffness k/(2√|σ|)
-exceeds RK4's stability bound there), so it falls roughly as h², not h⁴; h = 8e-4 keeps a 3–4×
-margin to the targets (2e-3°, 2e-2°/s). Events are located to 1e-10 s on the discrete
-solution. Speed (2 cores, no other load): ~1000 steps/s per core at h = 8e-4 (0.23–0.27 µs
-per RHS evaluation), so ~2000 steps/s on 2 cores for a mixed batch.
+exceeds RK4's stability bound there), so it falls roughly as h², not h⁴, and erratically: in
+`make parity` (500 rows from walks) one controller-2 row on a +5.5° slope had a rate error of
+2.3e-2 °/s at h = 8e-4 (1.4e-3 ° in angle) against DOP853, and 5e-3, 8e-3 and 1e-3 °/s at
+h = 7e-4, 6e-4 and 5e-4. The default is therefore h = 5e-4 (largest error seen: 3.3e-3 °/s, a
+6× margin to the 2e-2 °/s target) at ~1.6× the cost of 8e-4. Events are located to 1e-10 s on
+the discrete solution. Speed: see `make bench` and the README.
 
 Failure codes (`FAILURE_NAMES[code]`): 0 ok, 1 stance_knee, 2 swing_knee, 3 hip, 4 torso_top,
 5 timeout, 6 non_finite (the integration blew up), 7 invalid_state (a non-finite input row).
@@ -57,7 +59,7 @@ from . import kernels as kn
 
 FAILURE_NAMES = kn.FAILURE_NAMES
 FAILURE_CODES = {name: code for code, name in enumerate(FAILURE_NAMES)}
-DEFAULT_H = 8e-4  # s, RK4 step (see the module docstring)
+DEFAULT_H = 5e-4  # s, RK4 step (see the module docstring)
 _NO_TERMS = np.zeros((0, 2))
 
 
