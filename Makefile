@@ -31,7 +31,7 @@ bench: $(STAMP)
 	$(BIN)/python scripts/bench.py
 
 parity: $(STAMP)
-	$(BIN)/python scripts/parity.py --rows 500
+	$(BIN)/python scripts/parity.py --rows 500 --accuracy 1e-5
 
 mesh: $(STAMP)
 	mkdir -p $(OUT)
