@@ -1,7 +1,6 @@
 """Markov chain of a mesh: slope binning, λ2, exact expected steps — two ways that must agree."""
 import numpy as np
 import pytest
-import scipy.sparse as sp
 
 from fivelink_drake.analysis.markov import (expected_steps, metastable_steps, quasi_stationary,
                                             slope_probabilities, transition_matrix)

@@ -1,18 +1,16 @@
 """Meshing: closure, executor independence, resume after a kill, the artifact and its checks."""
 import dataclasses
 import json
-import os
 import signal
 import subprocess
 import sys
 import time
-import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from fivelink_drake.analysis.artifact import ArtifactError, checksum, load_mesh, save_mesh
+from fivelink_drake.analysis.artifact import ArtifactError, load_mesh, save_mesh
 from fivelink_drake.analysis.config import MeshConfig
 from fivelink_drake.analysis.executors import make_executor
 from fivelink_drake.analysis.mesh import build_mesh, model_hash, observe_seed_states

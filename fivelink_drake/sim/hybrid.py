@@ -23,7 +23,6 @@ Witness functions (each guarded by the mode, so an inactive guard is a constant 
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Callable
 
 import numpy as np
