@@ -110,13 +110,16 @@ def test_batch_size_does_not_change_the_mesh(serial_mesh, tiny, seeds, tmp_path)
 def test_resume_after_kill_gives_the_same_mesh(serial_mesh, tiny, tmp_path):
     _, (arrays, _) = serial_mesh
     out = tmp_path / "killed.npz"
-    cmd = [sys.executable, "-m", "fivelink_drake.cli", "mesh", "--config", str(tiny[0]), "--out", str(out),
+    # One row per batch: hundreds of checkpoint files, so the kill lands mid-run.
+    config = tmp_path / "one_row_batches.toml"
+    config.write_text(TINY.replace("batch_rows = 40", "batch_rows = 1"))
+    cmd = [sys.executable, "-m", "fivelink_drake.cli", "mesh", "--config", str(config), "--out", str(out),
            "--executor", "serial", "--quiet"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     ckpt = Path(str(out) + ".ckpt")
     deadline = time.time() + 120
-    while time.time() < deadline and not list(ckpt.glob("it002_b*.npz")):
-        time.sleep(0.05)
+    while time.time() < deadline and not (ckpt / "it002_b000003.npz").exists():
+        time.sleep(0.01)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert not out.exists() and list(ckpt.glob("it00*_b*.npz")), "the run was not killed mid-way"
