@@ -29,7 +29,7 @@ def step_rows(engine: str, X, controllers, slopes_deg, progress=None):
     if engine == "fast":
         return FastStepMap().step_batch(X, controllers, slopes_deg)
     fast = FastStepMap()
-    X, _, s, c = fast._validate(X, controllers, slopes_deg)  # same checks before any work
+    X, _, s, c = fast.validate(X, controllers, slopes_deg)  # same checks before any work
     walker = make_walker(engine)
     records = []
     for x, cid, slope in zip(X, c, s):

@@ -140,7 +140,8 @@ class FastStepMap:
         self._row = {c: i for i, c in enumerate(self.ids)}
 
     # --- validation ---------------------------------------------------------------------------
-    def _validate(self, X, controllers, slopes_deg):
+    def validate(self, X, controllers, slopes_deg):
+        """Checked (X, controller row indices, slopes, controller ids); ValueError naming the problem."""
         try:
             X = np.asarray(X, dtype=np.float64)
         except (TypeError, ValueError):
@@ -232,7 +233,7 @@ class FastStepMap:
         Without sine terms and with the default ground_z the result does not depend on
         foot_world and is bit-identical to the plain ramp map.
         """
-        X, cidx, s, cids = self._validate(X, controllers, slopes_deg)
+        X, cidx, s, cids = self.validate(X, controllers, slopes_deg)
         n = X.shape[0]
         GX, GC, ST = self._validate_ground(n, foot_world, sine_terms, ground_z)
         x_next = np.empty((n, 10)); x_end = np.empty((n, 10))
