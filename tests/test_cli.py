@@ -37,3 +37,21 @@ def test_bad_input_exits_with_one_line(args, needle):
     assert "Traceback" not in r.stderr
     last = r.stderr.strip().splitlines()[-1]
     assert "error" in last and needle in last
+
+
+def test_step_rows_file(tmp_path):
+    rows = tmp_path / "rows.csv"
+    rows.write_text("controller,slope_deg,q1,q2,q3,q4,q5,qd1,qd2,qd3,qd4,qd5\n"
+                    "1,0,212.73,267.5,0,0,-60.1,-130.8,0,0.24,0.05,0.5\n"
+                    "2,-4,212.73,267.5,0,0,-60.1,-130.8,0,0.24,0.05,0.5\n"
+                    "1,0,nan,267.5,0,0,-60.1,-130.8,0,0.24,0.05,0.5\n")
+    out = tmp_path / "res.csv"
+    r = run("step", "--in", str(rows), "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    lines = out.read_text().splitlines()
+    assert lines[0].startswith("row,controller,slope_deg,code,failure,q1") and len(lines) == 4
+    assert lines[1].split(",")[4] == "ok" and 210 < float(lines[1].split(",")[5]) < 215
+    assert lines[3].split(",")[4] == "invalid_state"
+    rows.write_text("1,0,212\n")
+    r = run("step", "--in", str(rows), "--out", str(out))
+    assert r.returncode == 2 and "expected 12 fields" in r.stderr and "Traceback" not in r.stderr

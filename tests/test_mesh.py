@@ -194,3 +194,15 @@ def test_origins_and_structure_report(serial_mesh):
     assert np.all(arrays["origin_parent"][~seeds] < np.flatnonzero(~seeds))  # parents come first
     rows = quasi_2d_spread(arrays, min_points=3)
     assert rows and all(r["residual_std"] <= r["std"] + 1e-9 for r in rows)
+
+
+def test_stability_and_info_cli(serial_mesh):
+    result, _ = serial_mesh
+    run = lambda *a: subprocess.run([sys.executable, "-m", "fivelink_drake.cli", *a], capture_output=True, text=True)
+    r = run("stability", "--mesh", str(result.path), "--controller", "2", "--mu", "0", "--sigma", "1")
+    assert r.returncode == 0, r.stderr
+    assert "lambda2 =" in r.stdout and "expected steps before failure" in r.stdout
+    r = run("mesh-info", "--mesh", str(result.path))
+    assert r.returncode == 0 and "closed" in r.stdout and "quasi-2-D" in r.stdout
+    r = run("stability", "--mesh", str(result.path), "--controller", "5")
+    assert r.returncode == 2 and "controller 5 is not in this mesh" in r.stderr
