@@ -194,13 +194,19 @@ def point_coefficients(K):
 
 
 @njit(cache=True)
-def points(K, q):
-    """(6, 2) positions (x, z) in the order of `point_coefficients`."""
+def _point_terms(K, q):
+    """sin and cos of the absolute link angles at q, and `point_coefficients`."""
     x = np.zeros(10)
     x[:5] = q
     s = np.empty(5); c = np.empty(5)
     _angles(x, s, c)
-    C = point_coefficients(K)
+    return s, c, point_coefficients(K)
+
+
+@njit(cache=True)
+def points(K, q):
+    """(6, 2) positions (x, z) in the order of `point_coefficients`."""
+    s, c, C = _point_terms(K, q)
     out = np.zeros((6, 2))
     for p in range(6):
         for j in range(5):
@@ -212,11 +218,7 @@ def points(K, q):
 @njit(cache=True)
 def point_jacobians(K, q):
     """(6, 2, 5) Jacobians of the points' (x, z) with respect to q̇."""
-    x = np.zeros(10)
-    x[:5] = q
-    s = np.empty(5); c = np.empty(5)
-    _angles(x, s, c)
-    C = point_coefficients(K)
+    s, c, C = _point_terms(K, q)
     Jphi = np.zeros((6, 2, 5))
     for p in range(6):
         for j in range(5):
