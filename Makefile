@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 OUT ?= out
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test bench parity mesh clean
+.PHONY: venv demo test bench parity mesh mesh-paper validate clean
 
 venv: $(STAMP)
 
@@ -21,8 +21,8 @@ demo: $(STAMP)
 	$(BIN)/fivelink walk --controller 2 --steps 8 --terrain sine --json $(OUT)/walk2.json --html $(OUT)/walk2.html --plots $(OUT)/plots2
 	rm -rf $(OUT)/mesh_ci.npz.ckpt
 	$(BIN)/fivelink mesh --config ci --out $(OUT)/mesh_ci.npz --executor serial --quiet
-	$(BIN)/fivelink stability --mesh $(OUT)/mesh_ci.npz --controller 1 --mu 0 --sigma 3
-	$(BIN)/fivelink stability --mesh $(OUT)/mesh_ci.npz --controller 2 --mu 0 --sigma 3
+	$(BIN)/fivelink analyze $(OUT)/mesh_ci.npz --controller 2 --mu 5 --sigma 1.5
+	$(BIN)/fivelink montecarlo --discrete $(OUT)/mesh_ci.npz --controller 2 --mu 5 --sigma 1.5 --lives 200 --quiet
 
 test: $(STAMP)
 	$(BIN)/python -m pytest
@@ -35,7 +35,15 @@ parity: $(STAMP)
 
 mesh: $(STAMP)
 	mkdir -p $(OUT)
+	$(BIN)/fivelink mesh --config default --out $(OUT)/mesh.npz $(if $(wildcard $(OUT)/mesh.npz.ckpt),--resume,)
+
+mesh-paper: $(STAMP)
+	mkdir -p $(OUT)
 	$(BIN)/fivelink mesh --config paper --out $(OUT)/mesh_paper.npz $(if $(wildcard $(OUT)/mesh_paper.npz.ckpt),--resume,)
+
+validate: $(STAMP)
+	test -f $(OUT)/mesh.npz || $(MAKE) mesh
+	$(BIN)/fivelink validate $(OUT)/mesh.npz --out $(OUT)/validate
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache

@@ -1,7 +1,9 @@
 """The ``fivelink`` command line: parsing and printing only; the work lives in the package.
 
 Subcommands: ``walk`` (simulate and log a walk; playback HTML and plots), ``step`` (the
-step-to-step map on a file of rows), ``mesh`` (mesh the reachable pre-impact states).
+step-to-step map on a file of rows), ``mesh`` (mesh the reachable pre-impact states),
+``mesh-info``, ``analyze`` (a question on a mesh's chain), ``montecarlo`` (the same question by
+full simulation, or on the chain).
 Bad input ends with one line ``fivelink: error: …`` on stderr and exit status 2.
 """
 from __future__ import annotations
@@ -26,6 +28,16 @@ def _positive_int(text):
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
+    return value
+
+
+def _nonnegative_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {value}")
     return value
 
 
@@ -79,12 +91,46 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("--mesh", required=True, metavar="FILE")
     info.set_defaults(func=cmd_mesh_info)
 
-    stab = sub.add_parser("stability", help="expected steps before failure from a mesh (eq. 15)")
-    stab.add_argument("--mesh", required=True, metavar="FILE")
-    stab.add_argument("--controller", type=int, default=1)
-    stab.add_argument("--mu", type=_finite_float, default=0.0, help="mean slope (deg)")
-    stab.add_argument("--sigma", type=_finite_float, default=1.0, help="slope std (deg)")
-    stab.set_defaults(func=cmd_stability)
+    ana = sub.add_parser("analyze", help="expected steps before failure from a mesh's Markov chain (eqs. 14-15)")
+    ana.add_argument("mesh", metavar="MESH", help="a mesh artifact (.npz) from `fivelink mesh`")
+    ana.add_argument("--controller", default="1", help="a controller id of the mesh, or random")
+    ana.add_argument("--mu", type=_finite_float, default=0.0, help="mean per-step slope (deg)")
+    ana.add_argument("--sigma", type=_finite_float, default=1.0, help="std of the per-step slope (deg)")
+    ana.add_argument("--burn-in", type=_nonnegative_int, default=10,
+                     help="K for the exact mean residual life after K steps (compare: montecarlo --burn-in)")
+    ana.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    ana.set_defaults(func=cmd_analyze)
+
+    mc = sub.add_parser("montecarlo", help="steps before failure by full simulation (or on a mesh's chain)")
+    mc.add_argument("--controller", default="1", help="1, 2 or random")
+    mc.add_argument("--mu", type=_finite_float, default=0.0, help="mean per-step slope (deg)")
+    mc.add_argument("--sigma", type=_finite_float, default=1.0, help="std of the per-step slope (deg)")
+    mc.add_argument("--lives", type=_positive_int, default=1000, help="lives, each run to failure")
+    mc.add_argument("--start", default="nominal",
+                    help="nominal, qsd (needs --discrete or --mesh), or a state: 10 comma-separated numbers, "
+                         "q1..q5 (deg), qd1..qd5 (deg/s)")
+    mc.add_argument("--burn-in", type=_nonnegative_int, default=10, help="K: also report the mean residual life after K steps")
+    mc.add_argument("--discrete", metavar="MESH", help="draw slopes from this mesh's columns (eq. 14) instead of continuous")
+    mc.add_argument("--mesh", metavar="MESH", help="walk this mesh's chain instead of simulating (mesh Monte Carlo)")
+    mc.add_argument("--check-liftoff", action="store_true",
+                    help="also fail on no trailing-foot lift-off / a pulling stance foot (default: the mesh's setting)")
+    mc.add_argument("--max-steps", type=_positive_int, default=1_000_000, help="censor a life at this many steps")
+    mc.add_argument("--walkers", type=_positive_int, default=512, help="lives stepped together as one batch")
+    mc.add_argument("--seed", type=_nonnegative_int, default=0)
+    mc.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    mc.add_argument("--quiet", action="store_true", help="no progress bar")
+    mc.set_defaults(func=cmd_montecarlo)
+
+    val = sub.add_parser("validate", help="the chain's answers against full simulation on a set of cases")
+    val.add_argument("mesh", metavar="MESH")
+    val.add_argument("--out", required=True, metavar="DIR", help="writes validation.json, .md and .png here")
+    val.add_argument("--budget", type=_positive_int, default=200_000,
+                     help="simulated steps per case at most (lives = min(1600, budget / predicted mean))")
+    val.add_argument("--cases", default="all", help="all, table5, or a list like 2:5:1,1:0:3 (controller:mu:sigma)")
+    val.add_argument("--no-continuous", action="store_true", help="skip the continuous-slope runs of Table V's cases")
+    val.add_argument("--seed", type=_nonnegative_int, default=0)
+    val.add_argument("--quiet", action="store_true", help="no progress bar")
+    val.set_defaults(func=cmd_validate)
     return parser
 
 
@@ -192,23 +238,117 @@ def cmd_mesh_info(args):
     return 0
 
 
-def cmd_stability(args):
+def _load_checked_mesh(path):
     from .analysis.artifact import load_mesh
-    from .analysis.markov import expected_steps, metastable_steps, quasi_stationary, transition_matrix
-    from .analysis.mesh import model_hash
     from .analysis.config import MeshConfig
+    from .analysis.mesh import model_hash
+    arrays, meta = load_mesh(path)
+    load_mesh(path, model_hash(MeshConfig(**meta["config"])))
+    return arrays, meta
 
-    arrays, meta = load_mesh(args.mesh)
-    load_mesh(args.mesh, model_hash(MeshConfig(**meta["config"])))
-    T = transition_matrix(arrays, args.controller, args.mu, args.sigma)
-    lam, n_eig = metastable_steps(T)
-    m = expected_steps(T)
-    qsd = quasi_stationary(T)
-    print(f"mesh {args.mesh}: {len(arrays['P'])} points; controller {args.controller}, "
-          f"slopes ~ N({args.mu:g}, {args.sigma:g}) deg")
-    print(f"lambda2 = {lam:.6f}; expected steps before failure 1/(1-lambda2) = {n_eig:.4g}")
-    print(f"exact mean steps to failure: from the quasi-stationary distribution {float(qsd @ m):.4g}, "
-          f"from the seed states {float(np.mean(m[:meta['config']['seed_states']])):.4g}")
+
+def _json_dump(obj):
+    import json
+
+    def clean(v):
+        if isinstance(v, float) and not math.isfinite(v):
+            return None
+        if isinstance(v, dict):
+            return {k: clean(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [clean(x) for x in v]
+        return v
+    print(json.dumps(clean(obj)))
+
+
+def cmd_analyze(args):
+    from .analysis.analyze import analyze
+    arrays, meta = _load_checked_mesh(args.mesh)
+    r = analyze(arrays, meta, args.controller, args.mu, args.sigma, args.burn_in)
+    for w in r["warnings"]:
+        print(f"fivelink: warning: {w}", file=sys.stderr)
+    if args.json:
+        _json_dump(r)
+        return 0
+    print(f"mesh {args.mesh}: {r['points']} points" + ("" if r["closed"] else
+          " (frontier-closed)" if r["frontier_closed"] else " (NOT closed)")
+          + f"; controller {r['controller']}, slopes ~ N({args.mu:g}, {args.sigma:g}) deg")
+    print("slope columns (deg: probability): " + ", ".join(
+        f"{c[1]:g}: {p:.3g}" for c, p in zip(r["columns"], r["probabilities"]) if p > 1e-4 and c[0] == r["columns"][0][0]))
+    print(f"lambda2 = {r['lambda2']:.6f}; eq. 15 expected steps 1/(1-lambda2) = {r['steps_eq15']:.4g}")
+    print(f"exact mean steps before failure: from the nominal state {r['steps_exact_nominal']:.4g}, "
+          f"from the quasi-stationary distribution {r['steps_exact_qsd']:.4g} (solved in {r['solve_s']:.2f} s)")
+    print(f"exact mean residual life after {r['burn_in']} steps from the nominal state: {r['steps_residual']:.4g}")
+    return 0
+
+
+def _start_states(args, mesh):
+    """(start: "nominal", "qsd" or a state in rad, rad/s; its description)."""
+    if args.start == "nominal":
+        return "nominal", "the nominal state"
+    if args.start == "qsd":
+        if mesh is None:
+            raise CliError("--start qsd needs a mesh: --discrete MESH or --mesh MESH")
+        return "qsd", "the chain's quasi-stationary distribution"
+    try:
+        vals = np.array([float(v) for v in args.start.split(",")])
+    except ValueError:
+        vals = np.zeros(0)
+    if vals.shape != (10,) or not np.all(np.isfinite(vals)):
+        raise CliError(f"--start must be nominal, qsd, or 10 comma-separated numbers (q1..q5 deg, "
+                       f"qd1..qd5 deg/s); got {args.start!r}")
+    return vals / DEG, "the given state"
+
+
+def cmd_montecarlo(args):
+    from .analysis import montecarlo as mcm
+    if args.mesh and args.discrete:
+        raise CliError("give either --mesh (walk the chain) or --discrete (simulate on its slopes), not both")
+    path = args.mesh or args.discrete
+    arrays, meta = _load_checked_mesh(path) if path else (None, None)
+    start, what = _start_states(args, arrays)
+    run = mcm.run_question(args.controller, args.mu, args.sigma, args.lives, start=start, mesh=arrays, meta=meta,
+                           chain=bool(args.mesh), check_liftoff=args.check_liftoff, burn_in=args.burn_in,
+                           max_steps=args.max_steps, walkers=args.walkers, seed=args.seed, progress=not args.quiet)
+    for w in run["warnings"]:
+        print(f"fivelink: warning: {w}", file=sys.stderr)
+    if args.json:
+        _json_dump(run)
+        return 0
+    kind = "mesh chain (eq. 14)" if args.mesh else "full simulation" + (" on the mesh's slope columns" if path else "")
+    print(f"{kind}: controller {args.controller}, slopes ~ N({args.mu:g}, {args.sigma:g}) deg, from {what}")
+    print(f"{run['lives']} lives, {run['failures']} failed ({run['estimator']}): mean steps before failure "
+          f"{run['mean']:.4g} (95% {run['ci95'][0]:.4g}…{run['ci95'][1]:.4g}), median {run['median']:g}")
+    print(f"mean residual life after {args.burn_in} steps: {run['residual_mean']:.4g} "
+          f"(95% {run['residual_ci95'][0]:.4g}…{run['residual_ci95'][1]:.4g}, {run['residual_lives']} lives)")
+    if run["causes"]:
+        print("causes: " + ", ".join(f"{k} {v}" for k, v in sorted(run["causes"].items())))
+    print(f"{run['steps']} steps in {run['wall_s']:.1f} s ({run['steps_per_s']:.0f} steps/s)")
+    return 0
+
+
+def _cases(text):
+    from .analysis.validation import CASES, TABLE_V
+    if text == "all":
+        return CASES
+    if text == "table5":
+        return list(TABLE_V)
+    try:
+        return [(c, float(m), float(sg)) for c, m, sg in (item.split(":") for item in text.split(","))]
+    except ValueError:
+        raise CliError(f"--cases must be all, table5 or controller:mu:sigma[,...], got {text!r}") from None
+
+
+def cmd_validate(args):
+    from pathlib import Path
+    from .analysis.validation import run_validation
+    arrays, meta = _load_checked_mesh(args.mesh)
+    cases = _cases(args.cases)
+    Path(args.out).mkdir(parents=True, exist_ok=True)
+    rows = run_validation(arrays, meta, args.out, cases, budget_steps=args.budget, seed=args.seed,
+                          continuous=not args.no_continuous, progress=not args.quiet)
+    print((Path(args.out) / "validation.md").read_text())
+    print(f"wrote {args.out}/validation.json, validation.md, validation.png ({len(rows)} cases)")
     return 0
 
 

@@ -196,13 +196,32 @@ def test_origins_and_structure_report(serial_mesh):
     assert rows and all(r["residual_std"] <= r["std"] + 1e-9 for r in rows)
 
 
-def test_stability_and_info_cli(serial_mesh):
+def test_analyze_and_info_cli(serial_mesh):
     result, _ = serial_mesh
     run = lambda *a: subprocess.run([sys.executable, "-m", "fivelink_drake.cli", *a], capture_output=True, text=True)
-    r = run("stability", "--mesh", str(result.path), "--controller", "2", "--mu", "0", "--sigma", "1")
+    r = run("analyze", str(result.path), "--controller", "2", "--mu", "0", "--sigma", "1")
     assert r.returncode == 0, r.stderr
-    assert "lambda2 =" in r.stdout and "expected steps before failure" in r.stdout
+    assert "lambda2 =" in r.stdout and "expected steps" in r.stdout
     r = run("mesh-info", "--mesh", str(result.path))
     assert r.returncode == 0 and "closed" in r.stdout and "quasi-2-D" in r.stdout
-    r = run("stability", "--mesh", str(result.path), "--controller", "5")
-    assert r.returncode == 2 and "controller 5 is not in this mesh" in r.stderr
+    r = run("analyze", str(result.path), "--controller", "5")
+    assert r.returncode == 2 and "controller '5' is not in this mesh" in r.stderr
+
+
+def test_sensitivity_metric_and_frontier_closure(tiny, seeds, tmp_path):
+    """The dynamics-matched metric is a symmetric positive-definite L; with a point guard and
+    frontier closure every transition is assigned (no -1), and the artifact says so."""
+    config = dataclasses.replace(tiny[1], metric="sensitivity", metric_samples=20, metric_walkers=8,
+                                 metric_steps=3, radius_scale=4.0, threshold=1.0, max_points=20,
+                                 frontier_closure=True)
+    out = tmp_path / "mesh.npz"
+    result = build_mesh(config, out, make_executor("serial"), progress=False, seed_fn=seeds)
+    arrays, meta = load_mesh(out, model_hash(config))
+    L = arrays["metric"]
+    assert np.allclose(L, L.T) and np.linalg.eigvalsh(L).min() > 0
+    assert result.frontier_closed and not result.closed and meta["frontier_closed"] and not meta["closed"]
+    assert (arrays["M"] >= 0).all() and (arrays["M"] <= len(arrays["P"])).all()
+    ok = arrays["cause"] == 0
+    assert np.isfinite(arrays["dist"][ok]).all()
+    # the frontier iteration added no point
+    assert arrays["iter_added"][-1] == 0 and len(arrays["P"]) == arrays["iter_points"][-1]

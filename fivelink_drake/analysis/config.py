@@ -31,10 +31,20 @@ class MeshConfig:
     max_iterations: int = 0
     max_points: int = 0
     check_liftoff: bool = False
+    metric: str = "table_iv"
+    metric_regularization: float = 1e-2
+    metric_samples: int = 300
+    metric_walkers: int = 64
+    metric_steps: int = 8
+    metric_columns_per_state: int = 3
+    nominal_seeds: bool = False
+    frontier_closure: bool = False
     batch_rows: int = 16384
 
     MESH_FIELDS = ("controllers", "slope_min_deg", "slope_max_deg", "slope_step_deg", "threshold",
-                   "radius_scale", "radii_e3", "seed_states", "seed", "max_iterations", "max_points", "check_liftoff")
+                   "radius_scale", "radii_e3", "seed_states", "seed", "max_iterations", "max_points", "check_liftoff",
+                   "metric", "metric_regularization", "metric_samples", "metric_walkers", "metric_steps",
+                   "metric_columns_per_state", "nominal_seeds", "frontier_closure")
 
     def __post_init__(self):
         object.__setattr__(self, "controllers", tuple(int(c) for c in self.controllers))
@@ -47,10 +57,15 @@ class MeshConfig:
             raise ValueError("mesh config: need slope_step_deg > 0 and slope_max_deg >= slope_min_deg")
         if max(abs(self.slope_min_deg), abs(self.slope_max_deg)) >= 45:
             raise ValueError("mesh config: slopes must lie within (-45, 45) deg")
-        for name in ("threshold", "radius_scale"):
+        from .metric import METRICS
+        if self.metric not in METRICS:
+            raise ValueError(f"mesh config: metric must be one of {METRICS}, got {self.metric!r}")
+        for name in ("threshold", "radius_scale", "metric_regularization"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"mesh config: {name} must be positive")
-        for name, low in (("seed_states", 1), ("max_iterations", 0), ("max_points", 0), ("batch_rows", 1)):
+        for name, low in (("seed_states", 1), ("max_iterations", 0), ("max_points", 0), ("batch_rows", 1),
+                          ("metric_samples", 10), ("metric_walkers", 1), ("metric_steps", 1),
+                          ("metric_columns_per_state", 1)):
             if int(getattr(self, name)) < low:
                 raise ValueError(f"mesh config: {name} must be >= {low}")
 
@@ -68,6 +83,11 @@ class MeshConfig:
     @property
     def radii(self) -> np.ndarray:
         return np.asarray(self.radii_e3) * 1e-3 * self.radius_scale
+
+    @property
+    def seed_count(self) -> int:
+        """Seed states of the mesh: the observed ones, plus each controller's nominal state."""
+        return self.seed_states + (len(self.controllers) if self.nominal_seeds else 0)
 
     def mesh_dict(self) -> dict:
         return {k: getattr(self, k) for k in self.MESH_FIELDS}

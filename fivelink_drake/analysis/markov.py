@@ -7,6 +7,10 @@ probability of the slope interval it represents (the end columns carry the tails
 
     T[i, M[i, col(c, k)]] += p_k,     T[n, n] = 1.
 
+`column_weights` gives these p per column for a fixed controller or for ``"random"`` (each
+controller with probability 1/2 at every step, independently of the slope): the same T then
+sums over both controllers' columns. Zero weights are not stored (they are not edges).
+
 * `metastable_steps`: N ≈ 1 / (1 - λ2), λ2 the second largest eigenvalue of T (eq. 15; Byl and
   Tedrake 2009) — for the largest eigenvalue below 1 of the transient block.
 * `expected_steps`: the exact mean number of steps before failure from each mesh point,
@@ -38,24 +42,59 @@ def slope_probabilities(slopes_deg, mu: float, sigma: float) -> np.ndarray:
 def _check_closed(M, n):
     if np.any(M < 0):
         raise ValueError("the mesh is not closed (some points were never expanded): rebuild it "
-                         "with max_iterations = 0")
+                         "with max_iterations = 0, or with frontier_closure = true")
 
 
-def transition_matrix(mesh: dict, controller: int, mu: float, sigma: float) -> sp.csr_matrix:
-    """(n+1) × (n+1) sparse T for one controller used at every step."""
+def mesh_controllers(columns) -> list:
+    return sorted(set(np.asarray(columns)[:, 0].astype(int).tolist()))
+
+
+def column_weights(columns, controller, mu: float, sigma: float) -> np.ndarray:
+    """Probability of every column (controller, slope) at a step: eq. 14's slope bins of
+    N(mu, sigma) for the chosen controller (an id, or "random": each controller 1/2)."""
+    cols = np.asarray(columns, float)
+    ids = mesh_controllers(cols)
+    if isinstance(controller, str) and controller == "random":
+        chosen = ids
+    else:
+        try:
+            chosen = [int(controller)]
+        except (TypeError, ValueError):
+            chosen = [None]
+        if chosen[0] not in ids:
+            raise ValueError(f"controller {controller!r} is not in this mesh (it has {ids}; or use 'random')")
+    w = np.zeros(len(cols))
+    for c in chosen:
+        mine = np.flatnonzero(cols[:, 0] == c)
+        order = mine[np.argsort(cols[mine, 1])]
+        w[order] = slope_probabilities(cols[order, 1], mu, sigma) / len(chosen)
+    return w
+
+
+def mass_outside(columns, mu: float, sigma: float) -> float:
+    """Probability that N(mu, sigma) draws a slope beyond half a slope step outside the mesh's
+    slope set (eq. 14 clips it to the end column)."""
+    s = np.unique(np.asarray(columns, float)[:, 1])
+    half = (s[1] - s[0]) / 2 if len(s) > 1 else 0.5
+    lo, hi = s[0] - half, s[-1] + half
+    if sigma == 0:
+        return float(not lo <= mu <= hi)
+    return float(norm.cdf((lo - mu) / sigma) + norm.sf((hi - mu) / sigma))
+
+
+def transition_matrix(mesh: dict, controller, mu: float, sigma: float) -> sp.csr_matrix:
+    """(n+1) × (n+1) sparse T for a controller (id or "random") used at every step."""
     M, cols = mesh["M"], mesh["columns"]
     n = len(M)
     _check_closed(M, n)
-    mine = np.flatnonzero(cols[:, 0] == controller)
-    if len(mine) == 0:
-        raise ValueError(f"controller {controller!r} is not in this mesh (it has {sorted(set(cols[:, 0].astype(int).tolist()))})")
-    order = mine[np.argsort(cols[mine, 1])]
-    p = slope_probabilities(cols[order, 1], mu, sigma)
-    rows = np.repeat(np.arange(n), len(order))
-    dest = M[:, order].ravel()
-    vals = np.tile(p, n)
-    T = sp.coo_matrix((np.r_[vals, 1.0], (np.r_[rows, n], np.r_[dest, n])), shape=(n + 1, n + 1))
-    return T.tocsr()
+    w = column_weights(cols, controller, mu, sigma)
+    use = np.flatnonzero(w > 0)
+    rows = np.repeat(np.arange(n), len(use))
+    T = sp.coo_matrix((np.r_[np.tile(w[use], n), 1.0], (np.r_[rows, n], np.r_[M[:, use].ravel(), n])),
+                      shape=(n + 1, n + 1)).tocsr()
+    T.sum_duplicates()
+    T.eliminate_zeros()
+    return T
 
 
 def metastable_steps(T: sp.csr_matrix) -> tuple[float, float]:
@@ -67,8 +106,8 @@ def metastable_steps(T: sp.csr_matrix) -> tuple[float, float]:
         lam = np.max(np.abs(np.linalg.eigvals(Q.toarray())))
     else:
         lam = float(np.max(np.abs(spla.eigs(Q, k=1, which="LM", return_eigenvectors=False, tol=1e-12, maxiter=10000))))
-    lam = float(np.real(lam))
-    return lam, (math.inf if lam >= 1 else 1.0 / (1.0 - lam))
+    lam = min(float(np.real(lam)), 1.0)
+    return lam, (math.inf if lam >= 1 - 1e-12 else 1.0 / (1.0 - lam))
 
 
 def expected_steps(T: sp.csr_matrix) -> np.ndarray:
@@ -82,8 +121,46 @@ def expected_steps(T: sp.csr_matrix) -> np.ndarray:
     if len(idx):
         Qr = Q[idx][:, idx]
         A = sp.identity(len(idx), format="csc") - Qr.tocsc()
-        out[idx] = spla.spsolve(A, np.ones(len(idx)))
+        out[idx] = _solve(A, np.ones(len(idx)))
     return out
+
+
+DIRECT_MAX = 3000  # states up to which (I - Q) m = 1 is solved directly (SuperLU)
+
+
+def _solve(A, b, rtol: float = 1e-11):
+    """A x = b: direct for small chains; BiCGSTAB for large ones (SuperLU's fill-in makes the
+    direct solve take ~20 s at 10^4 states with 40 entries a row), checked, direct as fallback."""
+    if A.shape[0] <= DIRECT_MAX:
+        return spla.spsolve(A, b)
+    x, info = spla.bicgstab(A.tocsr(), b, rtol=rtol, atol=0.0, maxiter=50 * A.shape[0])
+    if info == 0 and np.linalg.norm(A @ x - b) <= 10 * rtol * np.linalg.norm(b) * max(1.0, np.abs(x).max()):
+        return x
+    return spla.spsolve(A, b)
+
+
+def reachable_from(T, start) -> np.ndarray:
+    """Indices of the transient states reachable from `start` (an index) under T, sorted."""
+    n = T.shape[0] - 1
+    T = T.tocsr()
+    seen = np.zeros(n + 1, bool)
+    seen[start] = True
+    frontier = np.array([start])
+    while len(frontier):
+        nxt = np.unique(np.concatenate([T.indices[T.indptr[i]:T.indptr[i + 1]] for i in frontier]))
+        nxt = nxt[~seen[nxt]]
+        seen[nxt] = True
+        frontier = nxt
+    seen[n] = False
+    return np.flatnonzero(seen)
+
+
+def restrict(T, keep) -> sp.csr_matrix:
+    """T on the states `keep` plus the failure state (the last one); mass leaving `keep` other
+    than to failure cannot occur when `keep` is closed under T (as `reachable_from` is)."""
+    n = T.shape[0] - 1
+    idx = np.r_[keep, n]
+    return T.tocsr()[idx][:, idx]
 
 
 def _reaches_failure(T) -> np.ndarray:

@@ -4,9 +4,18 @@ Recipe (paper, NOTES.md): start from `seed_states` pre-impact states observed wh
 the eq. 11 terrain with the controller picked at random each step; for every mesh point, every
 controller and every slope of the slope set, take one step of the compiled map; a resulting
 state x is a new point when ``d_closest(x) = min_p Σ_i ((x_i - p_i)/R_i)² > threshold`` (eqs.
-12–13, R of Table IV times ``radius_scale``); repeat on the new points until none is added (or, as a guard, until ``max_iterations``
-iterations or more than ``max_points`` points: the artifact is then marked not closed).
-Nearest neighbours come from a KD-tree (scipy) in the R-scaled coordinates.
+12–13, R of Table IV times ``radius_scale``; or, with ``metric = "sensitivity"``, the metric matched
+to the dynamics of `analysis.metric`: d = |L (x - p)|²); repeat on the new points until none is
+added (or, as a guard, until ``max_iterations`` iterations or more than ``max_points`` points:
+the artifact is then marked not closed). Nearest neighbours come from a KD-tree (scipy) in the
+metric's coordinates z = L x.
+
+Frontier closure (``frontier_closure = true``): when the guard stops the growth, the points not
+yet expanded are still stepped on every column and their successors assigned to their nearest
+existing points (no new points), so the chain is complete; the assignment distance (``dist``)
+stays in the artifact as the error indicator, and the artifact is marked ``frontier_closed``.
+With ``nominal_seeds = true`` the first seeds are the controllers' nominal (level-ground)
+pre-impact states (`sim.nominal`), recorded in the metadata as ``nominal_points``.
 
 Determinism: an iteration's rows are (parent index, column) in that order; its new points are
 admitted in that order (a candidate is admitted unless it lies within the threshold of an
@@ -67,7 +76,11 @@ def observe_seed_states(config: MeshConfig, engine: str = "fast") -> np.ndarray:
     log = walker.walk(x0, config.seed_states + SEED_WARMUP_STEPS, "random", SineTerrain(), seed=config.seed)
     if log.failure:
         raise RuntimeError(f"the seeding walk fell at step {len(log.steps)} ({log.failure})")
-    return log.pre_impact_states()[SEED_WARMUP_STEPS:]
+    seeds = log.pre_impact_states()[SEED_WARMUP_STEPS:]
+    if config.nominal_seeds:
+        from ..sim.nominal import nominal_state
+        seeds = np.vstack([[nominal_state(c, walker.step, controllers) for c in config.controllers], seeds])
+    return seeds
 
 
 @dataclasses.dataclass
@@ -79,12 +92,15 @@ class MeshResult:
     failures: dict
     wall_s: float
     closed: bool = True
+    frontier_closed: bool = False
 
     def summary(self) -> str:
         lines = [f"mesh: {self.points} points after {len(self.iterations)} iterations, "
                  f"{self.total_steps} steps, {self.wall_s:.1f} s wall"
-                 + ("" if self.closed else " — NOT CLOSED (stopped by max_iterations/max_points; "
-                                           "the last points were not expanded)")]
+                 + ("" if self.closed else
+                    " — frontier-closed (growth stopped by max_points/max_iterations; the last points' "
+                    "successors were assigned to their nearest points)" if self.frontier_closed else
+                    " — NOT CLOSED (stopped by max_iterations/max_points; the last points were not expanded)")]
         for it in self.iterations:
             lines.append(f"  iteration {it['iteration']}: {it['rows']} steps from {it['parents']} points, "
                          f"{it['added']} added, {it['failures']} failed")
@@ -101,7 +117,7 @@ class MeshBuilder:
         self.ckpt = Path(str(self.out) + ".ckpt")
         self.resume, self.progress, self.seed_fn = resume, progress, seed_fn
         self.columns = config.columns
-        self.scale = config.radii
+        self.L = None  # the metric's map z = L x, fixed once the seeds are known (`_metric`)
         self.meta = {"config": config.mesh_dict(), "config_digest": config.digest(),
                      "model_hash": model_hash(config)}
 
@@ -129,10 +145,26 @@ class MeshBuilder:
         if path.exists():
             return load_npz(path, "checkpoint seeds")["seeds"]
         seeds = np.asarray(self.seed_fn(self.config), dtype=float)
-        if seeds.shape != (self.config.seed_states, 10) or not np.all(np.isfinite(seeds)):
-            raise RuntimeError(f"seed states have shape {seeds.shape}, expected ({self.config.seed_states}, 10)")
+        if seeds.shape != (self.config.seed_count, 10) or not np.all(np.isfinite(seeds)):
+            raise RuntimeError(f"seed states have shape {seeds.shape}, expected ({self.config.seed_count}, 10)")
         atomic_savez(path, seeds=seeds)
         return seeds
+
+    def _metric(self) -> np.ndarray:
+        """L / radius_scale of `analysis.metric`, computed once and kept in the checkpoint."""
+        from .executors import step_rows
+        from .metric import metric_map
+        path = self.ckpt / "metric.npz"
+        if path.exists():
+            return load_npz(path, "checkpoint metric")["L"]
+        check = self.config.check_liftoff
+        L = metric_map(self.config, self._seeds(), lambda X, c, s: step_rows(X, c, s, check))
+        L = L / self.config.radius_scale
+        atomic_savez(path, L=L)
+        return L
+
+    def _z(self, X) -> np.ndarray:
+        return np.asarray(X) @ self.L.T
 
     def _state(self):
         path = self.ckpt / "state.npz"
@@ -143,7 +175,7 @@ class MeshBuilder:
         return seeds, np.full((len(seeds), 2), -1, np.int64), []
 
     def _save_state(self, P, origin, stats):
-        keys = ["iteration", "start", "parents", "rows", "added", "failures", "wall_s"]
+        keys = ["iteration", "start", "parents", "rows", "added", "failures", "wall_s", "frontier"]
         atomic_savez(self.ckpt / "state.npz", P=P, origin=origin, stat_keys=np.array(keys),
                      stats=np.array([[s[k] for k in keys] for s in stats], dtype=float).reshape(-1, len(keys)))
 
@@ -155,16 +187,20 @@ class MeshBuilder:
         t0 = time.perf_counter()
         self._open_checkpoint()
         P, origin, stats = self._state()
+        self.L = self._metric()
         start = int(stats[-1]["start"] + stats[-1]["parents"]) if stats else 0
-        while start < len(P) and not self._guard_hit(P, stats):
+        while start < len(P):
+            frontier = self._guard_hit(P, stats)
+            if frontier and not (self.config.frontier_closure and not any(s["frontier"] for s in stats)):
+                break
             it = len(stats) + 1
             t_it = time.perf_counter()
             res = self._iterate(it, P, start)
-            rows = self._admit(P, res["x_next"], np.flatnonzero(res["codes"] == 0))
+            rows = np.zeros(0, np.int64) if frontier else self._admit(P, res["x_next"], np.flatnonzero(res["codes"] == 0))
             ncol = len(self.columns)
             stats.append({"iteration": it, "start": start, "parents": len(P) - start,
                           "rows": len(res["codes"]), "added": len(rows), "failures": int(np.sum(res["codes"] != 0)),
-                          "wall_s": time.perf_counter() - t_it})
+                          "wall_s": time.perf_counter() - t_it, "frontier": int(frontier)})
             start = len(P)
             P = np.vstack([P, res["x_next"][rows]])
             origin = np.vstack([origin, np.column_stack([stats[-1]["start"] + rows // ncol, rows % ncol])])
@@ -221,8 +257,8 @@ class MeshBuilder:
         if len(rows) == 0:
             return rows
         thr = math.sqrt(self.config.threshold)
-        Y = x_next[rows] / self.scale
-        d, _ = cKDTree(P / self.scale).query(Y)
+        Y = self._z(x_next[rows])
+        d, _ = cKDTree(self._z(P)).query(Y)
         idx = np.flatnonzero(d ** 2 > self.config.threshold)
         Y = Y[idx]
         tree = cKDTree(Y)
@@ -237,14 +273,15 @@ class MeshBuilder:
 
     def _finish(self, P, origin, stats, wall) -> MeshResult:
         n, ncol = len(P), len(self.columns)
-        closed = not stats or stats[-1]["added"] == 0
+        frontier = bool(stats and stats[-1]["frontier"])
+        closed = (not stats or stats[-1]["added"] == 0) and not frontier
         fields = {f: np.full((n, ncol), np.nan, np.float32) for f in
                   ("max_friction_ratio", "min_normal_force", "scuff_depth", "liftoff_velocity", "impulse_ratio",
                    "duration")}
         M = np.full((n, ncol), -1, np.int32)
         cause = np.full((n, ncol), -1, np.int8)
         dist = np.full((n, ncol), np.nan, np.float32)
-        tree = cKDTree(P / self.scale)
+        tree = cKDTree(self._z(P))
         for st in stats:
             it, start, parents = int(st["iteration"]), int(st["start"]), int(st["parents"])
             nb = math.ceil(parents * ncol / self.config.batch_rows)
@@ -254,7 +291,7 @@ class MeshBuilder:
             codes = res["codes"].reshape(parents, ncol)
             cause[rows] = codes
             ok = codes == 0
-            d, j = tree.query(np.nan_to_num(res["x_next"].reshape(parents, ncol, 10)) / self.scale)
+            d, j = tree.query(self._z(np.nan_to_num(res["x_next"].reshape(parents, ncol, 10))))
             M[rows] = np.where(ok, j, n)
             dist[rows] = np.where(ok, d ** 2, np.nan)
             for f in fields:
@@ -267,14 +304,17 @@ class MeshBuilder:
                   "iter_added": np.array([s["added"] for s in stats], np.int64),
                   "iter_rows": np.array([s["rows"] for s in stats], np.int64),
                   "iter_failures": np.array([s["failures"] for s in stats], np.int64),
-                  "iter_wall_s": np.array([s["wall_s"] for s in stats]),
+                  "iter_wall_s": np.array([s["wall_s"] for s in stats]), "metric": self.L,
                   **{("friction_ratio" if f == "max_friction_ratio" else f): v for f, v in fields.items()}}
+        nominal = {str(c): i for i, c in enumerate(self.config.controllers)} if self.config.nominal_seeds else {}
         save_mesh(self.out, arrays, {**self.meta, "seed": self.config.seed, "closed": bool(closed),
+                                     "frontier_closed": frontier, "nominal_points": nominal,
                                      "failure_names": self._failure_names(), "versions": _versions()})
         shutil.rmtree(self.ckpt, ignore_errors=True)
         iters = [{"iteration": int(s["iteration"]), "parents": int(s["parents"]), "rows": int(s["rows"]),
                   "added": int(s["added"]), "failures": int(s["failures"])} for s in stats]
-        return MeshResult(self.out, n, iters, int(sum(s["rows"] for s in stats)), failures, wall, bool(closed))
+        return MeshResult(self.out, n, iters, int(sum(s["rows"] for s in stats)), failures, wall, bool(closed),
+                          frontier)
 
     @staticmethod
     def _point_iterations(stats, n):

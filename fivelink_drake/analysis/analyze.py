@@ -1,0 +1,114 @@
+"""One question answered on a mesh's chain: steps before failure for a controller and N(µ, σ).
+
+`analyze(mesh, meta, controller, mu, sigma)` returns a dict (the `fivelink analyze --json`
+object):
+
+* ``lambda2``, ``steps_eq15`` = 1 / (1 - λ2) (eq. 15; the mean life from the quasi-stationary
+  distribution, to compare with the simulated *residual* life after a burn-in);
+* ``steps_exact_nominal``: the exact mean steps before failure, m = (I - Q)⁻¹ 1, from the
+  nominal state's point (the controller's level-ground pre-impact state; controller 1's for
+  "random"), to compare with simulation from the nominal state;
+* ``steps_exact_qsd``: the same averaged over the quasi-stationary distribution (= eq. 15 up to
+  the eigen-solver's tolerance);
+* ``steps_residual``: the chain's exact mean residual life after ``burn_in`` steps from the
+  nominal point, (p_K · m) with p_K = e₀ Q^K / |e₀ Q^K| — what a simulation's residual life
+  after the same burn-in measures (eq. 15 is its limit K → ∞);
+* ``columns`` / ``probabilities``: the slope columns used and eq. 14's probabilities;
+* ``mass_outside``: the probability of slopes beyond the mesh's slope set (clipped to its end
+  columns by eq. 14), with a warning in ``warnings`` above 1%;
+* ``points``, ``reachable_points`` (the points the chain can reach from the nominal point: λ2,
+  the quasi-stationary distribution and the solves are computed on these — points reached only
+  under another controller or slope set do not enter this question), ``solve_s``,
+  ``failure_reachable``.
+
+Infinite answers (failure unreachable from the start) are ``math.inf`` here and ``null`` in JSON.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from .markov import (column_weights, expected_steps, mass_outside, mesh_controllers, metastable_steps,
+                     quasi_stationary, reachable_from, restrict, transition_matrix)
+
+WARN_OUTSIDE = 0.01   # warn when more than this probability lies beyond the mesh's slopes
+REFUSE_OUTSIDE = 0.5  # refuse when most of it does: the chain would answer another question
+
+
+def check_question(columns, controller, mu: float, sigma: float) -> list:
+    """Warnings for a question on this mesh; ValueError when it cannot be answered here."""
+    if not (math.isfinite(mu) and math.isfinite(sigma)):
+        raise ValueError(f"--mu and --sigma must be finite numbers (deg), got {mu}, {sigma}")
+    if sigma < 0:
+        raise ValueError(f"--sigma must be >= 0 deg (the std of the per-step slope), got {sigma:g}")
+    column_weights(columns, controller, mu, sigma)  # raises for a controller not in the mesh
+    s = np.unique(np.asarray(columns)[:, 1])
+    out = mass_outside(columns, mu, sigma)
+    where = f"the mesh's slopes {s[0]:g}…{s[-1]:g} deg"
+    if out > REFUSE_OUTSIDE:
+        raise ValueError(f"N({mu:g}, {sigma:g}) puts {out:.0%} of its slopes outside {where}: "
+                         "choose --mu inside that range or build a mesh that covers it")
+    return [f"{out:.1%} of the slopes of N({mu:g}, {sigma:g}) lie outside {where}; eq. 14 clips "
+            "them to the end columns"] if out > WARN_OUTSIDE else []
+
+
+def nominal_point(mesh: dict, meta: dict, controller) -> int:
+    """The mesh point of the nominal state used as the start (module docstring)."""
+    ids = mesh_controllers(mesh["columns"])
+    c = ids[0] if controller == "random" else int(controller)
+    known = meta.get("nominal_points") or {}
+    if str(c) in known:
+        return int(known[str(c)])
+    from ..fast.stepmap import FastStepMap
+    from ..sim.nominal import nominal_state
+    x = nominal_state(c, FastStepMap().step)
+    L = mesh["metric"] if "metric" in mesh else np.diag(1.0 / _radii(meta))
+    return int(np.argmin(np.sum(((mesh["P"] - x) @ L.T) ** 2, axis=1)))
+
+
+def _radii(meta):
+    cfg = meta["config"]
+    return np.asarray(cfg["radii_e3"]) * 1e-3 * cfg["radius_scale"]
+
+
+def residual_life(T, m, start: int, burn_in: int) -> float:
+    """Exact mean residual life after `burn_in` steps from point `start` (module docstring)."""
+    n = T.shape[0] - 1
+    Qt = T[:n, :n].T.tocsr()
+    p = np.zeros(n)
+    p[start] = 1.0
+    for _ in range(burn_in):
+        p = Qt @ p
+    alive = p.sum()
+    if alive <= 0:
+        return math.nan
+    with np.errstate(invalid="ignore"):
+        return float(np.dot(p[p > 0], m[p > 0]) / alive)
+
+
+def analyze(mesh: dict, meta: dict, controller, mu: float, sigma: float, burn_in: int = 10) -> dict:
+    warnings = check_question(mesh["columns"], controller, mu, sigma)
+    i0_full = nominal_point(mesh, meta, controller)
+    t0 = time.perf_counter()
+    T_full = transition_matrix(mesh, controller, mu, sigma)
+    keep = reachable_from(T_full, i0_full)
+    T = restrict(T_full, keep)
+    i0 = int(np.searchsorted(keep, i0_full))
+    lam, n_eig = metastable_steps(T)
+    m = expected_steps(T)
+    qsd = quasi_stationary(T)
+    w = column_weights(mesh["columns"], controller, mu, sigma)
+    use = np.flatnonzero(w > 0)
+    with np.errstate(invalid="ignore"):
+        m_qsd = float(qsd @ m) if np.all(np.isfinite(m[qsd > 0])) else math.inf
+    return {"controller": str(controller), "mu_deg": mu, "sigma_deg": sigma, "points": int(len(mesh["P"])),
+            "lambda2": lam, "steps_eq15": n_eig, "steps_exact_nominal": float(m[i0]), "nominal_point": i0_full,
+            "reachable_points": int(len(keep)),
+            "steps_exact_qsd": m_qsd, "burn_in": int(burn_in),
+            "steps_residual": residual_life(T, m, i0, burn_in), "failure_reachable": bool(np.isfinite(m[i0])),
+            "columns": mesh["columns"][use].tolist(), "probabilities": w[use].tolist(),
+            "mass_outside": mass_outside(mesh["columns"], mu, sigma), "warnings": warnings,
+            "closed": bool(meta.get("closed", True)), "frontier_closed": bool(meta.get("frontier_closed", False)),
+            "solve_s": time.perf_counter() - t0}

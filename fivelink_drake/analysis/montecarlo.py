@@ -1,0 +1,285 @@
+"""Monte Carlo estimates of the number of steps before failure: the ground truth for the chain.
+
+Two kinds, one life-length bookkeeping (`LifeTable`):
+
+* `simulate_lives` — full simulation with the compiled step map (`fast.stepmap.FastStepMap`,
+  the same failure set as the mesh: `analysis.executors.step_rows`, optionally with the
+  unilateral-contact checks). A life starts at a pre-impact state and takes steps on ramps of
+  slope s_k, a new s_k per step from `SlopeSampler` (continuous N(µ, σ), or rounded to a mesh's
+  slope columns as eq. 14 does), with the controller chosen per step by a policy; its length is
+  the number of steps taken *including the failing one* (the convention of the chain's
+  m = 1 + Q m and of eq. 15). Many lives run as one batch (`walkers` rows per call); a slot whose
+  life ended takes the next life, so the batch stays full until the last lives.
+* `chain_lives` — the same on a Markov chain T ((n+1)×(n+1), absorbing failure state n):
+  the mesh Monte Carlo of eq. 14 when T comes from the mesh.
+
+Every launched life is run to its end (no bias from stopping at a time limit). A life that
+reaches `max_steps` is *censored*; `LifeTable` then reports the exponential (constant hazard)
+maximum-likelihood mean Σ lengths / failures and says so in `estimator`.
+
+Reproducibility: life i draws its slopes and controllers from ``default_rng([seed, i])``, so
+results do not depend on the batch size.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+import time
+from collections import Counter
+
+import numpy as np
+
+Z95 = 1.959963984540054
+
+
+# --- slope and controller choice ----------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class SlopeSampler:
+    """Per-step slopes (deg) ~ N(mu, sigma); with ``columns`` (sorted slopes of a mesh) each draw
+    is rounded to the nearest column slope and clipped to the set (eq. 14)."""
+
+    mu: float
+    sigma: float
+    columns: tuple | None = None
+
+    def __post_init__(self):
+        if not (math.isfinite(self.mu) and math.isfinite(self.sigma)) or self.sigma < 0:
+            raise ValueError(f"slope distribution needs finite mu and sigma >= 0 (deg), got "
+                             f"mu={self.mu}, sigma={self.sigma}")
+
+    def draw(self, rng: np.random.Generator, n: int = 1) -> np.ndarray:
+        s = self.mu + self.sigma * rng.standard_normal(n)
+        if self.columns is None:
+            return s
+        c = np.asarray(self.columns, float)
+        return c[np.abs(s[:, None] - c[None, :]).argmin(axis=1)]
+
+
+def controller_chooser(spec, ids):
+    """``f(rng) -> id`` for a fixed controller id or ``"random"`` (uniform each step)."""
+    ids = sorted(int(i) for i in ids)
+    if isinstance(spec, str) and spec == "random":
+        return lambda rng: ids[int(rng.integers(len(ids)))]
+    try:
+        cid = int(spec)
+    except (TypeError, ValueError):
+        raise ValueError(f"unknown controller {spec!r}: choose one of {ids} or 'random'") from None
+    if cid not in ids:
+        raise ValueError(f"unknown controller {spec!r}: choose one of {ids} or 'random'")
+    return lambda rng: cid
+
+
+# --- the life table -----------------------------------------------------------------------------
+@dataclasses.dataclass
+class LifeTable:
+    """Lengths of N lives (steps, the failing one included) and whether each was censored."""
+
+    lengths: np.ndarray
+    censored: np.ndarray
+    causes: dict
+    wall_s: float = math.nan
+    steps: int = 0
+
+    @property
+    def failures(self) -> int:
+        return int(np.sum(~self.censored))
+
+    @property
+    def estimator(self) -> str:
+        return "sample mean" if not self.censored.any() else "exponential MLE (censored lives)"
+
+    def mean_ci(self, burn_in: int = 0) -> tuple[float, float, int]:
+        """(mean, half-width of the 95% interval, lives counted) of the (residual) life L - K
+        over the lives with L > K."""
+        keep = self.lengths > burn_in
+        L, cens = self.lengths[keep] - burn_in, self.censored[keep]
+        if len(L) == 0:
+            return math.nan, math.nan, 0
+        if not cens.any():
+            sd = float(np.std(L, ddof=1)) if len(L) > 1 else math.inf
+            return float(np.mean(L)), Z95 * sd / math.sqrt(len(L)), len(L)
+        fails = int(np.sum(~cens))
+        mean = float(np.sum(L)) / max(fails, 1) if fails else math.inf
+        return mean, (Z95 * mean / math.sqrt(fails) if fails else math.inf), len(L)
+
+    def survival(self, k: np.ndarray) -> np.ndarray:
+        """P(L > k) for the step counts k (censored lives count as surviving past their end)."""
+        k = np.asarray(k)
+        return np.mean(self.lengths[None, :] > k[:, None], axis=1)
+
+    def summary(self, burn_in: int = 0) -> dict:
+        mean, hw, n = self.mean_ci()
+        rmean, rhw, rn = self.mean_ci(burn_in)
+        return {"mean": mean, "ci95": [mean - hw, mean + hw], "median": float(np.median(self.lengths)),
+                "lives": int(len(self.lengths)), "failures": self.failures,
+                "censored": int(self.censored.sum()), "estimator": self.estimator,
+                "causes": dict(self.causes), "burn_in": int(burn_in), "residual_mean": rmean,
+                "residual_ci95": [rmean - rhw, rmean + rhw], "residual_lives": rn,
+                "steps": int(self.steps), "wall_s": self.wall_s,
+                "steps_per_s": self.steps / self.wall_s if self.wall_s and self.wall_s > 0 else math.nan}
+
+
+# --- full simulation ----------------------------------------------------------------------------
+def _progress_bar(total, show, unit="life"):
+    from tqdm import tqdm
+    return tqdm(total=total, unit=unit, disable=not show, file=sys.stderr, smoothing=0.05)
+
+
+def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, ids=(1, 2),
+                   check_liftoff: bool = False, max_steps: int = 1_000_000, walkers: int = 512,
+                   seed: int = 0, progress: bool = False, failure_names=None) -> LifeTable:
+    """Run `lives` lives of the compiled step map, each to failure (or `max_steps`).
+
+    starts: (10,) pre-impact state for every life, or (lives, 10) one per life (rad, rad/s);
+    controller: an id or "random" (see `controller_chooser`).
+    """
+    from .executors import failure_names as names_fn, step_rows
+    lives, walkers, max_steps = int(lives), int(walkers), int(max_steps)
+    if lives < 1 or walkers < 1 or max_steps < 1:
+        raise ValueError("lives, walkers and max_steps must be positive integers")
+    starts = np.asarray(starts, float)
+    starts = np.broadcast_to(starts, (lives, 10)) if starts.shape == (10,) else starts
+    if starts.shape != (lives, 10) or not np.all(np.isfinite(starts)):
+        raise ValueError(f"start states must be a finite (10,) or ({lives}, 10) array, got {starts.shape}")
+    choose = controller_chooser(controller, ids)
+    names = failure_names or names_fn()
+    lengths = np.zeros(lives, np.int64)
+    censored = np.zeros(lives, bool)
+    causes = Counter()
+    slot_life = np.full(walkers, -1)
+    rngs = [None] * walkers
+    X = np.zeros((walkers, 10))
+    nxt, steps, t0 = 0, 0, time.perf_counter()
+    bar = _progress_bar(lives, progress)
+
+    def launch(slot):
+        nonlocal nxt
+        if nxt < lives:
+            slot_life[slot], X[slot], rngs[slot] = nxt, starts[nxt], np.random.default_rng([seed, nxt])
+            nxt += 1
+        else:
+            slot_life[slot] = -1
+
+    for slot in range(walkers):
+        launch(slot)
+    while np.any(slot_life >= 0):
+        act = np.flatnonzero(slot_life >= 0)
+        c = np.array([choose(rngs[i]) for i in act])
+        s = np.array([slopes.draw(rngs[i])[0] for i in act])
+        res = step_rows(X[act], c, s, check_liftoff)
+        steps += len(act)
+        lengths[slot_life[act]] += 1
+        for j, i in enumerate(act):
+            life, code = slot_life[i], int(res["codes"][j])
+            if code == 0 and lengths[life] < max_steps:
+                X[i] = res["x_next"][j]
+                continue
+            if code:
+                causes[names[code]] += 1
+            else:
+                censored[life] = True
+            bar.update(1)
+            launch(i)
+    bar.close()
+    return LifeTable(lengths, censored, dict(causes), time.perf_counter() - t0, steps)
+
+
+# --- Monte Carlo on a chain ---------------------------------------------------------------------
+def _row_sampler(T):
+    """(flat keys, column indices) such that the next state of row r for u ~ U(0, 1) is
+    cols[searchsorted(keys, r + u)]: keys = r + the row's normalized cumulative sums."""
+    T = T.tocsr()
+    T.sum_duplicates()
+    rows = np.repeat(np.arange(T.shape[0]), np.diff(T.indptr))
+    cum = np.zeros(len(T.data))
+    for r in range(T.shape[0]):
+        a, b = T.indptr[r], T.indptr[r + 1]
+        if b > a:
+            c = np.cumsum(T.data[a:b])
+            cum[a:b] = c / c[-1]
+    keys = rows + np.minimum(cum, 1.0) - 1e-15 * (cum >= 1.0)
+    return keys, T.indices
+
+
+def chain_lives(T, start, lives: int, seed: int = 0, max_steps: int = 10_000_000) -> LifeTable:
+    """Lives of the chain T from `start` (a state index or a probability vector over states)
+    to the absorbing failure state n = T.shape[0] - 1."""
+    n = T.shape[0] - 1
+    rng = np.random.default_rng(seed)
+    keys, cols = _row_sampler(T)
+    if np.ndim(start) == 0:
+        state = np.full(lives, int(start))
+    else:
+        p = np.asarray(start, float)
+        state = rng.choice(len(p), size=lives, p=p / p.sum())
+    lengths = np.zeros(lives, np.int64)
+    alive = state != n
+    t0 = time.perf_counter()
+    steps = 0
+    while alive.any():
+        idx = np.flatnonzero(alive)
+        u = rng.random(len(idx))
+        state[idx] = cols[np.searchsorted(keys, state[idx] + u, side="right")]
+        lengths[idx] += 1
+        steps += len(idx)
+        alive = (state != n) & (lengths < max_steps)
+    censored = state != n
+    return LifeTable(lengths, censored, {"failure": int((~censored).sum())}, time.perf_counter() - t0, steps)
+
+
+# --- one question, as `fivelink montecarlo` asks it -------------------------------------------------
+def run_question(controller, mu: float, sigma: float, lives: int, *, start="nominal", mesh=None, meta=None,
+                 chain: bool = False, check_liftoff: bool = False, burn_in: int = 10,
+                 max_steps: int = 1_000_000, walkers: int = 512, seed: int = 0, progress: bool = False) -> dict:
+    """Mean steps before failure for `controller` on slopes ~ N(mu, sigma), as a summary dict.
+
+    Without a mesh: full simulation on continuous slopes from `start` ("nominal": the
+    controller's level-ground pre-impact state, controller 1's for "random"; or a (10,) state).
+    With a mesh: its slope columns (eq. 14) and failure set (its ``check_liftoff`` or the
+    argument), and ``start="qsd"`` samples the start states from the chain's quasi-stationary
+    distribution; ``chain=True`` walks the mesh's chain itself (mesh Monte Carlo) instead.
+    """
+    from .analyze import check_question, nominal_point
+    from .markov import quasi_stationary, transition_matrix
+    warnings = []
+    slopes = SlopeSampler(mu, sigma)
+    ids = (1, 2)
+    if mesh is not None:
+        warnings = check_question(mesh["columns"], controller, mu, sigma)
+        ids = tuple(int(c) for c in sorted(set(mesh["columns"][:, 0].astype(int))))
+        slopes = SlopeSampler(mu, sigma, tuple(np.unique(mesh["columns"][:, 1])))
+        check_liftoff = check_liftoff or bool(meta["config"].get("check_liftoff", False))
+    controller_chooser(controller, ids)  # refuse an unknown controller before any work
+    T = transition_matrix(mesh, controller, mu, sigma) if mesh is not None and (chain or start == "qsd") else None
+    if chain:
+        if mesh is None:
+            raise ValueError("the chain Monte Carlo needs a mesh")
+        if not (isinstance(start, str) and start in ("nominal", "qsd")):
+            raise ValueError("on a mesh's chain, --start must be nominal or qsd")
+        s0 = nominal_point(mesh, meta, controller) if start == "nominal" else quasi_stationary(T)
+        table = chain_lives(T, s0, lives, seed=seed, max_steps=max_steps)
+    else:
+        table = simulate_lives(_starts(start, controller, ids, mesh, T, lives, seed), lives, slopes, controller,
+                               ids=ids, check_liftoff=check_liftoff, max_steps=max_steps, walkers=walkers,
+                               seed=seed, progress=progress)
+    out = table.summary(burn_in)
+    out.update({"controller": str(controller), "mu_deg": mu, "sigma_deg": sigma, "kind": "chain" if chain else
+                "simulation", "slopes": "mesh columns" if mesh is not None else "continuous",
+                "start": start if isinstance(start, str) else np.rad2deg(start).tolist(),
+                "check_liftoff": bool(check_liftoff), "seed": int(seed), "warnings": warnings})
+    return out
+
+
+def _starts(start, controller, ids, mesh, T, lives, seed):
+    if isinstance(start, str) and start == "qsd":
+        from .markov import quasi_stationary
+        p = quasi_stationary(T)
+        idx = np.random.default_rng([seed, 99]).choice(len(p), size=lives, p=p / p.sum())
+        return mesh["P"][idx]
+    if isinstance(start, str) and start == "nominal":
+        from ..fast.stepmap import FastStepMap
+        from ..sim.nominal import nominal_state
+        c = ids[0] if controller == "random" else int(controller)
+        return nominal_state(c, FastStepMap().step)
+    return np.asarray(start, float)

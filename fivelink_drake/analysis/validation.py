@@ -1,0 +1,144 @@
+"""`make validate`: the chain's answers against full simulation of the same questions.
+
+For every case (controller, µ, σ) of `CASES`, compared like with like — the mesh's slope
+columns (eq. 14's rounding) and failure set in both:
+
+* chain: eq. 15's 1/(1 - λ2), the exact solve from the nominal state's point, and the mesh
+  Monte Carlo (eq. 14: lives walked on the chain from the nominal point);
+* simulation (`montecarlo.simulate_lives`, every life run to failure): the mean life from the
+  nominal state and the mean residual life after `burn_in` steps (the quasi-stationary
+  counterpart of eq. 15), each with its 95% interval; also, for Table V's cases, continuous
+  slopes (the paper's "full simulation" column).
+
+Errors: exact-from-nominal vs simulation-from-nominal, eq. 15 vs residual life. The number of
+lives per case is fixed before the run from the chain's own prediction (enough for a ±5%
+interval when the step budget allows: ≈ (1.96 / 0.05)² lives for a roughly geometric life), so
+no stopping rule biases the mean. Outputs: ``validation.json``, ``validation.md``,
+``validation.png``.
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .analyze import analyze
+from .montecarlo import chain_lives, run_question
+
+# (controller, mu, sigma); the first four are Table V's (paper: eq. 15, mesh MC, full simulation)
+TABLE_V = {("1", -4.0, 1.5): (740.8, 740.84, 871.75), ("1", 0.0, 3.0): (71.45, 72.041, 87.32),
+           ("2", 4.0, 2.0): (21.67, 19.2928, 18.88), ("2", 5.0, 1.0): (9.692, 8.0525, 9.693)}
+CASES = list(TABLE_V) + [("2", 6.0, 1.5), ("1", 3.0, 2.0), ("1", 2.0, 1.0), ("2", 0.0, 3.0), ("2", -3.0, 2.0),
+                         ("random", 0.0, 3.0), ("random", 4.0, 2.0), ("1", -2.0, 2.0)]
+LIVES_FOR_5PCT = 1600
+
+
+def lives_for(predicted: float, budget_steps: int, cap: int = LIVES_FOR_5PCT, floor: int = 100) -> int:
+    if not math.isfinite(predicted) or predicted <= 0:
+        return floor
+    return int(max(floor, min(cap, budget_steps // max(predicted, 1.0))))
+
+
+def _rel(a, b):
+    return (a - b) / b if (math.isfinite(a) and math.isfinite(b) and b) else math.nan
+
+
+def validate_case(mesh, meta, case, budget_steps: int, seed: int, burn_in: int = 10, continuous: bool = False,
+                  progress: bool = False) -> dict:
+    controller, mu, sigma = case
+    a = analyze(mesh, meta, controller, mu, sigma, burn_in)
+    lives = lives_for(a["steps_exact_nominal"], budget_steps)
+    sim = run_question(controller, mu, sigma, lives, mesh=mesh, meta=meta, burn_in=burn_in, seed=seed,
+                       progress=progress)
+    from .markov import transition_matrix
+    T = transition_matrix(mesh, controller, mu, sigma)
+    chain = chain_lives(T, a["nominal_point"], LIVES_FOR_5PCT * 4, seed=seed).summary(burn_in)
+    row = {"controller": controller, "mu": mu, "sigma": sigma, "eq15": a["steps_eq15"],
+           "exact_nominal": a["steps_exact_nominal"], "exact_qsd": a["steps_exact_qsd"],
+           "chain_residual": a["steps_residual"],
+           "mesh_mc": chain["mean"], "mesh_mc_ci95": chain["ci95"],
+           "sim_nominal": sim["mean"], "sim_nominal_ci95": sim["ci95"], "sim_residual": sim["residual_mean"],
+           "sim_residual_ci95": sim["residual_ci95"], "lives": sim["lives"], "sim_steps": sim["steps"],
+           "causes": sim["causes"], "warnings": a["warnings"]}
+    row["err_exact"] = _rel(row["exact_nominal"], row["sim_nominal"])
+    row["err_eq15"] = _rel(row["eq15"], row["sim_residual"])
+    row["err_residual"] = _rel(row["chain_residual"], row["sim_residual"])
+    row["sim_halfwidth"] = (sim["ci95"][1] - sim["ci95"][0]) / 2 / sim["mean"] if sim["mean"] else math.nan
+    if continuous:
+        cont = run_question(controller, mu, sigma, lives, burn_in=burn_in, seed=seed + 1,
+                            check_liftoff=bool(meta["config"].get("check_liftoff", False)), progress=progress)
+        row["sim_continuous"], row["sim_continuous_ci95"] = cont["mean"], cont["ci95"]
+    if case in TABLE_V:
+        row["paper"] = dict(zip(("eq15", "mesh_mc", "full_simulation"), TABLE_V[case]))
+    return row
+
+
+def _fmt(v, ci=None):
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "∞" if v == math.inf else "—"
+    s = f"{v:.4g}"
+    return s + (f" ± {(ci[1] - ci[0]) / 2:.2g}" if ci else "")
+
+
+def markdown(rows, mesh_desc: str) -> str:
+    out = [f"Mesh: {mesh_desc}", "",
+           "| controller | µ | σ | eq. 15 | chain residual life | sim. residual life | err eq. 15 | err residual | "
+           "exact from nominal | mesh MC | sim. from nominal | err | lives |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        out.append(f"| {r['controller']} | {r['mu']:g} | {r['sigma']:g} | {_fmt(r['eq15'])} | "
+                   f"{_fmt(r['chain_residual'])} | {_fmt(r['sim_residual'], r['sim_residual_ci95'])} | "
+                   f"{_pct(r['err_eq15'])} | {_pct(r['err_residual'])} | "
+                   f"{_fmt(r['exact_nominal'])} | {_fmt(r['mesh_mc'], r['mesh_mc_ci95'])} | "
+                   f"{_fmt(r['sim_nominal'], r['sim_nominal_ci95'])} | {_pct(r['err_exact'])} | {r['lives']} |")
+    return "\n".join(out) + "\n"
+
+
+def _pct(x):
+    return "—" if not math.isfinite(x) else f"{100 * x:+.1f}%"
+
+
+def plot(rows, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(5.5, 5))
+    for key, sim, ci, mk, lab in (("exact_nominal", "sim_nominal", "sim_nominal_ci95", "o", "exact solve vs sim. from nominal"),
+                                  ("eq15", "sim_residual", "sim_residual_ci95", "s", "eq. 15 vs sim. residual life")):
+        x = np.array([r[sim] for r in rows]); y = np.array([r[key] for r in rows])
+        lo = np.array([r[ci][0] for r in rows]); hi = np.array([r[ci][1] for r in rows])
+        ax.errorbar(x, y, xerr=[x - lo, hi - x], fmt=mk, label=lab, capsize=2)
+    lim = [1, max(10, max(max(r["sim_nominal"], r["exact_nominal"]) for r in rows if math.isfinite(r["exact_nominal"])) * 2)]
+    ax.plot(lim, lim, "k-", lw=0.8)
+    ax.fill_between(lim, [v / 1.15 for v in lim], [v * 1.15 for v in lim], color="0.85", label="±15%")
+    ax.set(xscale="log", yscale="log", xlabel="simulation (steps before failure)", ylabel="chain (steps)",
+           title="Chain vs simulation, like with like")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def run_validation(mesh, meta, out_dir, cases=None, budget_steps: int = 200_000, seed: int = 0,
+                   continuous: bool = True, progress: bool = False, log=print) -> list:
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for case in cases or CASES:
+        rows.append(validate_case(mesh, meta, case, budget_steps, seed, continuous=continuous and case in TABLE_V,
+                                  progress=progress))
+        log(f"{case}: exact {rows[-1]['exact_nominal']:.4g} vs sim {rows[-1]['sim_nominal']:.4g} "
+            f"({_pct(rows[-1]['err_exact'])}); eq15 {rows[-1]['eq15']:.4g} vs residual "
+            f"{rows[-1]['sim_residual']:.4g} ({_pct(rows[-1]['err_eq15'])})")
+        _write(rows, meta, mesh, out)
+    return rows
+
+
+def _write(rows, meta, mesh, out):
+    desc = (f"{len(mesh['P'])} points, config {json.dumps(meta['config'], sort_keys=True)}")
+    clean = json.loads(json.dumps(rows, default=float).replace("Infinity", "null").replace("NaN", "null"))
+    (out / "validation.json").write_text(json.dumps({"mesh": desc, "rows": clean}, indent=1))
+    (out / "validation.md").write_text(markdown(rows, desc))
+    plot(rows, out / "validation.png")

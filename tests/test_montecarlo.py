@@ -1,0 +1,145 @@
+"""Monte Carlo (chain and full simulation), `analyze`, and the chain against simulation."""
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from fivelink_drake.analysis.markov import expected_steps, transition_matrix
+from fivelink_drake.analysis.montecarlo import (LifeTable, SlopeSampler, chain_lives, controller_chooser,
+                                                simulate_lives)
+
+
+def _random_chain(n=40, seed=3, fail=0.05):
+    rng = np.random.default_rng(seed)
+    T = rng.random((n + 1, n + 1)) * (rng.random((n + 1, n + 1)) < 0.2)
+    T[:n, n] = fail * rng.random(n)
+    T[n] = 0
+    T[n, n] = 1
+    T[:n] /= T[:n].sum(axis=1, keepdims=True)
+    return sp.csr_matrix(T)
+
+
+def test_chain_monte_carlo_agrees_with_exact_solve():
+    T = _random_chain()
+    m = expected_steps(T)
+    for start in (0, 7):
+        s = chain_lives(T, start, 20000, seed=1).summary()
+        assert s["censored"] == 0 and s["ci95"][0] <= m[start] <= s["ci95"][1], (s, m[start])
+    p = np.full(40, 1 / 40)
+    s = chain_lives(T, p, 20000, seed=2).summary()
+    assert s["ci95"][0] <= p @ m <= s["ci95"][1]
+
+
+def test_censoring_uses_the_exponential_estimator():
+    # geometric lives, P(fail) = 0.01 per step: mean 100; censor at 50 steps
+    T = sp.csr_matrix(np.array([[0.99, 0.01], [0.0, 1.0]]))
+    table = chain_lives(T, 0, 4000, seed=0, max_steps=50)
+    s = table.summary()
+    assert s["censored"] > 1000 and s["estimator"].startswith("exponential")
+    assert s["ci95"][0] <= 100 <= s["ci95"][1]
+    naive = float(np.mean(table.lengths[~table.censored]))
+    assert naive < 30  # averaging only the finished lives is biased low (the trap)
+
+
+def test_life_table_residual_and_survival():
+    t = LifeTable(np.array([1, 5, 12, 20]), np.zeros(4, bool), {})
+    mean, _, n = t.mean_ci(burn_in=10)
+    assert n == 2 and mean == pytest.approx(6.0)
+    np.testing.assert_allclose(t.survival(np.array([0, 5, 19])), [1.0, 0.5, 0.25])
+
+
+def test_slope_sampler_rounds_to_columns_and_checks_input():
+    s = SlopeSampler(0.3, 2.0, (-2.0, 0.0, 2.0)).draw(np.random.default_rng(0), 1000)
+    assert set(np.unique(s)) <= {-2.0, 0.0, 2.0}
+    with pytest.raises(ValueError, match="sigma >= 0"):
+        SlopeSampler(0.0, -1.0)
+    with pytest.raises(ValueError, match="unknown controller"):
+        controller_chooser("3", (1, 2))
+
+
+@pytest.fixture(scope="module")
+def nominal2():
+    from fivelink_drake.fast.stepmap import FastStepMap
+    from fivelink_drake.sim.nominal import nominal_state
+    return nominal_state(2, FastStepMap().step)
+
+
+def test_simulation_is_seeded_and_independent_of_batch_size(nominal2):
+    a = simulate_lives(nominal2, 24, SlopeSampler(6.0, 1.5), 2, walkers=24, seed=5)
+    b = simulate_lives(nominal2, 24, SlopeSampler(6.0, 1.5), 2, walkers=7, seed=5)
+    np.testing.assert_array_equal(a.lengths, b.lengths)
+    assert a.failures == 24 and sum(a.causes.values()) == 24
+    c = simulate_lives(nominal2, 24, SlopeSampler(6.0, 1.5), 2, walkers=24, seed=6)
+    assert not np.array_equal(a.lengths, c.lengths)
+
+
+def test_max_steps_censors_a_life(nominal2):
+    t = simulate_lives(nominal2, 4, SlopeSampler(0.0, 0.0), 2, walkers=4, max_steps=3)
+    assert t.censored.all() and (t.lengths == 3).all()
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "fivelink_drake.cli", *args], capture_output=True, text=True)
+
+
+@pytest.fixture(scope="module")
+def ci_mesh(tmp_path_factory):
+    from fivelink_drake.analysis.config import MeshConfig
+    from fivelink_drake.analysis.executors import make_executor
+    from fivelink_drake.analysis.mesh import build_mesh
+    out = tmp_path_factory.mktemp("ci") / "mesh.npz"
+    build_mesh(MeshConfig.named("ci"), out, make_executor("serial"), progress=False)
+    return out
+
+
+def test_ci_mesh_chain_agrees_with_simulation(ci_mesh):
+    """The CI mesh's chain against a seeded simulation of the same question (its slope columns,
+    its failure set, from the nominal state); tolerance stated: 25% (the CI mesh is coarse)."""
+    from fivelink_drake.analysis.analyze import analyze
+    from fivelink_drake.analysis.artifact import load_mesh
+    from fivelink_drake.analysis.montecarlo import run_question
+    mesh, meta = load_mesh(ci_mesh)
+    a = analyze(mesh, meta, "2", 5.0, 1.5)
+    sim = run_question("2", 5.0, 1.5, 300, mesh=mesh, meta=meta, seed=0)
+    assert sim["failures"] == 300
+    assert abs(a["steps_exact_nominal"] - sim["mean"]) / sim["mean"] < 0.25, (a, sim)
+
+
+def test_analyze_cli_json_and_bad_input(ci_mesh):
+    r = run("analyze", str(ci_mesh), "--controller", "2", "--mu", "0", "--sigma", "3", "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    for key in ("lambda2", "steps_eq15", "steps_exact_nominal", "steps_exact_qsd", "points"):
+        assert key in out
+    assert out["steps_exact_qsd"] == pytest.approx(out["steps_eq15"], rel=1e-3)
+    r = run("analyze", str(ci_mesh), "--controller", "random", "--mu", "0", "--sigma", "0", "--json")
+    assert r.returncode == 0 and "Warning" not in r.stderr, r.stderr
+    zero = json.loads(r.stdout)
+    assert zero["lambda2"] <= 1 and (zero["steps_exact_nominal"] is None or zero["steps_exact_nominal"] >= 1)
+    for args, needle in ((("--sigma", "-1"), "--sigma must be >= 0"), (("--mu", "50"), "outside the mesh's slopes"),
+                         (("--controller", "3"), "not in this mesh")):
+        r = run("analyze", str(ci_mesh), *args)
+        assert r.returncode == 2 and needle in r.stderr and "Traceback" not in r.stderr, r.stderr
+    r = run("analyze", str(ci_mesh), "--mu", "11", "--sigma", "1")
+    assert r.returncode == 0 and "warning" in r.stderr and "outside" in r.stderr
+
+
+def test_montecarlo_cli(ci_mesh):
+    r = run("montecarlo", "--controller", "2", "--mu", "0", "--sigma", "3", "--mesh", str(ci_mesh),
+            "--lives", "500", "--json", "--quiet")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    for key in ("mean", "ci95", "median", "lives", "causes", "residual_mean", "steps_per_s"):
+        assert key in out
+    r = run("montecarlo", "--controller", "2", "--mu", "6", "--sigma", "1.5", "--lives", "20", "--json", "--quiet")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["failures"] == 20
+    for args, needle in ((("--sigma", "-2"), "sigma >= 0"), (("--controller", "7"), "unknown controller"),
+                         (("--start", "qsd"), "needs a mesh"), (("--start", "1,2"), "10 comma-separated"),
+                         (("--mesh", str(ci_mesh), "--controller", "9"), "not in this mesh")):
+        r = run("montecarlo", "--lives", "5", "--quiet", *args)
+        assert r.returncode == 2 and needle in r.stderr and "Traceback" not in r.stderr, (args, r.stderr)
