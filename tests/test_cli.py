@@ -1,9 +1,13 @@
 """The CLI: a short walk with its JSON, and one-line errors with non-zero exit for bad input."""
+import argparse
 import json
+import re
 import subprocess
 import sys
 
 import pytest
+
+from fivelink_drake.cli import build_parser
 
 
 def run(*args):
@@ -23,20 +27,104 @@ def test_walk_json(tmp_path):
     assert set(step["diagnostics"]) >= {"duration", "scuff_depth", "max_friction_ratio", "impulse_ratio"}
 
 
-@pytest.mark.parametrize("args, needle", [
-    (["walk", "--controller", "3"], "--controller"),
-    (["walk", "--steps", "-4"], "--steps"),
-    (["walk", "--steps", "many"], "--steps"),
-    (["walk", "--terrain", "moon"], "--terrain"),
-    (["walk", "--terrain", "slopes", "--sigma", "-1", "--steps", "1"], "sigma"),
-    (["walk", "--terrain", "slopes", "--mu", "nan"], "--mu"),
-])
-def test_bad_input_exits_with_one_line(args, needle):
-    r = run(*args)
-    assert r.returncode != 0
-    assert "Traceback" not in r.stderr
-    last = r.stderr.strip().splitlines()[-1]
-    assert "error" in last and needle in last
+ROW = "212.73,267.5,0,0,-60.1,-130.8,0,0.24,0.05,0.5"
+
+# Every bad input of issue 10 and more: (arguments, words the one error line must contain).
+# {tmp} is a folder holding: file (a regular file), dir/ (a folder), far.csv (a row with
+# q1 = 1e6 deg), steep.csv (a row on a 50 deg slope), typed.toml (a wrong-typed setting).
+BAD_INPUTS = [
+    ("walk --accuracy 0 --steps 1", ["--accuracy", "0", "1e-08", "0.1"]),
+    ("walk --accuracy -1", ["--accuracy", "-1", "1e-08"]),
+    ("walk --accuracy nan", ["--accuracy", "nan"]),
+    ("walk --accuracy fast", ["--accuracy", "'fast'", "not a number"]),
+    ("walk --terrain slopes --mu 89", ["--mu", "89", "[-30, 30] deg"]),
+    ("walk --terrain slopes --mu nan", ["--mu", "nan"]),
+    ("walk --terrain slopes --sigma -1 --steps 1", ["--sigma", "-1", "[0, 30]"]),
+    ("walk --terrain sine --mu 2", ["--mu 2", "--terrain slopes"]),
+    ("walk --terrain flat --sigma 3", ["--sigma 3", "--terrain slopes"]),
+    ("walk --seed -1", ["--seed", "-1", ">= 0"]),
+    ("walk --seed 1.5", ["--seed", "'1.5'", "integer"]),
+    ("walk --steps -4", ["--steps", "-4", ">= 1"]),
+    ("walk --steps many", ["--steps", "'many'"]),
+    ("walk --controller 3", ["--controller", "'3'", "random"]),
+    ("walk --terrain moon", ["--terrain", "'moon'", "slopes"]),
+    ("walk --engine warp", ["--engine", "'warp'", "fast"]),
+    ("walk --engine fast --html {tmp}/w.html", ["--html", "--engine drake"]),
+    ("walk --engine fast --accuracy 1e-3", ["--accuracy", "--engine drake"]),
+    ("walk --json {tmp}/file/w.json", ["--json", "is a file, not a directory"]),
+    ("walk --json {tmp}/dir", ["--json", "is a directory"]),
+    ("walk --html {tmp}/file/w.html", ["--html", "not a directory"]),
+    ("walk --plots {tmp}/file", ["--plots", "not a directory"]),
+    ("walk --bogus", ["unrecognized", "--bogus"]),
+    ("step --in {tmp}/far.csv --out {tmp}/r.csv", ["far.csv", "row 0", "q1 = 1e+06 deg", "[0, 360]"]),
+    ("step --in {tmp}/steep.csv --out {tmp}/r.csv", ["slope", "50", "45"]),
+    ("step --in {tmp}/missing.csv --out {tmp}/r.csv", ["missing.csv", "does not exist"]),
+    ("step --in {tmp}/far.csv --out {tmp}/r.txt", ["--out", "'.txt'", ".csv, .npy"]),
+    ("step --in {tmp}/far.csv --out {tmp}/file/r.csv", ["--out", "not a directory"]),
+    ("mesh --config bogus --out {tmp}/m.npz", ["--config", "bogus", "ci", "paper", "TOML"]),
+    ("mesh --config {tmp}/typed.toml --out {tmp}/m.npz", ["--config", "threshold", "number", "'2.89'"]),
+    ("mesh --config ci --executor serial --workers 2 --out {tmp}/m.npz", ["--workers", "--executor process"]),
+    ("mesh --config ci --scheduler tcp://h:8786 --out {tmp}/m.npz", ["--scheduler", "--executor dask"]),
+    ("mesh --config ci --out {tmp}/file/m.npz", ["--out", "not a directory"]),
+    ("mesh-info --mesh {tmp}/missing.npz", ["missing.npz", "does not exist"]),
+]
+
+
+@pytest.fixture(scope="module")
+def bad_files(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("bad")
+    (tmp / "file").write_text("x")
+    (tmp / "dir").mkdir()
+    (tmp / "far.csv").write_text("1,0,1e6," + ROW.split(",", 1)[1] + "\n")
+    (tmp / "steep.csv").write_text("1,50," + ROW + "\n")
+    (tmp / "typed.toml").write_text('[mesh]\nthreshold = "2.89"\n')
+    return tmp
+
+
+@pytest.mark.parametrize("args, needles", BAD_INPUTS, ids=[a for a, _ in BAD_INPUTS])
+def test_bad_input_exits_with_one_line(args, needles, bad_files):
+    r = run(*args.format(tmp=bad_files).split())
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    assert "Traceback" not in r.stderr and r.stdout == ""
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "error" in lines[0], r.stderr
+    for needle in needles:
+        assert needle in lines[0], (needle, lines[0])
+
+
+def test_help_shows_defaults_examples_exit_codes_and_version():
+    top = run("--help").stdout
+    assert "Saglam" in top and "exit status: 0 ok; 1" in top and "The ``fivelink``" not in top
+    for command in ("walk", "step", "mesh", "mesh-info"):
+        text = run(command, "--help").stdout
+        assert "example:" in text and f"fivelink {command} " in text and "2 bad input" in text
+    walk = " ".join(run("walk", "--help").stdout.split())
+    for shown in ("uniformly each step (--seed) (default: 1)", "(>= 1) (default: 20)", "(default: sine)",
+                  "--terrain slopes (default: 0)", "(default: drake)", "(default 1e-4)"):
+        assert shown in walk, shown
+    parser = build_parser()
+    commands = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices
+    for name in ("walk", "step", "mesh", "mesh-info"):  # stability is being replaced (analyze, montecarlo)
+        for action in commands[name]._actions:
+            assert action.help, (name, action.dest)
+    r = run("--version")
+    assert r.returncode == 0 and re.fullmatch(r"fivelink-drake \d+\.\d+\.\d+\S*\n", r.stdout)
+
+
+def test_broken_pipe_ends_quietly(tmp_path):
+    err = tmp_path / "err.txt"
+    for args in ("--help", "walk --help", "walk --engine fast --steps 2 --terrain flat --quiet"):
+        cmd = f"{sys.executable} -m fivelink_drake.cli {args} 2>{err} | head -c 1 >/dev/null"
+        subprocess.run(["bash", "-c", "set -o pipefail; " + cmd], check=False)
+        assert err.read_text() == "", (args, err.read_text())
+
+
+def test_json_omits_the_slope_distribution_on_fixed_terrain(tmp_path):
+    path = tmp_path / "new" / "w.json"  # a missing folder is created
+    r = run("walk", "--engine", "fast", "--steps", "1", "--terrain", "sine", "--quiet", "--json", str(path))
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(path.read_text())
+    assert doc["terrain"] == "sine" and "mu_deg" not in doc and "sigma_deg" not in doc
 
 
 def test_step_rows_file(tmp_path):

@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..checks import is_real
+
 TABLE_IV_E3 = (3.5, 12.6, 2.6, 4.7, 1.4, 36.0, 2.4, 15.4, 66.6, 2.4)
 CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
 
@@ -37,6 +39,10 @@ class MeshConfig:
                    "radius_scale", "radii_e3", "seed_states", "seed", "max_iterations", "max_points", "check_liftoff")
 
     def __post_init__(self):
+        for field in dataclasses.fields(self):
+            problem = _type_problem(getattr(self, field.name), field.default)
+            if problem:
+                raise ValueError(f"setting {field.name} must be {problem}, got {getattr(self, field.name)!r}")
         object.__setattr__(self, "controllers", tuple(int(c) for c in self.controllers))
         object.__setattr__(self, "radii_e3", tuple(float(r) for r in self.radii_e3))
         if not self.controllers or len(set(self.controllers)) != len(self.controllers):
@@ -93,6 +99,31 @@ class MeshConfig:
 
     @classmethod
     def named(cls, name: str) -> "MeshConfig":
-        """`paper` or `ci` from configs/, or a path."""
+        """A config of configs/ by name (`names()`: paper, ci, ...), or a path to a TOML file."""
         path = CONFIG_DIR / f"{name}.toml"
-        return cls.load(path if path.exists() else name)
+        if path.exists():
+            return cls.load(path)
+        if not Path(name).is_file():
+            raise ValueError(f"mesh config {name!r} is neither a config name ({', '.join(names())}) "
+                             "nor an existing TOML file")
+        return cls.load(name)
+
+
+def names() -> list[str]:
+    """The config names shipped in configs/ (file stems)."""
+    return sorted(p.stem for p in CONFIG_DIR.glob("*.toml"))
+
+
+def _type_problem(value, default) -> str | None:
+    """What `value` must be (a phrase) when its type does not match the field's default, else None."""
+    if isinstance(default, bool):
+        return None if isinstance(value, bool) else "true or false"
+    if isinstance(default, int):
+        ok = isinstance(value, (int, np.integer)) and not isinstance(value, bool)
+        return None if ok else "an integer"
+    if isinstance(default, float):
+        return None if is_real(value) else "a finite number"
+    if isinstance(default, tuple):
+        ok = isinstance(value, (list, tuple)) and all(is_real(v) for v in value)
+        return None if ok else "a list of numbers"
+    return None

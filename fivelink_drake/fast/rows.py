@@ -4,11 +4,12 @@ ROWS (``.csv`` or ``.npy``): one row per step to take, 12 numbers::
 
     controller, slope_deg, q1, q2, q3, q4, q5 (deg), qd1, qd2, qd3, qd4, qd5 (deg/s)
 
-the pre-impact state in the paper's coordinates (NOTES.md). A CSV may start with one header
+the pre-impact state in the paper's coordinates (docs/conventions.md). A CSV may start with one header
 line (any line whose first field is not a number); blank lines and lines starting with ``#``
 are skipped; fields are comma separated. A ``.npy`` holds a float (N, 12) array (or (12,) for
 one row). Controllers must be integers, slopes finite; a state entry may be ``nan`` (the row
-then gets the failure code ``invalid_state``, never a crash).
+then gets the failure code ``invalid_state``, never a crash); a finite entry outside the
+physical range (`model.coordinates.state_range_error`, e.g. q1 = 1e6 deg) is refused.
 
 RESULTS (``.csv`` or ``.npy``, by extension), one row per input row, columns `RESULT_COLUMNS`::
 
@@ -32,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..model.coordinates import state_range_error
 from .kernels import DIAG_NAMES, FAILURE_NAMES
 
 ROW_COLUMNS = ("controller", "slope_deg", "q1", "q2", "q3", "q4", "q5", "qd1", "qd2", "qd3", "qd4", "qd5")
@@ -109,7 +111,12 @@ def read_rows(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     bad = ~np.isfinite(s)
     if np.any(bad):
         raise ValueError(f"{path}: slope_deg must be finite (rows {np.flatnonzero(bad)[:5].tolist()})")
-    return np.deg2rad(A[:, 2:]), c.astype(np.int64), s.copy()
+    X = np.deg2rad(A[:, 2:])
+    for i, x in enumerate(X):
+        problem = state_range_error(x)
+        if problem:
+            raise ValueError(f"{path}: row {i}: {problem}")
+    return X, c.astype(np.int64), s.copy()
 
 
 def result_table(result) -> np.ndarray:

@@ -1,6 +1,6 @@
 """The paper's coordinates q and the Drake plants' joint coordinates (an affine map).
 
-Paper coordinates (NOTES.md, RABBIT convention, radians):
+Paper coordinates (docs/conventions.md, RABBIT convention, radians):
 ``q = [q1, q2, q3, q4, q5]``: stance hip, swing hip (femur relative to torso; π = femur along
 the torso's axis, hanging), stance knee, swing knee (0 = straight), torso absolute angle from
 vertical (counterclockwise, walking towards +x; negative = leaning forward).
@@ -19,10 +19,36 @@ legs (a leg hangs along its frame's -z) and ψ = φ for the torso, so:
   hip_<swing> = q2-π, knee_<swing> = q4.
 
 Velocities map with the same A (θ̇ = A q̇), so D = Aᵀ M A and C q̇ + G = Aᵀ (C_θ θ̇ - τ_g).
+
+The physical range of a state (`STATE_LOW`, `STATE_HIGH`, checked by `state_range_error`): hips
+q1, q2 in [0, 2π] (0 would put the femur through the torso), knees q3, q4 and the torso q5 in
+[-π, π], every rate within ±`MAX_RATE` = 50 rad/s (≈ 2,900 °/s, eight turns a second: walking
+states stay below ~10 rad/s). A state outside it is a unit mistake (degrees given as radians)
+or a typo, never a walking state.
 """
 from __future__ import annotations
 
 import numpy as np
+
+MAX_RATE = 50.0  # rad/s
+STATE_LOW = np.array([0.0, 0.0, -np.pi, -np.pi, -np.pi] + [-MAX_RATE] * 5)
+STATE_HIGH = np.array([2 * np.pi, 2 * np.pi, np.pi, np.pi, np.pi] + [MAX_RATE] * 5)
+STATE_NAMES = ("q1", "q2", "q3", "q4", "q5", "qd1", "qd2", "qd3", "qd4", "qd5")
+
+
+def state_range_error(x) -> str | None:
+    """None if the finite 10-vector x (rad, rad/s) lies in the physical range, else a message
+    naming the first entry outside it, its value and the range in degrees."""
+    x = np.asarray(x, dtype=float)
+    bad = np.flatnonzero((x < STATE_LOW) | (x > STATE_HIGH))
+    if len(bad) == 0:
+        return None
+    i = int(bad[0])
+    unit = "deg" if i < 5 else "deg/s"
+    return (f"{STATE_NAMES[i]} = {np.degrees(x[i]):.6g} {unit} is outside its physical range "
+            f"[{np.degrees(STATE_LOW[i]):g}, {np.degrees(STATE_HIGH[i]):g}] {unit} "
+            "(states are in rad and rad/s in Python, deg and deg/s in files and at the CLI)")
+
 
 # Pinned plant: joint name -> (row of A over q1..q5, offset in rad).
 PINNED_MAP = {

@@ -21,7 +21,10 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from ..checks import check_seed, is_real
+
 MAX_SLOPE_DEG = 45.0
+CLIP_DEG = 30.0  # default clip of RandomSlopes (deg)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -58,7 +61,8 @@ def ramp(slope_deg: float, anchor=(0.0, 0.0)) -> Ground:
 
 
 def check_slope(slope_deg) -> float:
-    if not np.isfinite(slope_deg) or abs(slope_deg) >= MAX_SLOPE_DEG:
+    """slope_deg as a float, or a ValueError if it is not a number within ±`MAX_SLOPE_DEG`."""
+    if not is_real(slope_deg) or abs(slope_deg) >= MAX_SLOPE_DEG:
         raise ValueError(f"slope {slope_deg!r} deg is outside the supported range (-{MAX_SLOPE_DEG}, {MAX_SLOPE_DEG})")
     return float(slope_deg)
 
@@ -123,14 +127,23 @@ class Ramps(Terrain):
 
 
 class RandomSlopes(Terrain):
-    """Per-step ramps with slopes ~ N(mu, sigma) (deg), clipped to ±clip_deg."""
+    """Per-step ramps with slopes ~ N(mu, sigma) (deg), clipped to ±clip_deg.
+
+    clip_deg lies in (0, 45) (`MAX_SLOPE_DEG`, the supported slope range); mu within ±clip_deg
+    (a mean beyond the clip would make every slope the clip); sigma >= 0; seed an integer >= 0.
+    """
 
     name = "slopes"
 
-    def __init__(self, mu: float = 0.0, sigma: float = 1.0, seed: int = 0, clip_deg: float = 30.0):
-        if not (np.isfinite(mu) and np.isfinite(sigma)) or sigma < 0:
-            raise ValueError(f"slope distribution needs finite mu and sigma >= 0, got mu={mu!r}, sigma={sigma!r}")
-        self.mu, self.sigma, self.seed, self.clip = float(mu), float(sigma), int(seed), float(clip_deg)
+    def __init__(self, mu: float = 0.0, sigma: float = 1.0, seed: int = 0, clip_deg: float = CLIP_DEG):
+        if not (is_real(clip_deg) and 0 < clip_deg < MAX_SLOPE_DEG):
+            raise ValueError(f"clip_deg {clip_deg!r} is outside (0, {MAX_SLOPE_DEG:g}) deg")
+        if not (is_real(mu) and abs(mu) <= clip_deg):
+            raise ValueError(f"mean slope mu {mu!r} deg is outside [-{clip_deg:g}, {clip_deg:g}] "
+                             f"(slopes are clipped to ±{clip_deg:g} deg)")
+        if not (is_real(sigma) and sigma >= 0):
+            raise ValueError(f"slope std sigma {sigma!r} deg must be a finite number >= 0")
+        self.mu, self.sigma, self.seed, self.clip = float(mu), float(sigma), check_seed(seed), float(clip_deg)
 
     def slope(self, step: int) -> float:
         z = np.random.default_rng([self.seed, step]).standard_normal()

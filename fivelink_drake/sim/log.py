@@ -11,11 +11,16 @@ import math
 
 import numpy as np
 
+from ..model.coordinates import state_range_error
+
 DEG = 180.0 / math.pi
 
 
 def check_state(x) -> np.ndarray:
-    """A pre-impact state as a float (10,) array, or a ValueError naming the problem."""
+    """A pre-impact state as a float (10,) array, or a ValueError naming the problem.
+
+    x = [q1..q5, q̇1..q̇5] in rad and rad/s, finite and within the physical range of
+    `model.coordinates.state_range_error`."""
     try:
         x = np.asarray(x, dtype=float)
     except (TypeError, ValueError):
@@ -24,6 +29,9 @@ def check_state(x) -> np.ndarray:
         raise ValueError(f"state must have 10 entries [q1..q5, q̇1..q̇5], got shape {x.shape}")
     if not np.all(np.isfinite(x)):
         raise ValueError(f"state has non-finite entries at indices {np.flatnonzero(~np.isfinite(x)).tolist()}")
+    problem = state_range_error(x)
+    if problem:
+        raise ValueError(f"state: {problem}")
     return x
 
 

@@ -3,7 +3,7 @@
 * `add_visualization(builder, hybrid, meshcat)`: a `SceneGraph` holding the geometry of a
   floating plant (``make_floating_plant(scene_graph)``), posed from the hybrid system's
   ``floating_positions`` output through `MultibodyPositionToGeometryPose`, drawn by a
-  `MeshcatVisualizer` (illustration role, 60 Hz). The plant itself is *not* a system of the
+  `MeshcatVisualizer` (illustration role, `PUBLISH_PERIOD`). The plant itself is *not* a system of the
   diagram — `MultibodyPositionToGeometryPose` only needs a finalized plant registered with the
   scene graph, and only its kinematics are used — so the visualisation adds no state and no
   dynamics to the simulation. Meshcat is put in 2-D mode (orthographic, looking along +y at the
@@ -12,14 +12,22 @@
   (robot and ground) by -x_hip, live and in the recorded animation.
 * `draw_ground(meshcat, samples)`: replaces the flat line by the ground the walk touched,
   from (x, z) samples (`ground_samples(log, terrain)` makes them from a `WalkLog`).
-* `write_html(meshcat, path)`: one self-contained static HTML file (``Meshcat.StaticHtml``)
-  that plays the recorded animation with no server.
+* `write_html(meshcat, path, log, controller=..., terrain=...)`: one self-contained static HTML
+  file (``Meshcat.StaticHtml``) that plays the recorded animation with no server; with the
+  walk's `WalkLog` it is titled after the walk and captioned with time, step, controller and
+  slope, driven by the animation clock (`sim.overlay`).
+* `quiet_meshcat()`: a `Meshcat` created without its "listening for connections" line (the
+  server lives only while the walk is recorded; the HTML file does not need it).
+
+The animation is recorded at `PUBLISH_PERIOD` (30 frames per simulated second): the page's
+size is Meshcat's viewer script (about 2.2 MB) plus about 45 kB per second walked.
 
 Meshcat paths: everything lives under ``/drake/walk`` (robot under ``/drake/walk/robot``,
 ground at ``/drake/walk/ground``); the follow transform is set on ``/drake/walk``.
 """
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import numpy as np
@@ -29,11 +37,12 @@ from pydrake.systems.framework import LeafSystem
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from ..model.urdf import make_floating_plant
+from .overlay import decorate_html, walk_title
 
 ROOT = "/drake/walk"
 ROBOT = f"{ROOT}/robot"
 GROUND = f"{ROOT}/ground"
-PUBLISH_PERIOD = 1.0 / 60.0
+PUBLISH_PERIOD = 1.0 / 30.0  # s; smooth in the browser (it interpolates), half the size of 60 Hz
 # Half-width of the 2-D view (m) around the hip, and its vertical extent (m).
 VIEW_HALF_WIDTH = 1.1
 VIEW_Z = (-0.35, 1.45)
@@ -139,12 +148,29 @@ def draw_walk_ground(meshcat, log, terrain=None):
     draw_ground(meshcat, ground_samples(log, terrain))
 
 
-def write_html(meshcat, path) -> Path:
-    """Write ``meshcat.StaticHtml()`` (scene and recorded animation, no server needed)."""
+def write_html(meshcat, path, log=None, controller=None, terrain=None) -> Path:
+    """Write ``meshcat.StaticHtml()`` (scene and recorded animation, no server needed) to `path`
+    (folders created); with the walk's `log`, titled and captioned (`sim.overlay`)."""
+    page = meshcat.StaticHtml()
+    if log is not None:
+        page = decorate_html(page, log, walk_title(log, controller, terrain))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(meshcat.StaticHtml(), encoding="utf-8")
+    path.write_text(page, encoding="utf-8")
     return path
+
+
+def quiet_meshcat():
+    """A `pydrake.geometry.Meshcat` created without its INFO line about the port it listens on."""
+    import pydrake.common  # noqa: F401 - makes the "drake" logger's level reach Drake's own logging
+    from pydrake.geometry import Meshcat
+    logger = logging.getLogger("drake")
+    level = logger.level
+    logger.setLevel(logging.WARNING)
+    try:
+        return Meshcat()
+    finally:
+        logger.setLevel(level)
 
 
 class _Follow(LeafSystem):

@@ -5,11 +5,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..checks import check_seed
+
 
 def make_policy(spec, controllers, seed: int = 0):
     """A policy from an id (fixed controller), ``"random"`` (uniform per step from
     ``default_rng([seed, step])``), or a callable (checked at each call)."""
     ids = sorted(controllers)
+    seed = check_seed(seed)
     if callable(spec):
         def checked(x, ground, step):
             cid = spec(x, ground, step)

@@ -26,6 +26,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator, ApplySimulatorConfig, SimulatorConfig
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 
+from ..checks import check_accuracy, is_real
 from ..control.params import CONTROLLERS
 from ..control.smc import SlidingModeController
 from ..model.dynamics import SwingDynamics
@@ -40,7 +41,11 @@ from .policy import make_policy
 class WalkerOptions:
     """Integration and feasibility options.
 
-    accuracy: error-controlled integrator's accuracy (also sets witness isolation).
+    integrator: a Drake integration scheme (`pydrake.systems.analysis.GetIntegrationSchemes`).
+    accuracy: error-controlled integrator's accuracy (also sets witness isolation), within
+    `checks.ACCURACY_RANGE` (finer takes hours per step, coarser is not a simulation).
+    max_step_size: the integrator's largest step (s, > 0); max_step_time: a step longer than
+    this (s, > 0) is the ``timeout`` failure.
     friction_limit: µ; when set, |Ft/Fn| > µ during the swing or at the impact is a failure
     (``slip``, ``impact_slip``).
     check_liftoff: when set, unilateral contact is enforced: a trailing foot that does not
@@ -55,6 +60,20 @@ class WalkerOptions:
     friction_limit: float | None = None
     check_liftoff: bool = False
     record_trajectory: bool = False
+
+    def __post_init__(self):
+        from pydrake.systems.analysis import GetIntegrationSchemes
+        schemes = GetIntegrationSchemes()
+        if self.integrator not in schemes:
+            raise ValueError(f"integrator {self.integrator!r} is not a Drake scheme: choose one of {schemes}")
+        check_accuracy(self.accuracy)
+        for name in ("max_step_size", "max_step_time"):
+            value = getattr(self, name)
+            if not is_real(value) or value <= 0:
+                raise ValueError(f"{name} must be a positive number of seconds, got {value!r}")
+        if self.friction_limit is not None and (not is_real(self.friction_limit) or self.friction_limit <= 0):
+            raise ValueError(f"friction_limit must be a positive number (Table I: 0.7) or None, "
+                             f"got {self.friction_limit!r}")
 
 
 class Walker:
