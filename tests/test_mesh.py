@@ -1,7 +1,9 @@
 """Meshing: closure, executor independence, resume after a kill, the artifact and its checks."""
 import dataclasses
 import json
+import os
 import signal
+import stat
 import subprocess
 import sys
 import time
@@ -83,7 +85,12 @@ def test_artifact_round_trip_and_metadata(serial_mesh, tiny, tmp_path):
     assert meta["model_hash"] == model_hash(tiny[1]) and meta["format_version"] == 1
     assert {"numpy", "numba", "drake"} <= set(meta["versions"])
     path = tmp_path / "copy.npz"
-    save_mesh(path, arrays, {k: v for k, v in meta.items() if k not in ("checksum", "format_version")})
+    umask = os.umask(0o022)
+    try:
+        save_mesh(path, arrays, {k: v for k, v in meta.items() if k not in ("checksum", "format_version")})
+    finally:
+        os.umask(umask)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o644  # as open() would make it, not mkstemp's 0600
     again, meta2 = load_mesh(path)
     _same(arrays, again)
     assert arrays["M"].dtype == np.int32 and arrays["P"].shape[1] == 10

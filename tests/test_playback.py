@@ -1,12 +1,23 @@
-"""Meshcat playback (self-contained static HTML) and the Fig. 3 / Fig. 4 plots of a short walk."""
+"""Meshcat playback (self-contained static HTML, opened in headless Chromium) and the Fig. 3 /
+Fig. 4 plots of a short walk.
+
+The browser tests need Debian's ``chromium`` (``.ci/run`` installs it); without it they fail,
+unless FIVELINK_SKIP_BROWSER=1 is set.
+"""
 import base64
+import html as html_lib
+import os
 import re
+import shutil
+import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from fivelink_drake.model.terrain import SineTerrain
 from fivelink_drake.plots.figures import write_walk_plots
+from fivelink_drake.sim.overlay import STATUS_ID, TITLE_ID
 from fivelink_drake.sim.playback import GROUND, ROBOT, ROOT, draw_walk_ground, ground_samples, write_html
 from fivelink_drake.sim.walker import Walker, WalkerOptions
 
@@ -44,6 +55,74 @@ def test_static_html_is_self_contained(walk, tmp_path):
     assert b"set_animation" in payload
     assert ROBOT.encode() in payload and ROOT.encode() in payload and GROUND.encode() in payload
     assert payload.count(b"set_animation") >= 1 and len(payload) > 50_000
+
+
+def test_page_is_titled_and_captioned(walk, tmp_path):
+    meshcat, log, _ = walk
+    html = write_html(meshcat, tmp_path / "walk.html", log, controller=1, terrain="sine").read_text()
+    title = "fivelink walk: controller 1, sine terrain, 2 steps, no fall"
+    assert f"<title>{title}</title>" in html and "Drake MeshCat" not in html
+    assert f'id="{TITLE_ID}"' in html and f'id="{STATUS_ID}"' in html
+    duration = log.records[-1].t_end
+    # Recorded at 30 frames a second: the viewer script (~2.2 MB) plus well under 100 kB a second.
+    assert len(html) < 2_300_000 + 100_000 * duration
+
+
+# --- in the browser ---------------------------------------------------------------------------------
+ROOT_DIR = Path(__file__).resolve().parents[1]
+# Injected first into a copy of the page: records every uncaught error and rejected promise.
+ERROR_TRAP = ("<script>window.addEventListener('error', e => document.documentElement.setAttribute("
+              "'data-js-errors', (document.documentElement.getAttribute('data-js-errors') || '') + e.message + ';'));"
+              "window.addEventListener('unhandledrejection', e => document.documentElement.setAttribute("
+              "'data-js-errors', (document.documentElement.getAttribute('data-js-errors') || '') + e.reason + ';'));"
+              "</script>")
+BROWSER_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                 "--disable-component-update", "--disable-sync", "--no-first-run", "--enable-logging=stderr", "--v=0"]
+
+
+@pytest.fixture(scope="module")
+def chromium():
+    if os.environ.get("FIVELINK_SKIP_BROWSER") == "1":
+        pytest.skip("FIVELINK_SKIP_BROWSER=1")
+    path = shutil.which("chromium") or shutil.which("chromium-browser")
+    assert path, "chromium is needed for the playback tests: apt-get install -y chromium (or FIVELINK_SKIP_BROWSER=1)"
+    return path
+
+
+@pytest.fixture(scope="module")
+def page(walk, tmp_path_factory):
+    meshcat, log, _ = walk
+    return write_html(meshcat, tmp_path_factory.mktemp("page") / "walk.html", log, controller=1, terrain="sine")
+
+
+def test_page_loads_without_errors_and_the_caption_follows_the_clock(chromium, page, tmp_path):
+    trapped = tmp_path / "trapped.html"
+    trapped.write_text(page.read_text().replace("<head>", "<head>" + ERROR_TRAP, 1))
+    r = subprocess.run([chromium, *BROWSER_FLAGS, f"--user-data-dir={tmp_path / 'profile'}",
+                        "--virtual-time-budget=1500", "--dump-dom", trapped.as_uri()],
+                       capture_output=True, text=True, timeout=180)
+    assert r.returncode == 0 and "<html" in r.stdout, r.stderr[-2000:]
+    errors = re.search(r'data-js-errors="([^"]*)"', r.stdout)
+    assert errors is None, html_lib.unescape(errors.group(1))
+    assert "Uncaught" not in r.stderr, r.stderr[-2000:]
+    status = re.search(rf'id="{STATUS_ID}" data-time="([0-9.]+)">([^<]*)<', r.stdout)
+    assert status, r.stdout[-3000:]
+    t = float(status.group(1))
+    assert 0.5 < t < 2.5  # the animation clock ran (about the 1.5 s of page time given)
+    assert re.fullmatch(r"t = \d+\.\d\d s\s+step [01]\s+controller 1\s+slope -?\d+\.\d°", status.group(2)), status.group(2)
+
+
+def test_page_draws_the_robot(chromium, page, tmp_path):
+    from PIL import Image
+    shot = tmp_path / "walk.png"
+    subprocess.run(["bash", str(ROOT_DIR / "scripts" / "check_html.sh"), str(page), str(shot), "1500", "900x600"],
+                   check=True, capture_output=True, timeout=180)
+    rgb = np.asarray(Image.open(shot).convert("RGB")).astype(int)
+    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    blue = np.count_nonzero((b > 150) & (r < 90) & (g < 130))  # leg a
+    red = np.count_nonzero((r > 170) & (g < 90) & (b < 90))  # leg b
+    ground = np.count_nonzero((r > 60) & (r < 130) & (g > 40) & (g < 100) & (b < 60))
+    assert blue > 500 and red > 500 and ground > 2000, (blue, red, ground)
 
 
 def test_ground_samples_follow_the_walk(walk):

@@ -31,11 +31,21 @@ class ArtifactError(ValueError):
     """A mesh file or checkpoint that cannot be used (named in the message)."""
 
 
+def _temporary(path: Path) -> tuple[int, str]:
+    """(fd, name) of a new temporary file beside `path`, with the permissions a plain open()
+    would give (0666 minus the umask; mkstemp alone makes it 0600)."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
+    umask = os.umask(0)
+    os.umask(umask)
+    os.fchmod(fd, 0o666 & ~umask)
+    return fd, tmp
+
+
 def atomic_savez(path, **arrays):
     """np.savez to a temporary file in the same folder, then rename over `path`."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
+    fd, tmp = _temporary(path)
     try:
         with os.fdopen(fd, "wb") as f:
             np.savez(f, **arrays)
@@ -49,8 +59,9 @@ def atomic_savez(path, **arrays):
 
 
 def atomic_write_text(path, text: str):
+    """Write `text` to a temporary file in the same folder, then rename over `path`."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
+    fd, tmp = _temporary(path)
     with os.fdopen(fd, "w") as f:
         f.write(text)
         f.flush()
