@@ -18,10 +18,23 @@ def _design(q1, qd4):
 
 
 def quasi_2d_spread(mesh: dict, min_points: int = 12) -> list[dict]:
-    """Rows {pair, n, coordinate, std, residual_std} for coordinates other than q1 and q̇4."""
-    P, parent, col, cols = mesh["P"], mesh["origin_parent"], mesh["origin_column"], mesh["columns"]
+    """Rows {pair, n, coordinate, std, residual_std} of a mesh's points (`spread_by_pair`), each
+    point's pair taken from the transition that created it and the one that created its parent."""
+    parent, col, cols = mesh["origin_parent"], mesh["origin_column"], mesh["columns"]
     cur = np.where(col >= 0, cols[np.maximum(col, 0), 0], -1)
     prev = np.where(parent >= 0, cur[np.maximum(parent, 0)], -1)
+    return spread_by_pair(mesh["P"], prev, cur, min_points)
+
+
+def spread_by_pair(states, previous, current, min_points: int = 12) -> list[dict]:
+    """Rows {pair, n, coordinate, std, residual_std} for coordinates other than q1 and q̇4.
+
+    states: (N, 10) pre-impact states (rad, rad/s); previous, current: (N,) the controller of
+    the step before the one that ended in each state and of that step (ids > 0; others are
+    left out). Pairs with fewer than `min_points` states are left out. std and residual_std in
+    deg or deg/s.
+    """
+    P, prev, cur = np.asarray(states, float).reshape(-1, 10), np.asarray(previous), np.asarray(current)
     out = []
     for a in np.unique(prev[prev > 0]):
         for b in np.unique(cur[cur > 0]):
@@ -29,14 +42,22 @@ def quasi_2d_spread(mesh: dict, min_points: int = 12) -> list[dict]:
             if sel.sum() < min_points:
                 continue
             X = P[sel] * DEG
-            A = _design(X[:, 0], X[:, 8])
             for i, name in enumerate(NAMES):
                 if name in ("q1", "qd4"):
                     continue
-                coef, *_ = np.linalg.lstsq(A, X[:, i], rcond=None)
+                fit = quadratic_fit(P[sel], i)
                 out.append({"pair": f"{int(a)}->{int(b)}", "n": int(sel.sum()), "coordinate": name,
-                            "std": float(X[:, i].std()), "residual_std": float((X[:, i] - A @ coef).std())})
+                            "std": float(X[:, i].std()), "residual_std": float((X[:, i] - fit).std())})
     return out
+
+
+def quadratic_fit(states, i: int) -> np.ndarray:
+    """Coordinate i of (N, 10) states (rad, rad/s) fitted by least squares as a quadratic
+    polynomial in (q1, q̇4): the fitted values in deg or deg/s."""
+    X = np.asarray(states, float).reshape(-1, 10) * DEG
+    A = _design(X[:, 0], X[:, 8])
+    coef, *_ = np.linalg.lstsq(A, X[:, i], rcond=None)
+    return A @ coef
 
 
 def format_table(rows) -> str:

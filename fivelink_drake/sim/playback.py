@@ -16,6 +16,8 @@
   file (``Meshcat.StaticHtml``) that plays the recorded animation with no server; with the
   walk's `WalkLog` it is titled after the walk and captioned with time, step, controller and
   slope, driven by the animation clock (`sim.overlay`).
+* `playback_page(...)`: the same page as a string; `notebook_player(page)` shows it inline in a
+  Jupyter notebook.
 * `quiet_meshcat()`: a `Meshcat` created without its "listening for connections" line (the
   server lives only while the walk is recorded; the HTML file does not need it).
 
@@ -27,6 +29,7 @@ ground at ``/drake/walk/ground``); the follow transform is set on ``/drake/walk`
 """
 from __future__ import annotations
 
+import html
 import logging
 from pathlib import Path
 
@@ -148,16 +151,34 @@ def draw_walk_ground(meshcat, log, terrain=None):
     draw_ground(meshcat, ground_samples(log, terrain))
 
 
-def write_html(meshcat, path, log=None, controller=None, terrain=None) -> Path:
-    """Write ``meshcat.StaticHtml()`` (scene and recorded animation, no server needed) to `path`
-    (folders created); with the walk's `log`, titled and captioned (`sim.overlay`)."""
+def playback_page(meshcat, log=None, controller=None, terrain=None) -> str:
+    """``meshcat.StaticHtml()`` (scene and recorded animation, no server needed); with the
+    walk's `log`, titled and captioned (`sim.overlay`)."""
     page = meshcat.StaticHtml()
     if log is not None:
         page = decorate_html(page, log, walk_title(log, controller, terrain))
+    return page
+
+
+def write_html(meshcat, path, log=None, controller=None, terrain=None) -> Path:
+    """Write `playback_page` to `path` (folders created)."""
+    page = playback_page(meshcat, log, controller, terrain)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(page, encoding="utf-8")
     return path
+
+
+class notebook_player:
+    """The playback `page` inline in a Jupyter notebook (an iframe holding the page itself);
+    height in px."""
+
+    def __init__(self, page: str, height: int = 420):
+        self.page, self.height = page, int(height)
+
+    def _repr_html_(self) -> str:
+        return (f'<iframe srcdoc="{html.escape(self.page, quote=True)}" '
+                f'style="width:100%;height:{self.height}px;border:1px solid #ccc"></iframe>')
 
 
 def quiet_meshcat():
