@@ -22,7 +22,7 @@ def _e(phi):
 
 
 def test_points_follow_the_paper_convention(dynamics):
-    """Hand-built link vectors (NOTES.md) against the re-rooted Drake plant."""
+    """Hand-built link vectors (docs/conventions.md) against the re-rooted Drake plant."""
     p = ModelParameters.from_plant()
     for x in random_states(200, seed=1):
         phi = ABS @ x[:5]  # stance tip, stance femur, torso, swing femur, swing tip

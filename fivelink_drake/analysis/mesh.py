@@ -1,6 +1,6 @@
 """Meshing the reachable pre-impact states into a step-to-step Markov map (Section IV-B).
 
-Recipe (paper, NOTES.md): start from `seed_states` pre-impact states observed while walking on
+Recipe (paper, Section IV-B): start from `seed_states` pre-impact states observed while walking on
 the eq. 11 terrain with the controller picked at random each step; for every mesh point, every
 controller and every slope of the slope set, take one step of the compiled map; a resulting
 state x is a new point when ``d_closest(x) = min_p Σ_i ((x_i - p_i)/R_i)² > threshold`` (eqs.
