@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from fivelink_drake.model.terrain import SineTerrain
+from fivelink_drake.plots.convention import convention_figure
 from fivelink_drake.plots.figures import write_walk_plots
 from fivelink_drake.sim.overlay import STATUS_ID, TITLE_ID
 from fivelink_drake.sim.playback import GROUND, ROBOT, ROOT, draw_walk_ground, ground_samples, write_html
@@ -66,6 +67,11 @@ def test_page_is_titled_and_captioned(walk, tmp_path):
     duration = log.records[-1].t_end
     # Recorded at 30 frames a second: the viewer script (~2.2 MB) plus well under 100 kB a second.
     assert len(html) < 2_300_000 + 100_000 * duration
+
+
+def test_convention_figure_is_png(tmp_path, dynamics):
+    data = convention_figure(tmp_path / "angles.png", dynamics=dynamics).read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
 
 
 # --- in the browser ---------------------------------------------------------------------------------
