@@ -69,17 +69,18 @@ def integer(low: int):
 
 def number(low: float = -math.inf, high: float = math.inf, unit: str = ""):
     """An argparse type: a finite float within [low, high]."""
-    span = f"[{low:g}, {high:g}]{' ' + unit if unit else ''}"
+    bounded = math.isfinite(low) or math.isfinite(high)
+    wanted = f"a number in [{low:g}, {high:g}]{' ' + unit if unit else ''}" if bounded else "a finite number"
 
     def parse(text):
         try:
             value = float(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a number: give a number in {span}") from None
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number: give {wanted}") from None
         if not (math.isfinite(value) and low <= value <= high):
-            raise argparse.ArgumentTypeError(f"{text} is outside the allowed range: give a number in {span}")
+            raise argparse.ArgumentTypeError(f"{text} is outside the allowed range: give {wanted}")
         return value
-    parse.__name__ = f"number in {span}"
+    parse.__name__ = wanted
     return parse
 
 
