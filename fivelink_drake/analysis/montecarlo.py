@@ -57,17 +57,27 @@ class SlopeSampler:
 
 
 def controller_chooser(spec, ids):
-    """``f(rng) -> id`` for a fixed controller id or ``"random"`` (uniform each step)."""
+    """``f(rng, x, slope_deg) -> id``: the controller for the coming step, given the life's
+    generator, the pre-impact state (rad, rad/s) and the coming step's true slope (deg; a policy
+    with a look-ahead sees it only through its own noisy estimate). `spec`: a fixed controller
+    id, ``"random"`` (uniform each step), or such a callable (checked at each call)."""
     ids = sorted(int(i) for i in ids)
+    if callable(spec):
+        def checked(rng, x, slope):
+            cid = spec(rng, x, slope)
+            if cid not in ids:
+                raise ValueError(f"policy returned unknown controller {cid!r}: choose one of {ids}")
+            return cid
+        return checked
     if isinstance(spec, str) and spec == "random":
-        return lambda rng: ids[int(rng.integers(len(ids)))]
+        return lambda rng, x, slope: ids[int(rng.integers(len(ids)))]
     try:
         cid = int(spec)
     except (TypeError, ValueError):
         raise ValueError(f"unknown controller {spec!r}: choose one of {ids} or 'random'") from None
     if cid not in ids:
         raise ValueError(f"unknown controller {spec!r}: choose one of {ids} or 'random'")
-    return lambda rng: cid
+    return lambda rng, x, slope: cid
 
 
 # --- the life table -----------------------------------------------------------------------------
@@ -132,7 +142,8 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
     """Run `lives` lives of the compiled step map, each to failure (or `max_steps`).
 
     starts: (10,) pre-impact state for every life, or (lives, 10) one per life (rad, rad/s);
-    controller: an id or "random" (see `controller_chooser`).
+    controller: an id, "random" or a policy callable (see `controller_chooser`); each step the
+    slope is drawn first, then the controller.
     """
     from .executors import failure_names as names_fn, step_rows
     lives, walkers, max_steps = int(lives), int(walkers), int(max_steps)
@@ -165,8 +176,8 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
         launch(slot)
     while np.any(slot_life >= 0):
         act = np.flatnonzero(slot_life >= 0)
-        c = np.array([choose(rngs[i]) for i in act])
         s = np.array([slopes.draw(rngs[i])[0] for i in act])
+        c = np.array([choose(rngs[i], X[i], s[j]) for j, i in enumerate(act)])
         res = step_rows(X[act], c, s, check_liftoff)
         steps += len(act)
         lengths[slot_life[act]] += 1

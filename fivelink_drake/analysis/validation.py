@@ -35,7 +35,7 @@ CASES = list(TABLE_V) + [("2", 6.0, 1.5), ("1", 3.0, 2.0), ("1", 2.0, 1.0), ("2"
 LIVES_FOR_5PCT = 1600
 
 
-def lives_for(predicted: float, budget_steps: int, cap: int = LIVES_FOR_5PCT, floor: int = 100) -> int:
+def lives_for(predicted: float, budget_steps: int, cap: int = LIVES_FOR_5PCT, floor: int = 30) -> int:
     if not math.isfinite(predicted) or predicted <= 0:
         return floor
     return int(max(floor, min(cap, budget_steps // max(predicted, 1.0))))
