@@ -155,7 +155,12 @@ def build_parser() -> Parser:
                     help="also fail on no trailing-foot lift-off / a pulling stance foot (default: the mesh's setting)")
     mc.add_argument("--max-steps", type=_positive_int, default=1_000_000, help="censor a life at this many steps")
     mc.add_argument("--walkers", type=_positive_int, default=512, help="lives stepped together as one batch")
-    mc.add_argument("--seed", type=_nonnegative_int, default=0)
+    mc.add_argument("--seed", type=_nonnegative_int, default=0, help="life i draws from the generator [seed, i]")
+    mc.add_argument("--executor", default="serial", choices=["serial", "process", "dask"],
+                    help="serial: one process, all cores through the compiled map's threads; process/dask: "
+                         "chunks of 256 lives as tasks (same result)")
+    mc.add_argument("--workers", type=_positive_int, default=None, help="processes of --executor process/dask")
+    mc.add_argument("--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler address (--executor dask)")
     mc.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     mc.add_argument("--quiet", action="store_true", help="no progress bar")
     mc.set_defaults(func=cmd_montecarlo)
@@ -404,9 +409,18 @@ def cmd_montecarlo(args):
     path = args.mesh or args.discrete
     arrays, meta = _load_checked_mesh(path) if path else (None, None)
     start, what = _start_states(args, arrays)
-    run = mcm.run_question(args.controller, args.mu, args.sigma, args.lives, start=start, mesh=arrays, meta=meta,
-                           chain=bool(args.mesh), check_liftoff=args.check_liftoff, burn_in=args.burn_in,
-                           max_steps=args.max_steps, walkers=args.walkers, seed=args.seed, progress=not args.quiet)
+    executor = None
+    if args.executor != "serial":
+        from .analysis.executors import make_executor
+        executor = make_executor(args.executor, args.workers, args.scheduler)
+    try:
+        run = mcm.run_question(args.controller, args.mu, args.sigma, args.lives, start=start, mesh=arrays,
+                               meta=meta, chain=bool(args.mesh), check_liftoff=args.check_liftoff,
+                               burn_in=args.burn_in, max_steps=args.max_steps, walkers=args.walkers,
+                               seed=args.seed, progress=not args.quiet, executor=executor)
+    finally:
+        if executor is not None:
+            executor.close()
     for w in run["warnings"]:
         print(f"fivelink: warning: {w}", file=sys.stderr)
     if args.json:

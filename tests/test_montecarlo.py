@@ -143,3 +143,15 @@ def test_montecarlo_cli(ci_mesh):
                          (("--mesh", str(ci_mesh), "--controller", "9"), "not in this mesh")):
         r = run("montecarlo", "--lives", "5", "--quiet", *args)
         assert r.returncode == 2 and needle in r.stderr and "Traceback" not in r.stderr, (args, r.stderr)
+
+
+def test_process_executor_gives_the_same_lives(nominal2):
+    from fivelink_drake.analysis.executors import make_executor
+    serial = simulate_lives(nominal2, 10, SlopeSampler(6.0, 1.5), 2, walkers=10, seed=4)
+    ex = make_executor("process", 2)
+    try:
+        pooled = simulate_lives(nominal2, 10, SlopeSampler(6.0, 1.5), 2, seed=4, executor=ex, chunk=3)
+    finally:
+        ex.close()
+    np.testing.assert_array_equal(serial.lengths, pooled.lengths)
+    assert serial.causes == pooled.causes

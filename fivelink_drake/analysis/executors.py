@@ -1,7 +1,9 @@
 """Where mesh batches run: in this process, a local process pool, or a Dask cluster.
 
-Every executor runs the same pure task, `step_rows(X, controllers, slopes)`: the compiled step
-map on a batch of rows, returning plain arrays. A row's result depends on that row only, so
+Every executor runs pure tasks ``(key, args)`` through one function, by default
+`step_rows(X, controllers, slopes)`: the compiled step map on a batch of rows, returning plain
+arrays (`run(tasks, fn=...)` runs another module-level function, e.g. a chunk of Monte Carlo
+lives). A row's result depends on that row only, so
 any executor, worker count or batch size gives identical meshes. Dask (``dask.distributed``)
 resubmits a task whose worker died; the local pool is recreated once if a worker dies.
 """
@@ -59,9 +61,10 @@ class SerialExecutor:
 
     name = "serial"
 
-    def run(self, tasks):
+    def run(self, tasks, fn=None):
+        fn = fn or step_rows
         for key, args in tasks:
-            yield key, step_rows(*args)
+            yield key, fn(*args)
 
     def close(self):
         pass
@@ -79,10 +82,11 @@ class ProcessExecutor:
     def _pool(self):
         return cf.ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn"), initializer=_single_thread)
 
-    def run(self, tasks):
+    def run(self, tasks, fn=None):
+        fn = fn or step_rows
         tasks = list(tasks)
         for attempt in range(2):
-            futures = {self.pool.submit(step_rows, *args): key for key, args in tasks}
+            futures = {self.pool.submit(fn, *args): key for key, args in tasks}
             done = set()
             try:
                 for fut in cf.as_completed(futures):
@@ -114,11 +118,12 @@ class DaskExecutor:
             address = self.cluster
         self.client = Client(address)
 
-    def run(self, tasks):
+    def run(self, tasks, fn=None):
         from dask.distributed import as_completed
+        fn = fn or step_rows
         futures = {}
         for key, args in tasks:
-            fut = self.client.submit(step_rows, *args, key=f"fivelink-rows-{key}", pure=False, retries=3)
+            fut = self.client.submit(fn, *args, key=f"fivelink-{fn.__name__}-{key}", pure=False, retries=3)
             futures[fut] = key
         for fut in as_completed(list(futures)):
             yield futures[fut], fut.result()

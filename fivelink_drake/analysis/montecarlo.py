@@ -138,9 +138,13 @@ def _progress_bar(total, show, unit="life"):
 
 def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, ids=(1, 2),
                    check_liftoff: bool = False, max_steps: int = 1_000_000, walkers: int = 512,
-                   seed: int = 0, progress: bool = False, failure_names=None) -> LifeTable:
+                   seed: int = 0, progress: bool = False, failure_names=None, first_life: int = 0,
+                   executor=None, chunk: int = 256) -> LifeTable:
     """Run `lives` lives of the compiled step map, each to failure (or `max_steps`).
 
+    With an `executor` (`analysis.executors`: process pool or Dask) the lives run in chunks of
+    `chunk` lives, one task each; life i always draws from ``default_rng([seed, i])``, so the
+    result is the same on every executor.
     starts: (10,) pre-impact state for every life, or (lives, 10) one per life (rad, rad/s);
     controller: an id, "random" or a policy callable (see `controller_chooser`); each step the
     slope is drawn first, then the controller.
@@ -154,6 +158,9 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
     if starts.shape != (lives, 10) or not np.all(np.isfinite(starts)):
         raise ValueError(f"start states must be a finite (10,) or ({lives}, 10) array, got {starts.shape}")
     choose = controller_chooser(controller, ids)
+    if executor is not None:
+        return _simulate_chunks(executor, starts, slopes, controller, ids, check_liftoff, max_steps, walkers,
+                                seed, progress, chunk)
     names = failure_names or names_fn()
     lengths = np.zeros(lives, np.int64)
     censored = np.zeros(lives, bool)
@@ -167,7 +174,7 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
     def launch(slot):
         nonlocal nxt
         if nxt < lives:
-            slot_life[slot], X[slot], rngs[slot] = nxt, starts[nxt], np.random.default_rng([seed, nxt])
+            slot_life[slot], X[slot], rngs[slot] = nxt, starts[nxt], np.random.default_rng([seed, first_life + nxt])
             nxt += 1
         else:
             slot_life[slot] = -1
@@ -194,6 +201,34 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
             launch(i)
     bar.close()
     return LifeTable(lengths, censored, dict(causes), time.perf_counter() - t0, steps)
+
+
+def _chunk_task(starts, slopes, controller, ids, check_liftoff, max_steps, walkers, seed, first_life):
+    t = simulate_lives(starts, len(starts), slopes, controller, ids=ids, check_liftoff=check_liftoff,
+                       max_steps=max_steps, walkers=walkers, seed=seed, first_life=first_life)
+    return {"lengths": t.lengths, "censored": t.censored, "causes": t.causes, "steps": t.steps}
+
+
+def _simulate_chunks(executor, starts, slopes, controller, ids, check_liftoff, max_steps, walkers, seed,
+                     progress, chunk) -> LifeTable:
+    if callable(controller) and executor.name != "serial":
+        raise ValueError("a policy callable cannot be sent to worker processes: use the serial executor")
+    lives = len(starts)
+    firsts = list(range(0, lives, chunk))
+    tasks = ((a, (np.array(starts[a:a + chunk]), slopes, controller, tuple(ids), check_liftoff, max_steps,
+                  min(walkers, chunk), seed, a)) for a in firsts)
+    parts, t0 = {}, time.perf_counter()
+    bar = _progress_bar(lives, progress)
+    for key, res in executor.run(tasks, fn=_chunk_task):
+        parts[key] = res
+        bar.update(len(res["lengths"]))
+    bar.close()
+    causes = Counter()
+    for a in firsts:
+        causes.update(parts[a]["causes"])
+    return LifeTable(np.concatenate([parts[a]["lengths"] for a in firsts]),
+                     np.concatenate([parts[a]["censored"] for a in firsts]), dict(causes),
+                     time.perf_counter() - t0, int(sum(parts[a]["steps"] for a in firsts)))
 
 
 # --- Monte Carlo on a chain ---------------------------------------------------------------------
@@ -242,7 +277,8 @@ def chain_lives(T, start, lives: int, seed: int = 0, max_steps: int = 10_000_000
 # --- one question, as `fivelink montecarlo` asks it -------------------------------------------------
 def run_question(controller, mu: float, sigma: float, lives: int, *, start="nominal", mesh=None, meta=None,
                  chain: bool = False, check_liftoff: bool = False, burn_in: int = 10,
-                 max_steps: int = 1_000_000, walkers: int = 512, seed: int = 0, progress: bool = False) -> dict:
+                 max_steps: int = 1_000_000, walkers: int = 512, seed: int = 0, progress: bool = False,
+                 executor=None) -> dict:
     """Mean steps before failure for `controller` on slopes ~ N(mu, sigma), as a summary dict.
 
     Without a mesh: full simulation on continuous slopes from `start` ("nominal": the
@@ -273,7 +309,7 @@ def run_question(controller, mu: float, sigma: float, lives: int, *, start="nomi
     else:
         table = simulate_lives(_starts(start, controller, ids, mesh, T, lives, seed), lives, slopes, controller,
                                ids=ids, check_liftoff=check_liftoff, max_steps=max_steps, walkers=walkers,
-                               seed=seed, progress=progress)
+                               seed=seed, progress=progress, executor=executor)
     out = table.summary(burn_in)
     out.update({"controller": str(controller), "mu_deg": mu, "sigma_deg": sigma, "kind": "chain" if chain else
                 "simulation", "slopes": "mesh columns" if mesh is not None else "continuous",
