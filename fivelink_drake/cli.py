@@ -123,9 +123,7 @@ def build_parser() -> Parser:
         epilog=_examples("fivelink analyze out/mesh.npz --controller 2 --mu 5 --sigma 1",
                          "fivelink analyze out/mesh.npz --controller random --mu 0 --sigma 3 --json"))
     ana.add_argument("mesh", metavar="MESH", help="a mesh artifact (.npz) from `fivelink mesh`")
-    ana.add_argument("--controller", default="1", help="a controller id of the mesh, or random")
-    ana.add_argument("--mu", type=_finite_float, default=0.0, help="mean per-step slope (deg)")
-    ana.add_argument("--sigma", type=_finite_float, default=1.0, help="std of the per-step slope (deg)")
+    _question_args(ana)
     ana.add_argument("--burn-in", type=_nonnegative_int, default=10,
                      help="K for the exact mean residual life after K steps (compare: montecarlo --burn-in)")
     ana.add_argument("--json", action="store_true", help="print one JSON object instead of text")
@@ -141,9 +139,7 @@ def build_parser() -> Parser:
         epilog=_examples("fivelink montecarlo --controller 2 --mu 5 --sigma 1 --lives 2000",
                          "fivelink montecarlo --discrete out/mesh.npz --controller 2 --mu 5 --sigma 1 --json",
                          "fivelink montecarlo --mesh out/mesh.npz --controller 1 --mu 0 --sigma 3 --start qsd"))
-    mc.add_argument("--controller", default="1", help="1, 2 or random")
-    mc.add_argument("--mu", type=_finite_float, default=0.0, help="mean per-step slope (deg)")
-    mc.add_argument("--sigma", type=_finite_float, default=1.0, help="std of the per-step slope (deg)")
+    _question_args(mc)
     mc.add_argument("--lives", type=_positive_int, default=1000, help="lives, each run to failure")
     mc.add_argument("--start", default="nominal",
                     help="nominal, qsd (needs --discrete or --mesh), or a state: 10 comma-separated numbers, "
@@ -182,6 +178,13 @@ def build_parser() -> Parser:
     val.add_argument("--quiet", action="store_true", help="no progress bar")
     val.set_defaults(func=cmd_validate)
     return parser
+
+
+def _question_args(parser):
+    """--controller, --mu, --sigma: the question `analyze` and `montecarlo` answer."""
+    parser.add_argument("--controller", default="1", help="a controller id (1, 2; of the mesh if one is given), or random")
+    parser.add_argument("--mu", type=_finite_float, default=0.0, help="mean per-step slope (deg, uphill > 0)")
+    parser.add_argument("--sigma", type=_finite_float, default=1.0, help="std of the per-step slope (deg, >= 0)")
 
 
 def _examples(*lines) -> str:

@@ -61,14 +61,10 @@ def controller_chooser(spec, ids):
     generator, the pre-impact state (rad, rad/s) and the coming step's true slope (deg; a policy
     with a look-ahead sees it only through its own noisy estimate). `spec`: a fixed controller
     id, ``"random"`` (uniform each step), or such a callable (checked at each call)."""
+    from ..sim.policy import checked_choice
     ids = sorted(int(i) for i in ids)
     if callable(spec):
-        def checked(rng, x, slope):
-            cid = spec(rng, x, slope)
-            if cid not in ids:
-                raise ValueError(f"policy returned unknown controller {cid!r}: choose one of {ids}")
-            return cid
-        return checked
+        return lambda rng, x, slope: checked_choice(spec(rng, x, slope), ids)
     if isinstance(spec, str) and spec == "random":
         return lambda rng, x, slope: ids[int(rng.integers(len(ids)))]
     try:

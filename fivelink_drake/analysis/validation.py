@@ -41,6 +41,15 @@ def lives_for(predicted: float, budget_steps: int, cap: int = LIVES_FOR_5PCT, fl
     return int(max(floor, min(cap, budget_steps // max(predicted, 1.0))))
 
 
+def max_steps_for(predicted: float, factor: float = 10.0, least: int = 2000) -> int:
+    """Censoring point of a life: `factor` × the chain's prediction (at least `least` steps),
+    so one very long life cannot hold a case for hours; censored lives use the exponential
+    estimator (`montecarlo.LifeTable`), and the count is reported."""
+    if not math.isfinite(predicted):
+        return 100_000
+    return int(max(least, factor * predicted))
+
+
 def _rel(a, b):
     return (a - b) / b if (math.isfinite(a) and math.isfinite(b) and b) else math.nan
 
@@ -50,8 +59,9 @@ def validate_case(mesh, meta, case, budget_steps: int, seed: int, burn_in: int =
     controller, mu, sigma = case
     a = analyze(mesh, meta, controller, mu, sigma, burn_in)
     lives = lives_for(a["steps_exact_nominal"], budget_steps)
+    cap = max_steps_for(a["steps_exact_nominal"])
     sim = run_question(controller, mu, sigma, lives, mesh=mesh, meta=meta, burn_in=burn_in, seed=seed,
-                       progress=progress)
+                       max_steps=cap, progress=progress)
     from .markov import transition_matrix
     T = transition_matrix(mesh, controller, mu, sigma)
     chain = chain_lives(T, a["nominal_point"], LIVES_FOR_5PCT * 4, seed=seed).summary(burn_in)
@@ -61,13 +71,14 @@ def validate_case(mesh, meta, case, budget_steps: int, seed: int, burn_in: int =
            "mesh_mc": chain["mean"], "mesh_mc_ci95": chain["ci95"],
            "sim_nominal": sim["mean"], "sim_nominal_ci95": sim["ci95"], "sim_residual": sim["residual_mean"],
            "sim_residual_ci95": sim["residual_ci95"], "lives": sim["lives"], "sim_steps": sim["steps"],
+           "censored": sim["censored"], "max_steps": cap, "estimator": sim["estimator"],
            "causes": sim["causes"], "warnings": a["warnings"]}
     row["err_exact"] = _rel(row["exact_nominal"], row["sim_nominal"])
     row["err_eq15"] = _rel(row["eq15"], row["sim_residual"])
     row["err_residual"] = _rel(row["chain_residual"], row["sim_residual"])
     row["sim_halfwidth"] = (sim["ci95"][1] - sim["ci95"][0]) / 2 / sim["mean"] if sim["mean"] else math.nan
     if continuous:
-        cont = run_question(controller, mu, sigma, lives, burn_in=burn_in, seed=seed + 1,
+        cont = run_question(controller, mu, sigma, lives, burn_in=burn_in, seed=seed + 1, max_steps=cap,
                             check_liftoff=bool(meta["config"].get("check_liftoff", False)), progress=progress)
         row["sim_continuous"], row["sim_continuous_ci95"] = cont["mean"], cont["ci95"]
     if case in TABLE_V:
@@ -85,14 +96,14 @@ def _fmt(v, ci=None):
 def markdown(rows, mesh_desc: str) -> str:
     out = [f"Mesh: {mesh_desc}", "",
            "| controller | µ | σ | eq. 15 | chain residual life | sim. residual life | err eq. 15 | err residual | "
-           "exact from nominal | mesh MC | sim. from nominal | err | lives |",
+           "exact from nominal | mesh MC | sim. from nominal | err | lives (censored) |",
            "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         out.append(f"| {r['controller']} | {r['mu']:g} | {r['sigma']:g} | {_fmt(r['eq15'])} | "
                    f"{_fmt(r['chain_residual'])} | {_fmt(r['sim_residual'], r['sim_residual_ci95'])} | "
                    f"{_pct(r['err_eq15'])} | {_pct(r['err_residual'])} | "
                    f"{_fmt(r['exact_nominal'])} | {_fmt(r['mesh_mc'], r['mesh_mc_ci95'])} | "
-                   f"{_fmt(r['sim_nominal'], r['sim_nominal_ci95'])} | {_pct(r['err_exact'])} | {r['lives']} |")
+                   f"{_fmt(r['sim_nominal'], r['sim_nominal_ci95'])} | {_pct(r['err_exact'])} | {r['lives']} ({r['censored']}) |")
     return "\n".join(out) + "\n"
 
 
@@ -126,7 +137,9 @@ def run_validation(mesh, meta, out_dir, cases=None, budget_steps: int = 200_000,
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rows = []
-    for case in cases or CASES:
+    cases = cases or CASES
+    order = sorted(cases, key=lambda c: analyze(mesh, meta, *c)["steps_exact_nominal"])  # cheap ones first
+    for case in order:
         rows.append(validate_case(mesh, meta, case, budget_steps, seed, continuous=continuous and case in TABLE_V,
                                   progress=progress))
         log(f"{case}: exact {rows[-1]['exact_nominal']:.4g} vs sim {rows[-1]['sim_nominal']:.4g} "
@@ -142,3 +155,52 @@ def _write(rows, meta, mesh, out):
     (out / "validation.json").write_text(json.dumps({"mesh": desc, "rows": clean}, indent=1))
     (out / "validation.md").write_text(markdown(rows, desc))
     plot(rows, out / "validation.png")
+
+
+# --- convergence over resolutions ---------------------------------------------------------------
+def convergence(meshes: dict, rows: list) -> list:
+    """For meshes {label: (arrays, meta)} of one family (other radius_scale), the chain's answers
+    on the validated cases against the simulations already in `rows` (the truth does not depend
+    on the resolution: same slope columns, failure set and start). Returns one dict per mesh:
+    points, build time (s, the sum of its iterations), mean / max |error| of the exact solve and
+    of eq. 15 over the cases with a finite simulated mean."""
+    out = []
+    for label, (mesh, meta) in meshes.items():
+        e_exact, e_eq15 = [], []
+        for r in rows:
+            a = analyze(mesh, meta, r["controller"], r["mu"], r["sigma"])
+            e_exact.append(abs(_rel(a["steps_exact_nominal"], r["sim_nominal"])))
+            e_eq15.append(abs(_rel(a["steps_eq15"], r["sim_residual"])))
+        ex, eq = np.array(e_exact, float), np.array(e_eq15, float)
+        out.append({"mesh": label, "points": int(len(mesh["P"])), "radius_scale": meta["config"]["radius_scale"],
+                    "build_s": float(np.sum(mesh["iter_wall_s"])), "steps": int(np.sum(mesh["iter_rows"])),
+                    "mean_err_exact": float(np.nanmean(ex)), "max_err_exact": float(np.nanmax(ex)),
+                    "mean_err_eq15": float(np.nanmean(eq)), "max_err_eq15": float(np.nanmax(eq))})
+    return out
+
+
+def convergence_markdown(table: list) -> str:
+    lines = ["| mesh | radius scale | points | steps | build (s) | exact: mean / max abs. error | "
+             "eq. 15: mean / max abs. error |", "|---|---|---|---|---|---|---|"]
+    for t in table:
+        lines.append(f"| {t['mesh']} | {t['radius_scale']:g} | {t['points']} | {t['steps']} | {t['build_s']:.0f} | "
+                     f"{100 * t['mean_err_exact']:.1f}% / {100 * t['max_err_exact']:.1f}% | "
+                     f"{100 * t['mean_err_eq15']:.1f}% / {100 * t['max_err_eq15']:.1f}% |")
+    return "\n".join(lines) + "\n"
+
+
+def plot_convergence(table: list, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(5, 3.6))
+    pts = [t["points"] for t in table]
+    for key, lab in (("mean_err_exact", "exact solve, mean"), ("max_err_exact", "exact solve, max"),
+                     ("mean_err_eq15", "eq. 15, mean"), ("max_err_eq15", "eq. 15, max")):
+        ax.plot(pts, [100 * t[key] for t in table], "o-", label=lab)
+    ax.set(xscale="log", xlabel="mesh points", ylabel="|chain - simulation| / simulation (%)",
+           title="Convergence over mesh resolution")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
