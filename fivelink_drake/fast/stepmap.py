@@ -59,7 +59,11 @@ from . import kernels as kn
 
 FAILURE_NAMES = kn.FAILURE_NAMES
 FAILURE_CODES = {name: code for code, name in enumerate(FAILURE_NAMES)}
-DEFAULT_H = 5e-4  # s, RK4 step (see the module docstring)
+METHODS = kn.METHODS
+DEFAULT_METHOD = "rk4"
+DEFAULT_STEPS = {"rk4": 5e-4, "multirate": 4e-3}  # s, each method's default step (module docstring)
+DEFAULT_H = DEFAULT_STEPS[DEFAULT_METHOD]  # s, the default method's step (in `analysis.mesh.model_hash`)
+KERNEL_VERSION = f"2-{DEFAULT_METHOD}"  # in `analysis.mesh.model_hash`: bump when results change
 _NO_TERMS = np.zeros((0, 2))
 
 
@@ -112,11 +116,18 @@ class FastStepMap:
     """The compiled step map. ``step_batch(X, controllers, slopes_deg)`` runs N rows in parallel.
 
     controllers: {id: ControllerParams} (default: the shipped `CONTROLLERS`); plant: a Drake
-    plant to read Table I from (default: the URDF's floating plant); h: RK4 step (s), a float or
-    {id: float}.
+    plant to read Table I from (default: the URDF's floating plant); method: the integrator,
+    "multirate" or "rk4" (`METHODS`, module docstring; default `DEFAULT_METHOD`); h: its step (s),
+    a float or {id: float} (default `DEFAULT_STEPS[method]`).
     """
 
-    def __init__(self, controllers=None, plant=None, params=None, h=DEFAULT_H):
+    def __init__(self, controllers=None, plant=None, params=None, h=None, method=None):
+        self.method = DEFAULT_METHOD if method is None else method
+        if self.method not in METHODS:
+            raise ValueError(f"unknown method {self.method!r}: choose among {METHODS}")
+        self.method_code = METHODS.index(self.method)
+        if h is None:
+            h = DEFAULT_STEPS[self.method]
         if params is None:
             from ..model.urdf import ModelParameters
             params = ModelParameters.from_plant(plant)
@@ -136,7 +147,7 @@ class FastStepMap:
         hs = h if isinstance(h, dict) else {c: h for c in self.ids}
         self.h = np.array([float(hs[c]) for c in self.ids])
         if not np.all((self.h > 0) & (self.h <= 0.01)):
-            raise ValueError(f"RK4 step h must lie in (0, 0.01] s, got {self.h}")
+            raise ValueError(f"step h must lie in (0, 0.01] s, got {self.h}")
         self._row = {c: i for i, c in enumerate(self.ids)}
 
     # --- validation ---------------------------------------------------------------------------
@@ -239,7 +250,7 @@ class FastStepMap:
         x_next = np.empty((n, 10)); x_end = np.empty((n, 10))
         diag = np.empty((n, kn.NDIAG)); codes = np.empty(n, np.int64); counts = np.zeros((n, 2))
         if n:
-            kn.step_batch(X, self.K, self.CP, cidx, s, GX, GC, ST, self.h, x_next, x_end, diag, codes, counts)
+            kn.step_batch(X, self.K, self.CP, cidx, s, GX, GC, ST, self.h, self.method_code, x_next, x_end, diag, codes, counts)
         return BatchResult(x_next, x_end, codes, diag[:, kn.D_DUR], diag[:, kn.D_LEN],
                            diag[:, kn.D_PEAK:kn.D_PEAK + 4], diag[:, kn.D_RATIO], diag[:, kn.D_MINFN],
                            diag[:, kn.D_IMPR], diag[:, kn.D_LIFT], diag[:, kn.D_SCUFF], counts[:, 0],

@@ -34,7 +34,7 @@ from ..model.terrain import Ground, HeightFunction, Level, SineTerrain, Terrain,
 from ..sim.log import StepDiagnostics, StepRecord, WalkLog, check_state
 from ..sim.policy import make_policy
 from . import kernels as kn
-from .stepmap import DEFAULT_H, FAILURE_NAMES, FastStepMap
+from .stepmap import FAILURE_NAMES, FastStepMap
 
 _NO_TERMS = np.zeros((0, 2))
 
@@ -57,12 +57,13 @@ class FastWalker:
 
     controllers: {id: ControllerParams} (default the shipped ones); options: a
     `sim.walker.WalkerOptions` (only check_liftoff and max_step_time = 3 s are meaningful here;
-    friction_limit and record_trajectory raise); check_liftoff: overrides options'; h: RK4 step
-    (s); fast: an existing `FastStepMap` to reuse (then controllers and h are its own).
+    friction_limit and record_trajectory raise); check_liftoff: overrides options'; method, h:
+    the integrator and its step (s) (`FastStepMap`); fast: an existing `FastStepMap` to reuse
+    (then controllers, method and h are its own).
     """
 
     def __init__(self, controllers=None, options=None, *, check_liftoff=None, friction_limit=None,
-                 h=DEFAULT_H, fast: FastStepMap | None = None, params=None):
+                 h=None, method=None, fast: FastStepMap | None = None, params=None):
         if options is not None:
             if getattr(options, "friction_limit", None) is not None:
                 friction_limit = options.friction_limit
@@ -77,11 +78,12 @@ class FastWalker:
         if friction_limit is not None:
             raise ValueError("friction_limit is not supported by the fast engine: use engine='drake'")
         self.check_liftoff = bool(check_liftoff)
-        self.fast = fast if fast is not None else FastStepMap(controllers, params=params, h=h)
+        self.fast = fast if fast is not None else FastStepMap(controllers, params=params, h=h, method=method)
         self.controllers = self.fast.controllers
         self.K = self.fast.K
         self._cp = {c: np.ascontiguousarray(self.fast.CP[i]) for i, c in enumerate(self.fast.ids)}
         self._h = {c: float(self.fast.h[i]) for i, c in enumerate(self.fast.ids)}
+        self._method = self.fast.method_code
 
     # --- public API ---------------------------------------------------------------------------------
     def step(self, x_pre, controller: int, slope_deg: float) -> StepRecord:
@@ -102,7 +104,7 @@ class FastWalker:
         terms = self._terrain_terms(terrain)
         x = check_state(x0)
         log = WalkLog()
-        K, cps, hs = self.K, self._cp, self._h
+        K, cps, hs, method = self.K, self._cp, self._h, self._method
         foot = (0.0, 0.0)
         t = 0.0
         diag = np.empty(kn.NDIAG)
@@ -119,7 +121,8 @@ class FastWalker:
                     break
             x_next = np.empty(10)
             x_end = np.empty(10)
-            code = kn.step_one(x, K, cps[cid], slope, foot[0], gc0, ST, hs[cid], x_next, x_end, diag, counts)
+            code = kn.step_one(x, K, cps[cid], slope, foot[0], gc0, ST, hs[cid], method, x_next, x_end,
+                               diag, counts)
             t_end = t + diag[kn.D_DUR]
             failure = None if code == kn.OK else FAILURE_NAMES[code]
             if failure is None and self.check_liftoff and not diag[kn.D_MINFN] > 0:

@@ -1,0 +1,166 @@
+"""The closed loop of eqs. 2, 4–10: ẋ of the walker under the computed-torque sliding-mode law.
+
+The computed torque makes q̈c = v exactly (`control_law`), so q̈2..q̈5 = v and q̈1 comes from
+the unactuated (q5) row of D q̈ + H = B u, which is the angular-momentum balance about the
+stance pin: q̈1 = -(H_5 + Σ_{k≥2} D_5k v_k) / D_51. The torque (diagnostics) is then
+u = (D q̈ + H)[:4] — algebraically the same u as (S D⁻¹ B)⁻¹ (v + S D⁻¹ H).
+
+The same row in momentum form drives the multirate integrator (`zero_dynamics`): the
+angular momentum about the stance pin L = ∂T/∂q̇5 = Σ_j m_j φ̇_j, m_j = Σ_i M_ij (T does not
+depend on q5), obeys L̇ = -∂V/∂q5 = g Σ_j b_j sin φ_j, a function of q alone, so
+
+    q̇1 = (L - Σ_j m_j φ̇'_j) / (m_0 + m_1),   L̇ = g Σ_j b_j sin φ_j,
+
+with φ̇' = φ̇ at q̇1 = 0 (only φ_0 and φ_1 contain q1). Given qc(t), q̇c(t) this is a smooth
+2-dimensional ODE in (q1, L): v does not enter it.
+"""
+from __future__ import annotations
+
+
+import numpy as np
+from numba import njit
+
+from .control_law import sliding_acceleration
+from .dynamics import K_A, K_B, K_G, K_MTOT, link_omega, link_trig
+
+
+@njit(cache=True, inline="always")
+def _unactuated_qdd1(K, s, c, w2, pk):
+    """q̈1 from the unactuated row Σ_i (M φ̈ + h + G)_i = 0 with φ̈ = pk + q̈1 [1, 1, 0, 0, 0]
+    (pk: φ̈ at q̈1 = 0; uses a_ij = a_ji, cos symmetric, sin antisymmetric)."""
+    g = K[K_G]
+    rest = 0.0   # Σ_i (M φ̈_known + h + G)_i
+    wsum0 = K[K_A] + K[K_A + 6]  # Σ_i (M[i,0] + M[i,1]) (diagonal parts)
+    for i in range(5):
+        rest += K[K_A + 6 * i] * pk[i] - g * K[K_B + i] * s[i]
+        for j in range(i + 1, 5):
+            a = K[K_A + 5 * i + j]
+            cij = c[i] * c[j] + s[i] * s[j]
+            sij = s[i] * c[j] - c[i] * s[j]
+            rest += a * (cij * (pk[i] + pk[j]) + sij * (w2[j] - w2[i]))
+            if i < 2:
+                wsum0 += a * cij  # M[j,i] for i in {0, 1}
+                if j < 2:
+                    wsum0 += a * cij  # M[0,1] counted in both columns
+            elif j < 2:
+                wsum0 += a * cij
+    return -rest / wsum0
+
+
+@njit(cache=True)
+def _torque_and_reaction(K, s, c, w, w2, pdd, aux):
+    """aux[0:4] = u = (D q̈ + H)[:4] (N m) via τ_φ = M φ̈ + h + G, aux[4:6] = the stance foot's
+    ground reaction (Fx, Fz) = m_tot (g e_z + r̈_com) (N), at φ̈ = pdd."""
+    g = K[K_G]
+    tau = np.empty(5)
+    for i in range(5):
+        acc = -g * K[K_B + i] * s[i]
+        for j in range(5):
+            a = K[K_A + 5 * i + j]
+            acc += a * ((c[i] * c[j] + s[i] * s[j]) * pdd[j] + (s[i] * c[j] - c[i] * s[j]) * w2[j])
+        tau[i] = acc
+    aux[0] = tau[0] + tau[1]
+    aux[1] = tau[3] + tau[4]
+    aux[2] = tau[0]
+    aux[3] = tau[4]
+    fx = 0.0
+    fz = K[K_MTOT] * g
+    for j in range(5):
+        b = K[K_B + j]
+        fx += b * (-c[j] * pdd[j] + s[j] * w[j] * w[j])
+        fz += b * (-s[j] * pdd[j] - c[j] * w[j] * w[j])
+    aux[4] = fx
+    aux[5] = fz
+
+
+@njit(cache=True)
+def closed_loop(x, K, cp, phase, xd, aux, want_aux):
+    """ẋ of the closed loop (eqs. 2, 4–10) at x for the q4-reference phase, into xd (10).
+
+    If want_aux: aux[0:4] = u (N m), aux[4:6] = ground reaction (Fx, Fz) on the stance foot (N).
+    """
+    v0 = sliding_acceleration(x, cp, phase, 0)
+    v1 = sliding_acceleration(x, cp, phase, 1)
+    v2 = sliding_acceleration(x, cp, phase, 2)
+    v3 = sliding_acceleration(x, cp, phase, 3)
+    s, c = link_trig(x)
+    w = link_omega(x)
+    # known part of φ̈ (with q̈1 = 0) and its q̈1 direction [1, 1, 0, 0, 0]
+    pk = (v1 + v3, v3, v3, v0 + v3, v0 + v2 + v3)
+    w2 = (w[0] * w[0], w[1] * w[1], w[2] * w[2], w[3] * w[3], w[4] * w[4])
+    qdd1 = _unactuated_qdd1(K, s, c, w2, pk)
+    for i in range(5):
+        xd[i] = x[5 + i]
+    xd[5] = qdd1
+    xd[6] = v0
+    xd[7] = v1
+    xd[8] = v2
+    xd[9] = v3
+    if want_aux:
+        pdd = (pk[0] + qdd1, pk[1] + qdd1, pk[2], pk[3], pk[4])
+        _torque_and_reaction(K, s, c, w, w2, pdd, aux)
+
+
+@njit(cache=True)
+def closed_loop_rhs(x, K, cp, phase):
+    """Allocating ẋ (for scipy references and tests)."""
+    xd = np.empty(10)
+    aux = np.empty(6)
+    closed_loop(x, K, cp, phase, xd, aux, False)
+    return xd
+
+
+@njit(cache=True)
+def closed_loop_aux(x, K, cp, phase):
+    """(u (4), ground reaction (2)) at x."""
+    xd = np.empty(10)
+    aux = np.empty(6)
+    closed_loop(x, K, cp, phase, xd, aux, True)
+    return aux[:4].copy(), aux[4:6].copy()
+
+
+# --- zero dynamics in momentum form (module docstring) --------------------------------------------
+@njit(cache=True, inline="always")
+def _momentum_split(x, K, s, c):
+    """(Σ_j m_j φ̇'_j, m_0 + m_1) at x: L = first + second · q̇1 (kg m²/s, kg m²)."""
+    wp = (x[9] + x[7], x[9], x[9], x[9] + x[6], x[9] + x[6] + x[8])
+    known = 0.0
+    d1 = 0.0
+    for j in range(5):
+        cs = 0.0
+        ss = 0.0
+        for i in range(5):
+            a = K[K_A + 5 * i + j]
+            cs += a * c[i]
+            ss += a * s[i]
+        mj = c[j] * cs + s[j] * ss
+        known += mj * wp[j]
+        if j < 2:
+            d1 += mj
+    return known, d1
+
+
+@njit(cache=True, inline="always")
+def _gravity_torque(K, s):
+    """L̇ = -∂V/∂q5 = g Σ_j b_j sin φ_j (N m), the gravity torque about the stance pin."""
+    torque = 0.0
+    for j in range(5):
+        torque += K[K_B + j] * s[j]
+    return K[K_G] * torque
+
+
+@njit(cache=True)
+def pin_momentum(x, K):
+    """(L kg m²/s, L̇ N m) at state x: L = ∂T/∂q̇5, the angular momentum about the stance pin."""
+    s, c = link_trig(x)
+    known, d1 = _momentum_split(x, K, s, c)
+    return known + d1 * x[5], _gravity_torque(K, s)
+
+
+@njit(cache=True)
+def zero_dynamics(x, L, K):
+    """(q̇1 rad/s, L̇ N m) of the zero dynamics at q = x[:5], q̇c = x[6:10] and momentum L
+    (x[5] is not read)."""
+    s, c = link_trig(x)
+    known, d1 = _momentum_split(x, K, s, c)
+    return (L - known) / d1, _gravity_torque(K, s)
