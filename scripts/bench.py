@@ -3,12 +3,14 @@
 One table, for controller 1, controller 2 and a mixed batch (random controller per row), all
 on slopes uniform in -10…10° from realistic pre-impact states (walks of the fast map on slopes
 from N(0, 3°)): (a) `Walker.step` (the Drake diagram, default accuracy 1e-4, a few steps),
-(b) the compiled map on one core, (c) on all cores. Errors are the largest pre-impact
+(b) the compiled map on one core, (c) on all cores, each for the default multirate integrator
+and for the previous fixed-step RK4 (`FastStepMap(method="rk4")`) in the same run. Errors are the largest pre-impact
 differences (angles in deg, rates in deg/s) against `reference_step` (scipy DOP853,
 rtol = atol = 1e-12, the same right-hand side and events) on a few rows per case — that
 reference is slow (~20 s a step: the |σ|^0.5 law makes explicit integrators take tiny steps),
 so it runs on a process pool after the timings. Also: first-compile and warm-start times of the
-numba cache (fresh processes), and the projected time of an 800,000-step mesh.
+numba cache (fresh processes), the projected time of an 800,000-step mesh, and the machine's
+load average (timings on a shared machine are noisy).
 
     python scripts/bench.py [--rows 4000] [--drake-steps 3] [--ref-rows 2] [--no-compile-times]
 """
@@ -48,6 +50,9 @@ def compile_times():
                                check=True)
             out.append([float(v) for v in r.stdout.split()])
     return out
+
+
+METHODS = ("multirate", "rk4")
 
 
 def _ref(args):
@@ -95,18 +100,20 @@ def main(argv=None):
         cases[name] = (X[rng.permutation(a.rows)], C, S)
 
     ncores = numba.config.NUMBA_NUM_THREADS
+    maps = {m: FastStepMap(method=m) for m in METHODS}
     results = {}
     for name, (Xc, C, S) in cases.items():
         row = {}
-        for threads in (1, ncores):
-            numba.set_num_threads(threads)
-            fast.step_batch(Xc[:8], C[:8], S[:8])  # warm
-            t = time.perf_counter()
-            r = fast.step_batch(Xc, C, S)
-            row[threads] = a.rows / (time.perf_counter() - t)
-        numba.set_num_threads(ncores)
-        row["fail_frac"] = float(np.mean(r.codes != 0))
-        row["rhs"] = float(np.mean(r.rhs_evals))
+        for m, fm in maps.items():
+            for threads in (1, ncores):
+                numba.set_num_threads(threads)
+                fm.step_batch(Xc[:8], C[:8], S[:8])  # warm
+                t = time.perf_counter()
+                r = fm.step_batch(Xc, C, S)
+                row[m, threads] = a.rows / (time.perf_counter() - t)
+            numba.set_num_threads(ncores)
+            row[m, "fail_frac"] = float(np.mean(r.codes != 0))
+            row[m, "rhs"] = float(np.mean(r.rhs_evals))
         results[name] = row
 
     walker = Walker()
@@ -130,31 +137,36 @@ def main(argv=None):
     for name, (Xc, C, S) in cases.items():
         ref = refs[k:k + a.ref_rows]
         k += a.ref_rows
-        fr = fast.step_batch(Xc[:a.ref_rows], C[:a.ref_rows], S[:a.ref_rows])
         xe_ref = np.array([x for _, x in ref])
-        same = np.array([c for c, _ in ref]) == fr.codes
-        results[name]["fast_err"] = err(fr.x_end[same], xe_ref[same]) if same.any() else (np.nan, np.nan)
+        for m, fm in maps.items():
+            fr = fm.step_batch(Xc[:a.ref_rows], C[:a.ref_rows], S[:a.ref_rows])
+            same = np.array([c for c, _ in ref]) == fr.codes
+            results[name][m, "err"] = err(fr.x_end[same], xe_ref[same]) if same.any() else (np.nan, np.nan)
+            results[name][m, "agree"] = f"{int(same.sum())}/{a.ref_rows}"
         dr = drake_rows[name][:a.ref_rows]
         xd = np.array([r.x_end for r in dr])
         results[name]["drake_err"] = err(xd, xe_ref)
-        results[name]["agree"] = f"{int(same.sum())}/{a.ref_rows}"
 
-    hdr = (f"{'case':14s} {'engine':18s} {'steps/s':>10s} {'x drake':>9s} {'800k mesh':>11s} "
+    hdr = (f"{'case':14s} {'engine':24s} {'steps/s':>10s} {'x drake':>9s} {'800k mesh':>11s} "
            f"{'err deg':>9s} {'err deg/s':>10s}")
-    print(f"\nslopes uniform -10..10 deg, {a.rows} rows per batch, {ncores} cores; errors vs DOP853 rtol 1e-12 "
-          f"on {a.ref_rows} rows per case")
+    load = ", ".join(f"{v:.2f}" for v in os.getloadavg())
+    print(f"\nslopes uniform -10..10 deg, {a.rows} rows per batch, {ncores} cores (load average {load}); "
+          f"errors vs DOP853 rtol 1e-12 on {a.ref_rows} rows per case")
     print(hdr)
     print("-" * len(hdr))
     for name, r in results.items():
-        for label, sps, e in (("drake (acc 1e-4)", r["drake"], r["drake_err"]),
-                              ("fast, 1 core", r[1], r["fast_err"]),
-                              (f"fast, {ncores} cores", r[ncores], r["fast_err"])):
+        lines = [("drake (acc 1e-4)", r["drake"], r["drake_err"])]
+        for m, fm in maps.items():
+            label = f"{m} h={fm.h[0]:g}"
+            lines += [(f"{label}, 1 core", r[m, 1], r[m, "err"]), (f"{label}, {ncores} cores", r[m, ncores], r[m, "err"])]
+        for label, sps, e in lines:
             mesh = MESH_STEPS / sps
             mesh_s = f"{mesh / 3600:.1f} h" if mesh > 3600 else f"{mesh / 60:.1f} min"
-            print(f"{name:14s} {label:18s} {sps:10.1f} {sps / r['drake']:9.0f} {mesh_s:>11s} "
+            print(f"{name:14s} {label:24s} {sps:10.1f} {sps / r['drake']:9.0f} {mesh_s:>11s} "
                   f"{e[0]:9.1e} {e[1]:10.1e}")
-        print(f"{'':14s} (fast: {r['rhs']:.0f} RHS evals/step, {100 * r['fail_frac']:.1f}% of rows fail; "
-              f"reference agrees on outcome {r['agree']})")
+        for m in maps:
+            print(f"{'':14s} ({m}: {r[m, 'rhs']:.0f} RHS evals/step, {100 * r[m, 'fail_frac']:.1f}% of rows fail; "
+                  f"reference agrees on outcome {r[m, 'agree']})")
 
 
 if __name__ == "__main__":

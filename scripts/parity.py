@@ -7,8 +7,8 @@ the nominal gaits, take a random controller each step on slopes from N(0, 3°) (
 agreement and the max / median pre-impact differences (angles in deg, rates in deg/s) per
 controller; disagreements are listed with their distance to a failure threshold (the smallest
 clearance of a knee, the hip or the torso top over the step, and the step time vs the 3 s
-timeout, both from a dense re-run of the fast engine at h/4, and whether that re-run flips the
-outcome).
+timeout, from a re-run of the fast engine at h/4 and a dense RK4 trace of the guards, and
+whether that re-run flips the outcome).
 
     python scripts/parity.py [--rows 500] [--accuracy 1e-6] [--seed 0] [--workers 2]
 """
@@ -41,8 +41,9 @@ def _drake(args):
 
 
 def min_clearances(fast_h, x, c, s, n_sub=4):
-    """(min clearance over the step of stance_knee, swing_knee, hip, torso_top (m), outcome code)
-    from a re-run with an RK4 step h/n_sub, sampled at every step by stepping the kernels."""
+    """(min clearance over the step of stance_knee, swing_knee, hip, torso_top (m), outcome code,
+    duration) from a re-run of the default method at h/n_sub, the clearances sampled along an RK4
+    trace (step min(h/n_sub, 5e-4) s) by stepping the kernels."""
     from fivelink_drake.fast import kernels as kn
     from fivelink_drake.fast.stepmap import FastStepMap
     f = FastStepMap(h=fast_h / n_sub)
@@ -54,7 +55,7 @@ def min_clearances(fast_h, x, c, s, n_sub=4):
     phase = 1 if xp[1] >= xp[0] else 0
     armed = kn.swing_foot_x(xp, K) > 0
     gv = np.empty(kn.NG)
-    h = fast_h / n_sub
+    h = min(fast_h / n_sub, 5e-4)
     y = xp.copy()
     mins = np.full(4, np.inf)
     t = 0.0

@@ -268,3 +268,74 @@ def test_bad_ground_inputs_raise(fast, nominal):
         fast.step_batch(x, [1], [0.0], foot_world=[[np.inf, 0.0]])
     with pytest.raises(ValueError, match="ground_z must have shape"):
         fast.step_batch(x, [1], [0.0], ground_z=[0.0, 1.0])
+
+
+# --- the multirate integrator ----------------------------------------------------------------------
+def _closed_loop_reference(K, cp, x0, T, phase=0):
+    """The full 10-state closed loop (`closed_loop_rhs`) by scipy's DOP853, tight, dense on [0, T]."""
+    from scipy.integrate import solve_ivp
+    return solve_ivp(lambda _t, y: kn.closed_loop_rhs(y, K, cp, phase), (0.0, T), x0, method="DOP853",
+                     rtol=1e-11, atol=1e-11, dense_output=True).sol
+
+
+def test_decoupled_outputs_follow_the_full_closed_loop(fast, nominal):
+    """The multirate scheme integrates qc apart (each output's (e, σ) ODE) and q1 from the zero
+    dynamics in momentum form; along a swing phase both must follow the full closed loop's
+    trajectory (no events: a fixed stretch, phase 0)."""
+    from fivelink_drake.fast.integrate import MULTIRATE, NWORK, advance
+    K, h = fast.K, float(fast.h[0])
+    assert fast.method == "multirate"
+    for cid, slope_state in ((1, nominal[1]), (2, fast.step(nominal[2], 1, 3.0).x_pre)):
+        cp = fast.CP[fast.ids.index(cid)]
+        x0, _, _ = kn.impact_alloc(K, slope_state)
+        n = int(round(0.2 / h))
+        sol = _closed_loop_reference(K, cp, x0, n * h)
+        x, out, ws, aux = x0.copy(), np.empty(10), np.empty((NWORK, 10)), np.empty(6)
+        worst_q = worst_qd = 0.0
+        for j in range(n):
+            advance(MULTIRATE, x, h, K, cp, 0, out, ws, aux)
+            x[:] = out
+            d = (x - sol((j + 1) * h)) / DEG
+            worst_q, worst_qd = max(worst_q, np.abs(d[:5]).max()), max(worst_qd, np.abs(d[5:]).max())
+        # qc and q1 along the whole stretch, inside the step map's 2e-3°, 2e-2 °/s targets
+        assert worst_q < 2e-4 and worst_qd < 1.5e-2, (cid, worst_q, worst_qd)
+
+
+def test_multirate_matches_rk4_at_a_tiny_step(fast):
+    """End states of real rows (both controllers, slopes -10…10): the default multirate map
+    against RK4 at h = 5e-5 s, outcomes equal and pre-impact states within the targets."""
+    from fivelink_drake.fast.stepmap import walk_rows
+    X, C, _ = walk_rows(48, fast, seed=4)
+    S = np.random.default_rng(4).uniform(-10.0, 10.0, len(C))
+    r = fast.step_batch(X, C, S)
+    ref = FastStepMap(method="rk4", h=5e-5).step_batch(X, C, S)
+    assert np.array_equal(r.codes, ref.codes)
+    ok = r.codes == 0
+    assert ok.sum() > 40
+    d = (r.x_next[ok] - ref.x_next[ok]) / DEG
+    assert np.abs(d[:, :5]).max() < 2e-3 and np.abs(d[:, 5:]).max() < 2e-2
+    assert np.abs(r.duration - ref.duration).max() < 1e-3
+    assert np.mean(r.rhs_evals) < np.mean(ref.rhs_evals) / 40  # evaluations of the robot's terms
+
+
+def test_against_dop853_reference(fast, nominal):
+    """One row per controller against `reference_step` (scipy DOP853, rtol = atol = 1e-12), for
+    the default method and for RK4 (kept selectable): outcome and the 2e-3°, 2e-2 °/s targets."""
+    from fivelink_drake.fast.stepmap import reference_step
+    rk4 = FastStepMap(method="rk4")
+    for cid, x, s in ((1, nominal[1], -7.0), (2, fast.step(nominal[2], 1, 3.0).x_pre, 8.5)):
+        code, xe, dur = reference_step(x, fast.CP[fast.ids.index(cid)], s, fast.K)
+        for engine in (fast, rk4):
+            r = engine.step_batch(x[None], [cid], [s])
+            assert r.codes[0] == code
+            d = (r.x_end[0] - xe) / DEG
+            assert np.abs(d[:5]).max() < 2e-3 and np.abs(d[5:]).max() < 2e-2, (engine.method, cid, d)
+
+
+def test_method_choice(nominal):
+    with pytest.raises(ValueError, match="unknown method"):
+        FastStepMap(method="euler")
+    r4 = FastStepMap(method="rk4")
+    assert r4.method == "rk4" and np.all(r4.h == 5e-4)
+    rec = r4.step(nominal[1], 1, 0.0)
+    assert rec.failure is None and np.allclose(rec.x_pre, nominal[1], atol=1e-6)

@@ -9,9 +9,9 @@ Two methods advance a state x (10: q, q̇ in rad, rad/s) by a step h at fixed ph
 * `MULTIRATE` (method 1): the four controlled outputs and the zero dynamics apart, using
   that the computed torque decouples them exactly (`control_law`, `closed_loop`):
   - each output's planar (e, σ) ODE, ė = σ - e/τ, σ̇ = -k φ(σ) + ė/τ, by `MR_SUBSTEPS` (2)
-    sub-steps of the 2-stage, L-stable, stiffly accurate SDIRK method (γ = 1 - 1/√2;
-    Y1 = y0 + γh f(Y1), y1 = Y2 = y0 + (1-γ)h f(Y1) + γh f(Y2)), each stage solved in
-    closed form (`stage_solve`): no chattering, two square roots per output and sub-step;
+    sub-steps of `outputs.outputs_substep`: an L-stable SDIRK4 with every stage solved in closed
+    form (no chattering), and steps in √time around each zero of σ, where v = -k φ(σ) has a
+    |t - t0|^(1/2) branch point;
   - the zero dynamics (q1, L) of `closed_loop.zero_dynamics` (L the angular momentum about
     the stance pin; q̇1 = (L - Σ m_j φ̇'_j)/(m_0 + m_1), L̇ = g Σ b_j sin φ_j) by classical
     RK4 with the step h, reading qc, q̇c at t, t + h/2 and t + h from the outputs' sub-steps
@@ -21,24 +21,23 @@ Two methods advance a state x (10: q, q̇ in rad, rad/s) by a step h at fixed ph
 
 Events: a guard (`guards`) that goes from > 0 to <= 0 over a step is located by the Illinois
 method on the re-integrated step of size θh, bracket ≤ `EVENT_TOL` s, so the event sits on
-the discrete solution of the chosen method; for MULTIRATE the first two trial points are the
-root of the guard along the cubic Hermite interpolant of q between the step's ends, ±0.4
-`EVENT_TOL`, which usually closes the bracket at once.
+the discrete solution of the chosen method; for MULTIRATE the first trial points come from the
+root of the guard along the cubic Hermite interpolant of q between the step's ends (`locate`),
+which usually close the bracket in three re-integrations.
 """
 from __future__ import annotations
 
-import math
-
+import numpy as np
 from numba import njit
 
 from .closed_loop import closed_loop, pin_momentum, zero_dynamics
 from .control_law import CP_K, CP_TAU, law_exponent, reference
 from .guards import guards_h
+from .outputs import NW4, outputs_substep
 
 RK4, MULTIRATE = 0, 1
 METHODS = ("rk4", "multirate")
-MR_SUBSTEPS = 2  # SDIRK sub-steps of the controlled outputs per zero-dynamics RK4 step (even)
-SDIRK_GAMMA = 1.0 - 1.0 / math.sqrt(2.0)
+MR_SUBSTEPS = 2  # sub-steps of the controlled outputs per zero-dynamics RK4 step (even)
 EVENT_TOL = 1e-10  # s, width of the bracket an event is located in
 NWORK = 6  # rows (10 each) of the work array `ws` of `advance`
 
@@ -63,81 +62,23 @@ def rk4(x, h, K, cp, phase, out, k1, k2, k3, k4, tmp, aux):
 
 # --- multirate: the controlled outputs --------------------------------------------------------------
 @njit(cache=True)
-def _power_root(r, beta, p):
-    """u ≥ 0 with u + β u^p = r (r ≥ 0, β ≥ 0, 0 < p < 1): Newton safeguarded by bisection in
-    [0, min(r, (r/β)^(1/p))]."""
-    lo = 0.0
-    hi = r if beta == 0.0 else min(r, (r / beta) ** (1.0 / p))
-    u = hi
-    for _ in range(100):
-        up = u ** p
-        g = u + beta * up - r
-        if g > 0.0:
-            hi = u
-        else:
-            lo = u
-        if hi - lo <= 1e-15 * (1.0 + r) or g == 0.0:
-            break
-        un = u - g / (1.0 + beta * p * up / u) if u > 0.0 else 0.5 * (lo + hi)
-        u = un if lo < un < hi else 0.5 * (lo + hi)
-    return u
-
-
-@njit(cache=True, inline="always")
-def stage_solve(r, beta, p):
-    """The y with y + β φ(y) = r, φ(y) = |y|^p sign y, β ≥ 0, p ∈ [0, 1) (unique: the left
-    side increases in y). Closed form for p = 0.5 (a quadratic in √|y|), 0 and 1; else
-    `_power_root` on u = |y|."""
-    ar = abs(r)
-    if p == 0.5:
-        w = 2.0 * ar / (beta + math.sqrt(beta * beta + 4.0 * ar)) if ar > 0.0 else 0.0
-        u = w * w
-    elif p == 0.0:
-        u = max(ar - beta, 0.0)
-    elif p == 1.0:
-        u = ar / (1.0 + beta)
-    else:
-        u = _power_root(ar, beta, p)
-    return u if r >= 0.0 else -u
-
-
-@njit(cache=True, inline="always")
-def output_stage(re, rs, hg, k, tau, p):
-    """(E, S) with (E, S) = (re, rs) + hg f(E, S) for the output ODE ė = σ - e/τ,
-    σ̇ = -k φ(σ) + ė/τ: E = (re + hg S)/d, d = 1 + hg/τ, eliminates to
-    S + d hg k φ(S) = d rs - hg re/τ² (`stage_solve`)."""
-    d = 1.0 + hg / tau
-    S = stage_solve(d * rs - hg * re / (tau * tau), d * hg * k, p)
-    return (re + hg * S) / d, S
-
-
-@njit(cache=True, inline="always")
-def sdirk_substep(e, s, h, k, tau, p):
-    """One step of size h of the L-stable 2-stage SDIRK method on an output's (e, σ); the first
-    stage's slope is read back from its stage equation, f(Y1) = (Y1 - y0)/(γh)."""
-    hg = SDIRK_GAMMA * h
-    e1, s1 = output_stage(e, s, hg, k, tau, p)
-    c = (1.0 - SDIRK_GAMMA) / SDIRK_GAMMA
-    return output_stage(e + c * (e1 - e), s + c * (s1 - s), hg, k, tau, p)
-
-
-@njit(cache=True)
 def advance_outputs(x, h, cp, phase, mid, out):
     """qc, q̇c of the four outputs after h/2 (into mid[1:5], mid[6:10]) and h (into out) from x,
-    `MR_SUBSTEPS` SDIRK sub-steps of h/MR_SUBSTEPS each."""
-    hs = h / MR_SUBSTEPS
+    in `MR_SUBSTEPS` sub-steps of `outputs.outputs_substep`."""
+    W = np.empty((NW4 + 8, 4))
+    e, s, k, tau, p, ref = W[NW4 + 2], W[NW4 + 3], W[NW4 + 4], W[NW4 + 5], W[NW4 + 6], W[NW4 + 7]
     for i in range(4):
-        tau, k, p = cp[CP_TAU + i], cp[CP_K + i], law_exponent(cp, i)
-        ref = reference(cp, phase, i)
-        e = x[1 + i] - ref
-        s = x[6 + i] + e / tau
-        for j in range(MR_SUBSTEPS):
-            e, s = sdirk_substep(e, s, hs, k, tau, p)
-            if 2 * (j + 1) == MR_SUBSTEPS:
-                mid[1 + i] = ref + e
-                mid[6 + i] = s - e / tau
-        out[1 + i] = ref + e
-        out[6 + i] = s - e / tau
+        tau[i], k[i], p[i] = cp[CP_TAU + i], cp[CP_K + i], law_exponent(cp, i)
+        ref[i] = reference(cp, phase, i)
+        e[i] = x[1 + i] - ref[i]
+        s[i] = x[6 + i] + e[i] / tau[i]
+    for j in range(MR_SUBSTEPS):
+        outputs_substep(e, s, h / MR_SUBSTEPS, k, tau, p, W)
+        if 2 * (j + 1) == MR_SUBSTEPS or j + 1 == MR_SUBSTEPS:
+            row = mid if 2 * (j + 1) == MR_SUBSTEPS else out
+            for i in range(4):
+                row[1 + i] = ref[i] + e[i]
+                row[6 + i] = s[i] - e[i] / tau[i]
 
 
 # --- multirate: the zero dynamics -----------------------------------------------------------------
@@ -217,9 +158,17 @@ def hermite_positions(x0, x1, h, th, out):
 
 
 @njit(cache=True)
+def _interpolated_guard(gi, x0, x1, h, th, K, tan_s, gx, gc0, ST, phase, armed, xs, gs):
+    """Guard gi at θ along `hermite_positions`."""
+    hermite_positions(x0, x1, h, th, xs)
+    guards_h(xs, K, tan_s, gx, gc0, ST, phase, armed, gs)
+    return gs[gi]
+
+
+@njit(cache=True)
 def interpolated_root(gi, x0, x1, h, g0, g1, K, tan_s, gx, gc0, ST, phase, armed, xs, gs):
-    """θ of guard gi's crossing along `hermite_positions` (g0 > 0 at θ = 0, g1 <= 0 at 1),
-    to 1e-3 `EVENT_TOL` s by the Illinois method (guard evaluations only)."""
+    """(θ, dg/dθ) of guard gi's crossing along `hermite_positions` (g0 > 0 at θ = 0, g1 <= 0 at 1),
+    θ to 1e-3 `EVENT_TOL` s by the Illinois method (guard evaluations only)."""
     lo = 0.0; hi = 1.0; glo = g0; ghi = g1
     side = 0
     minw = 5e-4 * EVENT_TOL / h
@@ -227,34 +176,44 @@ def interpolated_root(gi, x0, x1, h, g0, g1, K, tan_s, gx, gc0, ST, phase, armed
         if (hi - lo) * h <= 1e-3 * EVENT_TOL:
             break
         th = _regula_falsi(lo, hi, glo, ghi, minw)
-        hermite_positions(x0, x1, h, th, xs)
-        guards_h(xs, K, tan_s, gx, gc0, ST, phase, armed, gs)
-        lo, hi, glo, ghi, side = _illinois_update(th, gs[gi], lo, hi, glo, ghi, side)
-    return hi
+        g = _interpolated_guard(gi, x0, x1, h, th, K, tan_s, gx, gc0, ST, phase, armed, xs, gs)
+        lo, hi, glo, ghi, side = _illinois_update(th, g, lo, hi, glo, ghi, side)
+    d = 1e-5
+    gp = _interpolated_guard(gi, x0, x1, h, hi + d, K, tan_s, gx, gc0, ST, phase, armed, xs, gs)
+    gm = _interpolated_guard(gi, x0, x1, h, hi - d, K, tan_s, gx, gc0, ST, phase, armed, xs, gs)
+    return hi, (gp - gm) / (2.0 * d)
 
 
 @njit(cache=True)
 def locate(gi, method, x, xn, hs, g0, g1, best, K, cp, tan_s, gx, gc0, ST, phase, armed, xs, gs, ws, aux):
     """(θ, evaluations): guard gi's crossing in the step x → xn of size hs on the discrete solution
     (module docstring), θ the bracket's end with g <= 0; θ ≥ best is not refined (a later
-    root than one found already). xs (10), gs (NG): work."""
+    root than one found already). xs (10), gs (NG): work.
+
+    MULTIRATE's first trials: the interpolant's root θi, then θn ∓ 0.4 `EVENT_TOL`/hs around the
+    Newton point θn = θi - g(θi)/g'_interpolant, which close the bracket when the interpolant's
+    slope is right to a few digits; then (and for RK4 throughout) the Illinois method."""
     lo = 0.0; hi = 1.0; glo = g0; ghi = g1
     side = 0
     nrhs = 0
     minw = 0.5 * EVENT_TOL / hs
-    hint = -1.0
-    trials = 0
+    trials = 3
+    th = 0.0
+    slope = 0.0
     if method == MULTIRATE:
-        hint = interpolated_root(gi, x, xn, hs, g0, g1, K, tan_s, gx, gc0, ST, phase, armed, ws[4], gs)
-        if (hint - best) * hs > 1e-6:
+        th, slope = interpolated_root(gi, x, xn, hs, g0, g1, K, tan_s, gx, gc0, ST, phase, armed, ws[4], gs)
+        if (th - best) * hs > 1e-6:
             return 2.0, 0
+        trials = 0
+    newton = th
     it = 0
     while (hi - lo) * hs > EVENT_TOL and it < 100:
         it += 1
         wid = hi - lo
-        hinted = trials < 2 and hint >= 0.0
+        hinted = trials < 3
         if hinted:
-            th = hint + (0.4 if trials else -0.4) * EVENT_TOL / hs
+            if trials > 0:
+                th = newton + (0.4 if trials == 2 else -0.4) * EVENT_TOL / hs
             trials += 1
             if not (th > lo and th < hi):
                 continue
@@ -264,6 +223,8 @@ def locate(gi, method, x, xn, hs, g0, g1, best, K, cp, tan_s, gx, gc0, ST, phase
             break
         nrhs += advance(method, x, th * hs, K, cp, phase, xs, ws, aux)
         guards_h(xs, K, tan_s, gx, gc0, ST, phase, armed, gs)
+        if trials == 1:
+            newton = th - gs[gi] / slope if slope < 0.0 else th
         if hinted:  # no Illinois halving after the hint's trials
             lo, hi, glo, ghi, side = _illinois_update(th, gs[gi], lo, hi, glo, ghi, 0)
             side = 0

@@ -167,6 +167,10 @@ def step_one(x_pre, K, cp, slope_deg, gx, gc0, ST, h, method, x_next, x_end, dia
         else:
             x[:] = xn
         t += best * hs
+        if which == G_ARM or which == G_PHASE:  # sample the law's last values before it switches
+            clr = guards_h(x, K, tan_s, gx, gc0, ST, phase, armed, gs)
+            _sample(x, K, cp, phase, armed, clr, tn, nn, diag, ws[0], aux)
+            nrhs += 1
         if which == G_ARM:
             armed = True
         elif which == G_PHASE:

@@ -10,39 +10,43 @@ URDF plant (`ModelParameters.from_plant`) and the controller dataclasses
 terrain; `step_batch`'s foot_world, sine_terms, ground_z), which is what `fast.walker.FastWalker`
 uses to walk the height-field terrains; ramp rows run the unchanged ramp-only arithmetic.
 
-Integration choice (measured, see `scripts/bench.py`): fixed-step classical RK4 with step
-`h` (default `DEFAULT_H` s), every guard checked after each step, a crossing located by the
-Illinois method on a re-integrated RK4 sub-step (bracket ≤ 1e-10 s) and the integration cut and
-restarted at every event (arming, the q4-reference switch of eq. 10, touchdown, failures).
-The |σ|^0.5 law is non-Lipschitz only on σ_i = 0, where RK4's local error degrades to
-O(h^1.5) for the few steps that straddle a zero; error-controlled schemes spend most of their
-evaluations there (Drake's RK3 goes down to ~1e-5 s) for no gain at the step's end.
+Integration (measured, see `scripts/bench.py`; the methods are in `fast.integrate`). Default
+`method="multirate"` with macro step h = `DEFAULT_STEPS["multirate"]`: the computed torque
+decouples the controlled outputs exactly (q̈c = v, each v_i a function of its own (e_i, σ_i)),
+so each output's planar ODE ė = σ - e/τ, σ̇ = -k|σ|^(2α-1) sign σ + ė/τ is integrated apart
+(`fast.outputs`: L-stable SDIRK4 sub-steps of h/2, each stage solved in closed form, and steps
+in √time around every zero of σ, where v has a |t - t0|^(1/2) branch point), and only the zero
+dynamics (q1 and the angular momentum about the stance pin, whose rate g Σ b_j sin φ_j depends
+on q alone) by classical RK4 with step h, reading qc, q̇c at h/2 and h. Every guard is checked
+after each macro step, a crossing located by the Illinois method on the re-integrated step
+(bracket ≤ 1e-10 s; the first trials from a cubic Hermite interpolant) and the integration cut
+and restarted at every event (arming, the q4-reference switch of eq. 10, touchdown, failures).
+`method="rk4"` keeps the previous fixed-step classical RK4 on the full closed loop (default
+h = 5e-4 s), which chatters on the sliding surfaces (the law's stiffness k/(2√|σ|) exceeds
+RK4's stability bound there), so its error falls roughly as h², erratically.
+
 Measured against `reference_step` (scipy DOP853, rtol = atol = 1e-12, the same right-hand side
-and the same events, each segment restarted at an event) on real pre-impact states of both
-controllers and slopes -10…10 (`scripts/bench.py` prints the current numbers):
+and the same events, each segment restarted at an event) on {nref} pre-impact states from walks,
+random controllers, slopes uniform -10…10 (all outcomes agreed); the evaluation counts are of
+the robot's terms (`closed_loop`, or the zero dynamics' for multirate; the outputs' scalar
+stages are not counted: 10 closed-form stages per output and macro step, more near zeros of σ):
 
-    h (s)      rows   max |Δq| (deg)   max |Δq̇| (deg/s)   RHS evals/step (mixed)
-    5e-4       30     1.4e-4           3.3e-3             ~5900  (the default)
-    8e-4       6      3.0e-4           5.1e-3             ~3700
-    1e-3       30     5.8e-4           1.0e-2             ~2900
-    1.25e-3    30     8.6e-4           1.5e-2
-    1.5e-3     30     1.5e-3           2.3e-2   (over the 2e-2 target)
+    method      h (s)    max |Δq| (deg)   max |Δq̇| (deg/s)   RHS evals/step (mixed)
+{table}
 
-(30 rows: 15 per controller, slopes -10…10, states from walks; all outcomes agreed.) The
-error is dominated by RK4 chattering on the sliding surfaces (the law's stiffness k/(2√|σ|)
-exceeds RK4's stability bound there), so it falls roughly as h², not h⁴, and erratically: in
-`make parity` (500 rows from walks) one controller-2 row on a +5.5° slope had a rate error of
-2.3e-2 °/s at h = 8e-4 (1.4e-3 ° in angle) against DOP853, and 5e-3, 8e-3 and 1e-3 °/s at
-h = 7e-4, 6e-4 and 5e-4. The default is therefore h = 5e-4 (largest error seen: 3.3e-3 °/s, a
-6× margin to the 2e-2 °/s target) at ~1.6× the cost of 8e-4. Events are located to 1e-10 s on
-the discrete solution. Speed: see `make bench` and the README.
+The default h = 6e-3 keeps the largest rate error {margin}× under the 2e-2 °/s target with
+margin for the diagnostics (peak torques are sampled at each macro step and at the events);
+the error is dominated by the zero dynamics' RK4, whose input q̇c has a |t - t0|^(3/2) term at
+every zero of σ. Events are located to 1e-10 s on the discrete solution. Speed: see
+`make bench` and the README.
 
 Failure codes (`FAILURE_NAMES[code]`): 0 ok, 1 stance_knee, 2 swing_knee, 3 hip, 4 torso_top,
 5 timeout, 6 non_finite (the integration blew up), 7 invalid_state (a non-finite input row).
 
-Diagnostics are sampled at the post-impact state and after every RK4 step and event (Drake's
-walker samples after every error-controlled step), so peak torques, friction ratios and the
-scuff depth agree with the Drake walker's to the sampling resolution, not to 1e-10.
+Diagnostics are sampled at the post-impact state, after every (macro) step, and on both sides
+of every event (Drake's walker samples after every error-controlled step), so peak torques,
+friction ratios and the scuff depth agree with the Drake walker's to the sampling resolution,
+not to 1e-10.
 """
 from __future__ import annotations
 
@@ -60,8 +64,8 @@ from . import kernels as kn
 FAILURE_NAMES = kn.FAILURE_NAMES
 FAILURE_CODES = {name: code for code, name in enumerate(FAILURE_NAMES)}
 METHODS = kn.METHODS
-DEFAULT_METHOD = "rk4"
-DEFAULT_STEPS = {"rk4": 5e-4, "multirate": 4e-3}  # s, each method's default step (module docstring)
+DEFAULT_METHOD = "multirate"
+DEFAULT_STEPS = {"rk4": 5e-4, "multirate": 6e-3}  # s, each method's default step (module docstring)
 DEFAULT_H = DEFAULT_STEPS[DEFAULT_METHOD]  # s, the default method's step (in `analysis.mesh.model_hash`)
 KERNEL_VERSION = f"2-{DEFAULT_METHOD}"  # in `analysis.mesh.model_hash`: bump when results change
 _NO_TERMS = np.zeros((0, 2))

@@ -21,7 +21,7 @@ velocity along the ground normal after the impact that starts a step is ≤ 0; t
 is then the post-impact state, as the Drake walker's) and ``stance_liftoff`` (the stance foot's
 normal force reached zero during the swing; the record ends at the touchdown). ``friction_limit`` is not supported by
 the fast engine (it raises). The Drake walker's integration settings (integrator, accuracy,
-max_step_size) do not apply: the fast engine's accuracy is set by its RK4 step ``h``.
+max_step_size) do not apply: the fast engine's accuracy is set by its integrator (``method``) and step ``h``.
 """
 from __future__ import annotations
 
