@@ -26,18 +26,24 @@ h = 5e-4 s), which chatters on the sliding surfaces (the law's stiffness k/(2√
 RK4's stability bound there), so its error falls roughly as h², erratically.
 
 Measured against `reference_step` (scipy DOP853, rtol = atol = 1e-12, the same right-hand side
-and the same events, each segment restarted at an event) on {nref} pre-impact states from walks,
+and the same events, each segment restarted at an event) on 24 pre-impact states from walks,
 random controllers, slopes uniform -10…10 (all outcomes agreed); the evaluation counts are of
 the robot's terms (`closed_loop`, or the zero dynamics' for multirate; the outputs' scalar
 stages are not counted: 10 closed-form stages per output and macro step, more near zeros of σ):
 
     method      h (s)    max |Δq| (deg)   max |Δq̇| (deg/s)   RHS evals/step (mixed)
-{table}
+    multirate   4e-3     2.0e-05          4.2e-04             ~980
+    multirate   6e-3     1.9e-04          4.3e-03             ~680   (the default)
+    multirate   8e-3     2.1e-04          4.5e-03             ~530
+    rk4         5e-4     8.4e-04          1.5e-02             ~4900  (the previous default)
+    rk4         1e-3     5.2e-04          1.1e-02             ~2500
 
-The default h = 6e-3 keeps the largest rate error {margin}× under the 2e-2 °/s target with
-margin for the diagnostics (peak torques are sampled at each macro step and at the events);
-the error is dominated by the zero dynamics' RK4, whose input q̇c has a |t - t0|^(3/2) term at
-every zero of σ. Events are located to 1e-10 s on the discrete solution. Speed: see
+The default h = 6e-3 keeps the largest rate error 4.6× under the 2e-2 °/s target (and
+against RK4 at h = 2.5e-5 on 300 rows: 3.3e-4°, 2.8e-3 °/s, all outcomes agreed) and the
+diagnostics' sampling fine enough (peak torques within 2 % of the Drake walker's); 8e-3 is
+as accurate at the end of a step but samples the diagnostics too coarsely. The error is
+dominated by the zero dynamics' RK4, whose input q̇c has a |t - t0|^(3/2) term at every zero
+of σ (doubling the outputs' sub-steps changes the end-of-step error by < 10 %). Events are located to 1e-10 s on the discrete solution. Speed: see
 `make bench` and the README.
 
 Failure codes (`FAILURE_NAMES[code]`): 0 ok, 1 stance_knee, 2 swing_knee, 3 hip, 4 torso_top,
