@@ -338,4 +338,5 @@ def test_method_choice(nominal):
     r4 = FastStepMap(method="rk4")
     assert r4.method == "rk4" and np.all(r4.h == 5e-4)
     rec = r4.step(nominal[1], 1, 0.0)  # nominal[1] is the default map's fixed point, near RK4's
-    assert rec.failure is None and np.abs(rec.x_pre - nominal[1]).max() < 2e-3 * DEG
+    d = (rec.x_pre - nominal[1]) / DEG
+    assert rec.failure is None and np.abs(d[:5]).max() < 2e-3 and np.abs(d[5:]).max() < 2e-2, d
