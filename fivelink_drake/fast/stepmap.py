@@ -43,8 +43,8 @@ against RK4 at h = 2.5e-5 on 300 rows: 3.3e-4°, 2.8e-3 °/s, all outcomes agree
 diagnostics' sampling fine enough (peak torques within 2 % of the Drake walker's); 8e-3 is
 as accurate at the end of a step but samples the diagnostics too coarsely. The error is
 dominated by the zero dynamics' RK4, whose input q̇c has a |t - t0|^(3/2) term at every zero
-of σ (doubling the outputs' sub-steps changes the end-of-step error by < 10 %). Events are located to 1e-10 s on the discrete solution. Speed: see
-`make bench` and the README.
+of σ (doubling the outputs' sub-steps changes the end-of-step error by < 10 %). Events are
+located to 1e-10 s on the discrete solution. Speed: see `make bench` and the README.
 
 Failure codes (`FAILURE_NAMES[code]`): 0 ok, 1 stance_knee, 2 swing_knee, 3 hip, 4 torso_top,
 5 timeout, 6 non_finite (the integration blew up), 7 invalid_state (a non-finite input row).
