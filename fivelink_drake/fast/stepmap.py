@@ -10,39 +10,49 @@ URDF plant (`ModelParameters.from_plant`) and the controller dataclasses
 terrain; `step_batch`'s foot_world, sine_terms, ground_z), which is what `fast.walker.FastWalker`
 uses to walk the height-field terrains; ramp rows run the unchanged ramp-only arithmetic.
 
-Integration choice (measured, see `scripts/bench.py`): fixed-step classical RK4 with step
-`h` (default `DEFAULT_H` s), every guard checked after each step, a crossing located by the
-Illinois method on a re-integrated RK4 sub-step (bracket ≤ 1e-10 s) and the integration cut and
-restarted at every event (arming, the q4-reference switch of eq. 10, touchdown, failures).
-The |σ|^0.5 law is non-Lipschitz only on σ_i = 0, where RK4's local error degrades to
-O(h^1.5) for the few steps that straddle a zero; error-controlled schemes spend most of their
-evaluations there (Drake's RK3 goes down to ~1e-5 s) for no gain at the step's end.
+Integration (measured, see `scripts/bench.py`; the methods are in `fast.integrate`). Default
+`method="multirate"` with macro step h = `DEFAULT_STEPS["multirate"]`: the computed torque
+decouples the controlled outputs exactly (q̈c = v, each v_i a function of its own (e_i, σ_i)),
+so each output's planar ODE ė = σ - e/τ, σ̇ = -k|σ|^(2α-1) sign σ + ė/τ is integrated apart
+(`fast.outputs`: L-stable SDIRK4 sub-steps of h/2, each stage solved in closed form, and steps
+in √time around every zero of σ, where v has a |t - t0|^(1/2) branch point), and only the zero
+dynamics (q1 and the angular momentum about the stance pin, whose rate g Σ b_j sin φ_j depends
+on q alone) by classical RK4 with step h, reading qc, q̇c at h/2 and h. Every guard is checked
+after each macro step, a crossing located by the Illinois method on the re-integrated step
+(bracket ≤ 1e-10 s; the first trials from a cubic Hermite interpolant) and the integration cut
+and restarted at every event (arming, the q4-reference switch of eq. 10, touchdown, failures).
+`method="rk4"` keeps the previous fixed-step classical RK4 on the full closed loop (default
+h = 5e-4 s), which chatters on the sliding surfaces (the law's stiffness k/(2√|σ|) exceeds
+RK4's stability bound there), so its error falls roughly as h², erratically.
+
 Measured against `reference_step` (scipy DOP853, rtol = atol = 1e-12, the same right-hand side
-and the same events, each segment restarted at an event) on real pre-impact states of both
-controllers and slopes -10…10 (`scripts/bench.py` prints the current numbers):
+and the same events, each segment restarted at an event) on 24 pre-impact states from walks,
+random controllers, slopes uniform -10…10 (all outcomes agreed); the evaluation counts are of
+the robot's terms (`closed_loop`, or the zero dynamics' for multirate; the outputs' scalar
+stages are not counted: 10 closed-form stages per output and macro step, more near zeros of σ):
 
-    h (s)      rows   max |Δq| (deg)   max |Δq̇| (deg/s)   RHS evals/step (mixed)
-    5e-4       30     1.4e-4           3.3e-3             ~5900  (the default)
-    8e-4       6      3.0e-4           5.1e-3             ~3700
-    1e-3       30     5.8e-4           1.0e-2             ~2900
-    1.25e-3    30     8.6e-4           1.5e-2
-    1.5e-3     30     1.5e-3           2.3e-2   (over the 2e-2 target)
+    method      h (s)    max |Δq| (deg)   max |Δq̇| (deg/s)   RHS evals/step (mixed)
+    multirate   4e-3     2.0e-05          4.2e-04             ~980
+    multirate   6e-3     1.9e-04          4.3e-03             ~680   (the default)
+    multirate   8e-3     2.1e-04          4.5e-03             ~530
+    rk4         5e-4     8.4e-04          1.5e-02             ~4900  (the previous default)
+    rk4         1e-3     5.2e-04          1.1e-02             ~2500
 
-(30 rows: 15 per controller, slopes -10…10, states from walks; all outcomes agreed.) The
-error is dominated by RK4 chattering on the sliding surfaces (the law's stiffness k/(2√|σ|)
-exceeds RK4's stability bound there), so it falls roughly as h², not h⁴, and erratically: in
-`make parity` (500 rows from walks) one controller-2 row on a +5.5° slope had a rate error of
-2.3e-2 °/s at h = 8e-4 (1.4e-3 ° in angle) against DOP853, and 5e-3, 8e-3 and 1e-3 °/s at
-h = 7e-4, 6e-4 and 5e-4. The default is therefore h = 5e-4 (largest error seen: 3.3e-3 °/s, a
-6× margin to the 2e-2 °/s target) at ~1.6× the cost of 8e-4. Events are located to 1e-10 s on
-the discrete solution. Speed: see `make bench` and the README.
+The default h = 6e-3 keeps the largest rate error 4.6× under the 2e-2 °/s target (and
+against RK4 at h = 2.5e-5 on 300 rows: 3.3e-4°, 2.8e-3 °/s, all outcomes agreed) and the
+diagnostics' sampling fine enough (peak torques within 2 % of the Drake walker's); 8e-3 is
+as accurate at the end of a step but samples the diagnostics too coarsely. The error is
+dominated by the zero dynamics' RK4, whose input q̇c has a |t - t0|^(3/2) term at every zero
+of σ (doubling the outputs' sub-steps changes the end-of-step error by < 10 %). Events are
+located to 1e-10 s on the discrete solution. Speed: see `make bench` and the README.
 
 Failure codes (`FAILURE_NAMES[code]`): 0 ok, 1 stance_knee, 2 swing_knee, 3 hip, 4 torso_top,
 5 timeout, 6 non_finite (the integration blew up), 7 invalid_state (a non-finite input row).
 
-Diagnostics are sampled at the post-impact state and after every RK4 step and event (Drake's
-walker samples after every error-controlled step), so peak torques, friction ratios and the
-scuff depth agree with the Drake walker's to the sampling resolution, not to 1e-10.
+Diagnostics are sampled at the post-impact state, after every (macro) step, and on both sides
+of every event (Drake's walker samples after every error-controlled step), so peak torques,
+friction ratios and the scuff depth agree with the Drake walker's to the sampling resolution,
+not to 1e-10.
 """
 from __future__ import annotations
 
@@ -59,7 +69,11 @@ from . import kernels as kn
 
 FAILURE_NAMES = kn.FAILURE_NAMES
 FAILURE_CODES = {name: code for code, name in enumerate(FAILURE_NAMES)}
-DEFAULT_H = 5e-4  # s, RK4 step (see the module docstring)
+METHODS = kn.METHODS
+DEFAULT_METHOD = "multirate"
+DEFAULT_STEPS = {"rk4": 5e-4, "multirate": 6e-3}  # s, each method's default step (module docstring)
+DEFAULT_H = DEFAULT_STEPS[DEFAULT_METHOD]  # s, the default method's step (in `analysis.mesh.model_hash`)
+KERNEL_VERSION = f"2-{DEFAULT_METHOD}"  # in `analysis.mesh.model_hash`: bump when results change
 _NO_TERMS = np.zeros((0, 2))
 
 
@@ -112,11 +126,18 @@ class FastStepMap:
     """The compiled step map. ``step_batch(X, controllers, slopes_deg)`` runs N rows in parallel.
 
     controllers: {id: ControllerParams} (default: the shipped `CONTROLLERS`); plant: a Drake
-    plant to read Table I from (default: the URDF's floating plant); h: RK4 step (s), a float or
-    {id: float}.
+    plant to read Table I from (default: the URDF's floating plant); method: the integrator,
+    "multirate" or "rk4" (`METHODS`, module docstring; default `DEFAULT_METHOD`); h: its step (s),
+    a float or {id: float} (default `DEFAULT_STEPS[method]`).
     """
 
-    def __init__(self, controllers=None, plant=None, params=None, h=DEFAULT_H):
+    def __init__(self, controllers=None, plant=None, params=None, h=None, method=None):
+        self.method = DEFAULT_METHOD if method is None else method
+        if self.method not in METHODS:
+            raise ValueError(f"unknown method {self.method!r}: choose among {METHODS}")
+        self.method_code = METHODS.index(self.method)
+        if h is None:
+            h = DEFAULT_STEPS[self.method]
         if params is None:
             from ..model.urdf import ModelParameters
             params = ModelParameters.from_plant(plant)
@@ -136,7 +157,7 @@ class FastStepMap:
         hs = h if isinstance(h, dict) else {c: h for c in self.ids}
         self.h = np.array([float(hs[c]) for c in self.ids])
         if not np.all((self.h > 0) & (self.h <= 0.01)):
-            raise ValueError(f"RK4 step h must lie in (0, 0.01] s, got {self.h}")
+            raise ValueError(f"step h must lie in (0, 0.01] s, got {self.h}")
         self._row = {c: i for i, c in enumerate(self.ids)}
 
     # --- validation ---------------------------------------------------------------------------
@@ -239,7 +260,7 @@ class FastStepMap:
         x_next = np.empty((n, 10)); x_end = np.empty((n, 10))
         diag = np.empty((n, kn.NDIAG)); codes = np.empty(n, np.int64); counts = np.zeros((n, 2))
         if n:
-            kn.step_batch(X, self.K, self.CP, cidx, s, GX, GC, ST, self.h, x_next, x_end, diag, codes, counts)
+            kn.step_batch(X, self.K, self.CP, cidx, s, GX, GC, ST, self.h, self.method_code, x_next, x_end, diag, codes, counts)
         return BatchResult(x_next, x_end, codes, diag[:, kn.D_DUR], diag[:, kn.D_LEN],
                            diag[:, kn.D_PEAK:kn.D_PEAK + 4], diag[:, kn.D_RATIO], diag[:, kn.D_MINFN],
                            diag[:, kn.D_IMPR], diag[:, kn.D_LIFT], diag[:, kn.D_SCUFF], counts[:, 0],
