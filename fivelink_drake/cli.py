@@ -3,7 +3,8 @@
 Subcommands: ``walk`` (simulate and log a walk; playback HTML and plots), ``step`` (the
 step-to-step map on a file of rows), ``mesh`` (mesh the reachable pre-impact states),
 ``mesh-info``, ``analyze`` (a question on a mesh's chain), ``montecarlo`` (the same question by
-full simulation, or on the chain), ``validate`` (the chain against simulation on many cases).
+full simulation, or on the chain), ``validate`` (the chain against simulation on many cases),
+``safety`` (safe sets for bounded slopes).
 Argument types, path checks and one-line errors live in `cli_args`; bad input ends with one
 line ``fivelink: error: …`` on stderr and exit status 2.
 """
@@ -176,7 +177,34 @@ def build_parser() -> Parser:
     val.add_argument("--seed", type=_nonnegative_int, default=0)
     val.add_argument("--quiet", action="store_true", help="no progress bar")
     val.set_defaults(func=cmd_validate)
+    _add_safety(sub)
     return parser
+
+
+def _add_safety(sub):
+    saf = sub.add_parser(
+        "safety", help="safe sets of a mesh for bounded per-step slopes (Figs. 7-8)",
+        description="The mesh points from which no sequence of per-step slopes within [A, B] (and, for\n"
+                    "'switching', no sequence of controllers) leads to failure on the mesh's map, for\n"
+                    "controller 1, controller 2 and arbitrary switching; the widest bounds with a\n"
+                    "non-empty safe set for each (paper: -7..4, -10..3, -5..3 deg). --simulate checks the\n"
+                    "claims by full simulation (adversarial and random admissible slopes).",
+        epilog=_examples("fivelink safety out/mesh.npz",
+                         "fivelink safety out/mesh.npz --bounds -5 3 --json",
+                         "fivelink safety out/mesh.npz --simulate --lives 10 --steps 50"))
+    saf.add_argument("mesh", metavar="MESH", help="a mesh artifact (.npz) from `fivelink mesh`")
+    saf.add_argument("--bounds", nargs=2, type=_finite_float, metavar=("A", "B"),
+                     help="per-step slope bounds (deg, mesh slopes, A <= B) for the safe points; "
+                          "default: each policy's widest bounds")
+    saf.add_argument("--simulate", action="store_true",
+                     help="check by full simulation: safe points walked adversarially and at random, "
+                          "unsafe points walked 2 adversarial steps")
+    saf.add_argument("--lives", type=_positive_int, default=20, help="--simulate: start points per check")
+    saf.add_argument("--steps", type=_positive_int, default=80, help="--simulate: steps per life from safe points")
+    saf.add_argument("--seed", type=_nonnegative_int, default=0)
+    saf.add_argument("--json", action="store_true",
+                     help='print one JSON object {"policies": {"1": {...}, "2": {...}, "switching": {...}}}')
+    saf.set_defaults(func=cmd_safety)
 
 
 def _examples(*lines) -> str:
@@ -447,6 +475,38 @@ def cmd_validate(args):
     print((Path(args.out) / "validation.md").read_text())
     print(f"wrote {args.out}/validation.json, validation.md, validation.png ({len(rows)} cases)")
     return 0
+
+
+def cmd_safety(args):
+    from .analysis.safety import check_policy, safety_report
+    arrays, meta = _load_checked_mesh(args.mesh)
+    with blame("--bounds", " ".join(f"{v:g}" for v in args.bounds or ())):
+        report = safety_report(arrays, args.bounds)
+    for key, r in report["policies"].items():
+        if args.simulate and r["bounds"] is not None:
+            r["simulation"] = check_policy(arrays, meta, r["controllers"], r["bounds"], args.lives, args.steps, args.seed)
+    if args.json:
+        _json_dump(report)
+        return 0
+    print(f"mesh {args.mesh}: {report['points']} points")
+    for key, r in report["policies"].items():
+        print(_safety_line(key, r))
+        for mode, sim in r.get("simulation", {}).items():
+            print(f"    simulation, {mode}: {sim['lives']} lives, {sim['steps']} steps, {sim['falls']} fell"
+                  + (f" (at steps {dict(sorted(sim['fell_at_step'].items()))})" if sim["falls"] else ""))
+    return 0
+
+
+def _safety_line(key, r) -> str:
+    name = "switching (any controller sequence)" if key == "switching" else f"controller {key}"
+    fmt = lambda ab: "none" if ab is None else f"{ab[0]:g}..{ab[1]:g}"
+    paper = f" (paper {fmt(r['paper_bounds'])})" if r.get("paper_bounds") else ""
+    lev = r["unsafe_levels"]
+    unsafe = (f"; unsafe {lev['unsafe']}: fail within 1 step {lev['1']}, within 2 {lev['1'] + lev['2']}"
+              if lev else "")
+    return (f"{name}: widest bounds {fmt(r['widest'])} deg{paper}; maximal "
+            + ", ".join(fmt(ab) for ab in r["maximal"])
+            + f"\n    for {fmt(r['bounds'])} deg: {r['safe_count']} safe points{unsafe}")
 
 
 def main(argv=None) -> int:

@@ -39,3 +39,14 @@ def nominal():
     from fivelink_drake.sim.walker import Walker
     w = Walker()
     return {c: w.walk(reference_guess(CONTROLLERS[c]), 4, c).records[-1].x_pre for c in (1, 2)}
+
+
+@pytest.fixture(scope="session")
+def ci_mesh(tmp_path_factory):
+    """The CI mesh (configs/ci.toml: both controllers, slopes -8, 0, 8 deg; ~6 s), built once."""
+    from fivelink_drake.analysis.config import MeshConfig
+    from fivelink_drake.analysis.executors import make_executor
+    from fivelink_drake.analysis.mesh import build_mesh
+    out = tmp_path_factory.mktemp("ci") / "mesh.npz"
+    build_mesh(MeshConfig.named("ci"), out, make_executor("serial"), progress=False)
+    return out

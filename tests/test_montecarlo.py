@@ -86,16 +86,6 @@ def run(*args):
     return subprocess.run([sys.executable, "-m", "fivelink_drake.cli", *args], capture_output=True, text=True)
 
 
-@pytest.fixture(scope="module")
-def ci_mesh(tmp_path_factory):
-    from fivelink_drake.analysis.config import MeshConfig
-    from fivelink_drake.analysis.executors import make_executor
-    from fivelink_drake.analysis.mesh import build_mesh
-    out = tmp_path_factory.mktemp("ci") / "mesh.npz"
-    build_mesh(MeshConfig.named("ci"), out, make_executor("serial"), progress=False)
-    return out
-
-
 def test_ci_mesh_chain_agrees_with_simulation(ci_mesh):
     """The CI mesh's chain against a seeded simulation of the same question (its slope columns,
     its failure set, from the nominal state); tolerance stated: 25% (the CI mesh is coarse)."""

@@ -7,13 +7,15 @@ object):
   distribution, to compare with the simulated *residual* life after a burn-in);
 * ``steps_exact_nominal``: the exact mean steps before failure, m = (I - Q)⁻¹ 1, from the
   nominal state's point (the controller's level-ground pre-impact state; controller 1's for
-  "random"), to compare with simulation from the nominal state;
+  "random" and the switching policies of `policies`), to compare with simulation from the
+  nominal state;
 * ``steps_exact_qsd``: the same averaged over the quasi-stationary distribution (= eq. 15 up to
   the eigen-solver's tolerance);
 * ``steps_residual``: the chain's exact mean residual life after ``burn_in`` steps from the
   nominal point, (p_K · m) with p_K = e₀ Q^K / |e₀ Q^K| — what a simulation's residual life
   after the same burn-in measures (eq. 15 is its limit K → ∞);
-* ``columns`` / ``probabilities``: the slope columns used and eq. 14's probabilities;
+* ``columns`` / ``probabilities``: the slope columns used and eq. 14's probabilities (for a
+  policy: its column probabilities at the nominal point);
 * ``mass_outside``: the probability of slopes beyond the mesh's slope set (clipped to its end
   columns by eq. 14), with a warning in ``warnings`` above 1%;
 * ``points``, ``reachable_points`` (the points the chain can reach from the nominal point: λ2,
@@ -31,7 +33,8 @@ import time
 import numpy as np
 
 from .markov import (column_weights, expected_steps, mass_outside, mesh_controllers, metastable_steps,
-                     quasi_stationary, reachable_from, restrict, transition_matrix)
+                     point_weights, quasi_stationary, reachable_from, restrict, start_controller,
+                     transition_matrix)
 
 WARN_OUTSIDE = 0.01   # warn when more than this probability lies beyond the mesh's slopes
 REFUSE_OUTSIDE = 0.5  # refuse when most of it does: the chain would answer another question
@@ -43,7 +46,8 @@ def check_question(columns, controller, mu: float, sigma: float) -> list:
         raise ValueError(f"--mu and --sigma must be finite numbers (deg), got {mu}, {sigma}")
     if sigma < 0:
         raise ValueError(f"--sigma must be >= 0 deg (the std of the per-step slope), got {sigma:g}")
-    column_weights(columns, controller, mu, sigma)  # raises for a controller not in the mesh
+    if not hasattr(controller, "column_weights"):  # a policy object checks itself
+        column_weights(columns, controller, mu, sigma)  # raises for a controller not in the mesh
     s = np.unique(np.asarray(columns)[:, 1])
     out = mass_outside(columns, mu, sigma)
     where = f"the mesh's slopes {s[0]:g}…{s[-1]:g} deg"
@@ -57,7 +61,7 @@ def check_question(columns, controller, mu: float, sigma: float) -> list:
 def nominal_point(mesh: dict, meta: dict, controller) -> int:
     """The mesh point of the nominal state used as the start (module docstring)."""
     ids = mesh_controllers(mesh["columns"])
-    c = ids[0] if controller == "random" else int(controller)
+    c = start_controller(controller, ids)
     known = meta.get("nominal_points") or {}
     if str(c) in known:
         return int(known[str(c)])
@@ -99,7 +103,7 @@ def analyze(mesh: dict, meta: dict, controller, mu: float, sigma: float, burn_in
     lam, n_eig = metastable_steps(T)
     m = expected_steps(T)
     qsd = quasi_stationary(T)
-    w = column_weights(mesh["columns"], controller, mu, sigma)
+    w = point_weights(mesh, controller, mu, sigma)[i0_full]
     use = np.flatnonzero(w > 0)
     with np.errstate(invalid="ignore"):
         m_qsd = float(qsd @ m) if np.all(np.isfinite(m[qsd > 0])) else math.inf

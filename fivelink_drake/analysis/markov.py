@@ -82,19 +82,41 @@ def mass_outside(columns, mu: float, sigma: float) -> float:
     return float(norm.cdf((lo - mu) / sigma) + norm.sf((hi - mu) / sigma))
 
 
-def transition_matrix(mesh: dict, controller, mu: float, sigma: float) -> sp.csr_matrix:
-    """(n+1) × (n+1) sparse T for a controller (id or "random") used at every step."""
-    M, cols = mesh["M"], mesh["columns"]
+def start_controller(controller, ids) -> int:
+    """The controller whose nominal (level-ground) state starts a life: the id itself, or for
+    "random" and switching policies (objects with a ``start`` attribute) that attribute /
+    the mesh's first controller."""
+    if isinstance(controller, str) and controller == "random":
+        return int(ids[0])
+    if hasattr(controller, "column_weights"):
+        return int(getattr(controller, "start", ids[0]))
+    return int(controller)
+
+
+def point_weights(mesh: dict, controller, mu: float, sigma: float) -> np.ndarray:
+    """W (n, ncol): the probability of each column (controller, slope) at a step from each point.
+    A fixed id or "random" gives the same row everywhere (`column_weights`); a policy object
+    (`analysis.policies.Policy`) gives its own rows, ``controller.column_weights(mesh, mu, sigma)``."""
+    if hasattr(controller, "column_weights"):
+        return np.asarray(controller.column_weights(mesh, mu, sigma), float)
+    w = column_weights(mesh["columns"], controller, mu, sigma)
+    return np.broadcast_to(w, mesh["M"].shape)
+
+
+def chain_from_weights(M, W) -> sp.csr_matrix:
+    """T = Σ_k diag(W[:, k]) onehot(M[:, k]) plus the absorbing failure state n (T[n, n] = 1)."""
     n = len(M)
     _check_closed(M, n)
-    w = column_weights(cols, controller, mu, sigma)
-    use = np.flatnonzero(w > 0)
-    rows = np.repeat(np.arange(n), len(use))
-    T = sp.coo_matrix((np.r_[np.tile(w[use], n), 1.0], (np.r_[rows, n], np.r_[M[:, use].ravel(), n])),
-                      shape=(n + 1, n + 1)).tocsr()
+    i, k = np.nonzero(W > 0)
+    T = sp.coo_matrix((np.r_[W[i, k], 1.0], (np.r_[i, n], np.r_[M[i, k], n])), shape=(n + 1, n + 1)).tocsr()
     T.sum_duplicates()
     T.eliminate_zeros()
     return T
+
+
+def transition_matrix(mesh: dict, controller, mu: float, sigma: float) -> sp.csr_matrix:
+    """(n+1) × (n+1) sparse T for a controller (id or "random") or a policy used at every step."""
+    return chain_from_weights(mesh["M"], point_weights(mesh, controller, mu, sigma))
 
 
 def metastable_steps(T: sp.csr_matrix) -> tuple[float, float]:
@@ -163,19 +185,26 @@ def restrict(T, keep) -> sp.csr_matrix:
     return T.tocsr()[idx][:, idx]
 
 
-def _reaches_failure(T) -> np.ndarray:
-    """Points from which the failure state is reachable (backward search)."""
+def failure_distance(T) -> np.ndarray:
+    """The fewest steps from each point to the failure state along edges of T (backward
+    breadth-first search; inf where failure is unreachable)."""
     n = T.shape[0] - 1
-    R = T.T.tocsr()
-    seen = np.zeros(n + 1, bool)
-    seen[n] = True
-    frontier = [n]
-    while frontier:
+    R = sp.csr_matrix(T).T.tocsr()
+    dist = np.full(n + 1, np.inf)
+    dist[n] = 0
+    frontier, d = np.array([n]), 0
+    while len(frontier):
+        d += 1
         nxt = np.unique(R[frontier].indices)
-        nxt = nxt[~seen[nxt]]
-        seen[nxt] = True
-        frontier = nxt.tolist()
-    return seen[:n]
+        nxt = nxt[~np.isfinite(dist[nxt])]
+        dist[nxt] = d
+        frontier = nxt
+    return dist[:n]
+
+
+def _reaches_failure(T) -> np.ndarray:
+    """Points from which the failure state is reachable."""
+    return np.isfinite(failure_distance(T))
 
 
 def quasi_stationary(T: sp.csr_matrix) -> np.ndarray:

@@ -291,6 +291,6 @@ def _starts(start, controller, ids, mesh, T, lives, seed):
     if isinstance(start, str) and start == "nominal":
         from ..fast.stepmap import FastStepMap
         from ..sim.nominal import nominal_state
-        c = ids[0] if controller == "random" else int(controller)
-        return nominal_state(c, FastStepMap().step)
+        from .markov import start_controller
+        return nominal_state(start_controller(controller, ids), FastStepMap().step)
     return np.asarray(start, float)

@@ -1,0 +1,213 @@
+"""Safe sets of the mesh under bounded per-step slopes (Section IV-C, Figs. 7–8).
+
+For per-step slopes bounded to [a, b] (deg, on the mesh's slope grid) and a set C of allowed
+controllers, the admissible columns are K = {(c, s) : c ∈ C, a ≤ s ≤ b}. A mesh point is
+*safe* when no sequence of admissible columns leads from it to the failure state along the
+mesh's map M (eq. 14): the greatest set S with M[i, k] ∈ S for all i ∈ S, k ∈ K. Its
+complement, the *unsafe* set, is everything from which failure is reachable by admissible
+edges, found by one backward breadth-first search from the failure state
+(`markov.failure_distance`): the search's level is the fewest steps an adversary needs to
+make the point fail (the paper: "most of the unsafe states are in fact guaranteed to fail
+within the next step or two").
+
+Policies (`POLICIES`): ``"1"`` and ``"2"`` (one controller at every step) and
+``"switching"`` — both controllers admissible at every step, i.e. safe for *any* switching
+sequence, the paper's reading of Figs. 7–8 (the adversary picks slope and controller).
+
+Widest bounds (`widest_bounds`): S shrinks as [a, b] widens, so for each lower bound a the
+admissible upper bounds form a range a…b*(a); the *maximal* intervals are the [a, b*(a)] not
+inside another such interval, and the *widest* is the maximal one of largest width b - a
+(ties: more safe points, then nearest to level ground). Paper: controller 1 −7…+4, controller 2
+−10…+3, switching −5…+3 (`PAPER_BOUNDS`).
+
+`simulate_bounded` checks the claims by full simulation: lives started at mesh points' states
+take steps on admissible slopes chosen by a greedy adversary (the column whose predicted next
+point (the nearest mesh point's M entry) is nearest the unsafe set in the mesh's metric, or
+deepest inside it) or at random, with the compiled step map and the mesh's failure set.
+"""
+from __future__ import annotations
+
+import math
+from collections import Counter
+
+import numpy as np
+
+from .markov import chain_from_weights, failure_distance, mesh_controllers
+
+PAPER_BOUNDS = {"1": (-7.0, 4.0), "2": (-10.0, 3.0), "switching": (-5.0, 3.0)}
+
+
+def policies(columns) -> dict:
+    """{"1": (1,), "2": (2,), "switching": (1, 2)} for the mesh's controllers."""
+    ids = mesh_controllers(columns)
+    out = {str(c): (c,) for c in ids}
+    if len(ids) > 1:
+        out["switching"] = tuple(ids)
+    return out
+
+
+def mesh_slopes(columns) -> np.ndarray:
+    return np.unique(np.asarray(columns, float)[:, 1])
+
+
+def check_bounds(columns, bounds) -> tuple[float, float]:
+    """(a, b) as mesh slopes (deg); ValueError naming the mesh's slope grid otherwise."""
+    s = mesh_slopes(columns)
+    a, b = (float(v) for v in bounds)
+    grid = f"the mesh's slopes {s[0]:g}…{s[-1]:g} deg" + (f" in steps of {s[1] - s[0]:g}" if len(s) > 1 else "")
+    for name, v in (("lower", a), ("upper", b)):
+        if not (math.isfinite(v) and np.any(np.isclose(s, v, atol=1e-9))):
+            raise ValueError(f"the {name} bound {v:g} deg is not one of {grid}")
+    if a > b:
+        raise ValueError(f"the lower bound {a:g} deg is above the upper bound {b:g} deg: give A <= B")
+    return a, b
+
+
+def admissible(columns, controllers, bounds) -> np.ndarray:
+    """Indices of the columns (c, s) with c in `controllers` and a <= s <= b."""
+    cols = np.asarray(columns, float)
+    a, b = bounds
+    ok = np.isin(cols[:, 0].astype(int), list(controllers)) & (cols[:, 1] >= a - 1e-9) & (cols[:, 1] <= b + 1e-9)
+    return np.flatnonzero(ok)
+
+
+def levels(mesh: dict, controllers, bounds) -> np.ndarray:
+    """Fewest admissible steps from each point to failure (inf = safe): the backward search of
+    the module docstring on the graph of admissible edges i → M[i, k], k ∈ K."""
+    W = np.zeros(mesh["M"].shape)
+    W[:, admissible(mesh["columns"], controllers, bounds)] = 1.0
+    return failure_distance(chain_from_weights(mesh["M"], W))
+
+
+def safe_mask(mesh: dict, controllers, bounds) -> np.ndarray:
+    return ~np.isfinite(levels(mesh, controllers, bounds))
+
+
+def widest_bounds(mesh: dict, controllers) -> dict:
+    """Upper bound b*(a) per lower bound a, the maximal intervals and the widest (docstring).
+    Two pointers: b*(a) does not decrease with a, so each (a, b) is tried at most once."""
+    s = mesh_slopes(mesh["columns"])
+    best, count, j = {}, {}, 0
+    for i, a in enumerate(s):
+        j = max(j, i)
+        while j < len(s) and safe_mask(mesh, controllers, (a, s[j])).any():
+            j += 1
+        if j > i:  # s[j - 1] is the largest b with a non-empty safe set
+            best[float(a)] = float(s[j - 1])
+            count[float(a)] = int(safe_mask(mesh, controllers, (a, s[j - 1])).sum())
+        j = max(j - 1, i + 1)
+    maximal = [(a, b) for a, b in best.items() if not any(a2 < a and b2 >= b for a2, b2 in best.items())]
+    widest = max(maximal, key=lambda ab: (ab[1] - ab[0], count[ab[0]], -abs(ab[0] + ab[1]))) if maximal else None
+    return {"upper_by_lower": best, "maximal": maximal, "widest": widest}
+
+
+def policy_report(mesh: dict, controllers, bounds=None) -> dict:
+    """One policy's answer: the widest bounds, and the safe points and unsafe levels for
+    `bounds` (default: the widest)."""
+    wide = widest_bounds(mesh, controllers)
+    use = bounds if bounds is not None else wide["widest"]
+    out = {"controllers": list(controllers), "widest": _pair(wide["widest"]),
+           "maximal": [_pair(ab) for ab in wide["maximal"]],
+           "upper_by_lower": {f"{a:g}": b for a, b in wide["upper_by_lower"].items()}}
+    if use is None:
+        return {**out, "bounds": None, "safe_points": [], "safe_count": 0, "unsafe_levels": {}}
+    lev = levels(mesh, controllers, use)
+    finite = lev[np.isfinite(lev)].astype(int)
+    within = Counter(np.minimum(finite, 3).tolist())
+    return {**out, "bounds": _pair(use), "width": use[1] - use[0],
+            "safe_points": np.flatnonzero(~np.isfinite(lev)).tolist(), "safe_count": int((~np.isfinite(lev)).sum()),
+            "unsafe_levels": {"1": within.get(1, 0), "2": within.get(2, 0), "3+": within.get(3, 0),
+                              "unsafe": int(len(finite))}}
+
+
+def _pair(ab):
+    return None if ab is None else [float(ab[0]), float(ab[1])]
+
+
+def safety_report(mesh: dict, bounds=None) -> dict:
+    """``{"policies": {"1": …, "2": …, "switching": …}}`` (`policy_report` each, with the
+    paper's bounds beside); `bounds` (a, b) replaces the widest for the safe points."""
+    if bounds is not None:
+        bounds = check_bounds(mesh["columns"], bounds)
+    out = {}
+    for key, ids in policies(mesh["columns"]).items():
+        out[key] = policy_report(mesh, ids, bounds)
+        out[key]["paper_bounds"] = list(PAPER_BOUNDS[key]) if key in PAPER_BOUNDS else None
+    return {"policies": out, "requested_bounds": _pair(bounds), "points": int(len(mesh["M"]))}
+
+
+# --- checks by full simulation ------------------------------------------------------------------
+def adversary_scores(mesh: dict, controllers, bounds) -> np.ndarray:
+    """Score of landing on each state (n + 1 entries; the adversary picks the least): for a safe
+    point its distance (mesh metric) to the nearest unsafe point, for an unsafe point -1/level
+    (deeper is lower), for the failure state -inf."""
+    from .nearest import NearestPoint
+    lev = levels(mesh, controllers, bounds)
+    safe = ~np.isfinite(lev)
+    score = np.empty(len(lev) + 1)
+    score[-1] = -np.inf
+    with np.errstate(divide="ignore"):
+        score[:-1] = -1.0 / lev
+    if safe.any() and (~safe).any():
+        score[:-1][safe] = NearestPoint(mesh, np.flatnonzero(~safe))(mesh["P"][safe])[1]
+    elif safe.any():
+        score[:-1][safe] = np.inf
+    return score
+
+
+def simulate_bounded(mesh: dict, meta: dict, controllers, bounds, start_points, steps: int,
+                     mode: str = "adversarial", seed: int = 0) -> dict:
+    """Lives from the states of mesh points `start_points`, `steps` steps each on admissible
+    columns picked by the greedy adversary or uniformly at random (module docstring); full
+    simulation with the mesh's failure set. Counts falls (and the step they happened at) and
+    the steps on which the nearest mesh point of the true state was unsafe."""
+    from .executors import failure_names, step_rows
+    from .nearest import NearestPoint
+    if mode not in ("adversarial", "random"):
+        raise ValueError(f"mode must be adversarial or random, got {mode!r}")
+    cols = np.asarray(mesh["columns"], float)
+    adm = admissible(cols, controllers, bounds)
+    score = adversary_scores(mesh, controllers, bounds)
+    near, rng = NearestPoint(mesh), np.random.default_rng(seed)
+    X = np.asarray(mesh["P"], float)[np.asarray(start_points, int)].copy()
+    alive = np.ones(len(X), bool)
+    fell_at, off_safe, taken = np.zeros(len(X), int), 0, 0
+    causes, names = Counter(), failure_names()
+    check = bool(meta["config"].get("check_liftoff", False))
+    for step in range(1, steps + 1):
+        idx = np.flatnonzero(alive)
+        if not len(idx):
+            break
+        j, _ = near(X[idx])
+        off_safe += int(np.sum(np.isfinite(score[j]) & (score[j] < 0)))
+        pick = (adm[np.argmin(score[mesh["M"][j][:, adm]], axis=1)] if mode == "adversarial"
+                else adm[rng.integers(len(adm), size=len(idx))])
+        res = step_rows(X[idx], cols[pick, 0].astype(int), cols[pick, 1], check)
+        taken += len(idx)
+        ok = res["codes"] == 0
+        X[idx[ok]] = res["x_next"][ok]
+        for i, code in zip(idx[~ok], res["codes"][~ok]):
+            alive[i], fell_at[i] = False, step
+            causes[names[int(code)]] += 1
+    return {"mode": mode, "bounds": _pair(bounds), "lives": int(len(X)), "steps": int(taken),
+            "falls": int((~alive).sum()), "fell_at_step": Counter(fell_at[~alive].tolist()),
+            "causes": dict(causes), "off_safe_steps": int(off_safe)}
+
+
+def check_policy(mesh: dict, meta: dict, controllers, bounds, lives: int = 20, steps: int = 100,
+                 seed: int = 0) -> dict:
+    """Simulation checks of one policy's safe set: `lives` sampled safe points walked `steps`
+    steps by the adversary and at random (no fall is the claim), and `lives` sampled unsafe
+    points walked 2 steps by the adversary (how many fall within one or two steps)."""
+    lev = levels(mesh, controllers, bounds)
+    rng = np.random.default_rng(seed)
+    safe, unsafe = np.flatnonzero(~np.isfinite(lev)), np.flatnonzero(np.isfinite(lev))
+    out = {}
+    if len(safe):
+        starts = rng.choice(safe, size=min(lives, len(safe)), replace=False)
+        for mode in ("adversarial", "random"):
+            out[mode] = simulate_bounded(mesh, meta, controllers, bounds, starts, steps, mode, seed)
+    if len(unsafe):
+        starts = rng.choice(unsafe, size=min(lives, len(unsafe)), replace=False)
+        out["unsafe"] = simulate_bounded(mesh, meta, controllers, bounds, starts, 2, "adversarial", seed)
+    return out
