@@ -92,14 +92,24 @@ def residual_life(T, m, start: int, burn_in: int) -> float:
         return float(np.dot(p[p > 0], m[p > 0]) / alive)
 
 
+def reachable_chain(mesh: dict, controller, mu: float, sigma: float, start: int):
+    """(T on the points reachable from `start` plus failure, those points, start's index in it)."""
+    T_full = transition_matrix(mesh, controller, mu, sigma)
+    keep = reachable_from(T_full, start)
+    return restrict(T_full, keep), keep, int(np.searchsorted(keep, start))
+
+
+def steps_eq15(mesh: dict, meta: dict, controller, mu: float, sigma: float) -> float:
+    """Eq. 15's 1/(1 - λ2) on the chain reachable from the nominal point (Fig. 9's quantity;
+    an eigenvalue, milliseconds, where the exact solve can take seconds near λ2 = 1)."""
+    return metastable_steps(reachable_chain(mesh, controller, mu, sigma, nominal_point(mesh, meta, controller))[0])[1]
+
+
 def analyze(mesh: dict, meta: dict, controller, mu: float, sigma: float, burn_in: int = 10) -> dict:
     warnings = check_question(mesh["columns"], controller, mu, sigma)
     i0_full = nominal_point(mesh, meta, controller)
     t0 = time.perf_counter()
-    T_full = transition_matrix(mesh, controller, mu, sigma)
-    keep = reachable_from(T_full, i0_full)
-    T = restrict(T_full, keep)
-    i0 = int(np.searchsorted(keep, i0_full))
+    T, keep, i0 = reachable_chain(mesh, controller, mu, sigma, i0_full)
     lam, n_eig = metastable_steps(T)
     m = expected_steps(T)
     qsd = quasi_stationary(T)

@@ -132,12 +132,14 @@ def metastable_steps(T: sp.csr_matrix) -> tuple[float, float]:
     return lam, (math.inf if lam >= 1 - 1e-12 else 1.0 / (1.0 - lam))
 
 
-def expected_steps(T: sp.csr_matrix) -> np.ndarray:
+def expected_steps(T: sp.csr_matrix, discount: float = 1.0) -> np.ndarray:
     """Exact mean number of steps until the failure state, from every mesh point (inf where
-    failure is unreachable): m = 1 + Q m, counting the failing step as eq. 15's 1/(1-λ2) does."""
+    failure is unreachable): m = 1 + Q m, counting the failing step as eq. 15's 1/(1-λ2) does.
+    With discount γ < 1, m = 1 + γ Q m instead (finite everywhere, at most 1/(1-γ); well
+    conditioned where m would be astronomically large)."""
     n = T.shape[0] - 1
-    Q = T[:-1, :-1].tocsr()
-    reach = _reaches_failure(T)
+    Q = T[:-1, :-1].tocsr() * discount
+    reach = _reaches_failure(T) if discount >= 1 else np.ones(n, bool)
     out = np.full(n, np.inf)
     idx = np.flatnonzero(reach)
     if len(idx):

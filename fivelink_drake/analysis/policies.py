@@ -1,0 +1,215 @@
+"""Controller-choice policies, one interface for the chain and for full simulation (Section IV-C,
+Fig. 9; the optimal policy goes beyond the paper).
+
+A `Policy` offers
+
+* ``column_weights(mesh, mu, sigma) -> W`` (n, ncol): from each mesh point, the probability of
+  each column (controller c, slope s) at a step when slopes ~ N(µ, σ) (deg) are binned to the
+  columns by eq. 14; the chain is then T = Σ_k diag(W[:, k]) onehot(M[:, k])
+  (`markov.chain_from_weights`; `markov.transition_matrix(mesh, policy, mu, sigma)`);
+* ``__call__(rng, x, slope_deg) -> controller id``: the choice in simulation
+  (`montecarlo.simulate_lives`), given the pre-impact state x (rad, rad/s) and the coming step's
+  true slope (deg), which a look-ahead policy sees only through its own noisy estimate
+  e = s + N(0, σn) drawn from `rng`.
+
+Policies: `Fixed` (one controller), `Random` (each controller with probability 1/2),
+`SimpleSwitching` (the paper's: controller 1 when the estimate lies in a band around level
+ground, controller 2 otherwise, so P(c = 1 | s) = Φ((hi - s)/σn) - Φ((lo - s)/σn)), and
+`Optimal`: the table (mesh point, estimate bin) -> controller that maximizes the expected steps
+before failure, found by `optimal_policy` (policy iteration on the chain); in simulation it
+uses the nearest mesh point of the true state in the mesh's metric (`nearest.NearestPoint`).
+
+Life starts: the switching policies start from controller 1's nominal state (``start``).
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.stats import norm
+
+from .markov import chain_from_weights, column_weights, expected_steps, mesh_controllers, slope_probabilities
+
+SIGMA_N = 1.0       # deg, default std of the one-step slope estimate's noise (the paper gives none)
+BAND = (-3.0, 2.0)  # deg, default band of SimpleSwitching: chosen on the default mesh (README)
+DISCOUNT = 1 - 1e-7  # of the values inside policy iteration: a horizon of 10^7 steps (well conditioned)
+
+
+class Policy:
+    """The interface (module docstring); subclasses set `name` and the two methods."""
+
+    name = "policy"
+    start = 1
+
+    def column_weights(self, mesh: dict, mu: float, sigma: float) -> np.ndarray:
+        raise NotImplementedError
+
+    def __call__(self, rng, x, slope_deg) -> int:
+        raise NotImplementedError
+
+    def __str__(self):
+        return self.name
+
+
+class Fixed(Policy):
+    """One controller at every step."""
+
+    def __init__(self, controller: int):
+        self.controller = self.start = int(controller)
+        self.name = str(self.controller)
+
+    def column_weights(self, mesh, mu, sigma):
+        return np.broadcast_to(column_weights(mesh["columns"], self.controller, mu, sigma), mesh["M"].shape)
+
+    def __call__(self, rng, x, slope_deg):
+        return self.controller
+
+
+class Random(Policy):
+    """Each controller of the mesh with equal probability at every step, independently."""
+
+    name = "random"
+
+    def __init__(self, ids=(1, 2)):
+        self.ids = sorted(int(i) for i in ids)
+        self.start = self.ids[0]
+
+    def column_weights(self, mesh, mu, sigma):
+        return np.broadcast_to(column_weights(mesh["columns"], "random", mu, sigma), mesh["M"].shape)
+
+    def __call__(self, rng, x, slope_deg):
+        return self.ids[int(rng.integers(len(self.ids)))]
+
+
+def slope_grid(columns) -> tuple[np.ndarray, dict]:
+    """(s, {c: column indices}) — the sorted slopes shared by every controller, and for each
+    controller the indices of its columns in that order."""
+    cols = np.asarray(columns, float)
+    idx = {}
+    for c in mesh_controllers(cols):
+        mine = np.flatnonzero(cols[:, 0] == c)
+        idx[c] = mine[np.argsort(cols[mine, 1])]
+    s = cols[next(iter(idx.values())), 1]
+    if any(not np.array_equal(cols[i, 1], s) for i in idx.values()):
+        raise ValueError("the mesh's controllers have different slope columns; a switching policy needs one grid")
+    return s, idx
+
+
+def _weights_from_choice(mesh, mu, sigma, choice) -> np.ndarray:
+    """W from P(c | point, true slope): choice(c, s) -> (n or 1, m) probabilities, times eq. 14's
+    slope probabilities p(s)."""
+    s, idx = slope_grid(mesh["columns"])
+    p = slope_probabilities(s, mu, sigma)
+    W = np.zeros(mesh["M"].shape)
+    for c, cols in idx.items():
+        W[:, cols] = choice(c, s) * p
+    return W
+
+
+class SimpleSwitching(Policy):
+    """The paper's simple switching on a noisy one-step estimate e = s + N(0, σn) of the next
+    slope: controller 1 if lo <= e <= hi (deg), else controller 2 (Fig. 9)."""
+
+    def __init__(self, sigma_n: float = SIGMA_N, band=BAND, near=1, far=2):
+        lo, hi = (float(v) for v in band)
+        if not (sigma_n >= 0 and lo <= hi):
+            raise ValueError(f"simple switching needs sigma_n >= 0 and band lo <= hi, got {sigma_n}, {band}")
+        self.sigma_n, self.band, self.near, self.far = float(sigma_n), (lo, hi), int(near), int(far)
+        self.start = self.near
+        self.name = f"simple(band {lo:g}..{hi:g}, sigma_n {sigma_n:g})"
+
+    def p_near(self, s) -> np.ndarray:
+        """P(controller `near` | true slope s) = P(lo <= s + N(0, σn) <= hi)."""
+        s = np.asarray(s, float)
+        lo, hi = self.band
+        if self.sigma_n == 0:
+            return ((s >= lo) & (s <= hi)).astype(float)
+        return norm.cdf((hi - s) / self.sigma_n) - norm.cdf((lo - s) / self.sigma_n)
+
+    def column_weights(self, mesh, mu, sigma):
+        return _weights_from_choice(mesh, mu, sigma,
+                                    lambda c, s: self.p_near(s) if c == self.near else 1.0 - self.p_near(s))
+
+    def __call__(self, rng, x, slope_deg):
+        e = slope_deg + self.sigma_n * rng.standard_normal()
+        return self.near if self.band[0] <= e <= self.band[1] else self.far
+
+
+def estimate_bins(slopes, sigma_n: float) -> tuple[np.ndarray, np.ndarray]:
+    """(edges, P) for the discretized estimate: bins centred on the mesh slopes (the end bins
+    open), P[k, b] = P(e in bin b | true slope s_k) for e = s_k + N(0, σn)."""
+    s = np.asarray(slopes, float)
+    edges = np.r_[-np.inf, (s[1:] + s[:-1]) / 2, np.inf]
+    if sigma_n == 0:
+        P = (np.arange(len(s))[:, None] == np.arange(len(s))[None, :]).astype(float)
+    else:
+        P = np.diff(norm.cdf((edges[None, :] - s[:, None]) / sigma_n), axis=1)
+    return edges, P
+
+
+class Optimal(Policy):
+    """A table (mesh point, estimate bin) -> controller (from `optimal_policy`)."""
+
+    def __init__(self, mesh: dict, table, sigma_n: float, meta_question=None):
+        from .nearest import NearestPoint
+        self.table = np.asarray(table, int)
+        self.sigma_n = float(sigma_n)
+        s, _ = slope_grid(mesh["columns"])
+        self.edges, self.P_bin = estimate_bins(s, self.sigma_n)
+        self.locate = NearestPoint(mesh)
+        self.start = 1
+        self.question = meta_question or {}
+        self.name = f"optimal(sigma_n {sigma_n:g})"
+
+    def column_weights(self, mesh, mu, sigma):
+        return _weights_from_choice(mesh, mu, sigma, lambda c, s: (self.table == c).astype(float) @ self.P_bin.T)
+
+    def __call__(self, rng, x, slope_deg):
+        e = slope_deg + self.sigma_n * rng.standard_normal()
+        b = int(np.searchsorted(self.edges, e, side="right") - 1)
+        i = int(self.locate(x)[0][0])
+        return int(self.table[i, b])
+
+
+def action_values(mesh: dict, V, joint) -> dict:
+    """{c: (n, nb)} Σ_s J[s, b] V(M[i, col(c, s)]) (V of the failure state = 0): the expected
+    value after the step of choosing c at point i given estimate bin b (up to the common +1)."""
+    _, idx = slope_grid(mesh["columns"])
+    Vext = np.r_[V, 0.0]
+    return {c: Vext[mesh["M"][:, cols]] @ joint for c, cols in idx.items()}
+
+
+def optimal_policy(mesh: dict, mu: float, sigma: float, sigma_n: float = SIGMA_N, table=None,
+                   max_sweeps: int = 50) -> Optimal:
+    """The policy maximizing the expected steps before failure from every mesh point, given the
+    point and the estimate bin, for slopes ~ N(µ, σ) binned by eq. 14 and e = s + N(0, σn).
+
+    Policy iteration (Howard): value iteration whose evaluation step is exact — the values of
+    the current table are m = (I - γ Q_π)⁻¹ 1 (`markov.expected_steps`, γ = `DISCOUNT`, so
+    values saturate near 10^7 steps instead of making the solve ill-conditioned), then each
+    (i, b) takes argmax_c Σ_s P(s) P(b | s) m(M[i, col(c, s)]) (P(s | b) ∝ P(s) P(b | s): the
+    prior and the noise), keeping its controller unless another is better by a relative 1e-9
+    (so it ends). Starts from `table` (e.g. a neighbouring question's) or, by default, the
+    better fixed controller at each point.
+    """
+    s, idx = slope_grid(mesh["columns"])
+    _, P_bin = estimate_bins(s, sigma_n)
+    joint = slope_probabilities(s, mu, sigma)[:, None] * P_bin
+    ids = np.asarray(sorted(idx))
+    if table is None:
+        fixed = [_values(mesh, Fixed(c), mu, sigma) for c in ids]
+        table = np.repeat(ids[np.argmax(fixed, axis=0)][:, None], len(s), axis=1)
+    policy = Optimal(mesh, table, sigma_n, {"mu": mu, "sigma": sigma, "sigma_n": sigma_n})
+    for sweep in range(1, max_sweeps + 1):
+        V = _values(mesh, policy, mu, sigma)
+        stack = np.stack(list(action_values(mesh, V, joint).values()))
+        best = stack.max(axis=0)
+        current = np.take_along_axis(stack, np.searchsorted(ids, policy.table)[None], axis=0)[0]
+        better = current < best - 1e-9 * np.abs(best)
+        policy.question.update(sweeps=sweep, values=V)
+        if not better.any():
+            break
+        policy.table = np.where(better, ids[np.argmax(stack, axis=0)], policy.table)
+    return policy
+
+
+def _values(mesh, policy, mu, sigma) -> np.ndarray:
+    return expected_steps(chain_from_weights(mesh["M"], policy.column_weights(mesh, mu, sigma)), DISCOUNT)

@@ -1,0 +1,72 @@
+"""Policies: weight rows sum to 1, policy iteration against brute force, chain vs simulation."""
+import itertools
+
+import numpy as np
+import pytest
+
+from fivelink_drake.analysis.markov import chain_from_weights, expected_steps, transition_matrix
+from fivelink_drake.analysis.policies import (DISCOUNT, Fixed, Optimal, Random, SimpleSwitching, optimal_policy,
+                                              slope_grid)
+
+
+def _tiny_mesh(n=3, seed=4):
+    """n points, controllers 1 and 2 on slopes -1 and +1; every point can fail somewhere."""
+    rng = np.random.default_rng(seed)
+    M = rng.integers(0, n, size=(n, 4)).astype(np.int32)
+    M[np.arange(n), rng.integers(0, 4, size=n)] = n
+    return {"M": M, "columns": np.array([[1, -1], [1, 1], [2, -1], [2, 1]], float),
+            "P": rng.normal(size=(n, 10)), "metric": np.eye(10)}
+
+
+def test_weight_rows_sum_to_one():
+    mesh = _tiny_mesh()
+    table = np.array([[1, 2], [2, 2], [1, 1]])
+    for policy in (Fixed(1), Fixed(2), Random(), SimpleSwitching(0.7, (-0.5, 0.5)), SimpleSwitching(0.0),
+                   Optimal(mesh, table, 0.8)):
+        W = policy.column_weights(mesh, 0.3, 1.2)
+        assert W.shape == mesh["M"].shape and np.all(W >= 0)
+        np.testing.assert_allclose(W.sum(axis=1), 1.0, atol=1e-12)
+    np.testing.assert_allclose(transition_matrix(mesh, Fixed(2), 0.3, 1.2).toarray(),
+                               transition_matrix(mesh, 2, 0.3, 1.2).toarray())
+
+
+def test_simple_switching_probability_follows_the_noise():
+    p = SimpleSwitching(1.0, (-1.0, 1.0)).p_near(np.array([0.0, 10.0]))
+    assert p[0] == pytest.approx(0.6827, abs=1e-4) and p[1] < 1e-12
+
+
+def test_policy_iteration_matches_brute_force():
+    mesh = _tiny_mesh()
+    s, _ = slope_grid(mesh["columns"])
+    mu, sigma, sigma_n = 0.2, 1.0, 0.8
+    best = optimal_policy(mesh, mu, sigma, sigma_n)
+    v_opt = expected_steps(chain_from_weights(mesh["M"], best.column_weights(mesh, mu, sigma)), DISCOUNT)
+    brute = []
+    for flat in itertools.product((1, 2), repeat=3 * len(s)):
+        W = Optimal(mesh, np.reshape(flat, (3, len(s))), sigma_n).column_weights(mesh, mu, sigma)
+        brute.append(expected_steps(chain_from_weights(mesh["M"], W), DISCOUNT))
+    np.testing.assert_allclose(v_opt, np.max(brute, axis=0), rtol=1e-9)
+    assert best.question["sweeps"] >= 1
+
+
+def test_optimal_policy_in_simulation_uses_the_nearest_point():
+    mesh = _tiny_mesh()
+    policy = Optimal(mesh, np.array([[1, 1], [2, 2], [1, 2]]), 0.0)
+    rng = np.random.default_rng(0)
+    assert policy(rng, mesh["P"][1] + 1e-6, 1.0) == 2 and policy(rng, mesh["P"][2], -1.0) == 1
+    assert policy(rng, mesh["P"][2], 1.0) == 2
+
+
+def test_simple_policy_chain_agrees_with_simulation_on_the_ci_mesh(ci_mesh):
+    """Simple switching on the CI mesh (slopes -8, 0, 8 deg): the chain's exact mean from the
+    nominal state against a seeded simulation of the same question (mesh slope columns and
+    failure set); tolerance stated: 25% (the CI mesh is coarse), as for the fixed controllers."""
+    from fivelink_drake.analysis.analyze import analyze
+    from fivelink_drake.analysis.artifact import load_mesh
+    from fivelink_drake.analysis.montecarlo import run_question
+    mesh, meta = load_mesh(ci_mesh)
+    policy = SimpleSwitching(1.0, (-3.0, 3.0))
+    a = analyze(mesh, meta, policy, 0.0, 3.0)
+    sim = run_question(policy, 0.0, 3.0, 300, mesh=mesh, meta=meta, seed=0)
+    assert sim["failures"] == 300
+    assert abs(a["steps_exact_nominal"] - sim["mean"]) / sim["mean"] < 0.25, (a["steps_exact_nominal"], sim["mean"])
