@@ -70,3 +70,17 @@ def test_simple_policy_chain_agrees_with_simulation_on_the_ci_mesh(ci_mesh):
     sim = run_question(policy, 0.0, 3.0, 300, mesh=mesh, meta=meta, seed=0)
     assert sim["failures"] == 300
     assert abs(a["steps_exact_nominal"] - sim["mean"]) / sim["mean"] < 0.25, (a["steps_exact_nominal"], sim["mean"])
+
+
+def test_fig9_curves_and_plot_on_the_ci_mesh(ci_mesh, tmp_path):
+    from fivelink_drake.analysis.artifact import load_mesh
+    from fivelink_drake.analysis.fig9 import curves
+    from fivelink_drake.plots.fig9 import fig9
+    mesh, meta = load_mesh(ci_mesh)
+    data = curves(mesh, meta, mus=(-4.0, 0.0, 4.0), sigmas=(2.0, 3.0), sigma_n=1.0)
+    for sg in (2.0, 3.0):
+        opt = np.asarray(data["steps"]["optimal"][sg])
+        for name in ("controller 1", "controller 2", "simple switching"):
+            assert np.all(opt >= np.asarray(data["steps"][name][sg]) * (1 - 1e-6)), (name, sg)
+    data["sigmas"] = [2.0, 3.0]
+    assert fig9(data, tmp_path / "fig9.png").stat().st_size > 10_000

@@ -29,7 +29,11 @@ from scipy.stats import norm
 from .markov import chain_from_weights, column_weights, expected_steps, mesh_controllers, slope_probabilities
 
 SIGMA_N = 1.0       # deg, default std of the one-step slope estimate's noise (the paper gives none)
-BAND = (-3.0, 2.0)  # deg, default band of SimpleSwitching: chosen on the default mesh (README)
+# deg, default band of SimpleSwitching, measured on the default mesh (scripts/choose_band.py: mean
+# log10 of eq. 15 over Fig. 9's questions with σn = 1): there controller 2 outlives controller 1
+# at every µ for σ >= 1 (unlike the paper), so every band using controller 1 costs steps; the best
+# band of width >= 1 deg is -1..0 (4.76 against 4.88 for controller 2 alone, 1.67 for controller 1).
+BAND = (-1.0, 0.0)
 DISCOUNT = 1 - 1e-7  # of the values inside policy iteration: a horizon of 10^7 steps (well conditioned)
 
 
