@@ -122,9 +122,11 @@ def build_parser() -> Parser:
                     "state and from the quasi-stationary distribution, the residual life after a burn-in.\n"
                     "Check any answer against simulation with `fivelink montecarlo --discrete MESH`.",
         epilog=_examples("fivelink analyze out/mesh.npz --controller 2 --mu 5 --sigma 1",
-                         "fivelink analyze out/mesh.npz --controller random --mu 0 --sigma 3 --json"))
+                         "fivelink analyze out/mesh.npz --controller random --mu 0 --sigma 3 --json",
+                         "fivelink analyze out/mesh.npz --controller optimal --mu 4 --sigma 2 --sigma-n 1"))
     ana.add_argument("mesh", metavar="MESH", help="a mesh artifact (.npz) from `fivelink mesh`")
-    ana.add_argument("--controller", default="1", help="a controller id of the mesh, or random")
+    ana.add_argument("--controller", default="1", help=POLICY_HELP)
+    _add_policy_options(ana)
     ana.add_argument("--mu", type=_finite_float, default=0.0, help="mean per-step slope (deg)")
     ana.add_argument("--sigma", type=_finite_float, default=1.0, help="std of the per-step slope (deg)")
     ana.add_argument("--burn-in", type=_nonnegative_int, default=10,
@@ -141,8 +143,10 @@ def build_parser() -> Parser:
                     "the mesh's chain instead (the mesh Monte Carlo of eq. 14).",
         epilog=_examples("fivelink montecarlo --controller 2 --mu 5 --sigma 1 --lives 2000",
                          "fivelink montecarlo --discrete out/mesh.npz --controller 2 --mu 5 --sigma 1 --json",
-                         "fivelink montecarlo --mesh out/mesh.npz --controller 1 --mu 0 --sigma 3 --start qsd"))
-    mc.add_argument("--controller", default="1", help="1, 2 or random")
+                         "fivelink montecarlo --mesh out/mesh.npz --controller 1 --mu 0 --sigma 3 --start qsd",
+                         "fivelink montecarlo --discrete out/mesh.npz --controller simple --band -1 0 --mu 4 --sigma 2"))
+    mc.add_argument("--controller", default="1", help=POLICY_HELP + " (optimal needs --discrete or --mesh)")
+    _add_policy_options(mc)
     mc.add_argument("--mu", type=_finite_float, default=0.0, help="mean per-step slope (deg)")
     mc.add_argument("--sigma", type=_finite_float, default=1.0, help="std of the per-step slope (deg)")
     mc.add_argument("--lives", type=_positive_int, default=1000, help="lives, each run to failure")
@@ -205,6 +209,25 @@ def _add_safety(sub):
     saf.add_argument("--json", action="store_true",
                      help='print one JSON object {"policies": {"1": {...}, "2": {...}, "switching": {...}}}')
     saf.set_defaults(func=cmd_safety)
+
+
+POLICY_HELP = ("a controller id of the mesh, random, simple (the paper's switching on a noisy one-step "
+               "slope estimate) or optimal (policy iteration on the mesh's chain)")
+
+
+def _add_policy_options(p):
+    from .analysis.policies import BAND, SIGMA_N
+    p.add_argument("--sigma-n", type=number(0, 30, "deg"), default=SIGMA_N,
+                   help="simple/optimal: std of the noise of the one-step slope estimate (deg)")
+    p.add_argument("--band", nargs=2, type=_finite_float, default=list(BAND), metavar=("LO", "HI"),
+                   help="simple: controller 1 when the estimate is within [LO, HI] deg, else controller 2")
+
+
+def _policy(args, mesh):
+    """--controller as a controller id, "random" or a policy object (policies.make_policy)."""
+    from .analysis.policies import make_policy
+    with blame("--controller/--sigma-n/--band", f"{args.controller}/{args.sigma_n:g}/{args.band[0]:g},{args.band[1]:g}"):
+        return make_policy(args.controller, mesh, args.mu, args.sigma, args.sigma_n, args.band)
 
 
 def _examples(*lines) -> str:
@@ -389,7 +412,7 @@ def _json_dump(obj):
 def cmd_analyze(args):
     from .analysis.analyze import analyze
     arrays, meta = _load_checked_mesh(args.mesh)
-    r = analyze(arrays, meta, args.controller, args.mu, args.sigma, args.burn_in)
+    r = analyze(arrays, meta, _policy(args, arrays), args.mu, args.sigma, args.burn_in)
     for w in r["warnings"]:
         print(f"fivelink: warning: {w}", file=sys.stderr)
     if args.json:
@@ -432,7 +455,7 @@ def cmd_montecarlo(args):
     path = args.mesh or args.discrete
     arrays, meta = _load_checked_mesh(path) if path else (None, None)
     start, what = _start_states(args, arrays)
-    run = mcm.run_question(args.controller, args.mu, args.sigma, args.lives, start=start, mesh=arrays, meta=meta,
+    run = mcm.run_question(_policy(args, arrays), args.mu, args.sigma, args.lives, start=start, mesh=arrays, meta=meta,
                            chain=bool(args.mesh), check_liftoff=args.check_liftoff, burn_in=args.burn_in,
                            max_steps=args.max_steps, walkers=args.walkers, seed=args.seed, progress=not args.quiet)
     for w in run["warnings"]:

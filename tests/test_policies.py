@@ -84,3 +84,20 @@ def test_fig9_curves_and_plot_on_the_ci_mesh(ci_mesh, tmp_path):
             assert np.all(opt >= np.asarray(data["steps"][name][sg]) * (1 - 1e-6)), (name, sg)
     data["sigmas"] = [2.0, 3.0]
     assert fig9(data, tmp_path / "fig9.png").stat().st_size > 10_000
+
+
+def test_policies_on_the_command_line(ci_mesh):
+    import json
+    import subprocess
+    import sys
+
+    def run(*args):
+        return subprocess.run([sys.executable, "-m", "fivelink_drake.cli", *args], capture_output=True, text=True)
+    r = run("analyze", str(ci_mesh), "--controller", "simple", "--band", "-3", "3", "--mu", "0", "--sigma", "3", "--json")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["controller"].startswith("simple")
+    for args, needle in ((("analyze", str(ci_mesh), "--controller", "simple", "--band", "3", "-3"), "lo <= hi"),
+                         (("montecarlo", "--controller", "optimal", "--lives", "3"), "give a mesh"),
+                         (("analyze", str(ci_mesh), "--controller", "optimal", "--mu", "50"), "outside the mesh's slopes")):
+        r = run(*args)
+        assert r.returncode == 2 and needle in r.stderr and "Traceback" not in r.stderr, (args, r.stderr)

@@ -217,3 +217,18 @@ def optimal_policy(mesh: dict, mu: float, sigma: float, sigma_n: float = SIGMA_N
 
 def _values(mesh, policy, mu, sigma) -> np.ndarray:
     return expected_steps(chain_from_weights(mesh["M"], policy.column_weights(mesh, mu, sigma)), DISCOUNT)
+
+
+def make_policy(spec, mesh=None, mu: float = 0.0, sigma: float = 1.0, sigma_n: float = SIGMA_N, band=BAND):
+    """The controller choice named `spec`: an id or "random" (returned as is), "simple"
+    (`SimpleSwitching(sigma_n, band)`) or "optimal" (`optimal_policy` for this question; needs
+    the mesh)."""
+    if spec == "simple":
+        return SimpleSwitching(sigma_n, band)
+    if spec == "optimal":
+        if mesh is None:
+            raise ValueError("the optimal policy is computed on a mesh's chain: give a mesh (--discrete or --mesh)")
+        from .analyze import check_question
+        check_question(mesh["columns"], SimpleSwitching(sigma_n, band), mu, sigma)  # refuse before the work
+        return optimal_policy(mesh, mu, sigma, sigma_n)
+    return spec
