@@ -206,6 +206,8 @@ def _add_safety(sub):
     saf.add_argument("--lives", type=_positive_int, default=20, help="--simulate: start points per check")
     saf.add_argument("--steps", type=_positive_int, default=80, help="--simulate: steps per life from safe points")
     saf.add_argument("--seed", type=_nonnegative_int, default=0)
+    saf.add_argument("--plots", metavar="DIR",
+                     help="write fig7.png (angles) and fig8.png (rates): safe and unsafe points for switching")
     saf.add_argument("--json", action="store_true",
                      help='print one JSON object {"policies": {"1": {...}, "2": {...}, "switching": {...}}}')
     saf.set_defaults(func=cmd_safety)
@@ -502,9 +504,12 @@ def cmd_validate(args):
 
 def cmd_safety(args):
     from .analysis.safety import check_policy, safety_report
+    if args.plots:
+        output_dir("--plots", args.plots)
     arrays, meta = _load_checked_mesh(args.mesh)
     with blame("--bounds", " ".join(f"{v:g}" for v in args.bounds or ())):
         report = safety_report(arrays, args.bounds)
+    written = _safety_plots(args.plots, arrays, report) if args.plots else []
     for key, r in report["policies"].items():
         if args.simulate and r["bounds"] is not None:
             r["simulation"] = check_policy(arrays, meta, r["controllers"], r["bounds"], args.lives, args.steps, args.seed)
@@ -517,7 +522,19 @@ def cmd_safety(args):
         for mode, sim in r.get("simulation", {}).items():
             print(f"    simulation, {mode}: {sim['lives']} lives, {sim['steps']} steps, {sim['falls']} fell"
                   + (f" (at steps {dict(sorted(sim['fell_at_step'].items()))})" if sim["falls"] else ""))
+    for path in written:
+        print(f"wrote {path}")
     return 0
+
+
+def _safety_plots(directory, arrays, report) -> list:
+    from .plots.safety import write_safety_plots
+    key = "switching" if "switching" in report["policies"] else next(iter(report["policies"]))
+    r = report["policies"][key]
+    safe = np.zeros(len(arrays["P"]), bool)
+    safe[r["safe_points"]] = True
+    bounds = "no safe set" if r["bounds"] is None else f"slopes {r['bounds'][0]:g}..{r['bounds'][1]:g} deg"
+    return write_safety_plots(arrays["P"], safe, directory, f"{key}, {bounds}, {int(safe.sum())} safe points")
 
 
 def _safety_line(key, r) -> str:

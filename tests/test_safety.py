@@ -51,7 +51,10 @@ def run(*args):
     return subprocess.run([sys.executable, "-m", "fivelink_drake.cli", *args], capture_output=True, text=True)
 
 
-def test_safety_cli_json_and_bad_input(ci_mesh):
+def test_safety_cli_json_plots_and_bad_input(ci_mesh, tmp_path):
+    r = run("safety", str(ci_mesh), "--plots", str(tmp_path / "p"))
+    assert r.returncode == 0 and "controller 1: widest bounds" in r.stdout, r.stderr
+    assert (tmp_path / "p" / "fig7.png").exists() and (tmp_path / "p" / "fig8.png").exists()
     r = run("safety", str(ci_mesh), "--json")
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)["policies"]
