@@ -18,7 +18,7 @@ from fivelink_drake.analysis.artifact import load_mesh
 from fivelink_drake.analysis.fig9 import NAMES, curves, fixed_policies, simulation_points
 from fivelink_drake.plots.fig9 import fig9
 
-QUESTIONS = ((4.0, 2.0), (3.0, 3.0), (6.0, 1.0))  # moderate lives: thousands of steps suffice
+QUESTIONS = ((4.0, 2.0), (4.0, 3.0), (6.0, 1.0))  # moderate lives: thousands of steps suffice
 
 
 def main():
@@ -31,15 +31,16 @@ def main():
     mesh, meta = load_mesh(args.mesh)
     mus = tuple(float(m) for m in np.arange(-10, 10 + 1e-9, args.mu_step))
     data = curves(mesh, meta, mus)
-    print(f"curves in {data['wall_s']:.1f} s")
+    print(f"curves in {data['wall_s']:.1f} s", flush=True)
+    out = Path(args.out)
+    fig9(data, out / "fig9.png")
     pols = {**fixed_policies(), **data["policies"]}
     t0 = time.perf_counter()
     points = simulation_points(mesh, meta, [(n, mu, sg) for mu, sg in QUESTIONS for n in NAMES], pols, args.budget)
     for p in points:
         print(f"{p['policy']:>17} mu {p['mu']:g} sigma {p['sigma']:g}: chain {p['chain_exact_nominal']:.4g} "
               f"(eq15 {p['chain_eq15']:.4g}), sim {p['sim_mean']:.4g} [{p['sim_ci95'][0]:.4g}, {p['sim_ci95'][1]:.4g}] "
-              f"({p['lives']} lives), err {100 * p['err']:+.1f}%")
-    out = Path(args.out)
+              f"({p['lives']} lives), err {100 * p['err']:+.1f}%", flush=True)
     fig9(data, out / "fig9.png", points)
     clean = {k: v for k, v in data.items() if k != "policies"}
     clean["steps"] = {n: {str(s): v for s, v in d.items()} for n, d in data["steps"].items()}

@@ -50,11 +50,12 @@ def curves(mesh: dict, meta: dict, mus=MUS, sigmas=SIGMAS, sigma_n: float = SIGM
 def simulation_points(mesh: dict, meta: dict, questions, policies: dict, budget_steps: int = 4000,
                       seed: int = 0) -> list:
     """For each (name, µ, σ) of `questions`: the chain's exact mean from the nominal state and
-    a full simulation of it with lives = budget / prediction (at least 30)."""
+    a full simulation of it with lives = budget / prediction (at least 30). `policies` maps the
+    names to policies and (µ, σ) to optimal ones (computed here when missing)."""
     from .validation import lives_for
     out = []
     for name, mu, sg in questions:
-        pol = policies[name] if name in policies else policies[(mu, sg)]
+        pol = policies.get(name) or policies.get((mu, sg)) or optimal_policy(mesh, mu, sg, SIGMA_N)
         chain = analyze(mesh, meta, pol, mu, sg)["steps_exact_nominal"]
         lives = lives_for(chain, budget_steps, floor=30)
         sim = run_question(pol, mu, sg, lives, mesh=mesh, meta=meta, seed=seed)
