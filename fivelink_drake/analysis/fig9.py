@@ -12,8 +12,6 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
-
 from .analyze import analyze, steps_eq15
 from .montecarlo import run_question
 from .policies import SIGMA_N, Fixed, SimpleSwitching, optimal_policy

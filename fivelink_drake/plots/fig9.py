@@ -12,6 +12,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from .figures import _save  # noqa: E402
+
 STYLE = {"controller 1": ("tab:blue", "-"), "controller 2": ("tab:red", "-"),
          "simple switching": ("tab:green", "--"), "optimal": ("black", ":")}
 CAP = 1e9  # steps drawn at most (eq. 15 is inf where failure is unreachable from the nominal point)
@@ -36,8 +38,4 @@ def fig9(data: dict, path, points=()) -> Path:
     axes.ravel()[0].legend(fontsize=8, title="eq. 15; o = simulation", title_fontsize=8)
     fig.suptitle(f"Fig. 9 on this mesh (estimate noise σn = {data['sigma_n']:g} deg; capped at {CAP:.0e})")
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)

@@ -13,6 +13,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from .figures import _save  # noqa: E402
+
 DEG = 180.0 / math.pi
 LABELS = ["q1 (deg)", "q2 (deg)", "q3 (deg)", "q4 (deg)", "q5 (deg)",
           "q̇1 (deg/s)", "q̇2 (deg/s)", "q̇3 (deg/s)", "q̇4 (deg/s)", "q̇5 (deg/s)"]
@@ -29,11 +31,7 @@ def safe_unsafe(P, safe, path, coords, title) -> Path:
     axes[0].legend(markerscale=4, fontsize=8)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def write_safety_plots(P, safe, directory, label: str) -> list:
