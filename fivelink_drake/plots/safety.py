@@ -1,7 +1,10 @@
-"""Figs. 7–8: the mesh's pre-impact states split into safe and unsafe for bounded slopes
+"""Figs. 5–8 of the mesh's pre-impact states, one panel per coordinate.
+
+Figs. 7–8: the mesh's pre-impact states split into safe and unsafe for bounded slopes
 (`analysis.safety`), angles (Fig. 7: q2..q5, deg) and rates (Fig. 8: q̇1, q̇2, q̇3, q̇5, deg/s)
 against q1 (deg), and q̇4 (deg/s) against q1 in both (the paper's axes are q1 and q̇4: a large
-swing-tip rate q̇4 foretells a fall). One panel per coordinate."""
+swing-tip rate q̇4 foretells a fall). Figs. 5–6: the same panels coloured by the previous →
+current controller pair of each point (`controller_pairs`)."""
 from __future__ import annotations
 
 import math
@@ -21,12 +24,14 @@ LABELS = ["q1 (deg)", "q2 (deg)", "q3 (deg)", "q4 (deg)", "q5 (deg)",
 PANELS = {"fig7": (1, 2, 3, 4, 8), "fig8": (5, 6, 7, 9, 8)}
 
 
-def safe_unsafe(P, safe, path, coords, title) -> Path:
+def scatter_panels(P, groups, path, coords, title) -> Path:
+    """One panel per coordinate j of `coords` against q1 (deg, deg/s); `groups` is a list of
+    (label, mask, colour) drawn in order."""
     X = np.asarray(P) * DEG
     fig, axes = plt.subplots(1, len(coords), figsize=(3.2 * len(coords), 3.3))
     for ax, j in zip(axes, coords):
-        ax.scatter(X[~safe, 0], X[~safe, j], s=2, c="tab:red", alpha=0.4, label="unsafe", rasterized=True)
-        ax.scatter(X[safe, 0], X[safe, j], s=2, c="tab:green", alpha=0.6, label="safe", rasterized=True)
+        for label, mask, colour in groups:
+            ax.scatter(X[mask, 0], X[mask, j], s=2, c=colour, alpha=0.5, label=label, rasterized=True)
         ax.set(xlabel=LABELS[0], ylabel=LABELS[j])
     axes[0].legend(markerscale=4, fontsize=8)
     fig.suptitle(title, fontsize=10)
@@ -36,5 +41,28 @@ def safe_unsafe(P, safe, path, coords, title) -> Path:
 
 def write_safety_plots(P, safe, directory, label: str) -> list:
     """fig7.png (angles) and fig8.png (rates) in `directory`; `label` names policy and bounds."""
-    return [safe_unsafe(P, safe, Path(directory) / f"{name}.png", coords, f"{name[:3].title()}. {name[3:]}: {label}")
+    groups = [("unsafe", ~safe, "tab:red"), ("safe", safe, "tab:green")]
+    return [scatter_panels(P, groups, Path(directory) / f"{name}.png", coords, f"Fig. {name[3:]}: {label}")
             for name, coords in PANELS.items()]
+
+
+PAIR_COLOURS = {(1, 1): "tab:blue", (1, 2): "tab:orange", (2, 1): "tab:green", (2, 2): "tab:red"}
+
+
+def controller_pairs(mesh: dict) -> np.ndarray:
+    """(n, 2) (previous, current) controller of each mesh point: the controllers of the
+    transitions that created its parent and itself (origin_parent, origin_column); -1 unknown."""
+    cols = np.asarray(mesh["columns"])
+    parent, col = np.asarray(mesh["origin_parent"]), np.asarray(mesh["origin_column"])
+    cur = np.where(col >= 0, cols[np.maximum(col, 0), 0], -1).astype(int)
+    prev = np.where(parent >= 0, cur[np.maximum(parent, 0)], -1)
+    return np.stack([prev, cur], axis=1)
+
+
+def write_pair_plots(mesh: dict, directory) -> list:
+    """Figs. 5–6: mesh points coloured by the (previous → current) controller pair."""
+    pairs = controller_pairs(mesh)
+    groups = [(f"{a} → {b}", (pairs[:, 0] == a) & (pairs[:, 1] == b), c) for (a, b), c in PAIR_COLOURS.items()]
+    return [scatter_panels(mesh["P"], groups, Path(directory) / f"fig{k}.png", coords,
+                           f"Fig. {k}: mesh points by previous → current controller")
+            for k, coords in ((5, PANELS["fig7"]), (6, PANELS["fig8"]))]
