@@ -211,6 +211,25 @@ def _add_safety(sub):
     saf.add_argument("--json", action="store_true",
                      help='print one JSON object {"policies": {"1": {...}, "2": {...}, "switching": {...}}}')
     saf.set_defaults(func=cmd_safety)
+    _add_report(sub)
+
+
+def _add_report(sub):
+    rep = sub.add_parser(
+        "report", help="one HTML page with Figs. 5-9, Table V, the safe bounds and the mesh statistics",
+        description="Compute the paper's results on a mesh and write DIR/index.html with its PNGs, each\n"
+                    "result beside the paper's value with a short note where they differ.",
+        epilog=_examples("fivelink report out/mesh.npz --out out/report",
+                         "fivelink report out/mesh.npz --out out/r --mu-step 4 --no-optimal --budget 0"))
+    rep.add_argument("mesh", metavar="MESH", help="a mesh artifact (.npz) from `fivelink mesh`")
+    rep.add_argument("--out", required=True, metavar="DIR", help="writes index.html and the PNGs here")
+    rep.add_argument("--mu-step", type=number(0.5, 20, "deg"), default=2.0, help="Fig. 9: mean slopes -10..10 in these steps")
+    rep.add_argument("--no-optimal", action="store_true", help="Fig. 9 without the optimal policy (faster)")
+    rep.add_argument("--budget", type=_nonnegative_int, default=3000,
+                     help="simulated steps per simulation point (Fig. 9, Table V); 0 skips full simulation")
+    rep.add_argument("--validation", metavar="DIR", help="a `fivelink validate` output folder to include")
+    rep.add_argument("--seed", type=_nonnegative_int, default=0)
+    rep.set_defaults(func=cmd_report)
 
 
 POLICY_HELP = ("a controller id of the mesh, random, simple (the paper's switching on a noisy one-step "
@@ -225,11 +244,11 @@ def _add_policy_options(p):
                    help="simple: controller 1 when the estimate is within [LO, HI] deg, else controller 2")
 
 
-def _policy(args, mesh):
+def _policy(args, mesh, meta=None):
     """--controller as a controller id, "random" or a policy object (policies.make_policy)."""
     from .analysis.policies import make_policy
     with blame("--controller/--sigma-n/--band", f"{args.controller}/{args.sigma_n:g}/{args.band[0]:g},{args.band[1]:g}"):
-        return make_policy(args.controller, mesh, args.mu, args.sigma, args.sigma_n, args.band)
+        return make_policy(args.controller, mesh, args.mu, args.sigma, args.sigma_n, args.band, meta)
 
 
 def _examples(*lines) -> str:
@@ -414,7 +433,7 @@ def _json_dump(obj):
 def cmd_analyze(args):
     from .analysis.analyze import analyze
     arrays, meta = _load_checked_mesh(args.mesh)
-    r = analyze(arrays, meta, _policy(args, arrays), args.mu, args.sigma, args.burn_in)
+    r = analyze(arrays, meta, _policy(args, arrays, meta), args.mu, args.sigma, args.burn_in)
     for w in r["warnings"]:
         print(f"fivelink: warning: {w}", file=sys.stderr)
     if args.json:
@@ -457,7 +476,7 @@ def cmd_montecarlo(args):
     path = args.mesh or args.discrete
     arrays, meta = _load_checked_mesh(path) if path else (None, None)
     start, what = _start_states(args, arrays)
-    run = mcm.run_question(_policy(args, arrays), args.mu, args.sigma, args.lives, start=start, mesh=arrays, meta=meta,
+    run = mcm.run_question(_policy(args, arrays, meta), args.mu, args.sigma, args.lives, start=start, mesh=arrays, meta=meta,
                            chain=bool(args.mesh), check_liftoff=args.check_liftoff, burn_in=args.burn_in,
                            max_steps=args.max_steps, walkers=args.walkers, seed=args.seed, progress=not args.quiet)
     for w in run["warnings"]:
@@ -547,6 +566,21 @@ def _safety_line(key, r) -> str:
     return (f"{name}: widest bounds {fmt(r['widest'])} deg{paper}; maximal "
             + ", ".join(fmt(ab) for ab in r["maximal"])
             + f"\n    for {fmt(r['bounds'])} deg: {r['safe_count']} safe points{unsafe}")
+
+
+def cmd_report(args):
+    from pathlib import Path
+    from .report import build_report
+    out = output_dir("--out", args.out)
+    if args.validation and not (Path(args.validation) / "validation.json").is_file():
+        raise CliError(f"--validation {args.validation}: no validation.json there; run `fivelink validate MESH --out DIR`")
+    arrays, meta = _load_checked_mesh(args.mesh)
+    s = np.unique(arrays["columns"][:, 1])
+    mus = [float(m) for m in np.arange(-10, 10 + 1e-9, args.mu_step) if s[0] <= m <= s[-1]]
+    path = build_report(arrays, meta, out, Path(args.mesh).name, mus, not args.no_optimal, args.budget, args.seed,
+                        args.validation)
+    print(f"wrote {path}")
+    return 0
 
 
 def main(argv=None) -> int:

@@ -14,7 +14,7 @@ import time
 
 from .analyze import analyze, steps_eq15
 from .montecarlo import run_question
-from .policies import SIGMA_N, Fixed, SimpleSwitching, optimal_policy
+from .policies import SIGMA_N, Fixed, SimpleSwitching, nominal_starts, optimal_policy
 
 SIGMAS = (1.0, 1.5, 2.0, 3.0)
 MUS = tuple(float(m) for m in range(-10, 11))
@@ -31,14 +31,14 @@ def curves(mesh: dict, meta: dict, mus=MUS, sigmas=SIGMAS, sigma_n: float = SIGM
     t0 = time.perf_counter()
     pols = fixed_policies(sigma_n)
     steps = {name: {} for name in NAMES if optimal or name != "optimal"}
-    kept = {}
+    kept, starts = {}, nominal_starts(mesh, meta)
     for sg in sigmas:
         for name, pol in pols.items():
             steps[name][sg] = [steps_eq15(mesh, meta, pol, mu, sg) for mu in mus]
         if optimal:
             steps["optimal"][sg], table = [], None
             for mu in mus:
-                best = optimal_policy(mesh, mu, sg, sigma_n, table=table)
+                best = optimal_policy(mesh, mu, sg, sigma_n, table=table, starts=starts)
                 table, kept[(mu, sg)] = best.table, best
                 steps["optimal"][sg].append(steps_eq15(mesh, meta, best, mu, sg))
     return {"mus": list(mus), "sigmas": list(sigmas), "sigma_n": sigma_n, "steps": steps, "policies": kept,
@@ -53,7 +53,8 @@ def simulation_points(mesh: dict, meta: dict, questions, policies: dict, budget_
     from .validation import lives_for
     out = []
     for name, mu, sg in questions:
-        pol = policies.get(name) or policies.get((mu, sg)) or optimal_policy(mesh, mu, sg, SIGMA_N)
+        pol = (policies.get(name) or policies.get((mu, sg))
+               or optimal_policy(mesh, mu, sg, SIGMA_N, starts=nominal_starts(mesh, meta)))
         chain = analyze(mesh, meta, pol, mu, sg)["steps_exact_nominal"]
         lives = lives_for(chain, budget_steps, floor=30)
         sim = run_question(pol, mu, sg, lives, mesh=mesh, meta=meta, seed=seed)

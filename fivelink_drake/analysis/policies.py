@@ -19,7 +19,8 @@ ground, controller 2 otherwise, so P(c = 1 | s) = Φ((hi - s)/σn) - Φ((lo - s)
 before failure, found by `optimal_policy` (policy iteration on the chain); in simulation it
 uses the nearest mesh point of the true state in the mesh's metric (`nearest.NearestPoint`).
 
-Life starts: the switching policies start from controller 1's nominal state (``start``).
+Life starts (``start``): the simple switching from controller 1's nominal state, the optimal
+policy from the nominal state of the larger value when `optimal_policy` is given them.
 """
 from __future__ import annotations
 
@@ -182,7 +183,7 @@ def action_values(mesh: dict, V, joint) -> dict:
 
 
 def optimal_policy(mesh: dict, mu: float, sigma: float, sigma_n: float = SIGMA_N, table=None,
-                   max_sweeps: int = 50) -> Optimal:
+                   max_sweeps: int = 50, starts=None) -> Optimal:
     """The policy maximizing the expected steps before failure from every mesh point, given the
     point and the estimate bin, for slopes ~ N(µ, σ) binned by eq. 14 and e = s + N(0, σn).
 
@@ -192,7 +193,8 @@ def optimal_policy(mesh: dict, mu: float, sigma: float, sigma_n: float = SIGMA_N
     (i, b) takes argmax_c Σ_s P(s) P(b | s) m(M[i, col(c, s)]) (P(s | b) ∝ P(s) P(b | s): the
     prior and the noise), keeping its controller unless another is better by a relative 1e-9
     (so it ends). Starts from `table` (e.g. a neighbouring question's) or, by default, the
-    better fixed controller at each point.
+    better fixed controller at each point. `starts` {controller: its nominal point}: a life
+    then starts from the nominal state of the largest value (``policy.start``).
     """
     s, idx = slope_grid(mesh["columns"])
     _, P_bin = estimate_bins(s, sigma_n)
@@ -212,14 +214,23 @@ def optimal_policy(mesh: dict, mu: float, sigma: float, sigma_n: float = SIGMA_N
         if not better.any():
             break
         policy.table = np.where(better, ids[np.argmax(stack, axis=0)], policy.table)
+    if starts:
+        policy.start = int(max(starts, key=lambda c: V[starts[c]]))
     return policy
+
+
+def nominal_starts(mesh: dict, meta: dict) -> dict:
+    """{controller: the mesh point of its nominal state} (`analyze.nominal_point`)."""
+    from .analyze import nominal_point
+    return {c: nominal_point(mesh, meta, c) for c in mesh_controllers(mesh["columns"])}
 
 
 def _values(mesh, policy, mu, sigma) -> np.ndarray:
     return expected_steps(chain_from_weights(mesh["M"], policy.column_weights(mesh, mu, sigma)), DISCOUNT)
 
 
-def make_policy(spec, mesh=None, mu: float = 0.0, sigma: float = 1.0, sigma_n: float = SIGMA_N, band=BAND):
+def make_policy(spec, mesh=None, mu: float = 0.0, sigma: float = 1.0, sigma_n: float = SIGMA_N, band=BAND,
+                meta=None):
     """The controller choice named `spec`: an id or "random" (returned as is), "simple"
     (`SimpleSwitching(sigma_n, band)`) or "optimal" (`optimal_policy` for this question; needs
     the mesh)."""
@@ -230,5 +241,5 @@ def make_policy(spec, mesh=None, mu: float = 0.0, sigma: float = 1.0, sigma_n: f
             raise ValueError("the optimal policy is computed on a mesh's chain: give a mesh (--discrete or --mesh)")
         from .analyze import check_question
         check_question(mesh["columns"], SimpleSwitching(sigma_n, band), mu, sigma)  # refuse before the work
-        return optimal_policy(mesh, mu, sigma, sigma_n)
+        return optimal_policy(mesh, mu, sigma, sigma_n, starts=nominal_starts(mesh, meta) if meta else None)
     return spec

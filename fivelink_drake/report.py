@@ -1,0 +1,163 @@
+"""`fivelink report MESH --out DIR`: one HTML page (index.html and its PNGs in DIR) that sets the
+mesh's results beside the paper's (Section IV, Figs. 5–9, Table V).
+
+Sections: the mesh's statistics; the safe bounds per policy (`analysis.safety`) against the
+paper's, with Figs. 7–8; Figs. 5–6; Fig. 9 (`analysis.fig9`, eq. 15 per policy; simulation
+points when ``budget`` > 0); Table V (eq. 15, the chain's exact mean from the nominal state, the
+mesh Monte Carlo of eq. 14 with 1000 lives, full simulation on the mesh's slope columns when the
+budget buys 30 lives of the predicted length, "—" otherwise) beside
+the paper's four rows; the validation table of `fivelink validate` when given. Each section
+ends with a short note on where and why the numbers differ from the paper.
+"""
+from __future__ import annotations
+
+import html
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .analysis.analyze import analyze
+from .analysis.fig9 import MUS, NAMES, SIGMAS, curves, fixed_policies, simulation_points
+from .analysis.montecarlo import chain_lives, run_question
+from .analysis.markov import transition_matrix
+from .analysis.safety import safety_report
+from .analysis.validation import TABLE_V, lives_for
+
+FIG9_QUESTIONS = ((4.0, 2.0), (4.0, 3.0), (6.0, 1.0))
+MC_MAX_STEPS = 100_000  # mesh Monte Carlo: a life is censored here (exponential estimator)
+MIN_LIVES = 30          # full simulation of a Table V row only when the budget buys this many lives
+NOTES = {
+    "safety": "Bounds on this mesh are within about 1 deg of the paper's and wider by one degree: "
+              "the model here is measurably more robust (README). The safe sets are those of the mesh's "
+              "map M, an approximation: check them with `fivelink safety MESH --simulate` (a greedy "
+              "adversary on the widest bounds can find falls where the safe set is thin).",
+    "fig9": "On this mesh controller 2 outlives controller 1 at every mean slope for sigma >= 1 deg, unlike "
+            "the paper, so the simple switching (controller 1 in a band around level ground) cannot beat "
+            "controller 2 here; the optimal policy (beyond the paper) uses the state and the estimate.",
+    "table5": "The paper's mesh has 18,934 points with the Table IV metric; this mesh uses a dynamics-matched "
+              "metric. Expect factors, not digits: within a factor of 2 is the target. Full simulation is "
+              "skipped (—) where the budget does not buy 30 lives of the predicted length.",
+}
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "—"
+    if isinstance(v, (float, np.floating)):
+        return "∞" if v == math.inf else ("—" if not math.isfinite(v) else f"{v:.4g}")
+    return html.escape(str(v))
+
+
+def _table(header, rows) -> str:
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
+    body = "".join("<tr>" + "".join(f"<td>{_fmt(c)}</td>" for c in r) + "</tr>" for r in rows)
+    return f"<table><tr>{head}</tr>{body}</table>"
+
+
+def _section(title, body, note=None) -> str:
+    return f"<h2>{html.escape(title)}</h2>{body}" + (f"<p class=note>{html.escape(note)}</p>" if note else "")
+
+
+def _img(name) -> str:
+    return f'<img src="{name}" alt="{name}">'
+
+
+def mesh_section(mesh, meta) -> str:
+    n, k = mesh["M"].shape
+    fails = int(np.sum(mesh["M"] == n))
+    rows = [("points", n), ("columns (controller, slope)", k), ("closed", meta.get("closed")),
+            ("frontier-closed", meta.get("frontier_closed")), ("failing transitions", f"{fails} of {n * k}"),
+            ("config", json.dumps(meta.get("config", {}), sort_keys=True)), ("paper's mesh", "18,934 points")]
+    return _section("Mesh", _table(["", "value"], rows))
+
+
+def safety_section(mesh, out) -> tuple[str, dict]:
+    from .plots.safety import write_pair_plots, write_safety_plots
+    rep = safety_report(mesh)
+    rows = []
+    for key, r in rep["policies"].items():
+        lev = r["unsafe_levels"]
+        rows.append((key, _bounds(r["widest"]), _bounds(r["paper_bounds"]), r["safe_count"], lev.get("unsafe"),
+                     lev.get("1"), (lev.get("1", 0) + lev.get("2", 0)) if lev else None))
+    sw = rep["policies"].get("switching") or next(iter(rep["policies"].values()))
+    safe = np.zeros(len(mesh["P"]), bool)
+    safe[sw["safe_points"]] = True
+    write_safety_plots(mesh["P"], safe, out, f"switching, slopes {_bounds(sw['bounds'])} deg")
+    write_pair_plots(mesh, out)
+    body = (_table(["policy", "widest bounds (deg)", "paper", "safe points", "unsafe points",
+                    "fail within 1 step", "within 2 steps"], rows) + _img("fig7.png") + _img("fig8.png"))
+    return (_section("Safe sets (Figs. 7–8)", body, NOTES["safety"])
+            + _section("Figs. 5–6: mesh points by controller pair", _img("fig5.png") + _img("fig6.png"))), rep
+
+
+def _bounds(ab):
+    return "none" if ab is None else f"{ab[0]:g} … {ab[1]:g}"
+
+
+def fig9_section(mesh, meta, out, mus, optimal: bool, budget: int, seed: int) -> str:
+    from .plots.fig9 import fig9
+    data = curves(mesh, meta, mus, SIGMAS, optimal=optimal)
+    names = [n for n in NAMES if optimal or n != "optimal"]
+    points = []
+    if budget > 0:
+        qs = [(n, mu, sg) for mu, sg in FIG9_QUESTIONS if mu in mus for n in names]
+        points = simulation_points(mesh, meta, qs, {**fixed_policies(), **data["policies"]}, budget, seed)
+    fig9(data, out / "fig9.png", points)
+    rows = [(p["policy"], p["mu"], p["sigma"], p["chain_exact_nominal"], p["sim_mean"],
+             f"{p['sim_ci95'][0]:.4g} … {p['sim_ci95'][1]:.4g}", f"{100 * p['err']:+.1f}%") for p in points]
+    table = _table(["policy", "µ", "σ", "chain (from nominal)", "simulation", "95%", "chain error"], rows) if rows else ""
+    return _section("Fig. 9", _img("fig9.png") + table + f"<p>computed in {data['wall_s']:.0f} s</p>", NOTES["fig9"])
+
+
+def table5_rows(mesh, meta, budget: int, seed: int) -> list:
+    rows = []
+    for (c, mu, sg), paper in TABLE_V.items():
+        a = analyze(mesh, meta, c, mu, sg)
+        mc = chain_lives(transition_matrix(mesh, c, mu, sg), a["nominal_point"], 1000, seed=seed,
+                         max_steps=MC_MAX_STEPS).summary()
+        affordable = budget > 0 and budget >= MIN_LIVES * a["steps_exact_nominal"]
+        sim = (run_question(c, mu, sg, lives_for(a["steps_exact_nominal"], budget), mesh=mesh, meta=meta, seed=seed)
+               if affordable else {"mean": None})
+        rows.append((c, mu, sg, a["steps_eq15"], a["steps_exact_nominal"], mc["mean"], sim["mean"], *paper))
+    return rows
+
+
+def table5_section(mesh, meta, budget, seed) -> str:
+    header = ["controller", "µ", "σ", "eq. 15", "exact from nominal", "mesh MC", "full simulation (mesh slopes)",
+              "paper eq. 15", "paper mesh MC", "paper full simulation"]
+    return _section("Table V", _table(header, table5_rows(mesh, meta, budget, seed)), NOTES["table5"])
+
+
+def validation_section(path) -> str:
+    if path is None:
+        return _section("Validation", "<p>not given: run <code>fivelink validate MESH --out DIR</code> and pass "
+                        "<code>--validation DIR</code></p>")
+    rows = json.loads((Path(path) / "validation.json").read_text())["rows"]
+    body = _table(["controller", "µ", "σ", "exact from nominal", "simulation from nominal", "error"],
+                  [(r["controller"], r["mu"], r["sigma"], r["exact_nominal"], r["sim_nominal"],
+                    None if r["err_exact"] is None else f"{100 * r['err_exact']:+.1f}%") for r in rows])
+    return _section("Validation (chain against simulation, like with like)", body)
+
+
+STYLE = ("body{font-family:sans-serif;max-width:1800px;margin:1em auto}table{border-collapse:collapse;margin:.5em 0}"
+         "td,th{border:1px solid #aaa;padding:2px 6px;text-align:right}img{max-width:100%;display:block}"
+         ".note{background:#ffd;padding:.4em}")
+
+
+def build_report(mesh, meta, out, mesh_name: str, mus=MUS, optimal: bool = True, budget: int = 3000,
+                 seed: int = 0, validation=None) -> Path:
+    """Write DIR/index.html and its PNGs; the page's path."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    safety_html, _ = safety_section(mesh, out)
+    parts = [mesh_section(mesh, meta), safety_html, fig9_section(mesh, meta, out, tuple(mus), optimal, budget, seed),
+             table5_section(mesh, meta, budget, seed), validation_section(validation)]
+    title = f"fivelink-drake report: {html.escape(mesh_name)}"
+    page = (f"<!doctype html><html><head><meta charset=utf-8><title>{title}</title><style>{STYLE}</style></head>"
+            f"<body><h1>{title}</h1><p>Saglam &amp; Byl, ICRA 2013: every result beside the paper's.</p>"
+            + "".join(parts) + "</body></html>")
+    path = out / "index.html"
+    path.write_text(page)
+    return path
