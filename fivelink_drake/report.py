@@ -29,13 +29,13 @@ FIG9_QUESTIONS = ((4.0, 2.0), (4.0, 3.0), (6.0, 1.0))
 MC_MAX_STEPS = 100_000  # mesh Monte Carlo: a life is censored here (exponential estimator)
 MIN_LIVES = 30          # full simulation of a Table V row only when the budget buys this many lives
 NOTES = {
-    "safety": "Bounds on this mesh are within about 1 deg of the paper's and wider by one degree: "
-              "the model here is measurably more robust (README). The safe sets are those of the mesh's "
-              "map M, an approximation: check them with `fivelink safety MESH --simulate` (a greedy "
-              "adversary on the widest bounds can find falls where the safe set is thin).",
-    "fig9": "On this mesh controller 2 outlives controller 1 at every mean slope for sigma >= 1 deg, unlike "
-            "the paper, so the simple switching (controller 1 in a band around level ground) cannot beat "
-            "controller 2 here; the optimal policy (beyond the paper) uses the state and the estimate.",
+    "safety": "The safe sets are those of the mesh's map M, an approximation: check them with `fivelink "
+              "safety MESH --simulate` (on the default mesh a greedy adversary finds falls on controller 2's "
+              "widest bounds -10..4 but none on the paper's -10..3). The model here is measurably more "
+              "robust than the paper's (README), which widens the bounds.",
+    "fig9": "Where controller 2 outlives controller 1 near level ground (unlike the paper), the simple "
+            "switching (controller 1 in a band around level ground) cannot beat controller 2; the optimal "
+            "policy (beyond the paper) uses the state and the estimate. Simulation points test the chain.",
     "table5": "The paper's mesh has 18,934 points with the Table IV metric; this mesh uses a dynamics-matched "
               "metric. Expect factors, not digits: within a factor of 2 is the target. Full simulation is "
               "skipped (—) where the budget does not buy 30 lives of the predicted length.",
@@ -88,7 +88,11 @@ def safety_section(mesh, out) -> tuple[str, dict]:
     write_pair_plots(mesh, out)
     body = (_table(["policy", "widest bounds (deg)", "paper", "safe points", "unsafe points",
                     "fail within 1 step", "within 2 steps"], rows) + _img("fig7.png") + _img("fig8.png"))
-    return (_section("Safe sets (Figs. 7–8)", body, NOTES["safety"])
+    diffs = "; ".join(f"{k}: lower {r['widest'][0] - r['paper_bounds'][0]:+g} deg, upper "
+                      f"{r['widest'][1] - r['paper_bounds'][1]:+g} deg" for k, r in rep["policies"].items()
+                      if r["widest"] is not None and r.get("paper_bounds"))
+    return (_section("Safe sets (Figs. 7–8)", body, f"Widest bounds minus the paper's: {diffs or 'none'}. "
+                     + NOTES["safety"])
             + _section("Figs. 5–6: mesh points by controller pair", _img("fig5.png") + _img("fig6.png"))), rep
 
 
@@ -108,7 +112,10 @@ def fig9_section(mesh, meta, out, mus, optimal: bool, budget: int, seed: int) ->
     rows = [(p["policy"], p["mu"], p["sigma"], p["chain_exact_nominal"], p["sim_mean"],
              f"{p['sim_ci95'][0]:.4g} … {p['sim_ci95'][1]:.4g}", f"{100 * p['err']:+.1f}%") for p in points]
     table = _table(["policy", "µ", "σ", "chain (from nominal)", "simulation", "95%", "chain error"], rows) if rows else ""
-    return _section("Fig. 9", _img("fig9.png") + table + f"<p>computed in {data['wall_s']:.0f} s</p>", NOTES["fig9"])
+    c1, c2 = (np.array([data["steps"][n][sg] for sg in SIGMAS]) for n in ("controller 1", "controller 2"))
+    share = f"Controller 1 outlives controller 2 (eq. 15) on {np.mean(c1 > c2):.0%} of the (µ, σ) drawn. "
+    return _section("Fig. 9", _img("fig9.png") + table + f"<p>computed in {data['wall_s']:.0f} s</p>",
+                    share + NOTES["fig9"])
 
 
 def table5_rows(mesh, meta, budget: int, seed: int) -> list:
