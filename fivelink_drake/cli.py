@@ -202,7 +202,7 @@ def _add_safety(sub):
                           "default: each policy's widest bounds")
     saf.add_argument("--simulate", action="store_true",
                      help="check by full simulation: safe points walked adversarially and at random, "
-                          "unsafe points walked 2 adversarial steps")
+                          "unsafe points walked 2 adversarial steps; exit status 1 if a safe point's life fell")
     saf.add_argument("--lives", type=_positive_int, default=20, help="--simulate: start points per check")
     saf.add_argument("--steps", type=_positive_int, default=80, help="--simulate: steps per life from safe points")
     saf.add_argument("--seed", type=_nonnegative_int, default=0)
@@ -532,9 +532,11 @@ def cmd_safety(args):
     for key, r in report["policies"].items():
         if args.simulate and r["bounds"] is not None:
             r["simulation"] = check_policy(arrays, meta, r["controllers"], r["bounds"], args.lives, args.steps, args.seed)
+    fell = any(sim["falls"] for r in report["policies"].values()
+               for mode, sim in r.get("simulation", {}).items() if mode != "unsafe")
     if args.json:
         _json_dump(report)
-        return 0
+        return 1 if fell else 0
     print(f"mesh {args.mesh}: {report['points']} points")
     for key, r in report["policies"].items():
         print(_safety_line(key, r))
@@ -543,7 +545,9 @@ def cmd_safety(args):
                   + (f" (at steps {dict(sorted(sim['fell_at_step'].items()))})" if sim["falls"] else ""))
     for path in written:
         print(f"wrote {path}")
-    return 0
+    if fell:
+        print("a simulated life from a safe point fell (exit status 1): the mesh's safe set is an approximation")
+    return 1 if fell else 0
 
 
 def _safety_plots(directory, arrays, report) -> list:
