@@ -3,7 +3,8 @@
 Subcommands: ``walk`` (simulate and log a walk; playback HTML and plots), ``step`` (the
 step-to-step map on a file of rows), ``mesh`` (mesh the reachable pre-impact states),
 ``mesh-info``, ``analyze`` (a question on a mesh's chain), ``montecarlo`` (the same question by
-full simulation, or on the chain), ``validate`` (the chain against simulation on many cases).
+full simulation, or on the chain), ``validate`` (the chain against simulation on many cases),
+``safety`` (safe sets for bounded slopes).
 Argument types, path checks and one-line errors live in `cli_args`; bad input ends with one
 line ``fivelink: error: …`` on stderr and exit status 2.
 """
@@ -121,7 +122,8 @@ def build_parser() -> Parser:
                     "state and from the quasi-stationary distribution, the residual life after a burn-in.\n"
                     "Check any answer against simulation with `fivelink montecarlo --discrete MESH`.",
         epilog=_examples("fivelink analyze out/mesh.npz --controller 2 --mu 5 --sigma 1",
-                         "fivelink analyze out/mesh.npz --controller random --mu 0 --sigma 3 --json"))
+                         "fivelink analyze out/mesh.npz --controller random --mu 0 --sigma 3 --json",
+                         "fivelink analyze out/mesh.npz --controller optimal --mu 4 --sigma 2 --sigma-n 1"))
     ana.add_argument("mesh", metavar="MESH", help="a mesh artifact (.npz) from `fivelink mesh`")
     _question_args(ana)
     ana.add_argument("--burn-in", type=_nonnegative_int, default=10,
@@ -138,8 +140,9 @@ def build_parser() -> Parser:
                     "the mesh's chain instead (the mesh Monte Carlo of eq. 14).",
         epilog=_examples("fivelink montecarlo --controller 2 --mu 5 --sigma 1 --lives 2000",
                          "fivelink montecarlo --discrete out/mesh.npz --controller 2 --mu 5 --sigma 1 --json",
-                         "fivelink montecarlo --mesh out/mesh.npz --controller 1 --mu 0 --sigma 3 --start qsd"))
-    _question_args(mc)
+                         "fivelink montecarlo --mesh out/mesh.npz --controller 1 --mu 0 --sigma 3 --start qsd",
+                         "fivelink montecarlo --discrete out/mesh.npz --controller simple --band -1 0 --mu 4 --sigma 2"))
+    _question_args(mc, " (optimal needs --discrete or --mesh)")
     mc.add_argument("--lives", type=_positive_int, default=1000, help="lives, each run to failure")
     mc.add_argument("--start", default="nominal",
                     help="nominal, qsd (needs --discrete or --mesh), or a state: 10 comma-separated numbers, "
@@ -177,14 +180,83 @@ def build_parser() -> Parser:
     val.add_argument("--seed", type=_nonnegative_int, default=0)
     val.add_argument("--quiet", action="store_true", help="no progress bar")
     val.set_defaults(func=cmd_validate)
+    _add_safety(sub)
     return parser
 
 
-def _question_args(parser):
-    """--controller, --mu, --sigma: the question `analyze` and `montecarlo` answer."""
-    parser.add_argument("--controller", default="1", help="a controller id (1, 2; of the mesh if one is given), or random")
+def _question_args(parser, extra=""):
+    """--controller (with the policies' options), --mu, --sigma: the question `analyze` and
+    `montecarlo` answer."""
+    parser.add_argument("--controller", default="1", help=POLICY_HELP + extra)
+    _add_policy_options(parser)
     parser.add_argument("--mu", type=_finite_float, default=0.0, help="mean per-step slope (deg, uphill > 0)")
     parser.add_argument("--sigma", type=_finite_float, default=1.0, help="std of the per-step slope (deg, >= 0)")
+
+
+def _add_safety(sub):
+    saf = sub.add_parser(
+        "safety", help="safe sets of a mesh for bounded per-step slopes (Figs. 7-8)",
+        description="The mesh points from which no sequence of per-step slopes within [A, B] (and, for\n"
+                    "'switching', no sequence of controllers) leads to failure on the mesh's map, for\n"
+                    "controller 1, controller 2 and arbitrary switching; the widest bounds with a\n"
+                    "non-empty safe set for each (paper: -7..4, -10..3, -5..3 deg). --simulate checks the\n"
+                    "claims by full simulation (adversarial and random admissible slopes).",
+        epilog=_examples("fivelink safety out/mesh.npz",
+                         "fivelink safety out/mesh.npz --bounds -5 3 --json",
+                         "fivelink safety out/mesh.npz --simulate --lives 10 --steps 50"))
+    saf.add_argument("mesh", metavar="MESH", help="a mesh artifact (.npz) from `fivelink mesh`")
+    saf.add_argument("--bounds", nargs=2, type=_finite_float, metavar=("A", "B"),
+                     help="per-step slope bounds (deg, mesh slopes, A <= B) for the safe points; "
+                          "default: each policy's widest bounds")
+    saf.add_argument("--simulate", action="store_true",
+                     help="check by full simulation: safe points walked adversarially and at random, "
+                          "unsafe points walked 2 adversarial steps; exit status 1 if a safe point's life fell")
+    saf.add_argument("--lives", type=_positive_int, default=20, help="--simulate: start points per check")
+    saf.add_argument("--steps", type=_positive_int, default=80, help="--simulate: steps per life from safe points")
+    saf.add_argument("--seed", type=_nonnegative_int, default=0)
+    saf.add_argument("--plots", metavar="DIR",
+                     help="write fig7.png (angles) and fig8.png (rates): safe and unsafe points for switching")
+    saf.add_argument("--json", action="store_true",
+                     help='print one JSON object {"policies": {"1": {...}, "2": {...}, "switching": {...}}}')
+    saf.set_defaults(func=cmd_safety)
+    _add_report(sub)
+
+
+def _add_report(sub):
+    rep = sub.add_parser(
+        "report", help="one HTML page with Figs. 5-9, Table V, the safe bounds and the mesh statistics",
+        description="Compute the paper's results on a mesh and write DIR/index.html with its PNGs, each\n"
+                    "result beside the paper's value with a short note where they differ.",
+        epilog=_examples("fivelink report out/mesh.npz --out out/report",
+                         "fivelink report out/mesh.npz --out out/r --mu-step 4 --no-optimal --budget 0"))
+    rep.add_argument("mesh", metavar="MESH", help="a mesh artifact (.npz) from `fivelink mesh`")
+    rep.add_argument("--out", required=True, metavar="DIR", help="writes index.html and the PNGs here")
+    rep.add_argument("--mu-step", type=number(0.5, 20, "deg"), default=2.0, help="Fig. 9: mean slopes -10..10 in these steps")
+    rep.add_argument("--no-optimal", action="store_true", help="Fig. 9 without the optimal policy (faster)")
+    rep.add_argument("--budget", type=_nonnegative_int, default=3000,
+                     help="simulated steps per simulation point (Fig. 9, Table V); 0 skips full simulation")
+    rep.add_argument("--validation", metavar="DIR", help="a `fivelink validate` output folder to include")
+    rep.add_argument("--seed", type=_nonnegative_int, default=0)
+    rep.set_defaults(func=cmd_report)
+
+
+POLICY_HELP = ("a controller id of the mesh, random, simple (the paper's switching on a noisy one-step "
+               "slope estimate) or optimal (policy iteration on the mesh's chain)")
+
+
+def _add_policy_options(p):
+    from .analysis.policies import BAND, SIGMA_N
+    p.add_argument("--sigma-n", type=number(0, 30, "deg"), default=SIGMA_N,
+                   help="simple/optimal: std of the noise of the one-step slope estimate (deg)")
+    p.add_argument("--band", nargs=2, type=_finite_float, default=list(BAND), metavar=("LO", "HI"),
+                   help="simple: controller 1 when the estimate is within [LO, HI] deg, else controller 2")
+
+
+def _policy(args, mesh, meta=None):
+    """--controller as a controller id, "random" or a policy object (policies.make_policy)."""
+    from .analysis.policies import make_policy
+    with blame("--controller/--sigma-n/--band", f"{args.controller}/{args.sigma_n:g}/{args.band[0]:g},{args.band[1]:g}"):
+        return make_policy(args.controller, mesh, args.mu, args.sigma, args.sigma_n, args.band, meta)
 
 
 def _examples(*lines) -> str:
@@ -369,7 +441,7 @@ def _json_dump(obj):
 def cmd_analyze(args):
     from .analysis.analyze import analyze
     arrays, meta = _load_checked_mesh(args.mesh)
-    r = analyze(arrays, meta, args.controller, args.mu, args.sigma, args.burn_in)
+    r = analyze(arrays, meta, _policy(args, arrays, meta), args.mu, args.sigma, args.burn_in)
     for w in r["warnings"]:
         print(f"fivelink: warning: {w}", file=sys.stderr)
     if args.json:
@@ -417,7 +489,7 @@ def cmd_montecarlo(args):
         from .analysis.executors import make_executor
         executor = make_executor(args.executor, args.workers, args.scheduler)
     try:
-        run = mcm.run_question(args.controller, args.mu, args.sigma, args.lives, start=start, mesh=arrays,
+        run = mcm.run_question(_policy(args, arrays, meta), args.mu, args.sigma, args.lives, start=start, mesh=arrays,
                                meta=meta, chain=bool(args.mesh), check_liftoff=args.check_liftoff,
                                burn_in=args.burn_in, max_steps=args.max_steps, walkers=args.walkers,
                                seed=args.seed, progress=not args.quiet, executor=executor)
@@ -463,6 +535,72 @@ def cmd_validate(args):
                           continuous=not args.no_continuous, progress=not args.quiet)
     print((Path(args.out) / "validation.md").read_text())
     print(f"wrote {args.out}/validation.json, validation.md, validation.png ({len(rows)} cases)")
+    return 0
+
+
+def cmd_safety(args):
+    from .analysis.safety import check_policy, safety_report
+    if args.plots:
+        output_dir("--plots", args.plots)
+    arrays, meta = _load_checked_mesh(args.mesh)
+    with blame("--bounds", " ".join(f"{v:g}" for v in args.bounds or ())):
+        report = safety_report(arrays, args.bounds)
+    written = _safety_plots(args.plots, arrays, report) if args.plots else []
+    for key, r in report["policies"].items():
+        if args.simulate and r["bounds"] is not None:
+            r["simulation"] = check_policy(arrays, meta, r["controllers"], r["bounds"], args.lives, args.steps, args.seed)
+    fell = any(sim["falls"] for r in report["policies"].values()
+               for mode, sim in r.get("simulation", {}).items() if mode != "unsafe")
+    if args.json:
+        _json_dump(report)
+        return 1 if fell else 0
+    print(f"mesh {args.mesh}: {report['points']} points")
+    for key, r in report["policies"].items():
+        print(_safety_line(key, r))
+        for mode, sim in r.get("simulation", {}).items():
+            print(f"    simulation, {mode}: {sim['lives']} lives, {sim['steps']} steps, {sim['falls']} fell"
+                  + (f" (at steps {dict(sorted(sim['fell_at_step'].items()))})" if sim["falls"] else ""))
+    for path in written:
+        print(f"wrote {path}")
+    if fell:
+        print("a simulated life from a safe point fell (exit status 1): the mesh's safe set is an approximation")
+    return 1 if fell else 0
+
+
+def _safety_plots(directory, arrays, report) -> list:
+    from .plots.safety import write_safety_plots
+    key = "switching" if "switching" in report["policies"] else next(iter(report["policies"]))
+    r = report["policies"][key]
+    safe = np.zeros(len(arrays["P"]), bool)
+    safe[r["safe_points"]] = True
+    bounds = "no safe set" if r["bounds"] is None else f"slopes {r['bounds'][0]:g}..{r['bounds'][1]:g} deg"
+    return write_safety_plots(arrays["P"], safe, directory, f"{key}, {bounds}, {int(safe.sum())} safe points")
+
+
+def _safety_line(key, r) -> str:
+    name = "switching (any controller sequence)" if key == "switching" else f"controller {key}"
+    fmt = lambda ab: "none" if ab is None else f"{ab[0]:g}..{ab[1]:g}"
+    paper = f" (paper {fmt(r['paper_bounds'])})" if r.get("paper_bounds") else ""
+    lev = r["unsafe_levels"]
+    unsafe = (f"; unsafe {lev['unsafe']}: fail within 1 step {lev['1']}, within 2 {lev['1'] + lev['2']}"
+              if lev else "")
+    return (f"{name}: widest bounds {fmt(r['widest'])} deg{paper}; maximal "
+            + ", ".join(fmt(ab) for ab in r["maximal"])
+            + f"\n    for {fmt(r['bounds'])} deg: {r['safe_count']} safe points{unsafe}")
+
+
+def cmd_report(args):
+    from pathlib import Path
+    from .report import build_report
+    out = output_dir("--out", args.out)
+    if args.validation and not (Path(args.validation) / "validation.json").is_file():
+        raise CliError(f"--validation {args.validation}: no validation.json there; run `fivelink validate MESH --out DIR`")
+    arrays, meta = _load_checked_mesh(args.mesh)
+    s = np.unique(arrays["columns"][:, 1])
+    mus = [float(m) for m in np.arange(-10, 10 + 1e-9, args.mu_step) if s[0] <= m <= s[-1]]
+    path = build_report(arrays, meta, out, Path(args.mesh).name, mus, not args.no_optimal, args.budget, args.seed,
+                        args.validation)
+    print(f"wrote {path}")
     return 0
 
 

@@ -208,7 +208,12 @@ def _chunk_task(starts, slopes, controller, ids, check_liftoff, max_steps, walke
 def _simulate_chunks(executor, starts, slopes, controller, ids, check_liftoff, max_steps, walkers, seed,
                      progress, chunk) -> LifeTable:
     if callable(controller) and executor.name != "serial":
-        raise ValueError("a policy callable cannot be sent to worker processes: use the serial executor")
+        import pickle
+        try:
+            pickle.dumps(controller)
+        except (pickle.PicklingError, AttributeError, TypeError):
+            raise ValueError("this policy cannot be sent to worker processes (not picklable): "
+                             "use the serial executor") from None
     lives = len(starts)
     firsts = list(range(0, lives, chunk))
     tasks = ((a, (np.array(starts[a:a + chunk]), slopes, controller, tuple(ids), check_liftoff, max_steps,
@@ -323,6 +328,6 @@ def _starts(start, controller, ids, mesh, T, lives, seed):
     if isinstance(start, str) and start == "nominal":
         from ..fast.stepmap import FastStepMap
         from ..sim.nominal import nominal_state
-        c = ids[0] if controller == "random" else int(controller)
-        return nominal_state(c, FastStepMap().step)
+        from .markov import start_controller
+        return nominal_state(start_controller(controller, ids), FastStepMap().step)
     return np.asarray(start, float)
