@@ -178,6 +178,9 @@ def build_parser() -> Parser:
     val.add_argument("--cases", default="all", help="all, table5, or a list like 2:5:1,1:0:3 (controller:mu:sigma)")
     val.add_argument("--no-continuous", action="store_true", help="skip the continuous-slope runs of Table V's cases")
     val.add_argument("--seed", type=_nonnegative_int, default=0)
+    val.add_argument("--truth", metavar="JSON",
+                     help="reuse the simulations of an earlier validation.json for the same slope columns, "
+                          "failure set, seed and burn-in (e.g. to validate another resolution)")
     val.add_argument("--quiet", action="store_true", help="no progress bar")
     val.set_defaults(func=cmd_validate)
     _add_safety(sub)
@@ -531,8 +534,10 @@ def cmd_validate(args):
     arrays, meta = _load_checked_mesh(args.mesh)
     cases = _cases(args.cases)
     Path(args.out).mkdir(parents=True, exist_ok=True)
+    from .analysis.validation import load_truth
+    truth = load_truth(args.truth) if args.truth else None
     rows = run_validation(arrays, meta, args.out, cases, budget_steps=args.budget, seed=args.seed,
-                          continuous=not args.no_continuous, progress=not args.quiet)
+                          continuous=not args.no_continuous, progress=not args.quiet, truth=truth)
     print((Path(args.out) / "validation.md").read_text())
     print(f"wrote {args.out}/validation.json, validation.md, validation.png ({len(rows)} cases)")
     return 0

@@ -145,3 +145,10 @@ def test_process_executor_gives_the_same_lives(nominal2):
         ex.close()
     np.testing.assert_array_equal(serial.lengths, pooled.lengths)
     assert serial.causes == pooled.causes
+
+
+def test_chain_life_in_a_closed_class_is_infinite():
+    # state 1 never fails: a life that reaches it never ends; the chain MC must say so (not loop)
+    T = sp.csr_matrix(np.array([[0.0, 0.5, 0.5], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]))
+    s = chain_lives(T, 0, 1000, seed=0).summary()
+    assert s["mean"] == math.inf and s["censored"] > 300

@@ -86,6 +86,7 @@ class LifeTable:
     causes: dict
     wall_s: float = math.nan
     steps: int = 0
+    immortal: np.ndarray | None = None  # (chain lives) stopped in a state that cannot reach failure
 
     @property
     def failures(self) -> int:
@@ -102,6 +103,8 @@ class LifeTable:
         L, cens = self.lengths[keep] - burn_in, self.censored[keep]
         if len(L) == 0:
             return math.nan, math.nan, 0
+        if self.immortal is not None and self.immortal[keep].any():
+            return math.inf, math.inf, len(L)
         if not cens.any():
             sd = float(np.std(L, ddof=1)) if len(L) > 1 else math.inf
             return float(np.mean(L)), Z95 * sd / math.sqrt(len(L)), len(L)
@@ -249,10 +252,14 @@ def _row_sampler(T):
     return keys, T.indices
 
 
-def chain_lives(T, start, lives: int, seed: int = 0, max_steps: int = 10_000_000) -> LifeTable:
+def chain_lives(T, start, lives: int, seed: int = 0, max_steps: int = 1_000_000) -> LifeTable:
     """Lives of the chain T from `start` (a state index or a probability vector over states)
-    to the absorbing failure state n = T.shape[0] - 1."""
+    to the absorbing failure state n = T.shape[0] - 1. A life that enters a state from which
+    failure is unreachable (a closed class of the chain) never ends: it is stopped there and
+    counted as censored (its mean is then infinite, as the exact solve says)."""
+    from .markov import _reaches_failure
     n = T.shape[0] - 1
+    mortal = np.r_[_reaches_failure(T), True]
     rng = np.random.default_rng(seed)
     keys, cols = _row_sampler(T)
     if np.ndim(start) == 0:
@@ -261,7 +268,7 @@ def chain_lives(T, start, lives: int, seed: int = 0, max_steps: int = 10_000_000
         p = np.asarray(start, float)
         state = rng.choice(len(p), size=lives, p=p / p.sum())
     lengths = np.zeros(lives, np.int64)
-    alive = state != n
+    alive = (state != n) & mortal[state]
     t0 = time.perf_counter()
     steps = 0
     while alive.any():
@@ -270,9 +277,10 @@ def chain_lives(T, start, lives: int, seed: int = 0, max_steps: int = 10_000_000
         state[idx] = cols[np.searchsorted(keys, state[idx] + u, side="right")]
         lengths[idx] += 1
         steps += len(idx)
-        alive = (state != n) & (lengths < max_steps)
+        alive = (state != n) & (lengths < max_steps) & mortal[state]
     censored = state != n
-    return LifeTable(lengths, censored, {"failure": int((~censored).sum())}, time.perf_counter() - t0, steps)
+    return LifeTable(lengths, censored, {"failure": int((~censored).sum())}, time.perf_counter() - t0, steps,
+                     immortal=~mortal[state])
 
 
 # --- one question, as `fivelink montecarlo` asks it -------------------------------------------------

@@ -54,36 +54,69 @@ def _rel(a, b):
     return (a - b) / b if (math.isfinite(a) and math.isfinite(b) and b) else math.nan
 
 
+SIM_KEYS = ("sim_nominal", "sim_nominal_ci95", "sim_residual", "sim_residual_ci95", "lives", "sim_steps",
+            "causes", "censored", "max_steps", "estimator", "sim_halfwidth", "sim_continuous", "sim_continuous_ci95",
+            "truth_key")
+
+
+def truth_key(mesh, meta, case, seed: int, burn_in: int) -> str:
+    """What a simulated truth depends on: the case, the slope columns, the failure set, seed and
+    burn-in (not the mesh's resolution), so a later validation of another mesh can reuse it."""
+    cols = sorted(set(np.asarray(mesh["columns"])[:, 1].tolist()))
+    return json.dumps([list(case), cols, bool(meta["config"].get("check_liftoff", False)), seed, burn_in])
+
+
 def validate_case(mesh, meta, case, budget_steps: int, seed: int, burn_in: int = 10, continuous: bool = False,
-                  progress: bool = False) -> dict:
+                  progress: bool = False, truth: dict | None = None) -> dict:
     controller, mu, sigma = case
     a = analyze(mesh, meta, controller, mu, sigma, burn_in)
+    key = truth_key(mesh, meta, case, seed, burn_in)
+    if truth and key in truth:
+        return _chain_row(mesh, meta, case, a, dict(truth[key]), seed, burn_in)
     lives = lives_for(a["steps_exact_nominal"], budget_steps)
     cap = max_steps_for(a["steps_exact_nominal"])
     sim = run_question(controller, mu, sigma, lives, mesh=mesh, meta=meta, burn_in=burn_in, seed=seed,
                        max_steps=cap, progress=progress)
+    truth_row = {"sim_nominal": sim["mean"], "sim_nominal_ci95": sim["ci95"], "sim_residual": sim["residual_mean"],
+                 "sim_residual_ci95": sim["residual_ci95"], "lives": sim["lives"], "sim_steps": sim["steps"],
+                 "censored": sim["censored"], "max_steps": cap, "estimator": sim["estimator"],
+                 "causes": sim["causes"], "truth_key": key,
+                 "sim_halfwidth": (sim["ci95"][1] - sim["ci95"][0]) / 2 / sim["mean"] if sim["mean"] else math.nan}
+    if continuous:
+        cont = run_question(controller, mu, sigma, lives, burn_in=burn_in, seed=seed + 1, max_steps=cap,
+                            check_liftoff=bool(meta["config"].get("check_liftoff", False)), progress=progress)
+        truth_row["sim_continuous"], truth_row["sim_continuous_ci95"] = cont["mean"], cont["ci95"]
+    return _chain_row(mesh, meta, case, a, truth_row, seed, burn_in)
+
+
+def _chain_row(mesh, meta, case, a, truth_row, seed, burn_in) -> dict:
+    """The chain's answers (`analyze` result a, the mesh Monte Carlo) beside a simulated truth."""
     from .markov import transition_matrix
+    controller, mu, sigma = case
     T = transition_matrix(mesh, controller, mu, sigma)
     chain = chain_lives(T, a["nominal_point"], LIVES_FOR_5PCT * 4, seed=seed).summary(burn_in)
     row = {"controller": controller, "mu": mu, "sigma": sigma, "eq15": a["steps_eq15"],
            "exact_nominal": a["steps_exact_nominal"], "exact_qsd": a["steps_exact_qsd"],
-           "chain_residual": a["steps_residual"],
-           "mesh_mc": chain["mean"], "mesh_mc_ci95": chain["ci95"],
-           "sim_nominal": sim["mean"], "sim_nominal_ci95": sim["ci95"], "sim_residual": sim["residual_mean"],
-           "sim_residual_ci95": sim["residual_ci95"], "lives": sim["lives"], "sim_steps": sim["steps"],
-           "censored": sim["censored"], "max_steps": cap, "estimator": sim["estimator"],
-           "causes": sim["causes"], "warnings": a["warnings"]}
+           "chain_residual": a["steps_residual"], "mesh_mc": chain["mean"], "mesh_mc_ci95": chain["ci95"],
+           "warnings": a["warnings"], **truth_row}
     row["err_exact"] = _rel(row["exact_nominal"], row["sim_nominal"])
     row["err_eq15"] = _rel(row["eq15"], row["sim_residual"])
     row["err_residual"] = _rel(row["chain_residual"], row["sim_residual"])
-    row["sim_halfwidth"] = (sim["ci95"][1] - sim["ci95"][0]) / 2 / sim["mean"] if sim["mean"] else math.nan
-    if continuous:
-        cont = run_question(controller, mu, sigma, lives, burn_in=burn_in, seed=seed + 1, max_steps=cap,
-                            check_liftoff=bool(meta["config"].get("check_liftoff", False)), progress=progress)
-        row["sim_continuous"], row["sim_continuous_ci95"] = cont["mean"], cont["ci95"]
     if case in TABLE_V:
         row["paper"] = dict(zip(("eq15", "mesh_mc", "full_simulation"), TABLE_V[case]))
     return row
+
+
+def load_truth(path) -> dict:
+    """{truth_key: simulated fields} from an earlier validation.json (missing file: empty)."""
+    path = Path(path)
+    if not path.exists():
+        return {}
+    try:
+        rows = json.loads(path.read_text())["rows"]
+    except (OSError, ValueError, KeyError, TypeError):
+        raise ValueError(f"{path} is not a validation.json written by `fivelink validate`") from None
+    return {r["truth_key"]: {k: r[k] for k in SIM_KEYS if k in r} for r in rows if "truth_key" in r}
 
 
 def _fmt(v, ci=None):
@@ -133,7 +166,7 @@ def plot(rows, path):
 
 
 def run_validation(mesh, meta, out_dir, cases=None, budget_steps: int = 200_000, seed: int = 0,
-                   continuous: bool = True, progress: bool = False, log=print) -> list:
+                   continuous: bool = True, progress: bool = False, log=print, truth: dict | None = None) -> list:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rows = []
@@ -141,7 +174,7 @@ def run_validation(mesh, meta, out_dir, cases=None, budget_steps: int = 200_000,
     order = sorted(cases, key=lambda c: analyze(mesh, meta, *c)["steps_exact_nominal"])  # cheap ones first
     for case in order:
         rows.append(validate_case(mesh, meta, case, budget_steps, seed, continuous=continuous and case in TABLE_V,
-                                  progress=progress))
+                                  progress=progress, truth=truth))
         log(f"{case}: exact {rows[-1]['exact_nominal']:.4g} vs sim {rows[-1]['sim_nominal']:.4g} "
             f"({_pct(rows[-1]['err_exact'])}); eq15 {rows[-1]['eq15']:.4g} vs residual "
             f"{rows[-1]['sim_residual']:.4g} ({_pct(rows[-1]['err_eq15'])})")
