@@ -30,8 +30,8 @@ from .montecarlo import chain_lives, run_question
 # (controller, mu, sigma); the first four are Table V's (paper: eq. 15, mesh MC, full simulation)
 TABLE_V = {("1", -4.0, 1.5): (740.8, 740.84, 871.75), ("1", 0.0, 3.0): (71.45, 72.041, 87.32),
            ("2", 4.0, 2.0): (21.67, 19.2928, 18.88), ("2", 5.0, 1.0): (9.692, 8.0525, 9.693)}
-CASES = list(TABLE_V) + [("2", 6.0, 1.5), ("1", 3.0, 2.0), ("1", 2.0, 1.0), ("2", 0.0, 3.0), ("2", -3.0, 2.0),
-                         ("random", 0.0, 3.0), ("random", 4.0, 2.0), ("1", -2.0, 2.0)]
+CASES = list(TABLE_V) + [("2", 6.0, 1.5), ("1", 3.0, 2.0), ("1", 1.0, 2.0), ("2", 0.0, 3.0), ("2", 2.0, 3.0),
+                         ("random", 0.0, 3.0), ("random", 4.0, 2.0), ("random", 2.0, 2.0)]
 LIVES_FOR_5PCT = 1600
 
 
