@@ -43,7 +43,7 @@ mesh-paper: $(STAMP)
 
 validate: $(STAMP)
 	test -f $(OUT)/mesh.npz || $(MAKE) mesh
-	$(BIN)/fivelink validate $(OUT)/mesh.npz --out $(OUT)/validate
+	$(BIN)/fivelink validate $(OUT)/mesh.npz --out $(OUT)/validate --budget 100000
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache

@@ -181,6 +181,9 @@ def build_parser() -> Parser:
     val.add_argument("--truth", metavar="JSON",
                      help="reuse the simulations of an earlier validation.json for the same slope columns, "
                           "failure set, seed and burn-in (e.g. to validate another resolution)")
+    val.add_argument("--convergence", nargs="+", metavar="OTHER_MESH", default=[],
+                     help="also answer the cases on these meshes (other resolutions of the same slopes and "
+                          "failure set) against the same simulations: convergence.{md,json,png}")
     val.add_argument("--quiet", action="store_true", help="no progress bar")
     val.set_defaults(func=cmd_validate)
     _add_safety(sub)
@@ -539,6 +542,15 @@ def cmd_validate(args):
     rows = run_validation(arrays, meta, args.out, cases, budget_steps=args.budget, seed=args.seed,
                           continuous=not args.no_continuous, progress=not args.quiet, truth=truth)
     print((Path(args.out) / "validation.md").read_text())
+    if args.convergence:
+        import json
+        from .analysis.validation import convergence, convergence_markdown, plot_convergence
+        meshes = {p: _load_checked_mesh(p) for p in [args.mesh, *args.convergence]}
+        table = sorted(convergence(meshes, rows), key=lambda t: t["points"])
+        (Path(args.out) / "convergence.json").write_text(json.dumps(table, indent=1))
+        (Path(args.out) / "convergence.md").write_text(convergence_markdown(table))
+        plot_convergence(table, Path(args.out) / "convergence.png")
+        print(convergence_markdown(table))
     print(f"wrote {args.out}/validation.json, validation.md, validation.png ({len(rows)} cases)")
     return 0
 
