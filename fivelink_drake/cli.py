@@ -422,11 +422,11 @@ def cmd_mesh_info(args):
 
 
 def _load_checked_mesh(path):
-    from .analysis.artifact import load_mesh
+    from .analysis.artifact import check_model_hash, load_mesh
     from .analysis.config import MeshConfig
     from .analysis.mesh import model_hash
     arrays, meta = load_mesh(path)
-    load_mesh(path, model_hash(MeshConfig(**meta["config"])))
+    check_model_hash(path, meta, model_hash(MeshConfig(**meta["config"])))
     return arrays, meta
 
 

@@ -115,7 +115,13 @@ def load_mesh(path, expect_model_hash: str | None = None) -> tuple[dict, dict]:
                             f"this fivelink-drake reads version {FORMAT_VERSION}")
     if checksum(arrays) != meta.get("checksum"):
         raise ArtifactError(f"mesh file {path}: checksum mismatch, the arrays were modified or damaged")
-    if expect_model_hash is not None and meta.get("model_hash") != expect_model_hash:
+    if expect_model_hash is not None:
+        check_model_hash(path, meta, expect_model_hash)
+    return arrays, meta
+
+
+def check_model_hash(path, meta: dict, expect_model_hash: str):
+    """Refuse a mesh built for another model, controllers or integrator."""
+    if meta.get("model_hash") != expect_model_hash:
         raise ArtifactError(f"mesh file {path} was built for model/controller hash {meta.get('model_hash')}, "
                             f"but the current model and controllers hash to {expect_model_hash}; rebuild the mesh")
-    return arrays, meta
