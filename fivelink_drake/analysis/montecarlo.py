@@ -241,13 +241,14 @@ def _row_sampler(T):
     cols[searchsorted(keys, r + u)]: keys = r + the row's normalized cumulative sums."""
     T = T.tocsr()
     T.sum_duplicates()
-    rows = np.repeat(np.arange(T.shape[0]), np.diff(T.indptr))
-    cum = np.zeros(len(T.data))
-    for r in range(T.shape[0]):
-        a, b = T.indptr[r], T.indptr[r + 1]
-        if b > a:
-            c = np.cumsum(T.data[a:b])
-            cum[a:b] = c / c[-1]
+    counts = np.diff(T.indptr)
+    rows = np.repeat(np.arange(T.shape[0]), counts)
+    total = np.cumsum(T.data)
+    before = np.r_[0.0, total][T.indptr[:-1]]           # mass of the rows above each row
+    row_sum = np.add.reduceat(T.data, T.indptr[:-1][counts > 0]) if len(T.data) else np.zeros(0)
+    sums = np.ones(T.shape[0])
+    sums[counts > 0] = row_sum
+    cum = (total - np.repeat(before, counts)) / np.repeat(sums, counts)   # each row's cumulative sums / its total
     keys = rows + np.minimum(cum, 1.0) - 1e-15 * (cum >= 1.0)
     return keys, T.indices
 
@@ -316,7 +317,7 @@ def run_question(controller, mu: float, sigma: float, lives: int, *, start="nomi
         s0 = nominal_point(mesh, meta, controller) if start == "nominal" else quasi_stationary(T)
         table = chain_lives(T, s0, lives, seed=seed, max_steps=max_steps)
     else:
-        table = simulate_lives(_starts(start, controller, ids, mesh, T, lives, seed), lives, slopes, controller,
+        table = simulate_lives(_starts(start, controller, ids, mesh, meta, T, lives, seed), lives, slopes, controller,
                                ids=ids, check_liftoff=check_liftoff, max_steps=max_steps, walkers=walkers,
                                seed=seed, progress=progress, executor=executor)
     out = table.summary(burn_in)
@@ -327,15 +328,13 @@ def run_question(controller, mu: float, sigma: float, lives: int, *, start="nomi
     return out
 
 
-def _starts(start, controller, ids, mesh, T, lives, seed):
+def _starts(start, controller, ids, mesh, meta, T, lives, seed):
     if isinstance(start, str) and start == "qsd":
         from .markov import quasi_stationary
         p = quasi_stationary(T)
         idx = np.random.default_rng([seed, 99]).choice(len(p), size=lives, p=p / p.sum())
         return mesh["P"][idx]
     if isinstance(start, str) and start == "nominal":
-        from ..fast.stepmap import FastStepMap
-        from ..sim.nominal import nominal_state
-        from .markov import start_controller
-        return nominal_state(start_controller(controller, ids), FastStepMap().step)
+        from .analyze import nominal_state_of
+        return nominal_state_of(controller, ids, mesh, meta)
     return np.asarray(start, float)
