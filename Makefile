@@ -44,6 +44,7 @@ mesh-paper: $(STAMP)
 validate: $(STAMP)
 	test -f $(OUT)/mesh.npz || $(MAKE) mesh
 	$(BIN)/fivelink validate $(OUT)/mesh.npz --out $(OUT)/validate --budget 100000
+	$(BIN)/fivelink safety $(OUT)/mesh.npz --simulate --lives 20 --steps 80 --json > $(OUT)/validate/safety.json
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache

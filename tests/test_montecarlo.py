@@ -152,3 +152,24 @@ def test_chain_life_in_a_closed_class_is_infinite():
     T = sp.csr_matrix(np.array([[0.0, 0.5, 0.5], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]))
     s = chain_lives(T, 0, 1000, seed=0).summary()
     assert s["mean"] == math.inf and s["censored"] > 300
+
+
+def test_validation_rows_and_truth_reuse(ci_mesh, tmp_path):
+    """`make validate`'s machinery on the CI mesh: a fixed controller and a policy, the chain's
+    answers beside the simulation, the outputs written, and the simulations reused by --truth
+    (the second run simulates nothing new: same lives and step counts)."""
+    from fivelink_drake.analysis.artifact import load_mesh
+    from fivelink_drake.analysis.validation import load_truth, run_validation
+    mesh, meta = load_mesh(ci_mesh)
+    cases = [("2", 5.0, 1.5), ("simple", 5.0, 1.5)]
+    rows = run_validation(mesh, meta, tmp_path / "a", cases, budget_steps=2000, continuous=False, log=lambda *_: None)
+    assert {(r["controller"], r["mu"], r["sigma"]) for r in rows} == set(cases)
+    for r in rows:
+        assert r["sim_nominal_ci95"][0] <= r["sim_nominal"] <= r["sim_nominal_ci95"][1]
+        assert math.isfinite(r["err_exact"]) and r["lives"] >= 30
+    for name in ("validation.json", "validation.md", "validation.png"):
+        assert (tmp_path / "a" / name).stat().st_size > 0
+    truth = load_truth(tmp_path / "a" / "validation.json")
+    again = run_validation(mesh, meta, tmp_path / "b", cases, budget_steps=2000, continuous=False,
+                           log=lambda *_: None, truth=truth)
+    assert [(r["sim_nominal"], r["sim_steps"]) for r in again] == [(r["sim_nominal"], r["sim_steps"]) for r in rows]

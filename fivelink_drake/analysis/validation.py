@@ -31,7 +31,8 @@ from .montecarlo import chain_lives, run_question
 TABLE_V = {("1", -4.0, 1.5): (740.8, 740.84, 871.75), ("1", 0.0, 3.0): (71.45, 72.041, 87.32),
            ("2", 4.0, 2.0): (21.67, 19.2928, 18.88), ("2", 5.0, 1.0): (9.692, 8.0525, 9.693)}
 CASES = list(TABLE_V) + [("2", 6.0, 1.5), ("1", 3.0, 2.0), ("1", 1.0, 2.0), ("2", 0.0, 3.0), ("2", 2.0, 3.0),
-                         ("random", 0.0, 3.0), ("random", 4.0, 2.0), ("random", 2.0, 2.0)]
+                         ("random", 0.0, 3.0), ("random", 4.0, 2.0), ("random", 2.0, 2.0),
+                         ("simple", 4.0, 2.0), ("optimal", 4.0, 2.0)]
 LIVES_FOR_5PCT = 1600
 
 
@@ -66,13 +67,21 @@ def truth_key(mesh, meta, case, seed: int, burn_in: int) -> str:
     return json.dumps([list(case), cols, bool(meta["config"].get("check_liftoff", False)), seed, burn_in])
 
 
-def validate_case(mesh, meta, case, budget_steps: int, seed: int, burn_in: int = 10, continuous: bool = False,
-                  progress: bool = False, truth: dict | None = None) -> dict:
+def question(mesh, meta, case):
+    """(controller or policy object, mu, sigma) for `analyze` and `run_question`: the policies
+    "simple" and "optimal" (`policies.make_policy`, default σn and band) are built for the case."""
+    from .policies import make_policy
     controller, mu, sigma = case
-    a = analyze(mesh, meta, controller, mu, sigma, burn_in)
+    return make_policy(controller, mesh, mu, sigma, meta=meta), mu, sigma
+
+
+def validate_case(mesh, meta, case, budget_steps: int, seed: int, burn_in: int = 10, continuous: bool = False,
+                  progress: bool = False, truth: dict | None = None, analysis: dict | None = None) -> dict:
+    controller, mu, sigma = question(mesh, meta, case)
+    a = analysis or analyze(mesh, meta, controller, mu, sigma, burn_in)
     key = truth_key(mesh, meta, case, seed, burn_in)
     if truth and key in truth:
-        return _chain_row(mesh, meta, case, a, dict(truth[key]), seed, burn_in)
+        return _chain_row(mesh, meta, case, a, dict(truth[key]), seed, burn_in, controller)
     lives = lives_for(a["steps_exact_nominal"], budget_steps)
     cap = max_steps_for(a["steps_exact_nominal"])
     sim = run_question(controller, mu, sigma, lives, mesh=mesh, meta=meta, burn_in=burn_in, seed=seed,
@@ -86,14 +95,14 @@ def validate_case(mesh, meta, case, budget_steps: int, seed: int, burn_in: int =
         cont = run_question(controller, mu, sigma, lives, burn_in=burn_in, seed=seed + 1, max_steps=cap,
                             check_liftoff=bool(meta["config"].get("check_liftoff", False)), progress=progress)
         truth_row["sim_continuous"], truth_row["sim_continuous_ci95"] = cont["mean"], cont["ci95"]
-    return _chain_row(mesh, meta, case, a, truth_row, seed, burn_in)
+    return _chain_row(mesh, meta, case, a, truth_row, seed, burn_in, controller)
 
 
-def _chain_row(mesh, meta, case, a, truth_row, seed, burn_in) -> dict:
+def _chain_row(mesh, meta, case, a, truth_row, seed, burn_in, policy) -> dict:
     """The chain's answers (`analyze` result a, the mesh Monte Carlo) beside a simulated truth."""
     from .markov import transition_matrix
     controller, mu, sigma = case
-    T = transition_matrix(mesh, controller, mu, sigma)
+    T = transition_matrix(mesh, policy, mu, sigma)
     chain = chain_lives(T, a["nominal_point"], LIVES_FOR_5PCT * 4, seed=seed).summary(burn_in)
     row = {"controller": controller, "mu": mu, "sigma": sigma, "eq15": a["steps_eq15"],
            "exact_nominal": a["steps_exact_nominal"], "exact_qsd": a["steps_exact_qsd"],
@@ -171,10 +180,10 @@ def run_validation(mesh, meta, out_dir, cases=None, budget_steps: int = 200_000,
     out.mkdir(parents=True, exist_ok=True)
     rows = []
     cases = cases or CASES
-    order = sorted(cases, key=lambda c: analyze(mesh, meta, *c)["steps_exact_nominal"])  # cheap ones first
-    for case in order:
+    answers = {case: analyze(mesh, meta, *question(mesh, meta, case)) for case in cases}
+    for case in sorted(cases, key=lambda c: answers[c]["steps_exact_nominal"]):  # cheap ones first
         rows.append(validate_case(mesh, meta, case, budget_steps, seed, continuous=continuous and case in TABLE_V,
-                                  progress=progress, truth=truth))
+                                  progress=progress, truth=truth, analysis=answers[case]))
         log(f"{case}: exact {rows[-1]['exact_nominal']:.4g} vs sim {rows[-1]['sim_nominal']:.4g} "
             f"({_pct(rows[-1]['err_exact'])}); eq15 {rows[-1]['eq15']:.4g} vs residual "
             f"{rows[-1]['sim_residual']:.4g} ({_pct(rows[-1]['err_eq15'])})")
@@ -201,7 +210,7 @@ def convergence(meshes: dict, rows: list) -> list:
     for label, (mesh, meta) in meshes.items():
         e_exact, e_eq15 = [], []
         for r in rows:
-            a = analyze(mesh, meta, r["controller"], r["mu"], r["sigma"])
+            a = analyze(mesh, meta, *question(mesh, meta, (r["controller"], r["mu"], r["sigma"])))
             e_exact.append(abs(_rel(a["steps_exact_nominal"], r["sim_nominal"])))
             e_eq15.append(abs(_rel(a["steps_eq15"], r["sim_residual"])))
         ex, eq = np.array(e_exact, float), np.array(e_eq15, float)
