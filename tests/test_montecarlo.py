@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from fivelink_drake.analysis.markov import expected_steps, transition_matrix
+from fivelink_drake.analysis.markov import expected_steps
 from fivelink_drake.analysis.montecarlo import (LifeTable, SlopeSampler, chain_lives, controller_chooser,
                                                 simulate_lives)
 

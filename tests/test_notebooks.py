@@ -1,6 +1,5 @@
 """The notebooks run from top to bottom on small sizes, write nothing into the working
 directory, and are committed without outputs."""
-import os
 from pathlib import Path
 
 import nbformat

@@ -19,8 +19,7 @@ import numpy as np
 from numba import njit, prange
 
 from .closed_loop import closed_loop
-from .guards import (G_ARM, G_HIP, G_PHASE, G_SKNEE, G_TOUCH, G_WKNEE, NG, ground_slope, guards_h,
-                     swing_foot_x)
+from .guards import G_ARM, G_PHASE, NG, ground_slope, guards_h, swing_foot_x
 from .impact import impact
 from .integrate import NWORK, advance, locate
 
