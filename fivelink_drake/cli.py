@@ -174,7 +174,8 @@ def build_parser() -> Parser:
     val.add_argument("mesh", metavar="MESH")
     val.add_argument("--out", required=True, metavar="DIR", help="writes validation.json, .md and .png here")
     val.add_argument("--budget", type=_positive_int, default=200_000,
-                     help="simulated steps per case at most (lives = min(1600, budget / predicted mean))")
+                     help="simulated steps per case at most: lives = min(budget / predicted mean, enough for ±5%% on the "
+                          "mean and the residual life, 8000)")
     val.add_argument("--cases", default="all", help="all, table5, or a list like 2:5:1,1:0:3 (controller:mu:sigma)")
     val.add_argument("--no-continuous", action="store_true", help="skip the continuous-slope runs of Table V's cases")
     val.add_argument("--seed", type=_nonnegative_int, default=0)

@@ -11,9 +11,10 @@ columns (eq. 14's rounding) and failure set in both:
   slopes (the paper's "full simulation" column).
 
 Errors: exact-from-nominal vs simulation-from-nominal, eq. 15 vs residual life. The number of
-lives per case is fixed before the run from the chain's own prediction (enough for a ±5%
-interval when the step budget allows: ≈ (1.96 / 0.05)² lives for a roughly geometric life), so
-no stopping rule biases the mean. Outputs: ``validation.json``, ``validation.md``,
+lives per case is fixed before the run from the chain's own prediction (`lives_for`: enough for
+±5% intervals on both the mean and the residual life when the step budget allows), so no
+stopping rule biases the mean. The continuous-slope runs (Table V's "full simulation",
+compared with the paper within a factor of 2) get a quarter of the budget. Outputs: ``validation.json``, ``validation.md``,
 ``validation.png``.
 """
 from __future__ import annotations
@@ -33,12 +34,23 @@ TABLE_V = {("1", -4.0, 1.5): (740.8, 740.84, 871.75), ("1", 0.0, 3.0): (71.45, 7
 CASES = list(TABLE_V) + [("2", 6.0, 1.5), ("1", 3.0, 2.0), ("1", 1.0, 2.0), ("2", 0.0, 3.0), ("2", 2.0, 3.0),
                          ("random", 0.0, 3.0), ("random", 4.0, 2.0), ("random", 2.0, 2.0),
                          ("simple", 4.0, 2.0), ("optimal", 4.0, 2.0)]
-LIVES_FOR_5PCT = 1600
+LIVES_FOR_5PCT = 1600        # (1.96 / 0.05)²: a ±5% interval on a roughly geometric mean life
+LIVES_FOR_TARGET = 1900      # (1.96 / 0.045)²: ±4.5%, so the interval is ±5% with some slack
+LIVES_CAP = 8000
 
 
-def lives_for(predicted: float, budget_steps: int, cap: int = LIVES_FOR_5PCT, floor: int = 30) -> int:
+def lives_for(predicted: float, budget_steps: int, cap: int = LIVES_FOR_5PCT, floor: int = 30,
+              burn_in: int = 0) -> int:
+    """Lives for a case whose chain predicts `predicted` steps, fixed before the run (no stopping
+    rule). Without `burn_in`: min(cap, budget / predicted). With `burn_in`: enough lives that
+    the residual life after `burn_in` steps also gets ±5% — LIVES_FOR_TARGET survivors, with
+    survival to `burn_in` estimated as (1 - 1/predicted)^burn_in — capped by LIVES_CAP and
+    the step budget."""
     if not math.isfinite(predicted) or predicted <= 0:
         return floor
+    if burn_in:
+        survive = (1.0 - 1.0 / max(predicted, 1.0 + 1e-9)) ** burn_in
+        cap = int(min(LIVES_CAP, math.ceil(LIVES_FOR_TARGET / max(survive, 1e-9))))
     return int(max(floor, min(cap, budget_steps // max(predicted, 1.0))))
 
 
@@ -82,7 +94,7 @@ def validate_case(mesh, meta, case, budget_steps: int, seed: int, burn_in: int =
     key = truth_key(mesh, meta, case, seed, burn_in)
     if truth and key in truth:
         return _chain_row(mesh, meta, case, a, dict(truth[key]), seed, burn_in, controller)
-    lives = lives_for(a["steps_exact_nominal"], budget_steps)
+    lives = lives_for(a["steps_exact_nominal"], budget_steps, burn_in=burn_in)
     cap = max_steps_for(a["steps_exact_nominal"])
     sim = run_question(controller, mu, sigma, lives, mesh=mesh, meta=meta, burn_in=burn_in, seed=seed,
                        max_steps=cap, progress=progress)
@@ -92,7 +104,8 @@ def validate_case(mesh, meta, case, budget_steps: int, seed: int, burn_in: int =
                  "causes": sim["causes"], "truth_key": key,
                  "sim_halfwidth": (sim["ci95"][1] - sim["ci95"][0]) / 2 / sim["mean"] if sim["mean"] else math.nan}
     if continuous:
-        cont = run_question(controller, mu, sigma, lives, burn_in=burn_in, seed=seed + 1, max_steps=cap,
+        cont = run_question(controller, mu, sigma, lives_for(a["steps_exact_nominal"], budget_steps // 4),
+                            burn_in=burn_in, seed=seed + 1, max_steps=cap,
                             check_liftoff=bool(meta["config"].get("check_liftoff", False)), progress=progress)
         truth_row["sim_continuous"], truth_row["sim_continuous_ci95"] = cont["mean"], cont["ci95"]
     return _chain_row(mesh, meta, case, a, truth_row, seed, burn_in, controller)
