@@ -4,9 +4,10 @@
   ``WalkerOptions(record_trajectory=True)``: relative angles q1..q5 (deg), velocities (deg/s),
   torques u1..u4 (N m), and the swing tip's height, the ground height under it and their
   difference, the clearance (m), against the walk's time (s).
-* `fig4(states, controllers, path)`: Poincaré sections (Fig. 4): pre-impact q2..q5 (deg) and
-  q̇2..q̇5 (deg/s) against q1 (left) and against q̇1 (right); colour by variable, marker by
-  the controller that took the step ending in the state (o: 1, x: 2).
+* `fig4(states, controllers, path)`: Poincaré sections (Fig. 4), one panel per coordinate:
+  pre-impact q2..q5 (deg) against q1 (top row) and q̇2..q̇5 (deg/s) against q̇1 (bottom row),
+  each with its own y-scale; colour and marker by the controller that took the step ending in
+  the state (blue o: 1, red x: 2).
 * `write_walk_plots(log, directory)`: fig3.png and fig4.png for a walk.
 """
 from __future__ import annotations
@@ -19,17 +20,14 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.lines import Line2D  # noqa: E402
 
 DEG = 180.0 / math.pi
 ANGLE_LABELS = ["q1", "q2", "q3", "q4", "q5"]
 RATE_LABELS = ["q̇1", "q̇2", "q̇3", "q̇4", "q̇5"]
 TORQUE_LABELS = ["u1 (stance hip)", "u2 (swing hip)", "u3 (stance knee)", "u4 (swing knee)"]
 COLOURS = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple"]
-# Fig. 4: q2..q5 and q̇2..q̇5, eight distinct colours (index j = 1..4 angles, 6..9 rates).
-FIG4_COLOURS = {1: "tab:orange", 2: "tab:green", 3: "tab:red", 4: "tab:purple",
-                6: "tab:brown", 7: "tab:pink", 8: "tab:gray", 9: "tab:olive"}
-CONTROLLER_MARKERS = {1: "o", 2: "x"}
+# Fig. 4: the controller that took the step ending in a state, as (marker, colour).
+CONTROLLER_STYLES = {1: ("o", "tab:blue"), 2: ("x", "tab:red")}
 _FALLBACK_MARKERS = "s^v<>dP*"
 
 
@@ -103,39 +101,40 @@ def fig3(log, path, step=None, dynamics=None) -> Path:
 
 
 def fig4(states, controllers, path) -> Path:
-    """Fig. 4: pre-impact states' q2..q5, q̇2..q̇5 against q1 (left) and q̇1 (right).
+    """Fig. 4: the Poincaré section of pre-impact states, one panel per coordinate.
 
-    states: (N, 10) pre-impact [q; q̇] in rad, rad/s; controllers: N controller ids (or one id).
+    Top row: q2..q5 (deg) against q1 (deg); bottom row: q̇2..q̇5 (deg/s) against q̇1 (deg/s);
+    each panel has its own y-scale. Colour and marker name the controller that took the step
+    ending in each state (`CONTROLLER_STYLES`). states: (N, 10) pre-impact [q; q̇] in rad,
+    rad/s; controllers: N controller ids (or one id for all).
     """
     X = np.asarray(states, dtype=float).reshape(-1, 10)
-    c = np.broadcast_to(np.asarray(controllers), (len(X),))
     if len(X) == 0:
         raise ValueError("fig4 needs at least one pre-impact state")
+    c = np.broadcast_to(np.asarray(controllers), (len(X),))
     Xd = X * DEG
-    ids = sorted(set(c.tolist()))
-    markers = {cid: CONTROLLER_MARKERS.get(cid, _FALLBACK_MARKERS[k % len(_FALLBACK_MARKERS)])
-               for k, cid in enumerate(ids)}
-    fig, axes = plt.subplots(1, 2, figsize=(13, 6), sharey=True)
-    for ax, xi, xlabel in ((axes[0], 0, "q1 (deg)"), (axes[1], 5, "q̇1 (deg/s)")):
-        for cid in ids:
-            sel = c == cid
-            for j, colour in FIG4_COLOURS.items():
-                ax.scatter(Xd[sel, xi], Xd[sel, j], s=16, marker=markers[cid], color=colour,
-                           linewidths=0.9, alpha=0.85)
-        ax.set_xlabel(xlabel)
-        ax.grid(True, alpha=0.3)
-    axes[0].set_ylabel("Pre-impact angles (deg) and velocities (deg/s)")
-    # Legends: variables by colour, controllers by marker.
-    labels = ANGLE_LABELS + RATE_LABELS
-    var_handles = [Line2D([], [], ls="", marker="s", color=colour, label=labels[j])
-                   for j, colour in FIG4_COLOURS.items()]
-    ctl_handles = [Line2D([], [], ls="", marker=markers[cid], color="k",
-                          label=f"controller {cid} (n={int(np.sum(c == cid))})") for cid in ids]
-    axes[0].legend(handles=var_handles, fontsize=8, ncol=2, loc="center left")
-    axes[1].legend(handles=ctl_handles, fontsize=9, loc="center right")
+    styles = _controller_styles(sorted(set(c.tolist())))
+    fig, axes = plt.subplots(2, 4, figsize=(15, 7))
+    for row, (xi, names, unit) in enumerate(((0, ANGLE_LABELS, "deg"), (5, RATE_LABELS, "deg/s"))):
+        for col, ax in enumerate(axes[row]):
+            j = xi + col + 1
+            for cid, (marker, colour) in styles.items():
+                sel = c == cid
+                ax.scatter(Xd[sel, xi], Xd[sel, j], s=14, marker=marker, color=colour, linewidths=0.9,
+                           alpha=0.8, label=f"controller {cid} (n={int(np.sum(sel))})")
+            ax.set(xlabel=f"{names[0]} ({unit})", ylabel=f"{names[col + 1]} ({unit})")
+            ax.grid(True, alpha=0.3)
+    axes[0, 0].legend(fontsize=8, loc="best")
     fig.suptitle(f"Poincaré section: {len(X)} pre-impact states, cf. Saglam & Byl 2013 Fig. 4")
     fig.tight_layout()
     return _save(fig, path)
+
+
+def _controller_styles(ids) -> dict:
+    """{controller id: (marker, colour)}: `CONTROLLER_STYLES`, then fallbacks for other ids."""
+    return {cid: CONTROLLER_STYLES.get(cid, (_FALLBACK_MARKERS[k % len(_FALLBACK_MARKERS)],
+                                             COLOURS[k % len(COLOURS)]))
+            for k, cid in enumerate(ids)}
 
 
 def write_walk_plots(log, directory) -> list[Path]:

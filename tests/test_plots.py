@@ -1,0 +1,60 @@
+"""The walk figures (Fig. 4: one panel per coordinate) and the mesh's Figs. 5-6 colours."""
+import numpy as np
+import pytest
+
+from fivelink_drake.plots import figures
+
+DEG = np.pi / 180
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture
+def captured(monkeypatch):
+    """The figures passed to `figures._save` (still written to disk)."""
+    figs = []
+    save = figures._save
+
+    def keep(fig, path):
+        figs.append(fig)
+        return save(fig, path)
+    monkeypatch.setattr(figures, "_save", keep)
+    return figs
+
+
+def _states(n=40, seed=0):
+    """Pre-impact-like states whose coordinates have very different spreads (rad, rad/s)."""
+    rng = np.random.default_rng(seed)
+    centre = np.r_[np.array([212.0, 267.0, 0.0, -1.0, -60.0]) * DEG, np.array([-130.0, 0, 0.2, 0, 0.5]) * DEG]
+    spread = np.r_[np.array([5.0, 20.0, 0.05, 0.5, 2.0]) * DEG, np.array([30.0, 100.0, 0.1, 3.0, 10.0]) * DEG]
+    return centre + spread * rng.uniform(-1, 1, (n, 10))
+
+
+def test_fig4_has_one_panel_per_coordinate_with_its_own_scale(captured, tmp_path):
+    X = _states()
+    c = np.where(np.arange(len(X)) % 3 == 0, 2, 1)
+    path = figures.fig4(X, c, tmp_path / "fig4.png")
+    assert path.read_bytes()[:8] == PNG
+    axes = captured[0].axes
+    assert len(axes) == 8
+    Xd = X / DEG
+    for k, ax in enumerate(axes):
+        row, col = divmod(k, 4)
+        xi, j = 5 * row, 5 * row + col + 1
+        assert ax.get_xlabel() == ("q1 (deg)" if row == 0 else "q̇1 (deg/s)")
+        assert ax.get_ylabel().startswith(figures.ANGLE_LABELS[col + 1] if row == 0 else figures.RATE_LABELS[col + 1])
+        lo, hi = ax.get_ylim()
+        assert lo <= Xd[:, j].min() and Xd[:, j].max() <= hi
+        assert hi - lo < 1.5 * np.ptp(Xd[:, j])  # its own scale: the tiny q3 is not squashed
+        xlo, xhi = ax.get_xlim()
+        assert xlo <= Xd[:, xi].min() and Xd[:, xi].max() <= xhi
+        groups = ax.collections
+        assert sorted(len(g.get_offsets()) for g in groups) == sorted([int(np.sum(c == 1)), int(np.sum(c == 2))])
+    legend = [t.get_text() for t in axes[0].get_legend().get_texts()]
+    assert legend == [f"controller 1 (n={np.sum(c == 1)})", f"controller 2 (n={np.sum(c == 2)})"]
+
+
+def test_fig4_takes_one_id_for_all_states_and_refuses_no_states(captured, tmp_path):
+    figures.fig4(_states(5), 2, tmp_path / "one.png")
+    assert [len(g.get_offsets()) for g in captured[0].axes[3].collections] == [5]
+    with pytest.raises(ValueError, match="at least one"):
+        figures.fig4(np.zeros((0, 10)), 1, tmp_path / "none.png")
