@@ -52,7 +52,8 @@ def build_parser() -> Parser:
                     "(reference; playback and plots) or the compiled engine (fast; summary and JSON).",
         epilog=_examples("fivelink walk --controller random --steps 8 --terrain sine "
                          "--json out/walk.json --html out/walk.html --plots out/plots",
-                         "fivelink walk --engine fast --steps 1000 --terrain slopes --mu 0 --sigma 3 --seed 1"))
+                         "fivelink walk --engine fast --steps 1000 --terrain slopes --mu 0 --sigma 3 --seed 1 "
+                         "--plots out/plots_fast"))
     walk.add_argument("--controller", default="1", choices=["1", "2", "random"],
                       help="controller of Table II/III, or 'random': drawn uniformly each step (--seed)")
     walk.add_argument("--steps", type=_positive_int, default=20, help="number of steps to walk (>= 1)")
@@ -70,9 +71,12 @@ def build_parser() -> Parser:
     walk.add_argument("--json", metavar="PATH", help="write the per-step log (degrees; schema fivelink-walk/1) here")
     walk.add_argument("--html", metavar="PATH",
                       help="write a self-contained playback page here (open it in any browser; no server)")
-    walk.add_argument("--plots", metavar="DIR", help="write Fig. 3 (one step) and Fig. 4 (Poincare section) PNGs here")
+    walk.add_argument("--plots", metavar="DIR",
+                      help="write Fig. 3 (one step) and Fig. 4 (Poincare section) PNGs here; with --engine fast, "
+                           "Fig. 4 is the fast walk's and Fig. 3 its middle step walked again on the Drake walker "
+                           "(default accuracy, about a second) from the fast walk's pre-impact state")
     walk.add_argument("--engine", default="drake", choices=["drake", "fast"],
-                      help="drake (reference, playback) or fast (compiled; no --html/--plots/--accuracy)")
+                      help="drake (reference, playback) or fast (compiled; no --html/--accuracy)")
     walk.add_argument("--quiet", action="store_true", help="no progress bar")
     walk.set_defaults(func=cmd_walk)
 
@@ -284,7 +288,7 @@ def cmd_walk(args):
     bar = tqdm(total=args.steps, unit="step", disable=args.quiet, file=sys.stderr)
     log = walker.walk(x0, args.steps, controller, terrain, args.seed, progress=lambda ev: bar.update(1))
     bar.close()
-    written = _write_walk(args, log, meshcat)  # before printing: a closed pipe must not lose them
+    written, notes = _write_walk(args, log, meshcat, x0, terrain)  # before printing: a closed pipe must not lose them
     s = log.summary()
     print(f"steps taken: {s['steps']} of {args.steps}"
           + (f"; FAILED at step {s['failed_at_step']}: {s['failure']}" if s["failure"] else "; no fall"))
@@ -292,6 +296,8 @@ def cmd_walk(args):
         print(f"speed {s['speed_m_s']:.3f} m/s, period {s['period_s']:.3f} s")
         print("mean pre-impact q (deg): " + " ".join(f"{v:.2f}" for v in s["mean_pre_impact_q_deg"]))
         print("mean pre-impact qdot (deg/s): " + " ".join(f"{v:.2f}" for v in s["mean_pre_impact_qdot_deg_s"]))
+    for line in notes:
+        print(line)
     for path in written:
         print(f"wrote {path}")
     return 0 if not s["failure"] else 1
@@ -308,7 +314,7 @@ def _check_walk_args(args):
             raise CliError(f"{' '.join(given)}: only --terrain slopes has a slope distribution "
                            f"(--terrain {args.terrain} is fixed); drop the option or use --terrain slopes")
     if args.engine == "fast":
-        used = [o for o, v in (("--html", args.html), ("--plots", args.plots), ("--accuracy", args.accuracy)) if v]
+        used = [o for o, v in (("--html", args.html), ("--accuracy", args.accuracy)) if v]
         if used:
             raise CliError(f"{' and '.join(used)}: only --engine drake has an integrator and a playback; "
                            "use --engine drake, or drop the option")
@@ -343,9 +349,9 @@ def _walk_engine(args):
     return make_walker("drake", options=options, meshcat=meshcat), meshcat
 
 
-def _write_walk(args, log, meshcat) -> list:
-    """Write --json, --html and --plots; the paths written."""
-    written = []
+def _write_walk(args, log, meshcat, x0, terrain) -> tuple[list, list]:
+    """Write --json, --html and --plots; (the paths written, notes to print)."""
+    written, notes = [], []
     if args.json:
         meta = {"controller": args.controller, "terrain": args.terrain, "seed": args.seed, "engine": args.engine}
         if args.terrain == "slopes":
@@ -359,8 +365,26 @@ def _write_walk(args, log, meshcat) -> list:
         written.append(write_html(meshcat, args.html, log, controller=args.controller, terrain=args.terrain))
     if args.plots:
         from .plots.figures import write_walk_plots
-        written.extend(write_walk_plots(log, args.plots))
-    return written
+        step_log, note = _fast_fig3_step(log, x0, terrain) if args.engine == "fast" else (None, "")
+        written.extend(write_walk_plots(log, args.plots, step_log, note and RESIMULATED))
+        notes += [note] if note else []
+    return written, notes
+
+
+RESIMULATED = "walked again on the Drake walker from the fast walk's pre-impact state"
+
+
+def _fast_fig3_step(log, x0, terrain):
+    """(one-step log with trajectory, note): the fast walk's middle step walked again on the
+    Drake walker (`sim.resimulate`), for Fig. 3."""
+    from .sim.resimulate import middle_step, resimulate_step
+    k = middle_step(log)
+    again = resimulate_step(log, x0, terrain, k)
+    fast_end = next(r for r in log.records if r.index == k).x_end
+    gap = float(np.abs(again.records[0].x_end - fast_end)[:5].max() * DEG)
+    note = (f"Fig. 3: step {k} {RESIMULATED} (its end differs from the fast walk's by {gap:.2g} deg at most"
+            + (f"; it FAILED there: {again.failure}" if again.failure else "") + ")")
+    return again, note
 
 
 def cmd_step(args):

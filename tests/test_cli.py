@@ -27,6 +27,23 @@ def test_walk_json(tmp_path):
     assert set(step["diagnostics"]) >= {"duration", "scuff_depth", "max_friction_ratio", "impulse_ratio"}
 
 
+def test_walk_fast_plots(tmp_path):
+    """--plots with the compiled engine: Fig. 4 of the fast walk, Fig. 3 of its middle step walked
+    again on the Drake walker."""
+    out = tmp_path / "plots"
+    r = run("walk", "--engine", "fast", "--steps", "30", "--terrain", "slopes", "--sigma", "2",
+            "--controller", "random", "--seed", "4", "--quiet", "--plots", str(out))
+    assert r.returncode == 0, r.stderr
+    assert "steps taken: 30 of 30" in r.stdout
+    note = next(line for line in r.stdout.splitlines() if line.startswith("Fig. 3:"))
+    assert "step 15 walked again on the Drake walker" in note and "FAILED" not in note
+    assert float(re.search(r"by (\S+) deg at most", note).group(1)) < 0.01
+    for name in ("fig3.png", "fig4.png"):
+        data = (out / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+        assert f"wrote {out / name}" in r.stdout
+
+
 ROW = "212.73,267.5,0,0,-60.1,-130.8,0,0.24,0.05,0.5"
 
 # Every bad input of issue 10 and more: (arguments, words the one error line must contain).
@@ -55,6 +72,7 @@ BAD_INPUTS = [
     ("walk --json {tmp}/dir", ["--json", "is a directory"]),
     ("walk --html {tmp}/file/w.html", ["--html", "not a directory"]),
     ("walk --plots {tmp}/file", ["--plots", "not a directory"]),
+    ("walk --engine fast --plots {tmp}/file", ["--plots", "not a directory"]),
     ("walk --bogus", ["unrecognized", "--bogus"]),
     ("step --in {tmp}/far.csv --out {tmp}/r.csv", ["far.csv", "row 0", "q1 = 1e+06 deg", "[0, 360]"]),
     ("step --in {tmp}/steep.csv --out {tmp}/r.csv", ["slope", "50", "45"]),

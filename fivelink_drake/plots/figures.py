@@ -8,7 +8,8 @@
   pre-impact q2..q5 (deg) against q1 (top row) and q̇2..q̇5 (deg/s) against q̇1 (bottom row),
   each with its own y-scale; colour and marker by the controller that took the step ending in
   the state (blue o: 1, red x: 2).
-* `write_walk_plots(log, directory)`: fig3.png and fig4.png for a walk.
+* `write_walk_plots(log, directory, step_log=None)`: fig3.png and fig4.png for a walk (Fig. 3
+  from `step_log`, one re-simulated step, for a walk of the fast engine).
 """
 from __future__ import annotations
 
@@ -66,8 +67,9 @@ def step_trajectory(log, step=None, dynamics=None) -> dict:
             "ground_z": ground_z, "clearance": tip_z - ground_z}
 
 
-def fig3(log, path, step=None, dynamics=None) -> Path:
-    """Fig. 3: angles, velocities, torques and swing-tip height during one step."""
+def fig3(log, path, step=None, dynamics=None, note: str = "") -> Path:
+    """Fig. 3: angles, velocities, torques and swing-tip height during one step; `note` is
+    added to the title (e.g. how the trajectory was obtained)."""
     tr = step_trajectory(log, step, dynamics)
     t, x, u = tr["t"], tr["x"], tr["u"]
     fig, axes = plt.subplots(2, 2, figsize=(12, 8), sharex=True)
@@ -95,7 +97,8 @@ def fig3(log, path, step=None, dynamics=None) -> Path:
     for ax in axes[1]:
         ax.set_xlabel("Time (s)")
     who = f", controller {tr['controller']}" if tr["controller"] is not None else ""
-    fig.suptitle(f"A typical step (step {tr['step']}{who}), cf. Saglam & Byl 2013 Fig. 3")
+    fig.suptitle(f"A typical step (step {tr['step']}{who}), cf. Saglam & Byl 2013 Fig. 3"
+                 + (f"\n{note}" if note else ""))
     fig.tight_layout()
     return _save(fig, path)
 
@@ -137,8 +140,13 @@ def _controller_styles(ids) -> dict:
             for k, cid in enumerate(ids)}
 
 
-def write_walk_plots(log, directory) -> list[Path]:
-    """fig3.png (a middle step) and fig4.png (the walk's pre-impact states) in `directory`."""
+def write_walk_plots(log, directory, step_log=None, note: str = "") -> list[Path]:
+    """fig3.png (a middle step) and fig4.png (the walk's pre-impact states) in `directory`.
+
+    Fig. 3 is drawn from `step_log` when given (a log with the trajectory of one of the walk's
+    steps, e.g. `sim.resimulate.resimulate_step` of a fast walk; `note` goes into its title),
+    else from `log` (recorded with ``WalkerOptions(record_trajectory=True)``).
+    """
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     steps = log.steps
@@ -146,7 +154,8 @@ def write_walk_plots(log, directory) -> list[Path]:
         raise ValueError("the walk has no completed step to plot")
     states = np.array([r.x_pre for r in steps])
     controllers = np.array([r.controller for r in steps])
-    return [fig3(log, directory / "fig3.png"), fig4(states, controllers, directory / "fig4.png")]
+    return [fig3(log if step_log is None else step_log, directory / "fig3.png", note=note),
+            fig4(states, controllers, directory / "fig4.png")]
 
 
 def _save(fig, path) -> Path:
