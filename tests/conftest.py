@@ -1,3 +1,6 @@
+import os
+import shutil
+
 import numpy as np
 import pytest
 
@@ -43,10 +46,22 @@ def nominal():
 
 @pytest.fixture(scope="session")
 def ci_mesh(tmp_path_factory):
-    """The CI mesh (configs/ci.toml: both controllers, slopes -8, 0, 8 deg; ~6 s), built once."""
+    """The CI mesh (configs/ci.toml: both controllers, slopes -8, 0, 8 deg; ~6 s), built once.
+
+    FIVELINK_CI_MESH=FILE: a copy of that prebuilt mesh instead, if its config digest and model
+    hash are the CI config's (else it is built as usual)."""
+    from fivelink_drake.analysis.artifact import load_mesh
     from fivelink_drake.analysis.config import MeshConfig
     from fivelink_drake.analysis.executors import make_executor
-    from fivelink_drake.analysis.mesh import build_mesh
+    from fivelink_drake.analysis.mesh import build_mesh, model_hash
+    config = MeshConfig.named("ci")
     out = tmp_path_factory.mktemp("ci") / "mesh.npz"
-    build_mesh(MeshConfig.named("ci"), out, make_executor("serial"), progress=False)
+    given = os.environ.get("FIVELINK_CI_MESH")
+    if given:
+        shutil.copyfile(given, out)
+        _, meta = load_mesh(out)
+        if (meta["config_digest"], meta["model_hash"]) == (config.digest(), model_hash(config)):
+            return out
+        out.unlink()
+    build_mesh(config, out, make_executor("serial"), progress=False)
     return out
