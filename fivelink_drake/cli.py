@@ -53,9 +53,13 @@ def build_parser() -> Parser:
         epilog=_examples("fivelink walk --controller random --steps 8 --terrain sine "
                          "--json out/walk.json --html out/walk.html --plots out/plots",
                          "fivelink walk --engine fast --steps 1000 --terrain slopes --mu 0 --sigma 3 --seed 1 "
-                         "--plots out/plots_fast"))
-    walk.add_argument("--controller", default="1", choices=["1", "2", "random"],
-                      help="controller of Table II/III, or 'random': drawn uniformly each step (--seed)")
+                         "--plots out/plots_fast",
+                         "fivelink walk --engine fast --steps 1000 --terrain slopes --mu 4 --sigma 2 --controller simple"))
+    walk.add_argument("--controller", default="1", choices=["1", "2", "random", "simple", "optimal"],
+                      help="controller of Table II/III; 'random': drawn uniformly each step (--seed); 'simple': "
+                           "the paper's switching on a noisy estimate of each step's slope (--sigma-n, --band; "
+                           "noise from --seed); 'optimal': policy iteration on --mesh's chain for --terrain slopes "
+                           "--mu --sigma")
     walk.add_argument("--steps", type=_positive_int, default=20, help="number of steps to walk (>= 1)")
     walk.add_argument("--terrain", default="sine", choices=["flat", "sine", "slopes"],
                       help="flat ground, the eq. 11 sum of sines, or per-step ramps with slopes ~ N(mu, sigma)")
@@ -68,6 +72,8 @@ def build_parser() -> Parser:
     walk.add_argument("--accuracy", type=number(*ACCURACY_RANGE), default=None,
                       help=f"integrator accuracy of --engine drake, in [{ACCURACY_RANGE[0]:g}, "
                            f"{ACCURACY_RANGE[1]:g}] (default 1e-4)")
+    _add_policy_options(walk)
+    walk.add_argument("--mesh", metavar="MESH", help="--controller optimal only: the mesh artifact its policy is computed on")
     walk.add_argument("--json", metavar="PATH", help="write the per-step log (degrees; schema fivelink-walk/1) here")
     walk.add_argument("--html", metavar="PATH",
                       help="write a self-contained playback page here (open it in any browser; no server)")
@@ -282,9 +288,9 @@ def cmd_walk(args):
 
     _check_walk_args(args)
     terrain = _walk_terrain(args)
+    controller = _walk_controller(args)
     walker, meshcat = _walk_engine(args)
-    controller = args.controller if args.controller == "random" else int(args.controller)
-    x0 = reference_guess(CONTROLLERS[1 if controller == "random" else controller])
+    x0 = reference_guess(CONTROLLERS[controller if isinstance(controller, int) else getattr(controller, "start", 1)])
     bar = tqdm(total=args.steps, unit="step", disable=args.quiet, file=sys.stderr)
     log = walker.walk(x0, args.steps, controller, terrain, args.seed, progress=lambda ev: bar.update(1))
     bar.close()
@@ -313,6 +319,11 @@ def _check_walk_args(args):
         if given:
             raise CliError(f"{' '.join(given)}: only --terrain slopes has a slope distribution "
                            f"(--terrain {args.terrain} is fixed); drop the option or use --terrain slopes")
+    if args.mesh and args.controller != "optimal":
+        raise CliError(f"--mesh {args.mesh}: only --controller optimal uses a mesh; drop --mesh")
+    if args.controller == "optimal" and not (args.mesh and args.terrain == "slopes"):
+        raise CliError("--controller optimal: needs --mesh MESH (the policy is computed on its chain) and --terrain "
+                       "slopes (its --mu and --sigma are the question); or use --controller simple")
     if args.engine == "fast":
         used = [o for o, v in (("--html", args.html), ("--accuracy", args.accuracy)) if v]
         if used:
@@ -323,6 +334,17 @@ def _check_walk_args(args):
             output_file(f"--{option}", getattr(args, option))
     if args.plots:
         output_dir("--plots", args.plots)
+
+
+def _walk_controller(args):
+    """--controller as an id, "random" or a policy object (simple, optimal: `analysis.policies`,
+    which both walkers take as a `sim.policy.Chooser`)."""
+    if args.controller == "random":
+        return "random"
+    if args.controller not in ("simple", "optimal"):
+        return int(args.controller)
+    mesh, meta = _load_checked_mesh(args.mesh) if args.controller == "optimal" else (None, None)
+    return _policy(args, mesh, meta)
 
 
 def _walk_terrain(args):
@@ -354,6 +376,10 @@ def _write_walk(args, log, meshcat, x0, terrain) -> tuple[list, list]:
     written, notes = [], []
     if args.json:
         meta = {"controller": args.controller, "terrain": args.terrain, "seed": args.seed, "engine": args.engine}
+        if args.controller == "simple":
+            meta.update(sigma_n_deg=args.sigma_n, band_deg=list(args.band))
+        if args.controller == "optimal":
+            meta.update(sigma_n_deg=args.sigma_n, mesh=str(args.mesh))
         if args.terrain == "slopes":
             meta.update(mu_deg=args.mu, sigma_deg=args.sigma)
         path = output_file("--json", args.json)

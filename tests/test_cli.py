@@ -44,6 +44,28 @@ def test_walk_fast_plots(tmp_path):
         assert f"wrote {out / name}" in r.stdout
 
 
+def test_walk_with_the_simple_switching(tmp_path):
+    path = tmp_path / "w.json"
+    r = run("walk", "--engine", "fast", "--controller", "simple", "--band", "-1", "1", "--steps", "30", "--terrain",
+            "slopes", "--sigma", "2", "--seed", "1", "--quiet", "--json", str(path))
+    assert r.returncode in (0, 1), r.stderr
+    doc = json.loads(path.read_text())
+    assert doc["controller"] == "simple" and doc["band_deg"] == [-1.0, 1.0] and doc["sigma_n_deg"] == 1.0
+    chosen = [s["controller"] for s in doc["steps"]]
+    assert len(chosen) >= 10 and set(chosen) == {1, 2}
+    near = [abs(s["slope_deg"]) < 0.5 for s in doc["steps"]]  # well inside the band: mostly controller 1
+    assert sum(c == 1 for c, n in zip(chosen, near) if n) > sum(c == 2 for c, n in zip(chosen, near) if n)
+
+
+def test_walk_with_the_optimal_policy_of_a_mesh(tmp_path, ci_mesh):
+    path = tmp_path / "w.json"
+    r = run("walk", "--engine", "fast", "--controller", "optimal", "--mesh", str(ci_mesh), "--steps", "20",
+            "--terrain", "slopes", "--sigma", "3", "--quiet", "--json", str(path))
+    assert r.returncode in (0, 1), r.stderr
+    doc = json.loads(path.read_text())
+    assert doc["controller"] == "optimal" and doc["mesh"] == str(ci_mesh) and len(doc["steps"]) >= 5
+
+
 ROW = "212.73,267.5,0,0,-60.1,-130.8,0,0.24,0.05,0.5"
 
 # Every bad input of issue 10 and more: (arguments, words the one error line must contain).
@@ -73,6 +95,12 @@ BAD_INPUTS = [
     ("walk --html {tmp}/file/w.html", ["--html", "not a directory"]),
     ("walk --plots {tmp}/file", ["--plots", "not a directory"]),
     ("walk --engine fast --plots {tmp}/file", ["--plots", "not a directory"]),
+    ("walk --controller optimal --steps 2", ["--controller optimal", "--mesh MESH", "--terrain slopes"]),
+    ("walk --controller optimal --mesh {tmp}/file --terrain flat", ["--controller optimal", "--terrain slopes"]),
+    ("walk --mesh {tmp}/file", ["--mesh", "only --controller optimal"]),
+    ("walk --controller simple --band 2 1", ["--band", "2,1", "lo <= hi"]),
+    ("walk --controller simple --sigma-n -1", ["--sigma-n", "-1", "[0, 30] deg"]),
+    ("walk --controller optimal --terrain slopes --mesh {tmp}/missing.npz", ["missing.npz", "does not exist"]),
     ("walk --bogus", ["unrecognized", "--bogus"]),
     ("step --in {tmp}/far.csv --out {tmp}/r.csv", ["far.csv", "row 0", "q1 = 1e+06 deg", "[0, 360]"]),
     ("step --in {tmp}/steep.csv --out {tmp}/r.csv", ["slope", "50", "45"]),
@@ -117,7 +145,8 @@ def test_help_shows_defaults_examples_exit_codes_and_version():
         text = run(command, "--help").stdout
         assert "example:" in text and f"fivelink {command} " in text and "2 bad input" in text
     walk = " ".join(run("walk", "--help").stdout.split())
-    for shown in ("uniformly each step (--seed) (default: 1)", "(>= 1) (default: 20)", "(default: sine)",
+    for shown in ("'random': drawn uniformly each step (--seed);", "chain for --terrain slopes --mu --sigma (default: 1)",
+                  "Drake walker (default accuracy, about a second)", "(>= 1) (default: 20)", "(default: sine)",
                   "--terrain slopes (default: 0)", "(default: drake)", "(default 1e-4)"):
         assert shown in walk, shown
     parser = build_parser()

@@ -157,3 +157,82 @@ def test_bad_inputs_raise(fw, nominal):
         fw.step(x, 1, 50.0)
     with pytest.raises(ValueError):
         fw.walk(np.r_[x[:9], np.nan], 3, 1)
+
+
+# --- walks with the analysis policies (sim.policy.Chooser) ------------------------------------------
+def _policy_stepping(policy, x0, slopes, seed):
+    """The reference: `montecarlo.simulate_lives`' stepping of one life on given slopes — each
+    step the policy chooses from (its generator, the state, the slope), then one row of the
+    compiled map (`executors.step_rows`); [(controller, code, x_next)] up to the first failure."""
+    from fivelink_drake.analysis.executors import step_rows
+    from fivelink_drake.sim.policy import chooser_rng
+    x, out = np.asarray(x0, float), []
+    for k, s in enumerate(slopes):
+        c = policy(chooser_rng(seed, k), x, s)
+        res = step_rows(x[None], np.array([c]), np.array([s]))
+        out.append((c, int(res["codes"][0]), res["x_next"][0]))
+        if res["codes"][0]:
+            break
+        x = res["x_next"][0]
+    return out
+
+
+def _mesh_slopes(mesh, sigma, n, seed):
+    from fivelink_drake.analysis.montecarlo import SlopeSampler
+    return SlopeSampler(0.0, sigma, tuple(np.unique(mesh["columns"][:, 1]))).draw(np.random.default_rng(seed), n)
+
+
+def _assert_follows(log, ref):
+    assert len(log.records) == len(ref)
+    for rec, (c, code, x_next) in zip(log.records, ref):
+        assert rec.controller == c and type(rec.controller) is int
+        assert (rec.failure is None) == (code == 0), (rec.index, rec.failure, code)
+        if code == 0:
+            np.testing.assert_allclose(rec.x_pre, x_next, rtol=0, atol=1e-9)
+
+
+def test_walk_with_simple_switching_follows_the_policy_step_by_step(fw, nominal, ci_mesh):
+    from fivelink_drake.analysis.artifact import load_mesh
+    from fivelink_drake.analysis.policies import SimpleSwitching
+    mesh, _ = load_mesh(ci_mesh)
+    slopes = _mesh_slopes(mesh, 4.0, 40, seed=5)  # the CI mesh's columns -8, 0, 8 deg
+    policy = SimpleSwitching(1.0, (-1.0, 1.0))
+    log = fw.walk(nominal[1], len(slopes), policy, Ramps(list(slopes)), seed=2)
+    ref = _policy_stepping(policy, nominal[1], slopes, seed=2)
+    _assert_follows(log, ref)
+    cs = [r.controller for r in log.records]
+    assert len(cs) >= 10 and {1, 2} <= set(cs) and sum(a != b for a, b in zip(cs, cs[1:])) >= 2  # it switches
+    assert [r.slope_deg for r in log.records] == list(slopes[:len(cs)])
+    again = fw.walk(nominal[1], len(slopes), policy, Ramps(list(slopes)), seed=3)
+    assert [r.controller for r in again.records] != cs  # the seed is the estimate's noise
+
+
+def test_walk_with_the_optimal_policy_of_the_ci_mesh(fw, ci_mesh):
+    from fivelink_drake.analysis.artifact import load_mesh
+    from fivelink_drake.analysis.policies import nominal_starts, optimal_policy
+    mesh, meta = load_mesh(ci_mesh)
+    policy = optimal_policy(mesh, 0.0, 4.0, 1.0, starts=nominal_starts(mesh, meta))
+    x0 = mesh["P"][nominal_starts(mesh, meta)[policy.start]]
+    slopes = _mesh_slopes(mesh, 4.0, 30, seed=1)
+    log = fw.walk(x0, len(slopes), policy, Ramps(list(slopes)), seed=4)
+    _assert_follows(log, _policy_stepping(policy, x0, slopes, seed=4))
+    assert len(log.records) >= 5
+
+
+def test_drake_walker_walks_with_a_policy_object_like_the_fast_one(fw, drake, nominal):
+    from fivelink_drake.analysis.policies import SimpleSwitching
+    policy, terrain = SimpleSwitching(1.0, (-1.0, 1.0)), RandomSlopes(0.0, 2.0, seed=3)
+    a = fw.walk(nominal[1], 3, policy, terrain, seed=3)
+    b = drake.walk(nominal[1], 3, policy, terrain, seed=3)
+    assert_walks_agree(a, b, slope_tol=0.0)
+    assert [r.controller for r in a.records] == [2, 1, 2]
+
+
+def test_a_chooser_answering_an_unknown_controller_is_refused(fw, nominal):
+    from fivelink_drake.sim.policy import Chooser
+
+    class Bad(Chooser):
+        def __call__(self, rng, x, slope_deg):
+            return 3
+    with pytest.raises(ValueError, match="policy returned unknown controller 3"):
+        fw.walk(nominal[1], 2, Bad(), Level())

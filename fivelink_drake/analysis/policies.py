@@ -10,7 +10,9 @@ A `Policy` offers
 * ``__call__(rng, x, slope_deg) -> controller id``: the choice in simulation
   (`montecarlo.simulate_lives`), given the pre-impact state x (rad, rad/s) and the coming step's
   true slope (deg), which a look-ahead policy sees only through its own noisy estimate
-  e = s + N(0, σn) drawn from `rng`.
+  e = s + N(0, σn) drawn from `rng`. The same call chooses the controllers of a walk: a `Policy`
+  is a `sim.policy.Chooser`, which both walkers accept (``walk(x0, steps, policy, terrain,
+  seed)``; step k draws from ``sim.policy.chooser_rng(seed, k)``).
 
 Policies: `Fixed` (one controller), `Random` (each controller with probability 1/2),
 `SimpleSwitching` (the paper's: controller 1 when the estimate lies in a band around level
@@ -27,6 +29,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.stats import norm
 
+from ..sim.policy import Chooser
 from .markov import chain_from_weights, column_weights, expected_steps, mesh_controllers, slope_probabilities
 
 SIGMA_N = 1.0       # deg, default std of the one-step slope estimate's noise (the paper gives none)
@@ -38,8 +41,10 @@ BAND = (-1.0, 0.0)
 DISCOUNT = 1 - 1e-7  # of the values inside policy iteration: a horizon of 10^7 steps (well conditioned)
 
 
-class Policy:
-    """The interface (module docstring); subclasses set `name` and the two methods."""
+class Policy(Chooser):
+    """The interface (module docstring); subclasses set `name` and the two methods. A
+    `sim.policy.Chooser`, so both walkers (`sim.walker.Walker`, `fast.walker.FastWalker`) walk
+    with it: ``walker.walk(x0, steps, policy, terrain, seed)``."""
 
     name = "policy"
     start = 1

@@ -9,7 +9,8 @@ SceneGraph drawn by Drake's `MeshcatVisualizer` (`visualize=True`).
   foot, stopped at the next touchdown: a `StepRecord` with the next pre-impact state or a
   failure cause, and the step's diagnostics.
 * ``walker.walk(x0, steps, controller_or_policy, terrain, seed)``: many steps in one
-  ``Simulator.AdvanceTo``; a `WalkLog`.
+  ``Simulator.AdvanceTo``; a `WalkLog`. The policy may be a `sim.policy.Chooser` (the analysis
+  policies are), choosing each step's controller from the state and the step's slope.
 
 Per-step diagnostics are sampled after every integrator step (peak |u| per joint in N m, the
 largest |Ft/Fn| and the smallest Fn in N of the ground reaction at the stance foot, the deepest
@@ -121,8 +122,10 @@ class Walker:
              progress=None) -> WalkLog:
         """Walk up to `steps` steps from pre-impact x0.
 
-        controller: an id (1, 2), ``"random"`` (uniform each step, seeded), or a policy
-        ``f(x_pre, ground, step) -> id``. terrain: a `Terrain` (default level).
+        controller: an id (1, 2), ``"random"`` (uniform each step, seeded), a policy
+        ``f(x_pre, ground, step) -> id``, or a `sim.policy.Chooser` such as the analysis
+        policies (`analysis.policies`: Fixed, Random, SimpleSwitching, Optimal), called with
+        ``chooser_rng(seed, step)``, the state and the step's slope. terrain: a `Terrain` (default level).
         progress: optional callable, called with each touchdown's `ImpactEvent`.
         """
         if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
