@@ -68,7 +68,8 @@ def build_parser() -> Parser:
     walk.add_argument("--sigma", type=number(0, CLIP_DEG, "deg"), default=None,
                       help="slope std (deg, >= 0) of --terrain slopes only (default 1)")
     walk.add_argument("--seed", type=integer(0), default=0,
-                      help="seed (integer >= 0) of the random controller choice and of --terrain slopes")
+                      help="seed (integer >= 0) of the random controller choice, of the simple/optimal "
+                           "policies' estimate noise and of --terrain slopes")
     walk.add_argument("--accuracy", type=number(*ACCURACY_RANGE), default=None,
                       help=f"integrator accuracy of --engine drake, in [{ACCURACY_RANGE[0]:g}, "
                            f"{ACCURACY_RANGE[1]:g}] (default 1e-4)")
