@@ -41,9 +41,11 @@ mesh-paper: $(STAMP)
 	mkdir -p $(OUT)
 	$(BIN)/fivelink mesh --config paper --out $(OUT)/mesh_paper.npz $(if $(wildcard $(OUT)/mesh_paper.npz.ckpt),--resume,)
 
+# about an hour on 2 cores: ~8 M simulated steps, for ±5% intervals on the cases up to ~2,000 steps
+VALIDATE_BUDGET ?= 2200000
 validate: $(STAMP)
 	test -f $(OUT)/mesh.npz || $(MAKE) mesh
-	$(BIN)/fivelink validate $(OUT)/mesh.npz --out $(OUT)/validate --budget 100000
+	$(BIN)/fivelink validate $(OUT)/mesh.npz --out $(OUT)/validate --budget $(VALIDATE_BUDGET)
 	$(BIN)/fivelink safety $(OUT)/mesh.npz --simulate --lives 20 --steps 80 --json > $(OUT)/validate/safety.json
 
 clean:

@@ -232,3 +232,25 @@ def test_sensitivity_metric_and_frontier_closure(tiny, seeds, tmp_path):
     assert np.isfinite(arrays["dist"][ok]).all()
     # the frontier iteration added no point
     assert arrays["iter_added"][-1] == 0 and len(arrays["P"]) == arrays["iter_points"][-1]
+
+
+def test_sensitivity_gram_of_a_linear_map_over_several_steps():
+    """For a linear step map x' = A x the forward differences are exact: the t-step Jacobian is
+    A^t, so G over `horizon` steps is Σ_t (A^t)ᵀ W A^t, W = diag(1/R²)."""
+    from fivelink_drake.analysis.metric import sensitivity_gram
+    rng = np.random.default_rng(3)
+    A = 0.5 * rng.standard_normal((10, 10)) / np.sqrt(10)
+    R = np.linspace(1e-3, 5e-2, 10)
+
+    def step_fn(X, c, s):
+        return {"codes": np.zeros(len(X), int), "x_next": X @ A.T}
+
+    states = rng.standard_normal((20, 10)) * 1e-2
+    cols = np.array([[1, 0.0], [2, 1.0]])
+    W = np.diag(1 / R ** 2)
+    for horizon in (1, 3):
+        G = sensitivity_gram(states, cols, R, 2, 0, step_fn, horizon)
+        # J_t[i, o] = ∂x_t[o]/∂x[i] / R[o] = (A^t)[o, i] / R[o], so G = Σ_t (A^t)ᵀ W A^t
+        expect = sum(np.linalg.matrix_power(A, t).T @ W @ np.linalg.matrix_power(A, t)
+                     for t in range(1, horizon + 1))
+        assert np.allclose(G, expect, rtol=1e-4, atol=1e-8 * np.abs(expect).max())

@@ -173,3 +173,17 @@ def test_validation_rows_and_truth_reuse(ci_mesh, tmp_path):
     again = run_validation(mesh, meta, tmp_path / "b", cases, budget_steps=2000, continuous=False,
                            log=lambda *_: None, truth=truth)
     assert [(r["sim_nominal"], r["sim_steps"]) for r in again] == [(r["sim_nominal"], r["sim_steps"]) for r in rows]
+
+
+def test_truth_key_reuse_is_limited_to_mesh_independent_questions():
+    """A simulated truth is reused across meshes of the same slope columns and failure set —
+    but not for the optimal policy, whose table (and so whose simulation) belongs to its mesh."""
+    from fivelink_drake.analysis.validation import truth_key
+    mesh = {"columns": np.array([[1, -1.0], [1, 0.0], [2, -1.0], [2, 0.0]])}
+    a = {"config": {"check_liftoff": False}, "checksum": "aaa"}
+    b = {"config": {"check_liftoff": False}, "checksum": "bbb"}
+    assert truth_key(mesh, a, ("2", 4.0, 2.0), 0, 10) == truth_key(mesh, b, ("2", 4.0, 2.0), 0, 10)
+    assert truth_key(mesh, a, ("simple", 4.0, 2.0), 0, 10) == truth_key(mesh, b, ("simple", 4.0, 2.0), 0, 10)
+    assert truth_key(mesh, a, ("optimal", 4.0, 2.0), 0, 10) != truth_key(mesh, b, ("optimal", 4.0, 2.0), 0, 10)
+    c = {"config": {"check_liftoff": True}, "checksum": "aaa"}
+    assert truth_key(mesh, a, ("2", 4.0, 2.0), 0, 10) != truth_key(mesh, c, ("2", 4.0, 2.0), 0, 10)

@@ -39,6 +39,7 @@ class MeshConfig:
     metric_walkers: int = 64
     metric_steps: int = 8
     metric_columns_per_state: int = 3
+    metric_horizon: int = 1
     nominal_seeds: bool = False
     frontier_closure: bool = False
     batch_rows: int = 16384
@@ -46,7 +47,7 @@ class MeshConfig:
     MESH_FIELDS = ("controllers", "slope_min_deg", "slope_max_deg", "slope_step_deg", "threshold",
                    "radius_scale", "radii_e3", "seed_states", "seed", "max_iterations", "max_points", "check_liftoff",
                    "metric", "metric_regularization", "metric_samples", "metric_walkers", "metric_steps",
-                   "metric_columns_per_state", "nominal_seeds", "frontier_closure")
+                   "metric_columns_per_state", "nominal_seeds", "frontier_closure", "metric_horizon")
 
     def __post_init__(self):
         for field in dataclasses.fields(self):
@@ -71,7 +72,7 @@ class MeshConfig:
                 raise ValueError(f"mesh config: {name} must be positive")
         for name, low in (("seed_states", 1), ("max_iterations", 0), ("max_points", 0), ("batch_rows", 1),
                           ("metric_samples", 10), ("metric_walkers", 1), ("metric_steps", 1),
-                          ("metric_columns_per_state", 1)):
+                          ("metric_columns_per_state", 1), ("metric_horizon", 1)):
             if int(getattr(self, name)) < low:
                 raise ValueError(f"mesh config: {name} must be >= {low}")
 

@@ -11,7 +11,13 @@ Two metrics, both ``d(x, p)² = |L (x - p)|²`` with x = [q1..q5, q̇1..q̇5] (r
       G = E[ J(x, c, s)ᵀ W J(x, c, s) ]   (average over reachable states x and columns (c, s))
       L = (G + ε W)^½ / radius_scale,
 
-  the "active subspace" of the step map (P. G. Constantine, *Active Subspaces*, SIAM 2015). The
+  the "active subspace" of the step map (P. G. Constantine, *Active Subspaces*, SIAM 2015).
+  With ``metric_horizon`` H > 1 the successors H steps ahead count too,
+
+      G = Σ_{t=1..H} E[ J_tᵀ W J_t ],   J_t the Jacobian of t steps (random columns),
+
+  so directions whose errors persist (controller 2's slow mode, eigenvalue 0.68) get finer
+  cells than those the controllers erase within a step. The
   controllers contract most directions within a step (at the level-ground fixed points the
   step map's eigenvalues are 0.34 (controller 1) and 0.68 (controller 2), all others below
   0.07), so G is nearly rank one or two: the mesh is fine along the few directions that decide
@@ -52,21 +58,32 @@ def sample_states(seeds, columns, walkers: int, steps: int, seed: int, step_fn) 
     return np.concatenate(out)
 
 
-def sensitivity_gram(states, columns, radii, per_state: int, seed: int, step_fn) -> np.ndarray:
-    """G = mean Jᵀ diag(1/R²) J over the states, `per_state` random columns each."""
+def sensitivity_gram(states, columns, radii, per_state: int, seed: int, step_fn, horizon: int = 1) -> np.ndarray:
+    """G = Σ_{t=1..horizon} mean J_tᵀ diag(1/R²) J_t over the states, `per_state` random columns
+    each, J_t the Jacobian of t steps (a fresh random column per step; forward differences
+    carried through the steps). horizon 1 is the one-step G."""
     R = np.asarray(radii, float)
     rng = np.random.default_rng([seed, 11])
     k = rng.integers(len(columns), size=(len(states), per_state)).ravel()
     base = np.repeat(states, per_state, axis=0)
     dx = FD_STEP * R / R.min()
     rows = np.concatenate([base[:, None, :], base[:, None, :] + np.diag(dx)[None]], axis=1).reshape(-1, 10)
-    res = step_fn(rows, np.repeat(columns[k, 0], 11).astype(np.int64), np.repeat(columns[k, 1], 11))
-    Y = res["x_next"].reshape(-1, 11, 10)
-    ok = np.all(res["codes"].reshape(-1, 11) == 0, axis=1)
-    if ok.sum() < 10:
-        raise RuntimeError(f"sensitivity metric: only {int(ok.sum())} sampled transitions succeeded")
-    J = (Y[ok, 1:, :] - Y[ok, :1, :]) / dx[None, :, None] / R[None, None, :]  # (n, input, output)
-    return np.einsum("nio,njo->ij", J, J) / ok.sum()
+    G = np.zeros((10, 10))
+    ok = np.ones(len(base), bool)
+    for t in range(horizon):
+        if t:
+            k = rng.integers(len(columns), size=len(base))
+        res = step_fn(rows, np.repeat(columns[k, 0], 11).astype(np.int64), np.repeat(columns[k, 1], 11))
+        ok &= np.all(res["codes"].reshape(-1, 11) == 0, axis=1)
+        if ok.sum() < 10:
+            if t == 0:
+                raise RuntimeError(f"sensitivity metric: only {int(ok.sum())} sampled transitions succeeded")
+            break
+        Y = res["x_next"].reshape(-1, 11, 10)
+        J = (Y[ok, 1:, :] - Y[ok, :1, :]) / dx[None, :, None] / R[None, None, :]  # (n, input, output)
+        G += np.einsum("nio,njo->ij", J, J) / ok.sum()
+        rows = np.nan_to_num(res["x_next"])
+    return G
 
 
 def sensitivity_map(G: np.ndarray, radii, regularization: float) -> np.ndarray:
@@ -85,5 +102,6 @@ def metric_map(config, seeds, step_fn) -> np.ndarray:
                            config.seed, step_fn)
     rng = np.random.default_rng([config.seed, 13])
     states = states[rng.permutation(len(states))[:config.metric_samples]]
-    G = sensitivity_gram(states, config.columns, radii, config.metric_columns_per_state, config.seed, step_fn)
+    G = sensitivity_gram(states, config.columns, radii, config.metric_columns_per_state, config.seed, step_fn,
+                          config.metric_horizon)
     return sensitivity_map(G, radii, config.metric_regularization)

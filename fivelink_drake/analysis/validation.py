@@ -34,6 +34,7 @@ TABLE_V = {("1", -4.0, 1.5): (740.8, 740.84, 871.75), ("1", 0.0, 3.0): (71.45, 7
 CASES = list(TABLE_V) + [("2", 6.0, 1.5), ("1", 3.0, 2.0), ("1", 1.0, 2.0), ("2", 0.0, 3.0), ("2", 2.0, 3.0),
                          ("random", 0.0, 3.0), ("random", 4.0, 2.0), ("random", 2.0, 2.0),
                          ("simple", 4.0, 2.0), ("optimal", 4.0, 2.0)]
+MESH_POLICIES = ("optimal",)  # policies whose table is computed on the mesh
 LIVES_FOR_5PCT = 1600        # (1.96 / 0.05)²: a ±5% interval on a roughly geometric mean life
 LIVES_FOR_TARGET = 1900      # (1.96 / 0.045)²: ±4.5%, so the interval is ±5% with some slack
 LIVES_CAP = 8000
@@ -74,9 +75,14 @@ SIM_KEYS = ("sim_nominal", "sim_nominal_ci95", "sim_residual", "sim_residual_ci9
 
 def truth_key(mesh, meta, case, seed: int, burn_in: int) -> str:
     """What a simulated truth depends on: the case, the slope columns, the failure set, seed and
-    burn-in (not the mesh's resolution), so a later validation of another mesh can reuse it."""
+    burn-in (not the mesh's resolution), so a later validation of another mesh can reuse it —
+    except for a policy computed on the mesh ("optimal"), whose simulation belongs to that mesh
+    (its key carries the mesh's checksum)."""
     cols = sorted(set(np.asarray(mesh["columns"])[:, 1].tolist()))
-    return json.dumps([list(case), cols, bool(meta["config"].get("check_liftoff", False)), seed, burn_in])
+    key = [list(case), cols, bool(meta["config"].get("check_liftoff", False)), seed, burn_in]
+    if case[0] in MESH_POLICIES:
+        key.append(meta.get("checksum", ""))
+    return json.dumps(key)
 
 
 def question(mesh, meta, case):
