@@ -1,7 +1,9 @@
 """`fivelink report MESH --out DIR`: one HTML page (index.html and its PNGs in DIR) that sets the
-mesh's results beside the paper's (Section IV, Figs. 5–9, Table V).
+mesh's results beside the paper's (Section IV, Figs. 4–9, Table V).
 
-Sections: the mesh's statistics; the safe bounds per policy (`analysis.safety`) against the
+Sections: the mesh's statistics; Fig. 4 (the Poincaré section of a `FIG4_STEPS`-step walk of
+the compiled engine on eq. 11's terrain with the controller drawn at random each step, from the
+mesh's nominal state of controller 1, one panel per coordinate); the safe bounds per policy (`analysis.safety`) against the
 paper's, with Figs. 7–8; Figs. 5–6; Fig. 9 (`analysis.fig9`, eq. 15 per policy; simulation
 points when ``budget`` > 0); Table V (eq. 15, the chain's exact mean from the nominal state, the
 mesh Monte Carlo of eq. 14 with 1000 lives, full simulation on the mesh's slope columns when the
@@ -26,6 +28,7 @@ from .analysis.safety import safety_report
 from .analysis.validation import TABLE_V, lives_for
 
 FIG9_QUESTIONS = ((4.0, 2.0), (4.0, 3.0), (6.0, 1.0))
+FIG4_STEPS = 1000
 MC_MAX_STEPS = 100_000  # mesh Monte Carlo: a life is censored here (exponential estimator)
 MIN_LIVES = 30          # full simulation of a Table V row only when the budget buys this many lives
 NOTES = {
@@ -36,6 +39,9 @@ NOTES = {
     "fig9": "Where controller 2 outlives controller 1 near level ground (unlike the paper), the simple "
             "switching (controller 1 in a band around level ground) cannot beat controller 2; the optimal "
             "policy (beyond the paper) uses the state and the estimate. Simulation points test the chain.",
+    "fig4": "The paper's Fig. 4 shows two thin 2-D sheets (one per controller); here the pre-impact states "
+            "of the same kind of walk spread further in q3, q4 and the rates (README, 'Meshing at the "
+            "paper's settings'), which is why Table IV's radii do not close the mesh.",
     "table5": "The paper's mesh has 18,934 points with the Table IV metric; this mesh uses a dynamics-matched "
               "metric. Expect factors, not digits: within a factor of 2 is the target. Full simulation is "
               "skipped (—) where the budget does not buy 30 lives of the predicted length.",
@@ -71,6 +77,24 @@ def mesh_section(mesh, meta) -> str:
             ("frontier-closed", meta.get("frontier_closed")), ("failing transitions", f"{fails} of {n * k}"),
             ("config", json.dumps(meta.get("config", {}), sort_keys=True)), ("paper's mesh", "18,934 points")]
     return _section("Mesh", _table(["", "value"], rows))
+
+
+def fig4_section(mesh, meta, out, seed: int) -> str:
+    """Fig. 4 from a fast walk (module docstring); the walk's length and end in the caption."""
+    from .fast.walker import FastWalker
+    from .model.terrain import SineTerrain
+    from .plots.figures import fig4
+    nominal = meta.get("nominal_points", {})
+    start = mesh["P"][nominal["1"]] if "1" in nominal else mesh["P"][0]
+    walker = FastWalker()
+    ids = sorted(walker.controllers)
+    log = walker.walk(start, FIG4_STEPS, "random" if len(ids) > 1 else ids[0], SineTerrain(), seed=seed)
+    states = np.array([r.x_pre for r in log.steps])
+    fig4(states, np.array([r.controller for r in log.steps]), out / "fig4.png")
+    end = f"fell at step {len(log.steps) + 1} ({log.failure})" if log.failure else "no fall"
+    body = (f"<p>{len(states)} pre-impact states of a walk on eq. 11's terrain, controller drawn at random "
+            f"each step, seed {seed}: {html.escape(end)}.</p>" + _img("fig4.png"))
+    return _section("Fig. 4: Poincaré section", body, NOTES["fig4"])
 
 
 def safety_section(mesh, out) -> tuple[str, dict]:
@@ -159,7 +183,7 @@ def build_report(mesh, meta, out, mesh_name: str, mus=MUS, optimal: bool = True,
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     safety_html, _ = safety_section(mesh, out)
-    parts = [mesh_section(mesh, meta), safety_html, fig9_section(mesh, meta, out, tuple(mus), optimal, budget, seed),
+    parts = [mesh_section(mesh, meta), fig4_section(mesh, meta, out, seed), safety_html, fig9_section(mesh, meta, out, tuple(mus), optimal, budget, seed),
              table5_section(mesh, meta, budget, seed), validation_section(validation)]
     title = f"fivelink-drake report: {html.escape(mesh_name)}"
     page = (f"<!doctype html><html><head><meta charset=utf-8><title>{title}</title><style>{STYLE}</style></head>"

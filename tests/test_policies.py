@@ -111,14 +111,14 @@ def test_report_builds_from_the_ci_mesh_and_opens_in_chromium(ci_mesh, tmp_path)
     r = subprocess.run([sys.executable, "-m", "fivelink_drake.cli", "report", str(ci_mesh), "--out", str(out),
                         "--mu-step", "8", "--budget", "0"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    for name in ("index.html", "fig5.png", "fig6.png", "fig7.png", "fig8.png", "fig9.png"):
+    for name in ("index.html", "fig4.png", "fig5.png", "fig6.png", "fig7.png", "fig8.png", "fig9.png"):
         assert (out / name).stat().st_size > 1000, name
     page = (out / "index.html").read_text()
-    for needle in ("Table V", "Safe sets", "Fig. 9", "740.8", "-5 … 3"):
+    for needle in ("Table V", "Safe sets", "Fig. 9", "740.8", "-5 … 3", "Fig. 4: Poincaré section", "pre-impact states"):
         assert needle in page, needle
     browser = shutil.which("chromium") or shutil.which("chromium-browser")
     if browser is None:
         pytest.skip("no chromium on this machine")
     dom = subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu", "--dump-dom", (out / "index.html").as_uri()],
                          capture_output=True, text=True, timeout=120).stdout
-    assert "Table V" in dom and dom.count("<img") == 5
+    assert "Table V" in dom and dom.count("<img") == 6
