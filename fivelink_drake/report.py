@@ -33,9 +33,9 @@ MC_MAX_STEPS = 100_000  # mesh Monte Carlo: a life is censored here (exponential
 MIN_LIVES = 30          # full simulation of a Table V row only when the budget buys this many lives
 NOTES = {
     "safety": "The safe sets are those of the mesh's map M, an approximation: check them with `fivelink "
-              "safety MESH --simulate` (on the default mesh a greedy adversary finds falls on controller 2's "
-              "widest bounds -10..4 but none on the paper's -10..3). The model here is measurably more "
-              "robust than the paper's (README), which widens the bounds.",
+              "safety MESH --simulate` (on the default mesh, 20 sampled safe points per policy walked 80 steps "
+              "under a greedy adversary and under random admissible slopes: no fall; README). The model here "
+              "is measurably more robust than the paper's downhill (README), which widens the bounds.",
     "fig9": "Where controller 2 outlives controller 1 near level ground (unlike the paper), the simple "
             "switching (controller 1 in a band around level ground) cannot beat controller 2; the optimal "
             "policy (beyond the paper) uses the state and the estimate. Simulation points test the chain.",
