@@ -242,7 +242,7 @@ def _add_safety(sub):
 
 def _add_report(sub):
     rep = sub.add_parser(
-        "report", help="one HTML page with Figs. 5-9, Table V, the safe bounds and the mesh statistics",
+        "report", help="one HTML page with Figs. 4-9, Table V, the safe bounds and the mesh statistics",
         description="Compute the paper's results on a mesh and write DIR/index.html with its PNGs, each\n"
                     "result beside the paper's value with a short note where they differ.",
         epilog=_examples("fivelink report out/mesh.npz --out out/report",

@@ -83,16 +83,15 @@ def fig4_section(mesh, meta, out, seed: int) -> str:
     """Fig. 4 from a fast walk (module docstring); the walk's length and end in the caption."""
     from .fast.walker import FastWalker
     from .model.terrain import SineTerrain
-    from .plots.figures import fig4
+    from .plots.figures import walk_fig4
     nominal = meta.get("nominal_points", {})
     start = mesh["P"][nominal["1"]] if "1" in nominal else mesh["P"][0]
     walker = FastWalker()
     ids = sorted(walker.controllers)
     log = walker.walk(start, FIG4_STEPS, "random" if len(ids) > 1 else ids[0], SineTerrain(), seed=seed)
-    states = np.array([r.x_pre for r in log.steps])
-    fig4(states, np.array([r.controller for r in log.steps]), out / "fig4.png")
+    walk_fig4(log, out / "fig4.png")
     end = f"fell at step {len(log.steps) + 1} ({log.failure})" if log.failure else "no fall"
-    body = (f"<p>{len(states)} pre-impact states of a walk on eq. 11's terrain, controller drawn at random "
+    body = (f"<p>{len(log.steps)} pre-impact states of a walk on eq. 11's terrain, controller drawn at random "
             f"each step, seed {seed}: {html.escape(end)}.</p>" + _img("fig4.png"))
     return _section("Fig. 4: Poincaré section", body, NOTES["fig4"])
 

@@ -149,13 +149,16 @@ def write_walk_plots(log, directory, step_log=None, note: str = "") -> list[Path
     """
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
-    steps = log.steps
-    if not steps:
+    if not log.steps:
         raise ValueError("the walk has no completed step to plot")
-    states = np.array([r.x_pre for r in steps])
-    controllers = np.array([r.controller for r in steps])
     return [fig3(log if step_log is None else step_log, directory / "fig3.png", note=note),
-            fig4(states, controllers, directory / "fig4.png")]
+            walk_fig4(log, directory / "fig4.png")]
+
+
+def walk_fig4(log, path) -> Path:
+    """Fig. 4 of a walk: the pre-impact states of its completed steps, marked by controller."""
+    steps = log.steps
+    return fig4(np.array([r.x_pre for r in steps]), np.array([r.controller for r in steps]), path)
 
 
 def _save(fig, path) -> Path:
