@@ -42,12 +42,20 @@ class MeshConfig:
     metric_horizon: int = 1
     nominal_seeds: bool = False
     frontier_closure: bool = False
+    guide_tolerance: float = 0.0
+    guide_coverage: float = 0.9
+    guide_mu_deg: tuple = ()
+    guide_sigma_deg: tuple = ()
+    guide_max_points: int = 0
     batch_rows: int = 16384
 
     MESH_FIELDS = ("controllers", "slope_min_deg", "slope_max_deg", "slope_step_deg", "threshold",
                    "radius_scale", "radii_e3", "seed_states", "seed", "max_iterations", "max_points", "check_liftoff",
                    "metric", "metric_regularization", "metric_samples", "metric_walkers", "metric_steps",
                    "metric_columns_per_state", "nominal_seeds", "frontier_closure", "metric_horizon")
+    # Occupation-guided growth (`analysis.guide`); off (guide_tolerance = 0) it does not enter
+    # the digest, so meshes built before it existed keep theirs.
+    GUIDE_FIELDS = ("guide_tolerance", "guide_coverage", "guide_mu_deg", "guide_sigma_deg", "guide_max_points")
 
     def __post_init__(self):
         for field in dataclasses.fields(self):
@@ -55,7 +63,8 @@ class MeshConfig:
             if problem:
                 raise ValueError(f"setting {field.name} must be {problem}, got {getattr(self, field.name)!r}")
         object.__setattr__(self, "controllers", tuple(int(c) for c in self.controllers))
-        object.__setattr__(self, "radii_e3", tuple(float(r) for r in self.radii_e3))
+        for name in ("radii_e3", "guide_mu_deg", "guide_sigma_deg"):
+            object.__setattr__(self, name, tuple(float(r) for r in getattr(self, name)))
         if not self.controllers or len(set(self.controllers)) != len(self.controllers):
             raise ValueError(f"mesh config: controllers must be distinct ids, got {self.controllers}")
         if len(self.radii_e3) != 10 or min(self.radii_e3) <= 0:
@@ -75,6 +84,25 @@ class MeshConfig:
                           ("metric_columns_per_state", 1), ("metric_horizon", 1)):
             if int(getattr(self, name)) < low:
                 raise ValueError(f"mesh config: {name} must be >= {low}")
+        self._check_guide()
+
+    def _check_guide(self):
+        if self.guide_tolerance < 0 or self.guide_max_points < 0:
+            raise ValueError("mesh config: guide_tolerance and guide_max_points must be >= 0")
+        if not self.guided:
+            return
+        if not (self.nominal_seeds and self.frontier_closure):
+            raise ValueError("mesh config: guided growth (guide_tolerance > 0) needs nominal_seeds = true "
+                             "(the probes start at the nominal points) and frontier_closure = true")
+        if not (self.guide_mu_deg and self.guide_sigma_deg and min(self.guide_sigma_deg) > 0):
+            raise ValueError("mesh config: guided growth needs guide_mu_deg and guide_sigma_deg "
+                             "(lists of probe slopes, deg; sigmas > 0)")
+        if not 0 < self.guide_coverage <= 1:
+            raise ValueError(f"mesh config: guide_coverage must lie in (0, 1], got {self.guide_coverage}")
+
+    @property
+    def guided(self) -> bool:
+        return self.guide_tolerance > 0
 
     @property
     def slopes_deg(self) -> np.ndarray:
@@ -97,7 +125,7 @@ class MeshConfig:
         return self.seed_states + (len(self.controllers) if self.nominal_seeds else 0)
 
     def mesh_dict(self) -> dict:
-        return {k: getattr(self, k) for k in self.MESH_FIELDS}
+        return {k: getattr(self, k) for k in self.MESH_FIELDS + (self.GUIDE_FIELDS if self.guided else ())}
 
     def digest(self) -> str:
         return hashlib.sha256(json.dumps(self.mesh_dict(), sort_keys=True).encode()).hexdigest()[:16]

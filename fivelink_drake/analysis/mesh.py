@@ -103,7 +103,9 @@ class MeshResult:
                     " — NOT CLOSED (stopped by max_iterations/max_points; the last points were not expanded)")]
         for it in self.iterations:
             lines.append(f"  iteration {it['iteration']}: {it['rows']} steps from {it['parents']} points, "
-                         f"{it['added']} added, {it['failures']} failed")
+                         f"{it['added']} added, {it['failures']} failed"
+                         + (f" (guided: worst probe {it['guide_worst']:.3g} frontier transitions per life)"
+                            if math.isfinite(it.get("guide_worst", math.nan)) else ""))
         lines.append("  failures by cause: " + (", ".join(f"{k} {v}" for k, v in sorted(self.failures.items()))
                                                  or "none"))
         return "\n".join(lines)
@@ -117,6 +119,7 @@ class MeshBuilder:
         self.ckpt = Path(str(self.out) + ".ckpt")
         self.resume, self.progress, self.seed_fn = resume, progress, seed_fn
         self.columns = config.columns
+        self._cache = {}  # (iteration, parents) -> that iteration's step results (`_results`)
         self.L = None  # the metric's map z = L x, fixed once the seeds are known (`_metric`)
         self.meta = {"config": config.mesh_dict(), "config_digest": config.digest(),
                      "model_hash": model_hash(config)}
@@ -175,7 +178,7 @@ class MeshBuilder:
         return seeds, np.full((len(seeds), 2), -1, np.int64), []
 
     def _save_state(self, P, origin, stats):
-        keys = ["iteration", "start", "parents", "rows", "added", "failures", "wall_s", "frontier"]
+        keys = ["iteration", "start", "parents", "rows", "added", "failures", "wall_s", "frontier", "guide_worst"]
         atomic_savez(self.ckpt / "state.npz", P=P, origin=origin, stat_keys=np.array(keys),
                      stats=np.array([[s[k] for k in keys] for s in stats], dtype=float).reshape(-1, len(keys)))
 
@@ -191,21 +194,68 @@ class MeshBuilder:
         start = int(stats[-1]["start"] + stats[-1]["parents"]) if stats else 0
         while start < len(P):
             frontier = self._guard_hit(P, stats)
-            if frontier and not (self.config.frontier_closure and not any(s["frontier"] for s in stats)):
+            if frontier and not self.config.frontier_closure:
                 break
             it = len(stats) + 1
             t_it = time.perf_counter()
             res = self._iterate(it, P, start)
-            rows = np.zeros(0, np.int64) if frontier else self._admit(P, res["x_next"], np.flatnonzero(res["codes"] == 0))
             ncol = len(self.columns)
-            stats.append({"iteration": it, "start": start, "parents": len(P) - start,
-                          "rows": len(res["codes"]), "added": len(rows), "failures": int(np.sum(res["codes"] != 0)),
-                          "wall_s": time.perf_counter() - t_it, "frontier": int(frontier)})
+            stats.append({"iteration": it, "start": start, "parents": len(P) - start, "rows": len(res["codes"]),
+                          "added": 0, "failures": int(np.sum(res["codes"] != 0)), "frontier": int(frontier),
+                          "guide_worst": math.nan})
+            if not frontier:
+                rows = self._admit(P, res["x_next"], np.flatnonzero(res["codes"] == 0))
+                new, parent = res["x_next"][rows], np.column_stack([start + rows // ncol, rows % ncol])
+            elif self.config.guided:
+                new, parent, stats[-1]["guide_worst"] = self._guide(P, stats)
+            else:
+                new, parent = np.zeros((0, 10)), np.zeros((0, 2), np.int64)
+            stats[-1].update(added=len(new), wall_s=time.perf_counter() - t_it)
             start = len(P)
-            P = np.vstack([P, res["x_next"][rows]])
-            origin = np.vstack([origin, np.column_stack([stats[-1]["start"] + rows // ncol, rows % ncol])])
+            P = np.vstack([P, new])
+            origin = np.vstack([origin, parent])
             self._save_state(P, origin, stats)
         return self._finish(P, origin, stats, time.perf_counter() - t0)
+
+    def _guide(self, P, stats):
+        """New points where the probes' chains use frontier transitions (`analysis.guide`): their
+        states, (parent, column) origins, and the worst probe's frontier transitions per life."""
+        from .guide import frontier_selection, probes
+        c = self.config
+        res = self._results(stats)
+        X, ok = res["x_next"], res["codes"] == 0
+        M, d2 = self._snap(P, X, ok)
+        starts = {ctrl: i for i, ctrl in enumerate(c.controllers)}
+        questions = probes(c.controllers, c.guide_mu_deg, c.guide_sigma_deg)
+        sel, totals = frontier_selection(M, self.columns, starts, questions, ok & (d2 > c.threshold),
+                                         c.guide_tolerance, c.guide_coverage)
+        rows = self._admit(P, X.reshape(-1, 10), np.flatnonzero(sel.ravel()))
+        if c.guide_max_points:
+            rows = rows[:max(0, c.guide_max_points - len(P))]
+        ncol = len(self.columns)
+        return X.reshape(-1, 10)[rows], np.column_stack([rows // ncol, rows % ncol]), float(totals.max())
+
+    def _results(self, stats) -> dict:
+        """Every finished iteration's step results, (points, columns, ...) in point order."""
+        ncol = len(self.columns)
+        out = {f: [] for f in RESULT_FIELDS}
+        for st in stats:
+            it, parents = int(st["iteration"]), int(st["parents"])
+            key = (it, parents)
+            if key not in self._cache:
+                nb = math.ceil(parents * ncol / self.config.batch_rows)
+                parts = [load_npz(self._batch_path(it, b), "checkpoint batch") for b in range(nb)]
+                self._cache[key] = {f: np.concatenate([r[f] for r in parts]) for f in RESULT_FIELDS}
+            for f in RESULT_FIELDS:
+                out[f].append(self._cache[key][f])
+        res = {f: np.concatenate(v) for f, v in out.items()}
+        return {f: v.reshape(-1, ncol, *v.shape[1:]) for f, v in res.items()}
+
+    def _snap(self, P, X, ok):
+        """M (n, ncol): each successor's nearest point (n for a failed step), and its distance d²."""
+        n = len(P)
+        d, j = cKDTree(self._z(P)).query(self._z(np.nan_to_num(X)))
+        return np.where(ok, j, n), np.where(ok, d ** 2, np.nan)
 
     def _guard_hit(self, P, stats) -> bool:
         c = self.config
@@ -278,24 +328,16 @@ class MeshBuilder:
         fields = {f: np.full((n, ncol), np.nan, np.float32) for f in
                   ("max_friction_ratio", "min_normal_force", "scuff_depth", "liftoff_velocity", "impulse_ratio",
                    "duration")}
-        M = np.full((n, ncol), -1, np.int32)
+        res = self._results(stats) if stats else {f: np.zeros((0, ncol)) for f in RESULT_FIELDS}
         cause = np.full((n, ncol), -1, np.int8)
+        M = np.full((n, ncol), -1, np.int32)
         dist = np.full((n, ncol), np.nan, np.float32)
-        tree = cKDTree(self._z(P))
-        for st in stats:
-            it, start, parents = int(st["iteration"]), int(st["start"]), int(st["parents"])
-            nb = math.ceil(parents * ncol / self.config.batch_rows)
-            res = [load_npz(self._batch_path(it, b), "checkpoint batch") for b in range(nb)]
-            res = {f: np.concatenate([r[f] for r in res]) for f in RESULT_FIELDS}
-            rows = slice(start, start + parents)
-            codes = res["codes"].reshape(parents, ncol)
-            cause[rows] = codes
-            ok = codes == 0
-            d, j = tree.query(self._z(np.nan_to_num(res["x_next"].reshape(parents, ncol, 10))))
-            M[rows] = np.where(ok, j, n)
-            dist[rows] = np.where(ok, d ** 2, np.nan)
-            for f in fields:
-                fields[f][rows] = res[f].reshape(parents, ncol)
+        done = len(res["codes"])
+        cause[:done] = res["codes"]
+        if done:
+            M[:done], dist[:done] = self._snap(P, res["x_next"], res["codes"] == 0)
+        for f in fields:
+            fields[f][:done] = res[f]
         failures = self._failure_counts(cause)
         arrays = {"P": P, "M": M, "cause": cause, "dist": dist, "columns": self.columns,
                   "origin_parent": origin[:, 0].astype(np.int32), "origin_column": origin[:, 1].astype(np.int16),
@@ -305,6 +347,7 @@ class MeshBuilder:
                   "iter_rows": np.array([s["rows"] for s in stats], np.int64),
                   "iter_failures": np.array([s["failures"] for s in stats], np.int64),
                   "iter_wall_s": np.array([s["wall_s"] for s in stats]), "metric": self.L,
+                  "iter_guide_worst": np.array([s.get("guide_worst", math.nan) for s in stats]),
                   **{("friction_ratio" if f == "max_friction_ratio" else f): v for f, v in fields.items()}}
         nominal = {str(c): i for i, c in enumerate(self.config.controllers)} if self.config.nominal_seeds else {}
         save_mesh(self.out, arrays, {**self.meta, "seed": self.config.seed, "closed": bool(closed),
@@ -312,7 +355,8 @@ class MeshBuilder:
                                      "failure_names": self._failure_names(), "versions": _versions()})
         shutil.rmtree(self.ckpt, ignore_errors=True)
         iters = [{"iteration": int(s["iteration"]), "parents": int(s["parents"]), "rows": int(s["rows"]),
-                  "added": int(s["added"]), "failures": int(s["failures"])} for s in stats]
+                  "added": int(s["added"]), "failures": int(s["failures"]),
+                  "guide_worst": float(s.get("guide_worst", math.nan))} for s in stats]
         return MeshResult(self.out, n, iters, int(sum(s["rows"] for s in stats)), failures, wall, bool(closed),
                           frontier)
 

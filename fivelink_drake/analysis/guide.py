@@ -1,0 +1,80 @@
+"""Occupation-guided growth: expand the mesh's frontier where the chain actually goes.
+
+A mesh grown breadth-first up to a point budget and then frontier-closed (`analysis.mesh`)
+snaps the successors of its last points to their nearest points even when they lie far
+outside every cell (assignment distance d² above the threshold). Such a *frontier transition*
+is harmless where the walker seldom is, and an error wherever it often is: the chain's walker
+is put back inside the mesh, usually somewhere safer (controller 2 on N(0°, 3°) then lives
+~23% longer in the chain than in simulation; 1.3e-3 of its steps are frontier transitions).
+
+Guided growth ranks frontier transitions by how often a set of *probe questions* uses them. For
+a probe (controller c or "random", slopes N(µ, σ)) with chain T = Σ W ⊙ onehot(M) (eq. 14,
+`analysis.markov`) and Q its transient block, the expected discounted number of visits to each
+point of a life from the nominal point i₀ is
+
+    v = e_{i₀} (I − γ Q)⁻¹,   γ = 1 − 1 / LIFE_CAP,
+
+(γ < 1 caps lives at ~LIFE_CAP steps, so near-immortal questions do not claim everything and
+the system is always non-singular), and the expected number of uses of transition (i, k) per
+life is ``uses[i, k] = v[i] · W[i, k]``. Their sum over the frontier transitions is the
+probe's expected number of frontier transitions per life — the error indicator, reported per
+round. Every probe whose indicator exceeds ``guide_tolerance`` selects its most used frontier
+transitions up to ``guide_coverage`` of its indicator; their successors are admitted as new
+points (thresholded against the mesh like any candidate), stepped on every column, and the
+ranking is redone on the grown mesh, until no probe exceeds the tolerance (or the mesh
+exceeds ``guide_max_points``).
+
+This is set-oriented refinement driven by an occupation measure (in the spirit of Dellnitz &
+Junge's subdivision, with the measure taken from the chain itself) — not in the paper.
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .markov import chain_from_weights, column_weights
+
+LIFE_CAP = 5000  # steps: the longest lives whose accuracy the guidance is asked to protect
+
+
+def probes(controllers, mus, sigmas) -> list:
+    """(controller, µ, σ) for every mesh controller and "random" over the µ × σ grid (deg)."""
+    return [(c, float(m), float(s)) for c in [*controllers, "random"] for m in mus for s in sigmas]
+
+
+def discounted_visits(T, start: int, gamma: float) -> np.ndarray:
+    """v = e_start (I − γ Q)⁻¹ over the transient states of T (a transposed sparse solve)."""
+    Q = T[:-1, :-1]
+    n = Q.shape[0]
+    A = (sp.identity(n, format="csr") - gamma * Q).T.tocsr()
+    b = np.zeros(n)
+    b[start] = 1.0
+    v, info = spla.gmres(A, b, rtol=1e-10, atol=0.0, restart=50, maxiter=200)
+    if info != 0 or np.linalg.norm(A @ v - b) > 1e-8:  # (BiCGSTAB breaks down on these systems)
+        v = spla.spsolve(A.tocsc(), b)
+    return np.maximum(v, 0.0)
+
+
+def frontier_selection(M, columns, starts: dict, questions, frontier, tolerance: float, coverage: float,
+                       life_cap: float = LIFE_CAP):
+    """(selected, totals): the frontier transitions to expand, and every probe's expected number
+    of frontier transitions per life. A probe whose total exceeds ``tolerance`` selects its most
+    used frontier transitions up to ``coverage`` of its total. ``starts`` maps a controller id
+    to its nominal point ("random" starts at the first controller's, as `analysis.analyze`)."""
+    gamma = 1.0 - 1.0 / life_cap
+    first = min(starts)
+    where = np.flatnonzero(frontier.ravel())
+    selected = np.zeros(M.shape, bool)
+    totals = []
+    for c, mu, sigma in questions:
+        W = np.broadcast_to(column_weights(columns, c, mu, sigma), M.shape)
+        v = discounted_visits(chain_from_weights(M, W), starts[first if c == "random" else int(c)], gamma)
+        u = (v[:, None] * W).ravel()[where]
+        total = float(u.sum())
+        totals.append(total)
+        if total > tolerance:
+            order = np.argsort(-u, kind="stable")
+            take = order[:int(np.searchsorted(np.cumsum(u[order]), coverage * total)) + 1]
+            selected.ravel()[where[take[u[take] > 0]]] = True
+    return selected, np.array(totals)

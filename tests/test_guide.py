@@ -1,0 +1,68 @@
+"""Occupation-guided growth (`analysis.guide`): the frontier indicator on a hand-made chain, and
+a guided mesh whose final chain meets its own tolerance."""
+import dataclasses
+
+import numpy as np
+import pytest
+
+from fivelink_drake.analysis.artifact import load_mesh
+from fivelink_drake.analysis.config import MeshConfig
+from fivelink_drake.analysis.executors import make_executor
+from fivelink_drake.analysis.guide import frontier_selection, probes
+from fivelink_drake.analysis.mesh import build_mesh, observe_seed_states
+
+COLUMNS = np.array([[1, -1.0], [1, 1.0]])
+
+
+def test_frontier_indicator_of_a_hand_made_chain():
+    """Point 0 (the start) goes to 1 on slope -1 and to 2 on slope +1; 1 stays at 1 on -1 and
+    fails on +1; 2 fails on both. Only 1 -> 1 on slope -1 is a frontier transition. With the
+    slope -1 w.p. p, visits from 0 are v0 = 1, v1 = γ p / (1 - γ p), so that transition is used
+    v1 · p times per (discounted) life."""
+    M = np.array([[1, 2], [1, 3], [3, 3]])
+    frontier = np.array([[False, False], [True, False], [False, False]])
+    p = 0.5  # N(0, σ) puts half its mass on each of the two columns
+    gamma = 1 - 1 / 5000
+    v1 = gamma * p / (1 - gamma * p)
+    sel, totals = frontier_selection(M, COLUMNS, {1: 0}, [(1, 0.0, 1.0)], frontier, 0.1, 0.9)
+    assert totals[0] == pytest.approx(v1 * p, rel=1e-8)
+    assert sel.tolist() == frontier.tolist()
+    sel, _ = frontier_selection(M, COLUMNS, {1: 0}, [(1, 0.0, 1.0)], frontier, totals[0] * 1.01, 0.9)
+    assert not sel.any()  # below the tolerance nothing is expanded
+    assert len(probes([1, 2], [0, 3], [1])) == 6 and ("random", 3.0, 1.0) in probes([1, 2], [0, 3], [1])
+
+
+def test_guided_growth_meets_its_tolerance(tmp_path):
+    """Grown breadth-first to a tiny budget, then guided: the final chain's worst probe uses the
+    frontier at most `guide_tolerance` times per life (or the guided point budget is spent), the
+    guided rounds added points, and the artifact reports the indicator per round."""
+    base = MeshConfig(controllers=(1, 2), slope_min_deg=-2.0, slope_max_deg=2.0, slope_step_deg=2.0,
+                      seed_states=6, seed=1, metric="sensitivity", metric_samples=20, metric_walkers=8,
+                      metric_steps=3, radius_scale=4.0, threshold=1.0, max_points=12, nominal_seeds=True,
+                      frontier_closure=True, batch_rows=64)
+    config = dataclasses.replace(base, guide_tolerance=0.5, guide_coverage=0.9, guide_mu_deg=(0.0,),
+                                 guide_sigma_deg=(1.0,), guide_max_points=400)
+    seeds = observe_seed_states(config)
+    result = build_mesh(config, tmp_path / "g.npz", make_executor("serial"), progress=False,
+                        seed_fn=lambda c: seeds)
+    arrays, meta = load_mesh(tmp_path / "g.npz")
+    n = len(arrays["P"])
+    guided = np.isfinite(arrays["iter_guide_worst"])
+    assert guided.sum() >= 2 and arrays["iter_added"][guided][0] > 0 and "guided" in result.summary()
+    frontier = (arrays["M"] < n) & (arrays["dist"] > config.threshold)
+    _, totals = frontier_selection(arrays["M"], arrays["columns"], {1: 0, 2: 1},
+                                   probes([1, 2], [0.0], [1.0]), frontier, 0.5, 0.9)
+    assert totals.max() <= config.guide_tolerance or n >= config.guide_max_points
+    assert totals.max() == pytest.approx(arrays["iter_guide_worst"][-1], rel=1e-6)
+    assert MeshConfig(**meta["config"]).digest() == config.digest() != base.digest()
+    assert "guide_tolerance" not in base.mesh_dict()
+
+
+def test_guided_config_errors():
+    with pytest.raises(ValueError, match="nominal_seeds"):
+        MeshConfig(guide_tolerance=0.1, guide_mu_deg=(0.0,), guide_sigma_deg=(1.0,))
+    with pytest.raises(ValueError, match="guide_sigma_deg"):
+        MeshConfig(guide_tolerance=0.1, nominal_seeds=True, frontier_closure=True, guide_mu_deg=(0.0,))
+    with pytest.raises(ValueError, match="guide_coverage"):
+        MeshConfig(guide_tolerance=0.1, nominal_seeds=True, frontier_closure=True, guide_mu_deg=(0.0,),
+                   guide_sigma_deg=(1.0,), guide_coverage=1.5)
