@@ -24,24 +24,28 @@ def test_frontier_indicator_of_a_hand_made_chain():
     p = 0.5  # N(0, σ) puts half its mass on each of the two columns
     gamma = 1 - 1 / 5000
     v1 = gamma * p / (1 - gamma * p)
-    sel, totals = frontier_selection(M, COLUMNS, {1: 0}, [(1, 0.0, 1.0)], frontier, 0.1, 0.9)
+    sel, totals, _ = frontier_selection(M, COLUMNS, {1: 0}, [(1, 0.0, 1.0)], frontier, 0.1, 0.9)
     assert totals[0] == pytest.approx(v1 * p, rel=1e-8)
-    assert sel.tolist() == frontier.tolist()
-    sel, _ = frontier_selection(M, COLUMNS, {1: 0}, [(1, 0.0, 1.0)], frontier, totals[0] * 1.01, 0.9)
+    assert (sel > 0).tolist() == frontier.tolist() and sel[1, 0] == pytest.approx(totals[0])
+    sel, _, _ = frontier_selection(M, COLUMNS, {1: 0}, [(1, 0.0, 1.0)], frontier, totals[0] * 1.01, 0.9)
     assert not sel.any()  # below the tolerance nothing is expanded
+    immortal = np.array([[1, 1], [1, 1], [3, 3]])  # once at 1, never fails: not guided
+    sel, totals, _ = frontier_selection(immortal, COLUMNS, {1: 0}, [(1, 0.0, 1.0)], frontier, 0.1, 0.9)
+    assert totals[0] > 1000 and not sel.any()
     assert len(probes([1, 2], [0, 3], [1])) == 6 and ("random", 3.0, 1.0) in probes([1, 2], [0, 3], [1])
 
 
 def test_guided_growth_meets_its_tolerance(tmp_path):
-    """Grown breadth-first to a tiny budget, then guided: the final chain's worst probe uses the
-    frontier at most `guide_tolerance` times per life (or the guided point budget is spent), the
-    guided rounds added points, and the artifact reports the indicator per round."""
-    base = MeshConfig(controllers=(1, 2), slope_min_deg=-2.0, slope_max_deg=2.0, slope_step_deg=2.0,
+    """Grown breadth-first to a tiny budget (uphill slopes 6 and 10 deg), then guided: the final
+    chain's worst guided probe uses the frontier at most `guide_tolerance` times per life (or the
+    guided point budget is spent), the guided rounds added points, and the artifact reports the
+    indicator per round."""
+    base = MeshConfig(controllers=(1, 2), slope_min_deg=6.0, slope_max_deg=10.0, slope_step_deg=4.0,
                       seed_states=6, seed=1, metric="sensitivity", metric_samples=20, metric_walkers=8,
-                      metric_steps=3, radius_scale=4.0, threshold=1.0, max_points=12, nominal_seeds=True,
+                      metric_steps=3, radius_scale=4.0, threshold=1.0, max_points=40, nominal_seeds=True,
                       frontier_closure=True, batch_rows=64)
-    config = dataclasses.replace(base, guide_tolerance=0.5, guide_coverage=0.9, guide_mu_deg=(0.0,),
-                                 guide_sigma_deg=(1.0,), guide_max_points=400)
+    config = dataclasses.replace(base, guide_tolerance=0.5, guide_coverage=0.9, guide_mu_deg=(8.0,),
+                                 guide_sigma_deg=(1.5,), guide_max_points=400)
     seeds = observe_seed_states(config)
     result = build_mesh(config, tmp_path / "g.npz", make_executor("serial"), progress=False,
                         seed_fn=lambda c: seeds)
@@ -50,10 +54,11 @@ def test_guided_growth_meets_its_tolerance(tmp_path):
     guided = np.isfinite(arrays["iter_guide_worst"])
     assert guided.sum() >= 2 and arrays["iter_added"][guided][0] > 0 and "guided" in result.summary()
     frontier = (arrays["M"] < n) & (arrays["dist"] > config.threshold)
-    _, totals = frontier_selection(arrays["M"], arrays["columns"], {1: 0, 2: 1},
-                                   probes([1, 2], [0.0], [1.0]), frontier, 0.5, 0.9)
-    assert totals.max() <= config.guide_tolerance or n >= config.guide_max_points
-    assert totals.max() == pytest.approx(arrays["iter_guide_worst"][-1], rel=1e-6)
+    _, totals, guided_probes = frontier_selection(arrays["M"], arrays["columns"], {1: 0, 2: 1},
+                                                  probes([1, 2], [8.0], [1.5]), frontier, 0.5, 0.9)
+    assert guided_probes.any()
+    assert totals[guided_probes].max() <= config.guide_tolerance or n >= config.guide_max_points
+    assert totals[guided_probes].max() == pytest.approx(arrays["iter_guide_worst"][-1], rel=1e-6)
     assert MeshConfig(**meta["config"]).digest() == config.digest() != base.digest()
     assert "guide_tolerance" not in base.mesh_dict()
 
@@ -64,5 +69,5 @@ def test_guided_config_errors():
     with pytest.raises(ValueError, match="guide_sigma_deg"):
         MeshConfig(guide_tolerance=0.1, nominal_seeds=True, frontier_closure=True, guide_mu_deg=(0.0,))
     with pytest.raises(ValueError, match="guide_coverage"):
-        MeshConfig(guide_tolerance=0.1, nominal_seeds=True, frontier_closure=True, guide_mu_deg=(0.0,),
+        MeshConfig(guide_tolerance=0.1, nominal_seeds=True, frontier_closure=True, guide_mu_deg=(2.0,),
                    guide_sigma_deg=(1.0,), guide_coverage=1.5)

@@ -20,9 +20,12 @@ life is ``uses[i, k] = v[i] · W[i, k]``. Their sum over the frontier transition
 probe's expected number of frontier transitions per life — the error indicator, reported per
 round. Every probe whose indicator exceeds ``guide_tolerance`` selects its most used frontier
 transitions up to ``guide_coverage`` of its indicator; their successors are admitted as new
-points (thresholded against the mesh like any candidate), stepped on every column, and the
-ranking is redone on the grown mesh, until no probe exceeds the tolerance (or the mesh
-exceeds ``guide_max_points``).
+points, the most used first (thresholded against the mesh like any candidate), stepped on
+every column, and the ranking is redone on the grown mesh, until no probe exceeds the
+tolerance (or the mesh reaches ``guide_max_points``). Near-immortal probes (chain life beyond
+~20 × LIFE_CAP, e.g. controller 2 downhill) are not guided: with the two-step
+metric their reachable set alone exceeds any budget here, and lives that long are outside what
+the guidance protects.
 
 This is set-oriented refinement driven by an occupation measure (in the spirit of Dellnitz &
 Junge's subdivision, with the measure taken from the chain itself) — not in the paper.
@@ -36,6 +39,7 @@ import scipy.sparse.linalg as spla
 from .markov import chain_from_weights, column_weights
 
 LIFE_CAP = 5000  # steps: the longest lives whose accuracy the guidance is asked to protect
+UNGUIDED_LIFE = 0.95 * LIFE_CAP  # discounted life above which a probe is not guided (~20x LIFE_CAP undiscounted)
 
 
 def probes(controllers, mus, sigmas) -> list:
@@ -58,23 +62,28 @@ def discounted_visits(T, start: int, gamma: float) -> np.ndarray:
 
 def frontier_selection(M, columns, starts: dict, questions, frontier, tolerance: float, coverage: float,
                        life_cap: float = LIFE_CAP):
-    """(selected, totals): the frontier transitions to expand, and every probe's expected number
-    of frontier transitions per life. A probe whose total exceeds ``tolerance`` selects its most
-    used frontier transitions up to ``coverage`` of its total. ``starts`` maps a controller id
+    """(priority, totals, guided): every frontier transition's priority (its largest use per life among
+    the probes that select it; 0 = not selected), and every probe's expected number of frontier
+    transitions per life, and whether the probe was guided. A probe whose total exceeds ``tolerance`` selects its most used
+    frontier transitions up to ``coverage`` of its total; a probe whose discounted life exceeds
+    `UNGUIDED_LIFE` (an undiscounted life beyond ~20 × LIFE_CAP, so near-immortal questions such as
+    controller 2 downhill) selects none: it would spend the budget on lives far beyond LIFE_CAP. ``starts`` maps a controller id
     to its nominal point ("random" starts at the first controller's, as `analysis.analyze`)."""
     gamma = 1.0 - 1.0 / life_cap
     first = min(starts)
     where = np.flatnonzero(frontier.ravel())
-    selected = np.zeros(M.shape, bool)
-    totals = []
+    priority = np.zeros(M.shape)
+    totals, guided = [], []
     for c, mu, sigma in questions:
         W = np.broadcast_to(column_weights(columns, c, mu, sigma), M.shape)
         v = discounted_visits(chain_from_weights(M, W), starts[first if c == "random" else int(c)], gamma)
         u = (v[:, None] * W).ravel()[where]
         total = float(u.sum())
         totals.append(total)
-        if total > tolerance:
+        guided.append(bool(v.sum() <= UNGUIDED_LIFE))
+        if total > tolerance and guided[-1]:
             order = np.argsort(-u, kind="stable")
             take = order[:int(np.searchsorted(np.cumsum(u[order]), coverage * total)) + 1]
-            selected.ravel()[where[take[u[take] > 0]]] = True
-    return selected, np.array(totals)
+            flat = priority.ravel()
+            flat[where[take]] = np.maximum(flat[where[take]], u[take])
+    return priority, np.array(totals), np.array(guided)

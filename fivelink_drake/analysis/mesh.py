@@ -104,7 +104,7 @@ class MeshResult:
         for it in self.iterations:
             lines.append(f"  iteration {it['iteration']}: {it['rows']} steps from {it['parents']} points, "
                          f"{it['added']} added, {it['failures']} failed"
-                         + (f" (guided: worst probe {it['guide_worst']:.3g} frontier transitions per life)"
+                         + (f" (guided: worst guided probe {it['guide_worst']:.3g} frontier transitions per life)"
                             if math.isfinite(it.get("guide_worst", math.nan)) else ""))
         lines.append("  failures by cause: " + (", ".join(f"{k} {v}" for k, v in sorted(self.failures.items()))
                                                  or "none"))
@@ -219,7 +219,7 @@ class MeshBuilder:
 
     def _guide(self, P, stats):
         """New points where the probes' chains use frontier transitions (`analysis.guide`): their
-        states, (parent, column) origins, and the worst probe's frontier transitions per life."""
+        states, (parent, column) origins, and the worst guided probe's frontier transitions per life."""
         from .guide import frontier_selection, probes
         c = self.config
         res = self._results(stats)
@@ -227,13 +227,16 @@ class MeshBuilder:
         M, d2 = self._snap(P, X, ok)
         starts = {ctrl: i for i, ctrl in enumerate(c.controllers)}
         questions = probes(c.controllers, c.guide_mu_deg, c.guide_sigma_deg)
-        sel, totals = frontier_selection(M, self.columns, starts, questions, ok & (d2 > c.threshold),
-                                         c.guide_tolerance, c.guide_coverage)
-        rows = self._admit(P, X.reshape(-1, 10), np.flatnonzero(sel.ravel()))
+        priority, totals, guided = frontier_selection(M, self.columns, starts, questions, ok & (d2 > c.threshold),
+                                              c.guide_tolerance, c.guide_coverage)
+        flat = priority.ravel()
+        chosen = np.flatnonzero(flat)
+        rows = self._admit(P, X.reshape(-1, 10), chosen[np.argsort(-flat[chosen], kind="stable")])
         if c.guide_max_points:
             rows = rows[:max(0, c.guide_max_points - len(P))]
         ncol = len(self.columns)
-        return X.reshape(-1, 10)[rows], np.column_stack([rows // ncol, rows % ncol]), float(totals.max())
+        worst = float(totals[guided].max()) if guided.any() else 0.0
+        return X.reshape(-1, 10)[rows], np.column_stack([rows // ncol, rows % ncol]), worst
 
     def _results(self, stats) -> dict:
         """Every finished iteration's step results, (points, columns, ...) in point order."""
