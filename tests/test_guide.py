@@ -59,8 +59,29 @@ def test_guided_growth_meets_its_tolerance(tmp_path):
     assert guided_probes.any()
     assert totals[guided_probes].max() <= config.guide_tolerance or n >= config.guide_max_points
     assert totals[guided_probes].max() == pytest.approx(arrays["iter_guide_worst"][-1], rel=1e-6)
+    from fivelink_drake.analysis.analyze import analyze
+    for k, (c, mu, sigma) in enumerate(probes([1, 2], [8.0], [1.5])):  # analyze reports the same indicator
+        assert analyze(arrays, meta, c, mu, sigma)["frontier_per_life"] == pytest.approx(totals[k], rel=1e-6, abs=1e-9)
     assert MeshConfig(**meta["config"]).digest() == config.digest() != base.digest()
     assert "guide_tolerance" not in base.mesh_dict()
+
+
+def test_far_successors_leave_the_mesh(tmp_path):
+    """With frontier_far, a successor farther than it from every point goes to the failure
+    state (not snapped), while cause and dist still record the step and its distance."""
+    config = MeshConfig(controllers=(1, 2), slope_min_deg=6.0, slope_max_deg=10.0, slope_step_deg=4.0,
+                        seed_states=6, seed=1, metric="sensitivity", metric_samples=20, metric_walkers=8,
+                        metric_steps=3, radius_scale=4.0, threshold=1.0, max_points=40, nominal_seeds=True,
+                        frontier_closure=True, frontier_far=2.0, batch_rows=64)
+    seeds = observe_seed_states(config)
+    build_mesh(config, tmp_path / "f.npz", make_executor("serial"), progress=False, seed_fn=lambda c: seeds)
+    arrays, _ = load_mesh(tmp_path / "f.npz")
+    n, d = len(arrays["P"]), arrays["dist"]
+    far = np.nan_to_num(d) > 2.0
+    assert far.any() and np.all(arrays["M"][far] == n) and np.all(arrays["cause"][far] == 0)
+    assert np.all(arrays["M"][(arrays["cause"] == 0) & ~far] < n)
+    with pytest.raises(ValueError, match="frontier_far"):
+        dataclasses.replace(config, frontier_far=0.5)
 
 
 def test_guided_config_errors():

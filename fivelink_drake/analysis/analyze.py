@@ -18,6 +18,9 @@ object):
   policy: its column probabilities at the nominal point);
 * ``mass_outside``: the probability of slopes beyond the mesh's slope set (clipped to its end
   columns by eq. 14), with a warning in ``warnings`` above 1%;
+* ``frontier_per_life``: the expected number of frontier transitions (successors the mesh
+  never expanded) in a life from the nominal point — the error indicator of `analysis.guide`;
+  a warning above 0.1;
 * ``points``, ``reachable_points`` (the points the chain can reach from the nominal point: λ2,
   the quasi-stationary distribution and the solves are computed on these — points reached only
   under another controller or slope set do not enter this question), ``solve_s``,
@@ -37,6 +40,7 @@ from .markov import (column_weights, expected_steps, mass_outside, mesh_controll
                      transition_matrix)
 
 WARN_OUTSIDE = 0.01   # warn when more than this probability lies beyond the mesh's slopes
+WARN_FRONTIER = 0.1   # warn when a life from nominal takes more frontier transitions than this
 REFUSE_OUTSIDE = 0.5  # refuse when most of it does: the chain would answer another question
 
 
@@ -88,6 +92,17 @@ def _radii(meta):
     return np.asarray(cfg["radii_e3"]) * 1e-3 * cfg["radius_scale"]
 
 
+def frontier_per_life(mesh: dict, meta: dict, T, keep, start: int, W) -> float:
+    """Expected number of frontier transitions (successors farther than the threshold from
+    every point: never expanded, snapped or sent out of the mesh) in a life from `start`,
+    discounted at LIFE_CAP steps like the guided growth's indicator (`analysis.guide`)."""
+    from .guide import LIFE_CAP, discounted_visits
+    threshold = float(meta.get("config", {}).get("threshold", 1.0))
+    far = np.nan_to_num(mesh["dist"][keep], nan=0.0) > threshold
+    v = discounted_visits(T, start, 1.0 - 1.0 / LIFE_CAP)
+    return float(np.sum(v[:, None] * W[keep] * far))
+
+
 def residual_life(T, m, start: int, burn_in: int) -> float:
     """Exact mean residual life after `burn_in` steps from point `start` (module docstring)."""
     n = T.shape[0] - 1
@@ -128,12 +143,18 @@ def analyze(mesh: dict, meta: dict, controller, mu: float, sigma: float, burn_in
     use = np.flatnonzero(w > 0)
     with np.errstate(invalid="ignore"):
         m_qsd = float(qsd @ m) if np.all(np.isfinite(m[qsd > 0])) else math.inf
+    frontier = frontier_per_life(mesh, meta, T, keep, i0, point_weights(mesh, controller, mu, sigma))
+    if frontier > WARN_FRONTIER:
+        warnings = warnings + [f"a life from the nominal state takes {frontier:.2g} frontier transitions (successors "
+                               "the mesh never expanded, snapped to their nearest points): this answer depends on "
+                               "them; a mesh grown (guided) for this question would be more reliable"]
     return {"controller": str(controller), "mu_deg": mu, "sigma_deg": sigma, "points": int(len(mesh["P"])),
             "lambda2": lam, "steps_eq15": n_eig, "steps_exact_nominal": float(m[i0]), "nominal_point": i0_full,
             "reachable_points": int(len(keep)),
             "steps_exact_qsd": m_qsd, "burn_in": int(burn_in),
             "steps_residual": residual_life(T, m, i0, burn_in), "failure_reachable": bool(np.isfinite(m[i0])),
             "columns": mesh["columns"][use].tolist(), "probabilities": w[use].tolist(),
-            "mass_outside": mass_outside(mesh["columns"], mu, sigma), "warnings": warnings,
+            "mass_outside": mass_outside(mesh["columns"], mu, sigma), "frontier_per_life": frontier,
+            "warnings": warnings,
             "closed": bool(meta.get("closed", True)), "frontier_closed": bool(meta.get("frontier_closed", False)),
             "solve_s": time.perf_counter() - t0}

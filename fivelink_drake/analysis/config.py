@@ -42,6 +42,7 @@ class MeshConfig:
     metric_horizon: int = 1
     nominal_seeds: bool = False
     frontier_closure: bool = False
+    frontier_far: float = 0.0
     guide_tolerance: float = 0.0
     guide_coverage: float = 0.9
     guide_mu_deg: tuple = ()
@@ -53,9 +54,9 @@ class MeshConfig:
                    "radius_scale", "radii_e3", "seed_states", "seed", "max_iterations", "max_points", "check_liftoff",
                    "metric", "metric_regularization", "metric_samples", "metric_walkers", "metric_steps",
                    "metric_columns_per_state", "nominal_seeds", "frontier_closure", "metric_horizon")
-    # Occupation-guided growth (`analysis.guide`); off (guide_tolerance = 0) it does not enter
-    # the digest, so meshes built before it existed keep theirs.
-    GUIDE_FIELDS = ("guide_tolerance", "guide_coverage", "guide_mu_deg", "guide_sigma_deg", "guide_max_points")
+    # Occupation-guided growth (`analysis.guide`) and the far-frontier rule (`analysis.mesh`);
+    # off (0) they do not enter the digest, so meshes built before they existed keep theirs.
+    GUIDE_FIELDS = ("frontier_far", "guide_tolerance", "guide_coverage", "guide_mu_deg", "guide_sigma_deg", "guide_max_points")
 
     def __post_init__(self):
         for field in dataclasses.fields(self):
@@ -87,8 +88,11 @@ class MeshConfig:
         self._check_guide()
 
     def _check_guide(self):
-        if self.guide_tolerance < 0 or self.guide_max_points < 0:
-            raise ValueError("mesh config: guide_tolerance and guide_max_points must be >= 0")
+        if self.guide_tolerance < 0 or self.guide_max_points < 0 or self.frontier_far < 0:
+            raise ValueError("mesh config: guide_tolerance, guide_max_points and frontier_far must be >= 0")
+        if self.frontier_far and self.frontier_far <= self.threshold:
+            raise ValueError(f"mesh config: frontier_far ({self.frontier_far:g}) must exceed the threshold "
+                             f"({self.threshold:g}), or be 0 (off)")
         if not self.guided:
             return
         if not (self.nominal_seeds and self.frontier_closure):
@@ -125,7 +129,8 @@ class MeshConfig:
         return self.seed_states + (len(self.controllers) if self.nominal_seeds else 0)
 
     def mesh_dict(self) -> dict:
-        return {k: getattr(self, k) for k in self.MESH_FIELDS + (self.GUIDE_FIELDS if self.guided else ())}
+        extra = tuple(k for k in self.GUIDE_FIELDS if self.guided or (k == "frontier_far" and self.frontier_far))
+        return {k: getattr(self, k) for k in self.MESH_FIELDS + extra}
 
     def digest(self) -> str:
         return hashlib.sha256(json.dumps(self.mesh_dict(), sort_keys=True).encode()).hexdigest()[:16]

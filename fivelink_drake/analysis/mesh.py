@@ -14,6 +14,11 @@ Frontier closure (``frontier_closure = true``): when the guard stops the growth,
 yet expanded are still stepped on every column and their successors assigned to their nearest
 existing points (no new points), so the chain is complete; the assignment distance (``dist``)
 stays in the artifact as the error indicator, and the artifact is marked ``frontier_closed``.
+With ``frontier_far`` > 0 a successor farther than that (d²) from every point is not snapped
+(a far snap can turn a point into its own successor on every column: an immortal trap) but
+sent to the failure state, as a step out of the meshed set; ``cause`` stays 0 (the step itself
+did not fail), ``dist`` keeps the distance. Guided growth (``guide_tolerance`` > 0,
+`analysis.guide`) then expands the frontier where the probe questions' chains use it.
 With ``nominal_seeds = true`` the first seeds are the controllers' nominal (level-ground)
 pre-impact states (`sim.nominal`), recorded in the metadata as ``nominal_points``.
 
@@ -255,10 +260,13 @@ class MeshBuilder:
         return {f: v.reshape(-1, ncol, *v.shape[1:]) for f, v in res.items()}
 
     def _snap(self, P, X, ok):
-        """M (n, ncol): each successor's nearest point (n for a failed step), and its distance d²."""
+        """M (n, ncol): each successor's nearest point (n for a failed step, and with
+        ``frontier_far`` for a successor farther than that from every point: outside the mesh),
+        and its distance d²."""
         n = len(P)
         d, j = cKDTree(self._z(P)).query(self._z(np.nan_to_num(X)))
-        return np.where(ok, j, n), np.where(ok, d ** 2, np.nan)
+        inside = ok & ((d ** 2 <= self.config.frontier_far) if self.config.frontier_far else True)
+        return np.where(inside, j, n), np.where(ok, d ** 2, np.nan)
 
     def _guard_hit(self, P, stats) -> bool:
         c = self.config
