@@ -484,16 +484,8 @@ def _load_checked_mesh(path):
 
 def _json_dump(obj):
     import json
-
-    def clean(v):
-        if isinstance(v, float) and not math.isfinite(v):
-            return None
-        if isinstance(v, dict):
-            return {k: clean(x) for k, x in v.items()}
-        if isinstance(v, (list, tuple)):
-            return [clean(x) for x in v]
-        return v
-    print(json.dumps(clean(obj)))
+    from .analysis.artifact import json_ready
+    print(json.dumps(json_ready(obj)))
 
 
 def cmd_analyze(args):

@@ -187,3 +187,10 @@ def test_truth_key_reuse_is_limited_to_mesh_independent_questions():
     assert truth_key(mesh, a, ("optimal", 4.0, 2.0), 0, 10) != truth_key(mesh, b, ("optimal", 4.0, 2.0), 0, 10)
     c = {"config": {"check_liftoff": True}, "checksum": "aaa"}
     assert truth_key(mesh, a, ("2", 4.0, 2.0), 0, 10) != truth_key(mesh, c, ("2", 4.0, 2.0), 0, 10)
+
+
+def test_json_ready_turns_every_non_finite_number_into_null():
+    import json
+    from fivelink_drake.analysis.artifact import json_ready
+    obj = {"a": -math.inf, "b": [math.inf, np.float64("nan"), np.float32(2.5)], "c": np.array([1.0, -np.inf])}
+    assert json.loads(json.dumps(json_ready(obj))) == {"a": None, "b": [None, None, 2.5], "c": [1.0, None]}

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import tempfile
 import zipfile
@@ -56,6 +57,22 @@ def atomic_savez(path, **arrays):
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def json_ready(value):
+    """`value` with every non-finite float (inf, -inf, nan) replaced by None (JSON ``null``) and
+    numpy scalars made plain, through dicts, lists and tuples."""
+    if isinstance(value, dict):
+        return {k: json_ready(v) for k, v in value.items()}
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [json_ready(v) for v in value]
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
 
 
 def atomic_write_text(path, text: str):

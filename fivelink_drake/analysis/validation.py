@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from .analyze import analyze
+from .artifact import json_ready
 from .montecarlo import chain_lives, run_question
 
 # (controller, mu, sigma); the first four are Table V's (paper: eq. 15, mesh MC, full simulation)
@@ -212,7 +213,7 @@ def run_validation(mesh, meta, out_dir, cases=None, budget_steps: int = 200_000,
 
 def _write(rows, meta, mesh, out):
     desc = (f"{len(mesh['P'])} points, config {json.dumps(meta['config'], sort_keys=True)}")
-    clean = json.loads(json.dumps(rows, default=float).replace("Infinity", "null").replace("NaN", "null"))
+    clean = json_ready(rows)
     (out / "validation.json").write_text(json.dumps({"mesh": desc, "rows": clean}, indent=1))
     (out / "validation.md").write_text(markdown(rows, desc))
     plot(rows, out / "validation.png")
