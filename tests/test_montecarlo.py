@@ -194,3 +194,16 @@ def test_json_ready_turns_every_non_finite_number_into_null():
     from fivelink_drake.analysis.artifact import json_ready
     obj = {"a": -math.inf, "b": [math.inf, np.float64("nan"), np.float32(2.5)], "c": np.array([1.0, -np.inf])}
     assert json.loads(json.dumps(json_ready(obj))) == {"a": None, "b": [None, None, 2.5], "c": [1.0, None]}
+
+
+def test_truth_with_an_unbounded_interval_reads_back(tmp_path):
+    """A validation.json whose interval had no bound (written as null) is reused as an
+    unbounded interval, and printed as ± ∞ (it used to fail on None - None)."""
+    import json
+    from fivelink_drake.analysis.validation import _fmt, load_truth
+    path = tmp_path / "validation.json"
+    path.write_text(json.dumps({"rows": [{"truth_key": "k", "sim_residual": 2.0, "sim_residual_ci95": [None, None],
+                                          "sim_nominal": None}]}))
+    truth = load_truth(path)["k"]
+    assert truth["sim_residual_ci95"] == [-math.inf, math.inf] and math.isnan(truth["sim_nominal"])
+    assert _fmt(truth["sim_residual"], truth["sim_residual_ci95"]) == "2 ± ∞"

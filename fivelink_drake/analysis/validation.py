@@ -145,14 +145,25 @@ def load_truth(path) -> dict:
         rows = json.loads(path.read_text())["rows"]
     except (OSError, ValueError, KeyError, TypeError):
         raise ValueError(f"{path} is not a validation.json written by `fivelink validate`") from None
-    return {r["truth_key"]: {k: r[k] for k in SIM_KEYS if k in r} for r in rows if "truth_key" in r}
+    return {r["truth_key"]: {k: _unnull(r[k]) for k in SIM_KEYS if k in r} for r in rows if "truth_key" in r}
+
+
+def _unnull(v):
+    """A value read back from JSON: null (written for inf / nan) as nan, an interval's null
+    bounds as -inf / +inf (an interval without bound)."""
+    if isinstance(v, list) and len(v) == 2:
+        return [-math.inf if v[0] is None else v[0], math.inf if v[1] is None else v[1]]
+    return math.nan if v is None else v
 
 
 def _fmt(v, ci=None):
     if v is None or (isinstance(v, float) and not math.isfinite(v)):
         return "∞" if v == math.inf else "—"
     s = f"{v:.4g}"
-    return s + (f" ± {(ci[1] - ci[0]) / 2:.2g}" if ci else "")
+    if not ci:
+        return s
+    half = (ci[1] - ci[0]) / 2
+    return s + (f" ± {half:.2g}" if math.isfinite(half) else " ± ∞")
 
 
 def markdown(rows, mesh_desc: str) -> str:
