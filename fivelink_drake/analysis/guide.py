@@ -39,7 +39,7 @@ import scipy.sparse.linalg as spla
 from .markov import chain_from_weights, column_weights
 
 LIFE_CAP = 5000  # steps: the longest lives whose accuracy the guidance is asked to protect
-UNGUIDED_LIFE = 0.95 * LIFE_CAP  # discounted life above which a probe is not guided (~20x LIFE_CAP undiscounted)
+UNGUIDED_FRACTION = 0.95  # of the cap: discounted life above which a probe is not guided (~20x undiscounted)
 
 
 def probes(controllers, mus, sigmas) -> list:
@@ -62,13 +62,18 @@ def discounted_visits(T, start: int, gamma: float) -> np.ndarray:
 
 def frontier_selection(M, columns, starts: dict, questions, frontier, tolerance: float, coverage: float,
                        life_cap: float = LIFE_CAP):
-    """(priority, totals, guided): every frontier transition's priority (its largest use per life among
-    the probes that select it; 0 = not selected), and every probe's expected number of frontier
-    transitions per life, and whether the probe was guided. A probe whose total exceeds ``tolerance`` selects its most used
-    frontier transitions up to ``coverage`` of its total; a probe whose discounted life exceeds
-    `UNGUIDED_LIFE` (an undiscounted life beyond ~20 × LIFE_CAP, so near-immortal questions such as
-    controller 2 downhill) selects none: it would spend the budget on lives far beyond LIFE_CAP. ``starts`` maps a controller id
-    to its nominal point ("random" starts at the first controller's, as `analysis.analyze`)."""
+    """(priority, totals, guided) over the probe `questions` (controller, µ, σ):
+
+    * ``priority`` (n, ncol): each frontier transition's largest use per life among the probes
+      that select it (0: not selected);
+    * ``totals``: each probe's expected number of frontier transitions per life;
+    * ``guided``: whether the probe may select (its discounted life is at most
+      UNGUIDED_FRACTION × life_cap, i.e. an undiscounted life below ~20 × life_cap; near-immortal
+      questions such as controller 2 downhill would spend the budget on lives far beyond it).
+
+    A guided probe whose total exceeds ``tolerance`` selects its most used frontier transitions
+    up to ``coverage`` of its total. ``starts`` maps a controller id to its nominal point
+    ("random" starts at the first controller's, as `analysis.analyze` does)."""
     gamma = 1.0 - 1.0 / life_cap
     first = min(starts)
     where = np.flatnonzero(frontier.ravel())
@@ -80,7 +85,7 @@ def frontier_selection(M, columns, starts: dict, questions, frontier, tolerance:
         u = (v[:, None] * W).ravel()[where]
         total = float(u.sum())
         totals.append(total)
-        guided.append(bool(v.sum() <= UNGUIDED_LIFE))
+        guided.append(bool(v.sum() <= UNGUIDED_FRACTION * life_cap))
         if total > tolerance and guided[-1]:
             order = np.argsort(-u, kind="stable")
             take = order[:int(np.searchsorted(np.cumsum(u[order]), coverage * total)) + 1]
