@@ -35,8 +35,8 @@ import time
 
 import numpy as np
 
-from .markov import (column_weights, expected_steps, mass_outside, mesh_controllers, metastable_steps,
-                     point_weights, quasi_stationary, reachable_from, restrict, start_controller,
+from .markov import (chain_from_weights, column_weights, expected_steps, mass_outside, mesh_controllers,
+                     metastable_steps, point_weights, quasi_stationary, reachable_from, restrict, start_controller,
                      transition_matrix)
 
 WARN_OUTSIDE = 0.01   # warn when more than this probability lies beyond the mesh's slopes
@@ -93,14 +93,12 @@ def _radii(meta):
 
 
 def frontier_per_life(mesh: dict, meta: dict, T, keep, start: int, W) -> float:
-    """Expected number of frontier transitions (successors farther than the threshold from
-    every point: never expanded, snapped or sent out of the mesh) in a life from `start`,
-    discounted at LIFE_CAP steps like the guided growth's indicator (`analysis.guide`)."""
-    from .guide import LIFE_CAP, discounted_visits
-    threshold = float(meta.get("config", {}).get("threshold", 1.0))
-    far = np.nan_to_num(mesh["dist"][keep], nan=0.0) > threshold
-    v = discounted_visits(T, start, 1.0 - 1.0 / LIFE_CAP)
-    return float(np.sum(v[:, None] * W[keep] * far))
+    """Expected number of frontier transitions (`guide.frontier_mask`: never expanded, snapped
+    or sent out of the mesh) in a life from `start`, discounted like the guided growth's
+    indicator (`guide.life_uses`)."""
+    from .guide import frontier_mask, life_uses
+    far = frontier_mask(mesh["dist"][keep], float(meta.get("config", {}).get("threshold", 1.0)))
+    return float(np.sum(life_uses(T, start, W[keep])[far]))
 
 
 def residual_life(T, m, start: int, burn_in: int) -> float:
@@ -118,9 +116,10 @@ def residual_life(T, m, start: int, burn_in: int) -> float:
         return float(np.dot(p[p > 0], m[p > 0]) / alive)
 
 
-def reachable_chain(mesh: dict, controller, mu: float, sigma: float, start: int):
-    """(T on the points reachable from `start` plus failure, those points, start's index in it)."""
-    T_full = transition_matrix(mesh, controller, mu, sigma)
+def reachable_chain(mesh: dict, controller, mu: float, sigma: float, start: int, W=None):
+    """(T on the points reachable from `start` plus failure, those points, start's index in it);
+    W the question's `point_weights` when the caller has them already."""
+    T_full = transition_matrix(mesh, controller, mu, sigma) if W is None else chain_from_weights(mesh["M"], W)
     keep = reachable_from(T_full, start)
     return restrict(T_full, keep), keep, int(np.searchsorted(keep, start))
 
@@ -135,15 +134,16 @@ def analyze(mesh: dict, meta: dict, controller, mu: float, sigma: float, burn_in
     warnings = check_question(mesh["columns"], controller, mu, sigma)
     i0_full = nominal_point(mesh, meta, controller)
     t0 = time.perf_counter()
-    T, keep, i0 = reachable_chain(mesh, controller, mu, sigma, i0_full)
+    W = point_weights(mesh, controller, mu, sigma)
+    T, keep, i0 = reachable_chain(mesh, controller, mu, sigma, i0_full, W)
     lam, n_eig = metastable_steps(T)
     m = expected_steps(T)
     qsd = quasi_stationary(T)
-    w = point_weights(mesh, controller, mu, sigma)[i0_full]
+    w = W[i0_full]
     use = np.flatnonzero(w > 0)
     with np.errstate(invalid="ignore"):
         m_qsd = float(qsd @ m) if np.all(np.isfinite(m[qsd > 0])) else math.inf
-    frontier = frontier_per_life(mesh, meta, T, keep, i0, point_weights(mesh, controller, mu, sigma))
+    frontier = frontier_per_life(mesh, meta, T, keep, i0, W)
     if frontier > WARN_FRONTIER:
         warnings = warnings + [f"a life from the nominal state takes {frontier:.2g} frontier transitions (successors "
                                "the mesh never expanded, snapped to their nearest points): this answer depends on "

@@ -36,7 +36,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .markov import chain_from_weights, column_weights
+from .markov import chain_from_weights, column_weights, start_controller
 
 LIFE_CAP = 5000  # steps: the longest lives whose accuracy the guidance is asked to protect
 UNGUIDED_FRACTION = 0.95  # of the cap: discounted life above which a probe is not guided (~20x undiscounted)
@@ -60,6 +60,18 @@ def discounted_visits(T, start: int, gamma: float) -> np.ndarray:
     return np.maximum(v, 0.0)
 
 
+def frontier_mask(dist, threshold: float) -> np.ndarray:
+    """The frontier transitions: successful steps whose successor lies farther than the
+    threshold (d²) from every point (``dist`` NaN for a failed step)."""
+    return np.nan_to_num(dist, nan=0.0) > threshold
+
+
+def life_uses(T, start: int, W, life_cap: float = LIFE_CAP) -> np.ndarray:
+    """(n, ncol) expected uses per (discounted) life from `start` of every transition of the
+    chain T built from the column weights W: v[i] · W[i, k], v = `discounted_visits`."""
+    return discounted_visits(T, start, 1.0 - 1.0 / life_cap)[:, None] * W
+
+
 def frontier_selection(M, columns, starts: dict, questions, frontier, tolerance: float, coverage: float,
                        life_cap: float = LIFE_CAP):
     """(priority, totals, guided) over the probe `questions` (controller, µ, σ):
@@ -74,18 +86,17 @@ def frontier_selection(M, columns, starts: dict, questions, frontier, tolerance:
     A guided probe whose total exceeds ``tolerance`` selects its most used frontier transitions
     up to ``coverage`` of its total. ``starts`` maps a controller id to its nominal point
     ("random" starts at the first controller's, as `analysis.analyze` does)."""
-    gamma = 1.0 - 1.0 / life_cap
-    first = min(starts)
+    ids = sorted(starts)
     where = np.flatnonzero(frontier.ravel())
     priority = np.zeros(M.shape)
     totals, guided = [], []
     for c, mu, sigma in questions:
         W = np.broadcast_to(column_weights(columns, c, mu, sigma), M.shape)
-        v = discounted_visits(chain_from_weights(M, W), starts[first if c == "random" else int(c)], gamma)
-        u = (v[:, None] * W).ravel()[where]
+        uses = life_uses(chain_from_weights(M, W), starts[start_controller(c, ids)], W, life_cap)
+        u = uses.ravel()[where]
         total = float(u.sum())
         totals.append(total)
-        guided.append(bool(v.sum() <= UNGUIDED_FRACTION * life_cap))
+        guided.append(bool(uses.sum() <= UNGUIDED_FRACTION * life_cap))  # rows of W sum to 1: Σ uses = Σ v, the discounted life
         if total > tolerance and guided[-1]:
             order = np.argsort(-u, kind="stable")
             take = order[:int(np.searchsorted(np.cumsum(u[order]), coverage * total)) + 1]

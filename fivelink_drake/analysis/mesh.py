@@ -225,15 +225,15 @@ class MeshBuilder:
     def _guide(self, P, stats):
         """New points where the probes' chains use frontier transitions (`analysis.guide`): their
         states, (parent, column) origins, and the worst guided probe's frontier transitions per life."""
-        from .guide import frontier_selection, probes
+        from .guide import frontier_mask, frontier_selection, probes
         c = self.config
         res = self._results(stats)
         X, ok = res["x_next"], res["codes"] == 0
         M, d2 = self._snap(P, X, ok)
-        starts = {ctrl: i for i, ctrl in enumerate(c.controllers)}
         questions = probes(c.controllers, c.guide_mu_deg, c.guide_sigma_deg)
-        priority, totals, guided = frontier_selection(M, self.columns, starts, questions, ok & (d2 > c.threshold),
-                                              c.guide_tolerance, c.guide_coverage)
+        priority, totals, guided = frontier_selection(M, self.columns, self._nominal_points(), questions,
+                                                      frontier_mask(d2, c.threshold), c.guide_tolerance,
+                                                      c.guide_coverage)
         flat = priority.ravel()
         chosen = np.flatnonzero(flat)
         rows = self._admit(P, X.reshape(-1, 10), chosen[np.argsort(-flat[chosen], kind="stable")])
@@ -267,6 +267,10 @@ class MeshBuilder:
         d, j = cKDTree(self._z(P)).query(self._z(np.nan_to_num(X)))
         inside = ok & ((d ** 2 <= self.config.frontier_far) if self.config.frontier_far else True)
         return np.where(inside, j, n), np.where(ok, d ** 2, np.nan)
+
+    def _nominal_points(self) -> dict:
+        """{controller: index of its nominal point} (the first seeds, with ``nominal_seeds``)."""
+        return {c: i for i, c in enumerate(self.config.controllers)} if self.config.nominal_seeds else {}
 
     def _guard_hit(self, P, stats) -> bool:
         c = self.config
@@ -360,7 +364,7 @@ class MeshBuilder:
                   "iter_wall_s": np.array([s["wall_s"] for s in stats]), "metric": self.L,
                   "iter_guide_worst": np.array([s.get("guide_worst", math.nan) for s in stats]),
                   **{("friction_ratio" if f == "max_friction_ratio" else f): v for f, v in fields.items()}}
-        nominal = {str(c): i for i, c in enumerate(self.config.controllers)} if self.config.nominal_seeds else {}
+        nominal = {str(c): i for c, i in self._nominal_points().items()}
         save_mesh(self.out, arrays, {**self.meta, "seed": self.config.seed, "closed": bool(closed),
                                      "frontier_closed": frontier, "nominal_points": nominal,
                                      "failure_names": self._failure_names(), "versions": _versions()})
