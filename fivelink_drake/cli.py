@@ -477,7 +477,7 @@ def _load_checked_mesh(path):
     from .analysis.artifact import check_model_hash, load_mesh
     from .analysis.config import MeshConfig
     from .analysis.mesh import model_hash
-    arrays, meta = load_mesh(path)
+    arrays, meta = load_mesh(path, lazy=True)
     check_model_hash(path, meta, model_hash(MeshConfig(**meta["config"])))
     return arrays, meta
 

@@ -8,7 +8,7 @@ import pytest
 from fivelink_drake.analysis.artifact import load_mesh
 from fivelink_drake.analysis.config import MeshConfig
 from fivelink_drake.analysis.executors import make_executor
-from fivelink_drake.analysis.guide import frontier_selection, probes
+from fivelink_drake.analysis.guide import guided_selection, probes
 from fivelink_drake.analysis.mesh import build_mesh, observe_seed_states
 
 COLUMNS = np.array([[1, -1.0], [1, 1.0]])
@@ -24,13 +24,14 @@ def test_frontier_indicator_of_a_hand_made_chain():
     p = 0.5  # N(0, σ) puts half its mass on each of the two columns
     gamma = 1 - 1 / 5000
     v1 = gamma * p / (1 - gamma * p)
-    sel, totals, _ = frontier_selection(M, COLUMNS, {1: 0}, [(1, 0.0, 1.0)], frontier, 0.1, 0.9)
+    d2 = np.where(frontier, 2.0, 0.5)  # threshold 1: only 1 -> 1 on slope -1 lies outside its cell
+    sel, _, totals, _ = guided_selection(M, COLUMNS, {1: 0}, [(1, 0.0, 1.0)], d2, 1.0, 0.1, 0.9)
     assert totals[0] == pytest.approx(v1 * p, rel=1e-8)
     assert (sel > 0).tolist() == frontier.tolist() and sel[1, 0] == pytest.approx(totals[0])
-    sel, _, _ = frontier_selection(M, COLUMNS, {1: 0}, [(1, 0.0, 1.0)], frontier, totals[0] * 1.01, 0.9)
+    sel, _, _, _ = guided_selection(M, COLUMNS, {1: 0}, [(1, 0.0, 1.0)], d2, 1.0, totals[0] * 1.01, 0.9)
     assert not sel.any()  # below the tolerance nothing is expanded
     immortal = np.array([[1, 1], [1, 1], [3, 3]])  # once at 1, never fails: not guided
-    sel, totals, _ = frontier_selection(immortal, COLUMNS, {1: 0}, [(1, 0.0, 1.0)], frontier, 0.1, 0.9)
+    sel, _, totals, _ = guided_selection(immortal, COLUMNS, {1: 0}, [(1, 0.0, 1.0)], d2, 1.0, 0.1, 0.9)
     assert totals[0] > 1000 and not sel.any()
     assert len(probes([1, 2], [0, 3], [1])) == 6 and ("random", 3.0, 1.0) in probes([1, 2], [0, 3], [1])
 
@@ -53,9 +54,9 @@ def test_guided_growth_meets_its_tolerance(tmp_path):
     n = len(arrays["P"])
     guided = np.isfinite(arrays["iter_guide_worst"])
     assert guided.sum() >= 2 and arrays["iter_added"][guided][0] > 0 and "guided" in result.summary()
-    frontier = (arrays["M"] < n) & (arrays["dist"] > config.threshold)
-    _, totals, guided_probes = frontier_selection(arrays["M"], arrays["columns"], {1: 0, 2: 1},
-                                                  probes([1, 2], [8.0], [1.5]), frontier, 0.5, 0.9)
+    _, _, totals, guided_probes = guided_selection(arrays["M"], arrays["columns"], {1: 0, 2: 1},
+                                                   probes([1, 2], [8.0], [1.5]), arrays["dist"],
+                                                   config.threshold, 0.5, 0.9)
     assert guided_probes.any()
     assert totals[guided_probes].max() <= config.guide_tolerance or n >= config.guide_max_points
     assert totals[guided_probes].max() == pytest.approx(arrays["iter_guide_worst"][-1], rel=1e-6)
@@ -64,6 +65,30 @@ def test_guided_growth_meets_its_tolerance(tmp_path):
         assert analyze(arrays, meta, c, mu, sigma)["frontier_per_life"] == pytest.approx(totals[k], rel=1e-6, abs=1e-9)
     assert MeshConfig(**meta["config"]).digest() == config.digest() != base.digest()
     assert "guide_tolerance" not in base.mesh_dict()
+
+
+def test_refinement_adds_points_inside_cells(tmp_path):
+    """With guide_refine_points, guided rounds also admit successors that lie inside a cell
+    (d² at most the threshold) but farther than guide_refine_threshold from every point: the
+    admitted points all lie farther than sqrt(guide_refine_threshold) from any other point, some
+    nearer than the threshold, and the refinement settings enter the digest only when on."""
+    config = MeshConfig(controllers=(1, 2), slope_min_deg=6.0, slope_max_deg=10.0, slope_step_deg=4.0,
+                        seed_states=6, seed=1, metric="sensitivity", metric_samples=20, metric_walkers=8,
+                        metric_steps=3, radius_scale=4.0, threshold=1.0, max_points=40, nominal_seeds=True,
+                        frontier_closure=True, batch_rows=64, guide_tolerance=0.5, guide_mu_deg=(8.0,),
+                        guide_sigma_deg=(1.5,), guide_max_points=300)
+    refined = dataclasses.replace(config, guide_refine_points=40, guide_refine_threshold=0.25)
+    assert "guide_refine_points" in refined.mesh_dict() and "guide_refine_points" not in config.mesh_dict()
+    seeds = observe_seed_states(refined)
+    build_mesh(refined, tmp_path / "r.npz", make_executor("serial"), progress=False, seed_fn=lambda c: seeds)
+    arrays, _ = load_mesh(tmp_path / "r.npz")
+    from scipy.spatial import cKDTree
+    z = arrays["P"] @ arrays["metric"].T
+    d = cKDTree(z).query(z, k=2)[0][arrays["parent_iteration"] > 0, 1]  # seeds are not thresholded
+    assert d.min() ** 2 > refined.guide_refine_threshold
+    assert (d ** 2 <= refined.threshold).sum() > 0
+    with pytest.raises(ValueError, match="guide_refine_threshold"):
+        dataclasses.replace(refined, guide_refine_threshold=2.0)
 
 
 def test_far_successors_leave_the_mesh(tmp_path):

@@ -172,6 +172,27 @@ def test_corrupt_files_are_refused(serial_mesh, tmp_path):
         load_mesh(tmp_path / "missing.npz")
 
 
+def test_lazy_mesh_checks_each_array_on_first_use(serial_mesh, tmp_path):
+    result, (arrays, meta) = serial_mesh
+    lazy, meta2 = load_mesh(result.path, lazy=True)
+    assert set(lazy) == set(arrays) and meta2 == meta
+    for name in arrays:
+        np.testing.assert_array_equal(lazy[name], arrays[name])
+    tampered = dict(arrays)
+    tampered["M"] = arrays["M"].copy()
+    tampered["M"][0, 0] += 1
+    path = tmp_path / "tampered.npz"
+    np.savez(path, meta=np.array(json.dumps(meta)), **tampered)
+    lazy, _ = load_mesh(path, lazy=True)
+    np.testing.assert_array_equal(lazy["P"], arrays["P"])  # an untouched array still reads
+    with pytest.raises(ArtifactError, match="checksum mismatch in array 'M'"):
+        lazy["M"]
+    old = {k: v for k, v in meta.items() if k != "checksums"}  # a mesh written before per-array sums
+    np.savez(path, meta=np.array(json.dumps(old)), **tampered)
+    with pytest.raises(ArtifactError, match="checksum mismatch"):
+        load_mesh(path, lazy=True)
+
+
 def test_bad_config_is_named(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text("[mesh]\nradii_e3 = [1, 2]\n")

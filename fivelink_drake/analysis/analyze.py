@@ -35,8 +35,8 @@ import time
 
 import numpy as np
 
-from .markov import (chain_from_weights, column_weights, expected_steps, mass_outside, mesh_controllers,
-                     metastable_steps, point_weights, quasi_stationary, reachable_from, restrict, start_controller,
+from .markov import (chain_from_weights, column_weights, eq15_steps, expected_steps, mass_outside, mesh_controllers,
+                     metastable_steps, perron, point_weights, reachable_from, restrict, start_controller,
                      transition_matrix)
 
 WARN_OUTSIDE = 0.01   # warn when more than this probability lies beyond the mesh's slopes
@@ -95,10 +95,10 @@ def _radii(meta):
 def frontier_per_life(mesh: dict, meta: dict, T, keep, start: int, W) -> float:
     """Expected number of frontier transitions (`guide.frontier_mask`: never expanded, snapped
     or sent out of the mesh) in a life from `start`, discounted like the guided growth's
-    indicator (`guide.life_uses`)."""
-    from .guide import frontier_mask, life_uses
-    far = frontier_mask(mesh["dist"][keep], float(meta.get("config", {}).get("threshold", 1.0)))
-    return float(np.sum(life_uses(T, start, W[keep])[far]))
+    indicator (`guide.frontier_per_life`)."""
+    from . import guide
+    far = guide.frontier_mask(mesh["dist"][keep], float(meta.get("config", {}).get("threshold", 1.0)))
+    return guide.frontier_per_life(T, start, W[keep], far)
 
 
 def residual_life(T, m, start: int, burn_in: int) -> float:
@@ -136,9 +136,9 @@ def analyze(mesh: dict, meta: dict, controller, mu: float, sigma: float, burn_in
     t0 = time.perf_counter()
     W = point_weights(mesh, controller, mu, sigma)
     T, keep, i0 = reachable_chain(mesh, controller, mu, sigma, i0_full, W)
-    lam, n_eig = metastable_steps(T)
+    lam, qsd = perron(T)
+    lam, n_eig = eq15_steps(lam)
     m = expected_steps(T)
-    qsd = quasi_stationary(T)
     w = W[i0_full]
     use = np.flatnonzero(w > 0)
     with np.errstate(invalid="ignore"):

@@ -10,7 +10,7 @@ the iteration that added each point (0 = seed); ``origin_parent``, ``origin_colu
 transition that created each point (-1 for seeds); ``iter_points``, ``iter_rows``,
 ``iter_failures`` per iteration; ``iter_wall_s`` (wall time, excluded from the checksum); and
 ``meta`` — a JSON string with the format version, config, seed, model/controller hash, package
-versions, failure names and the checksum of every other array.
+versions, failure names, a checksum over every other array and one per array (``checksums``).
 """
 from __future__ import annotations
 
@@ -20,6 +20,7 @@ import math
 import os
 import tempfile
 import zipfile
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -86,17 +87,32 @@ def atomic_write_text(path, text: str):
     os.replace(tmp, path)
 
 
-def checksum(arrays: dict) -> str:
+def _feed(h, name: str, a):
+    a = np.ascontiguousarray(a)
+    h.update(name.encode())
+    h.update(str(a.dtype).encode())
+    h.update(str(a.shape).encode())
+    h.update(a.tobytes())
+
+
+def checksum(arrays) -> str:
+    """SHA-256 over every checked array (name, dtype, shape, bytes), in name order."""
     h = hashlib.sha256()
     for name in sorted(arrays):
-        if name in UNCHECKED:
-            continue
-        a = np.ascontiguousarray(arrays[name])
-        h.update(name.encode())
-        h.update(str(a.dtype).encode())
-        h.update(str(a.shape).encode())
-        h.update(a.tobytes())
+        if name not in UNCHECKED:
+            _feed(h, name, arrays[name])
     return h.hexdigest()
+
+
+def array_checksums(arrays) -> dict:
+    """The same digest per array, so one array can be checked without reading the others."""
+    out = {}
+    for name in sorted(arrays):
+        if name not in UNCHECKED:
+            h = hashlib.sha256()
+            _feed(h, name, arrays[name])
+            out[name] = h.hexdigest()
+    return out
 
 
 def load_npz(path, what: str = "file") -> dict:
@@ -114,24 +130,81 @@ def load_npz(path, what: str = "file") -> dict:
 
 
 def save_mesh(path, arrays: dict, meta: dict):
-    meta = {**meta, "format_version": FORMAT_VERSION, "checksum": checksum(arrays)}
+    meta = {**meta, "format_version": FORMAT_VERSION, "checksum": checksum(arrays),
+            "checksums": array_checksums(arrays)}
     atomic_savez(path, meta=np.array(json.dumps(meta, sort_keys=True)), **arrays)
 
 
-def load_mesh(path, expect_model_hash: str | None = None) -> tuple[dict, dict]:
-    """(arrays, meta) of a mesh file after checking its format version, checksum and hashes."""
-    arrays = load_npz(path, "mesh file")
-    if "meta" not in arrays:
-        raise ArtifactError(f"mesh file {path} has no metadata: not a fivelink mesh")
+def _npz_error(path, err) -> ArtifactError:
+    return ArtifactError(f"mesh file {path} is corrupt or truncated ({type(err).__name__}: {err})")
+
+
+def _read_meta(path) -> dict:
+    path = Path(path)
+    if not path.exists():
+        raise ArtifactError(f"mesh file {path} does not exist")
+    if not zipfile.is_zipfile(path):
+        raise ArtifactError(f"mesh file {path} is corrupt or truncated (not an .npz archive)")
     try:
-        meta = json.loads(str(arrays.pop("meta")))
+        with np.load(path, allow_pickle=False) as z:
+            if "meta" not in z.files:
+                raise ArtifactError(f"mesh file {path} has no metadata: not a fivelink mesh")
+            raw, names = str(z["meta"]), [k for k in z.files if k != "meta"]
+    except (zipfile.BadZipFile, OSError, ValueError, EOFError, KeyError) as err:
+        raise _npz_error(path, err) from None
+    try:
+        meta = json.loads(raw)
     except json.JSONDecodeError:
         raise ArtifactError(f"mesh file {path}: metadata is not valid JSON") from None
     if meta.get("format_version") != FORMAT_VERSION:
         raise ArtifactError(f"mesh file {path} has format version {meta.get('format_version')!r}; "
                             f"this fivelink-drake reads version {FORMAT_VERSION}")
-    if checksum(arrays) != meta.get("checksum"):
-        raise ArtifactError(f"mesh file {path}: checksum mismatch, the arrays were modified or damaged")
+    return meta | {"_arrays": names}
+
+
+class LazyMesh(Mapping):
+    """A mesh file's arrays read on first use, each checked against its own checksum
+    (``meta["checksums"]``): a question that needs P, M and dist does not read (or hash) the
+    diagnostics. A damaged or modified array raises ArtifactError when it is first read."""
+
+    def __init__(self, path, names, checksums: dict):
+        self.path, self._names, self._sums, self._cache = Path(path), list(names), checksums, {}
+
+    def __getitem__(self, name):
+        if name not in self._cache:
+            if name not in self._names:
+                raise KeyError(name)
+            try:
+                with np.load(self.path, allow_pickle=False) as z:
+                    a = z[name]
+            except (zipfile.BadZipFile, OSError, ValueError, EOFError) as err:
+                raise _npz_error(self.path, err) from None
+            if name not in UNCHECKED and array_checksums({name: a}).get(name) != self._sums.get(name):
+                raise ArtifactError(f"mesh file {self.path}: checksum mismatch in array {name!r}, "
+                                    "the arrays were modified or damaged")
+            self._cache[name] = a
+        return self._cache[name]
+
+    def __iter__(self):
+        return iter(self._names)
+
+    def __len__(self):
+        return len(self._names)
+
+
+def load_mesh(path, expect_model_hash: str | None = None, lazy: bool = False) -> tuple[dict, dict]:
+    """(arrays, meta) of a mesh file after checking its format version, checksum and hashes.
+    ``lazy``: arrays as a `LazyMesh` (each read and checked on first use) when the file has
+    per-array checksums (meshes written before them are read and checked whole)."""
+    meta = _read_meta(path)
+    names = meta.pop("_arrays")
+    if lazy and isinstance(meta.get("checksums"), dict) and set(meta["checksums"]) <= set(names):
+        arrays = LazyMesh(path, names, meta["checksums"])
+    else:
+        arrays = load_npz(path, "mesh file")
+        arrays.pop("meta")
+        if checksum(arrays) != meta.get("checksum"):
+            raise ArtifactError(f"mesh file {path}: checksum mismatch, the arrays were modified or damaged")
     if expect_model_hash is not None:
         check_model_hash(path, meta, expect_model_hash)
     return arrays, meta

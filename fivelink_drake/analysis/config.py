@@ -48,6 +48,8 @@ class MeshConfig:
     guide_mu_deg: tuple = ()
     guide_sigma_deg: tuple = ()
     guide_max_points: int = 0
+    guide_refine_points: int = 0
+    guide_refine_threshold: float = 0.25
     batch_rows: int = 16384
 
     MESH_FIELDS = ("controllers", "slope_min_deg", "slope_max_deg", "slope_step_deg", "threshold",
@@ -57,6 +59,7 @@ class MeshConfig:
     # Occupation-guided growth (`analysis.guide`) and the far-frontier rule (`analysis.mesh`);
     # off (0) they do not enter the digest, so meshes built before they existed keep theirs.
     GUIDE_FIELDS = ("frontier_far", "guide_tolerance", "guide_coverage", "guide_mu_deg", "guide_sigma_deg", "guide_max_points")
+    REFINE_FIELDS = ("guide_refine_points", "guide_refine_threshold")  # in the digest only when refining
 
     def __post_init__(self):
         for field in dataclasses.fields(self):
@@ -103,6 +106,10 @@ class MeshConfig:
                              "(lists of probe slopes, deg; sigmas > 0)")
         if not 0 < self.guide_coverage <= 1:
             raise ValueError(f"mesh config: guide_coverage must lie in (0, 1], got {self.guide_coverage}")
+        if self.guide_refine_points < 0 or not 0 < self.guide_refine_threshold < self.threshold:
+            raise ValueError("mesh config: guide_refine_points must be >= 0 and guide_refine_threshold in "
+                             f"(0, threshold = {self.threshold:g}), got {self.guide_refine_points}, "
+                             f"{self.guide_refine_threshold:g}")
 
     @property
     def guided(self) -> bool:
@@ -130,6 +137,7 @@ class MeshConfig:
 
     def mesh_dict(self) -> dict:
         extra = tuple(k for k in self.GUIDE_FIELDS if self.guided or (k == "frontier_far" and self.frontier_far))
+        extra += self.REFINE_FIELDS if self.guided and self.guide_refine_points else ()
         return {k: getattr(self, k) for k in self.MESH_FIELDS + extra}
 
     def digest(self) -> str:

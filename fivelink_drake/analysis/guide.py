@@ -32,6 +32,9 @@ Junge's subdivision, with the measure taken from the chain itself) — not in th
 """
 from __future__ import annotations
 
+import math
+from typing import NamedTuple
+
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
@@ -48,15 +51,23 @@ def probes(controllers, mus, sigmas) -> list:
 
 
 def discounted_visits(T, start: int, gamma: float) -> np.ndarray:
-    """v = e_start (I − γ Q)⁻¹ over the transient states of T (a transposed sparse solve)."""
+    """v = e_start (I − γ Q)⁻¹ over the transient states of T (a transposed sparse solve).
+
+    Krylov solvers break down on the one-hot right-hand side e_start (its shadow residual is
+    orthogonal to most of the space); solving for u = v − e_start instead, Aᵀ u = γ Qᵀ e_start
+    (the start's successors), BiCGSTAB converges ~10× faster than restarted GMRES. Checked;
+    GMRES, then a direct solve, as fallbacks."""
     Q = T[:-1, :-1]
     n = Q.shape[0]
     A = (sp.identity(n, format="csr") - gamma * Q).T.tocsr()
     b = np.zeros(n)
     b[start] = 1.0
-    v, info = spla.gmres(A, b, rtol=1e-10, atol=0.0, restart=50, maxiter=200)
-    if info != 0 or np.linalg.norm(A @ v - b) > 1e-8:  # (BiCGSTAB breaks down on these systems)
-        v = spla.spsolve(A.tocsc(), b)
+    u, info = spla.bicgstab(A, b - A @ b, rtol=1e-11, atol=0.0, maxiter=20 * n)
+    v = b + u
+    if info != 0 or np.linalg.norm(A @ v - b) > 1e-8:
+        v, info = spla.gmres(A, b, rtol=1e-10, atol=0.0, restart=50, maxiter=200)
+        if info != 0 or np.linalg.norm(A @ v - b) > 1e-8:
+            v = spla.spsolve(A.tocsc(), b)
     return np.maximum(v, 0.0)
 
 
@@ -72,34 +83,75 @@ def life_uses(T, start: int, W, life_cap: float = LIFE_CAP) -> np.ndarray:
     return discounted_visits(T, start, 1.0 - 1.0 / life_cap)[:, None] * W
 
 
-def frontier_selection(M, columns, starts: dict, questions, frontier, tolerance: float, coverage: float,
-                       life_cap: float = LIFE_CAP):
-    """(priority, totals, guided) over the probe `questions` (controller, µ, σ):
+def frontier_per_life(T, start: int, W, far, life_cap: float = LIFE_CAP) -> float:
+    """The probe indicator Σ_far uses for one start, without the visits vector: with
+    f_i = Σ_k W[i, k] far[i, k] (the chance that a step from point i is a frontier transition),
+    e_start (I − γ Q)⁻¹ f is the same number as ``life_uses(...)[far].sum()``, solved on the
+    right-hand side (BiCGSTAB converges on this side; GMRES fallback, then direct)."""
+    Q = T[:-1, :-1]
+    f = np.sum(np.where(far, W, 0.0), axis=1)
+    if not f.any():
+        return 0.0
+    A = (sp.identity(Q.shape[0], format="csr") - (1.0 - 1.0 / life_cap) * Q).tocsr()
+    x, info = spla.bicgstab(A, f, rtol=1e-10, atol=0.0, maxiter=20 * Q.shape[0])
+    if info != 0 or np.linalg.norm(A @ x - f) > 1e-8 * max(1.0, np.linalg.norm(f)):
+        x = spla.spsolve(A.tocsc(), f)
+    return float(max(x[start], 0.0))
 
-    * ``priority`` (n, ncol): each frontier transition's largest use per life among the probes
-      that select it (0: not selected);
-    * ``totals``: each probe's expected number of frontier transitions per life;
-    * ``guided``: whether the probe may select (its discounted life is at most
-      UNGUIDED_FRACTION × life_cap, i.e. an undiscounted life below ~20 × life_cap; near-immortal
-      questions such as controller 2 downhill would spend the budget on lives far beyond it).
 
-    A guided probe whose total exceeds ``tolerance`` selects its most used frontier transitions
-    up to ``coverage`` of its total. ``starts`` maps a controller id to its nominal point
-    ("random" starts at the first controller's, as `analysis.analyze` does)."""
+class Selection(NamedTuple):
+    """What one guided round asks for (see `guided_selection`)."""
+    frontier: np.ndarray   # (n, ncol) frontier transitions' priority (0: not selected)
+    refine: np.ndarray     # (n, ncol) in-mesh transitions' refinement priority (0: not selected)
+    totals: np.ndarray     # each probe's expected frontier transitions per life
+    guided: np.ndarray     # whether the probe may select
+
+
+def guided_selection(M, columns, starts: dict, questions, d2, threshold: float, tolerance: float,
+                     coverage: float, refine_per_probe: int = 0, refine_threshold: float = math.inf,
+                     life_cap: float = LIFE_CAP) -> Selection:
+    """One round of guided growth over the probe `questions` (controller, µ, σ), from each
+    probe's expected uses per life of every transition (`life_uses`; ``starts`` maps a
+    controller id to its nominal point, "random" starting at the first controller's):
+
+    * **frontier**: a guided probe whose frontier transitions (d² above ``threshold``, see
+      `frontier_mask`) are used more than ``tolerance`` times per life selects its most used
+      ones up to ``coverage`` of that total; priority = the largest use among the probes;
+    * **refine** (resolution where the probe's life goes): every guided probe selects its
+      ``refine_per_probe`` in-mesh transitions of largest *snapping error per life*,
+      uses · d (d the distance to the assigned point, metric units), among those whose
+      d² exceeds ``refine_threshold``; priority = that error over the probe's total (each probe
+      ranks its own share, so long lives do not claim everything);
+    * a probe is guided when its discounted life is at most UNGUIDED_FRACTION × life_cap (an
+      undiscounted life below ~20 × life_cap; near-immortal questions such as controller 2
+      downhill would spend the budget on lives far beyond it)."""
     ids = sorted(starts)
+    frontier = frontier_mask(d2, threshold)
     where = np.flatnonzero(frontier.ravel())
-    priority = np.zeros(M.shape)
+    d = np.sqrt(np.nan_to_num(d2, nan=0.0)).ravel()
+    fine = np.flatnonzero(~frontier.ravel() & (np.nan_to_num(d2, nan=0.0).ravel() > refine_threshold))
+    priority, refine = np.zeros(M.shape), np.zeros(M.shape)
     totals, guided = [], []
     for c, mu, sigma in questions:
         W = np.broadcast_to(column_weights(columns, c, mu, sigma), M.shape)
-        uses = life_uses(chain_from_weights(M, W), starts[start_controller(c, ids)], W, life_cap)
-        u = uses.ravel()[where]
-        total = float(u.sum())
-        totals.append(total)
+        uses = life_uses(chain_from_weights(M, W), starts[start_controller(c, ids)], W, life_cap).ravel()
+        u = uses[where]
+        totals.append(float(u.sum()))
         guided.append(bool(uses.sum() <= UNGUIDED_FRACTION * life_cap))  # rows of W sum to 1: Σ uses = Σ v, the discounted life
-        if total > tolerance and guided[-1]:
+        if not guided[-1]:
+            continue
+        if totals[-1] > tolerance:
             order = np.argsort(-u, kind="stable")
-            take = order[:int(np.searchsorted(np.cumsum(u[order]), coverage * total)) + 1]
-            flat = priority.ravel()
-            flat[where[take]] = np.maximum(flat[where[take]], u[take])
-    return priority, np.array(totals), np.array(guided)
+            take = order[:int(np.searchsorted(np.cumsum(u[order]), coverage * totals[-1])) + 1]
+            _raise(priority, where[take], u[take])
+        if refine_per_probe and len(fine):
+            err = uses[fine] * d[fine]
+            top = np.argsort(-err, kind="stable")[:refine_per_probe]
+            top = top[err[top] > 0]
+            _raise(refine, fine[top], err[top] / max(float(np.dot(uses, d)), 1e-300))
+    return Selection(priority, refine, np.array(totals), np.array(guided))
+
+
+def _raise(priority, flat_idx, values):
+    flat = priority.ravel()
+    flat[flat_idx] = np.maximum(flat[flat_idx], values)

@@ -23,7 +23,8 @@ import math
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from scipy.stats import norm
+from scipy.sparse import csgraph
+from scipy.special import ndtr  # the standard normal CDF (scipy.stats costs ~0.8 s to import)
 
 
 def slope_probabilities(slopes_deg, mu: float, sigma: float) -> np.ndarray:
@@ -35,7 +36,7 @@ def slope_probabilities(slopes_deg, mu: float, sigma: float) -> np.ndarray:
     if sigma == 0:
         p = np.histogram([mu], edges)[0].astype(float)
     else:
-        p = np.diff(norm.cdf((edges - mu) / sigma))
+        p = np.diff(ndtr((edges - mu) / sigma))
     return p / p.sum()
 
 
@@ -79,7 +80,7 @@ def mass_outside(columns, mu: float, sigma: float) -> float:
     lo, hi = s[0] - half, s[-1] + half
     if sigma == 0:
         return float(not lo <= mu <= hi)
-    return float(norm.cdf((lo - mu) / sigma) + norm.sf((hi - mu) / sigma))
+    return float(ndtr((lo - mu) / sigma) + ndtr((mu - hi) / sigma))
 
 
 def start_controller(controller, ids) -> int:
@@ -107,10 +108,11 @@ def chain_from_weights(M, W) -> sp.csr_matrix:
     """T = Σ_k diag(W[:, k]) onehot(M[:, k]) plus the absorbing failure state n (T[n, n] = 1)."""
     n = len(M)
     _check_closed(M, n)
-    i, k = np.nonzero(W > 0)
-    T = sp.coo_matrix((np.r_[W[i, k], 1.0], (np.r_[i, n], np.r_[M[i, k], n])), shape=(n + 1, n + 1)).tocsr()
+    W = np.asarray(W)
+    edge = W > 0
+    indptr = np.r_[0, np.cumsum(edge.sum(axis=1)), edge.sum() + 1]
+    T = sp.csr_matrix((np.r_[W[edge], 1.0], np.r_[M[edge], n], indptr), shape=(n + 1, n + 1))
     T.sum_duplicates()
-    T.eliminate_zeros()
     return T
 
 
@@ -121,15 +123,30 @@ def transition_matrix(mesh: dict, controller, mu: float, sigma: float) -> sp.csr
 
 def metastable_steps(T: sp.csr_matrix) -> tuple[float, float]:
     """(λ2, 1/(1-λ2)) of eq. 15: λ2 = spectral radius of the transient block Q."""
+    return eq15_steps(perron(T)[0])
+
+
+def eq15_steps(lam: float) -> tuple[float, float]:
+    """(λ2 clipped to 1, eq. 15's 1/(1-λ2); inf at λ2 = 1)."""
+    lam = min(float(lam), 1.0)
+    return lam, (math.inf if lam >= 1 - 1e-12 else 1.0 / (1.0 - lam))
+
+
+def perron(T: sp.csr_matrix) -> tuple[float, np.ndarray]:
+    """(λ2, quasi-stationary distribution): the spectral radius of the transient block Q and
+    its left Perron vector normalised to sum 1 (one eigen-solve serves eq. 15 and the QSD)."""
     Q = T[:-1, :-1]
     if Q.shape[0] == 0:
-        return 0.0, 1.0
+        return 0.0, np.zeros(0)
     if Q.shape[0] < 200:
-        lam = np.max(np.abs(np.linalg.eigvals(Q.toarray())))
+        w, v = np.linalg.eig(Q.toarray().T)
+        j = int(np.argmax(np.abs(w)))
+        lam, vec = np.abs(w[j]), v[:, j]
     else:
-        lam = float(np.max(np.abs(spla.eigs(Q, k=1, which="LM", return_eigenvectors=False, tol=1e-12, maxiter=10000))))
-    lam = min(float(np.real(lam)), 1.0)
-    return lam, (math.inf if lam >= 1 - 1e-12 else 1.0 / (1.0 - lam))
+        w, v = spla.eigs(Q.T.tocsr(), k=1, which="LM", tol=1e-12, maxiter=10000)
+        lam, vec = np.abs(w[0]), v[:, 0]
+    vec = np.abs(np.real(vec))
+    return float(np.real(lam)), vec / vec.sum()
 
 
 def expected_steps(T: sp.csr_matrix, discount: float = 1.0) -> np.ndarray:
@@ -166,17 +183,8 @@ def _solve(A, b, rtol: float = 1e-11):
 def reachable_from(T, start) -> np.ndarray:
     """Indices of the transient states reachable from `start` (an index) under T, sorted."""
     n = T.shape[0] - 1
-    T = T.tocsr()
-    seen = np.zeros(n + 1, bool)
-    seen[start] = True
-    frontier = np.array([start])
-    while len(frontier):
-        nxt = np.unique(np.concatenate([T.indices[T.indptr[i]:T.indptr[i + 1]] for i in frontier]))
-        nxt = nxt[~seen[nxt]]
-        seen[nxt] = True
-        frontier = nxt
-    seen[n] = False
-    return np.flatnonzero(seen)
+    seen = csgraph.breadth_first_order(sp.csr_matrix(T), int(start), directed=True, return_predecessors=False)
+    return np.sort(seen[seen != n])
 
 
 def restrict(T, keep) -> sp.csr_matrix:
@@ -206,17 +214,13 @@ def failure_distance(T) -> np.ndarray:
 
 def _reaches_failure(T) -> np.ndarray:
     """Points from which the failure state is reachable."""
-    return np.isfinite(failure_distance(T))
+    n = T.shape[0] - 1
+    back = csgraph.breadth_first_order(sp.csr_matrix(T).T.tocsr(), n, directed=True, return_predecessors=False)
+    out = np.zeros(n + 1, bool)
+    out[back] = True
+    return out[:n]
 
 
 def quasi_stationary(T: sp.csr_matrix) -> np.ndarray:
     """The quasi-stationary distribution over mesh points (left Perron vector of Q)."""
-    Q = T[:-1, :-1]
-    if Q.shape[0] < 200:
-        w, v = np.linalg.eig(Q.toarray().T)
-        vec = v[:, np.argmax(np.abs(w))]
-    else:
-        _, v = spla.eigs(Q.T, k=1, which="LM", tol=1e-12, maxiter=10000)
-        vec = v[:, 0]
-    vec = np.abs(np.real(vec))
-    return vec / vec.sum()
+    return perron(T)[1]

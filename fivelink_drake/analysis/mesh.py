@@ -223,25 +223,27 @@ class MeshBuilder:
         return self._finish(P, origin, stats, time.perf_counter() - t0)
 
     def _guide(self, P, stats):
-        """New points where the probes' chains use frontier transitions (`analysis.guide`): their
+        """New points where the probes' chains use frontier transitions, then (with
+        ``guide_refine_points``) where their lives snap farthest (`analysis.guide`): their
         states, (parent, column) origins, and the worst guided probe's frontier transitions per life."""
-        from .guide import frontier_mask, frontier_selection, probes
+        from .guide import guided_selection, probes
         c = self.config
         res = self._results(stats)
-        X, ok = res["x_next"], res["codes"] == 0
-        M, d2 = self._snap(P, X, ok)
+        X, ok = res["x_next"].reshape(-1, 10), res["codes"] == 0
+        M, d2 = self._snap(P, X.reshape(*ok.shape, 10), ok)
         questions = probes(c.controllers, c.guide_mu_deg, c.guide_sigma_deg)
-        priority, totals, guided = frontier_selection(M, self.columns, self._nominal_points(), questions,
-                                                      frontier_mask(d2, c.threshold), c.guide_tolerance,
-                                                      c.guide_coverage)
-        flat = priority.ravel()
-        chosen = np.flatnonzero(flat)
-        rows = self._admit(P, X.reshape(-1, 10), chosen[np.argsort(-flat[chosen], kind="stable")])
+        sel = guided_selection(M, self.columns, self._nominal_points(), questions, d2, c.threshold,
+                               c.guide_tolerance, c.guide_coverage,
+                               c.guide_refine_points // len(questions), c.guide_refine_threshold)
+        rows = self._admit(P, X, _by_priority(sel.frontier))
+        if c.guide_refine_points:
+            fine = self._admit(np.vstack([P, X[rows]]), X, _by_priority(sel.refine), c.guide_refine_threshold)
+            rows = np.r_[rows, fine[:c.guide_refine_points]]
         if c.guide_max_points:
             rows = rows[:max(0, c.guide_max_points - len(P))]
         ncol = len(self.columns)
-        worst = float(totals[guided].max()) if guided.any() else 0.0
-        return X.reshape(-1, 10)[rows], np.column_stack([rows // ncol, rows % ncol]), worst
+        worst = float(sel.totals[sel.guided].max()) if sel.guided.any() else 0.0
+        return X[rows], np.column_stack([rows // ncol, rows % ncol]), worst
 
     def _results(self, stats) -> dict:
         """Every finished iteration's step results, (points, columns, ...) in point order."""
@@ -317,14 +319,17 @@ class MeshBuilder:
         return tqdm(total=total, initial=min(done, total), unit="step", disable=not self.progress,
                     desc=f"iteration {it} ({points} points)", file=sys.stderr, smoothing=0.1)
 
-    def _admit(self, P, x_next, rows) -> np.ndarray:
-        """The rows (in order) whose next states become new points (see the module docstring)."""
+    def _admit(self, P, x_next, rows, threshold: float | None = None) -> np.ndarray:
+        """The rows (in order) whose next states become new points (see the module docstring):
+        farther than `threshold` (d², default the config's) from every point and from every
+        candidate admitted before them."""
         if len(rows) == 0:
             return rows
-        thr = math.sqrt(self.config.threshold)
+        threshold = self.config.threshold if threshold is None else threshold
+        thr = math.sqrt(threshold)
         Y = self._z(x_next[rows])
         d, _ = cKDTree(self._z(P)).query(Y)
-        idx = np.flatnonzero(d ** 2 > self.config.threshold)
+        idx = np.flatnonzero(d ** 2 > threshold)
         Y = Y[idx]
         tree = cKDTree(Y)
         keep = np.ones(len(idx), bool)
@@ -390,6 +395,13 @@ class MeshBuilder:
         names = self._failure_names()
         codes, counts = np.unique(cause[cause > 0], return_counts=True)
         return {names[int(c)]: int(k) for c, k in zip(codes, counts)}
+
+
+def _by_priority(priority) -> np.ndarray:
+    """Flat indices of the selected (priority > 0) transitions, highest priority first."""
+    flat = priority.ravel()
+    chosen = np.flatnonzero(flat)
+    return chosen[np.argsort(-flat[chosen], kind="stable")]
 
 
 def _versions() -> dict:

@@ -27,7 +27,7 @@ policy from the nominal state of the larger value when `optimal_policy` is given
 from __future__ import annotations
 
 import numpy as np
-from scipy.stats import norm
+from scipy.special import ndtr  # the standard normal CDF
 
 from ..sim.policy import Chooser
 from .markov import chain_from_weights, column_weights, expected_steps, mesh_controllers, slope_probabilities
@@ -132,7 +132,7 @@ class SimpleSwitching(Policy):
         lo, hi = self.band
         if self.sigma_n == 0:
             return ((s >= lo) & (s <= hi)).astype(float)
-        return norm.cdf((hi - s) / self.sigma_n) - norm.cdf((lo - s) / self.sigma_n)
+        return ndtr((hi - s) / self.sigma_n) - ndtr((lo - s) / self.sigma_n)
 
     def column_weights(self, mesh, mu, sigma):
         return _weights_from_choice(mesh, mu, sigma,
@@ -151,7 +151,7 @@ def estimate_bins(slopes, sigma_n: float) -> tuple[np.ndarray, np.ndarray]:
     if sigma_n == 0:
         P = (np.arange(len(s))[:, None] == np.arange(len(s))[None, :]).astype(float)
     else:
-        P = np.diff(norm.cdf((edges[None, :] - s[:, None]) / sigma_n), axis=1)
+        P = np.diff(ndtr((edges[None, :] - s[:, None]) / sigma_n), axis=1)
     return edges, P
 
 
