@@ -18,20 +18,23 @@ def test_frontier_indicator_of_a_hand_made_chain():
     """Point 0 (the start) goes to 1 on slope -1 and to 2 on slope +1; 1 stays at 1 on -1 and
     fails on +1; 2 fails on both. Only 1 -> 1 on slope -1 is a frontier transition. With the
     slope -1 w.p. p, visits from 0 are v0 = 1, v1 = γ p / (1 - γ p), so that transition is used
-    v1 · p times per (discounted) life."""
+    v1 · p times per (discounted) life from the nominal point 0."""
     M = np.array([[1, 2], [1, 3], [3, 3]])
     frontier = np.array([[False, False], [True, False], [False, False]])
     p = 0.5  # N(0, σ) puts half its mass on each of the two columns
     gamma = 1 - 1 / 5000
     v1 = gamma * p / (1 - gamma * p)
     d2 = np.where(frontier, 2.0, 0.5)  # threshold 1: only 1 -> 1 on slope -1 lies outside its cell
-    sel, _, totals, _ = guided_selection(M, COLUMNS, {1: 0}, [(1, 0.0, 1.0)], d2, 1.0, 0.1, 0.9)
+    sel, _, totals, totals_qsd, _ = guided_selection(M, COLUMNS, {1: 0}, [(1, 0.0, 1.0)], d2, 1.0, 0.1, 0.9)
     assert totals[0] == pytest.approx(v1 * p, rel=1e-8)
-    assert (sel > 0).tolist() == frontier.tolist() and sel[1, 0] == pytest.approx(totals[0])
-    sel, _, _, _ = guided_selection(M, COLUMNS, {1: 0}, [(1, 0.0, 1.0)], d2, 1.0, totals[0] * 1.01, 0.9)
+    # From the QSD (all on point 1: λ2 = p, eq. 15's life 1 / (1 - p)) the transition is used
+    # p / (1 - p) times per life.
+    assert totals_qsd[0] == pytest.approx(p / (1 - p), rel=1e-8)
+    assert (sel > 0).tolist() == frontier.tolist() and sel[1, 0] == pytest.approx(max(totals[0], totals_qsd[0]))
+    sel, _, _, _, _ = guided_selection(M, COLUMNS, {1: 0}, [(1, 0.0, 1.0)], d2, 1.0, totals_qsd[0] * 1.01, 0.9)
     assert not sel.any()  # below the tolerance nothing is expanded
     immortal = np.array([[1, 1], [1, 1], [3, 3]])  # once at 1, never fails: not guided
-    sel, _, totals, _ = guided_selection(immortal, COLUMNS, {1: 0}, [(1, 0.0, 1.0)], d2, 1.0, 0.1, 0.9)
+    sel, _, totals, _, _ = guided_selection(immortal, COLUMNS, {1: 0}, [(1, 0.0, 1.0)], d2, 1.0, 0.1, 0.9)
     assert totals[0] > 1000 and not sel.any()
     assert len(probes([1, 2], [0, 3], [1])) == 6 and ("random", 3.0, 1.0) in probes([1, 2], [0, 3], [1])
 
@@ -54,15 +57,18 @@ def test_guided_growth_meets_its_tolerance(tmp_path):
     n = len(arrays["P"])
     guided = np.isfinite(arrays["iter_guide_worst"])
     assert guided.sum() >= 2 and arrays["iter_added"][guided][0] > 0 and "guided" in result.summary()
-    _, _, totals, guided_probes = guided_selection(arrays["M"], arrays["columns"], {1: 0, 2: 1},
+    _, _, totals, totals_qsd, guided_probes = guided_selection(arrays["M"], arrays["columns"], {1: 0, 2: 1},
                                                    probes([1, 2], [8.0], [1.5]), arrays["dist"],
                                                    config.threshold, 0.5, 0.9)
     assert guided_probes.any()
-    assert totals[guided_probes].max() <= config.guide_tolerance or n >= config.guide_max_points
-    assert totals[guided_probes].max() == pytest.approx(arrays["iter_guide_worst"][-1], rel=1e-6)
+    worst = np.maximum(totals, totals_qsd)[guided_probes].max()
+    assert worst <= config.guide_tolerance or n >= config.guide_max_points
+    assert worst == pytest.approx(arrays["iter_guide_worst"][-1], rel=1e-6)
     from fivelink_drake.analysis.analyze import analyze
     for k, (c, mu, sigma) in enumerate(probes([1, 2], [8.0], [1.5])):  # analyze reports the same indicator
-        assert analyze(arrays, meta, c, mu, sigma)["frontier_per_life"] == pytest.approx(totals[k], rel=1e-6, abs=1e-9)
+        r = analyze(arrays, meta, c, mu, sigma)
+        assert r["frontier_per_life"] == pytest.approx(totals[k], rel=1e-6, abs=1e-9)
+        assert r["frontier_qsd_per_life"] == pytest.approx(totals_qsd[k], rel=1e-6, abs=1e-9)
     assert MeshConfig(**meta["config"]).digest() == config.digest() != base.digest()
     assert "guide_tolerance" not in base.mesh_dict()
 

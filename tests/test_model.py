@@ -1,4 +1,6 @@
 """The URDF carries Table I, and the coordinate map agrees with the plant's kinematics."""
+import json
+
 import numpy as np
 import pytest
 
@@ -91,3 +93,19 @@ def test_zero_torque_conserves_energy():
     scale = abs(e0) + abs(hybrid.dynamics.energy(x0[:5], x0[5:])[0])
     assert abs(energy() - e0) / scale < 1e-6
     assert np.max(np.abs(hybrid.x(ctx) - x0)) > 0.1  # it really moved
+
+
+def test_table_i_cache_matches_the_plant_and_survives_damage(tmp_path, monkeypatch):
+    """`model.table.table_i` (memoized Table I, what the mesh's model hash uses) equals the numbers
+    read from a freshly built plant, from an empty cache, a filled one and a damaged one."""
+    from fivelink_drake.model import table
+    from fivelink_drake.model.urdf import ModelParameters
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    fresh = ModelParameters.from_plant().as_array()
+    np.testing.assert_array_equal(table.table_i(), fresh)  # miss: read and written
+    entries = list((tmp_path / "fivelink-drake").glob("table_i-*.json"))
+    assert len(entries) == 1
+    np.testing.assert_array_equal(table.table_i(), fresh)  # hit
+    entries[0].write_text("{not json")
+    np.testing.assert_array_equal(table.table_i(), fresh)  # damaged: read again, rewritten
+    np.testing.assert_array_equal(np.array(json.loads(entries[0].read_text())), fresh)

@@ -20,7 +20,8 @@ object):
   columns by eq. 14), with a warning in ``warnings`` above 1%;
 * ``frontier_per_life``: the expected number of frontier transitions (successors the mesh
   never expanded) in a life from the nominal point — the error indicator of `analysis.guide`;
-  a warning above 0.1;
+  a warning above 0.1; ``frontier_qsd_per_life``: the same for a life from the quasi-stationary
+  distribution (eq. 15's start, `guide.qsd_uses`), with the same warning;
 * ``points``, ``reachable_points`` (the points the chain can reach from the nominal point: λ2,
   the quasi-stationary distribution and the solves are computed on these — points reached only
   under another controller or slope set do not enter this question), ``solve_s``,
@@ -92,19 +93,20 @@ def _radii(meta):
     return np.asarray(cfg["radii_e3"]) * 1e-3 * cfg["radius_scale"]
 
 
-def frontier_per_life(mesh: dict, meta: dict, T, keep, start: int, W) -> float:
-    """Expected number of frontier transitions (`guide.frontier_mask`: never expanded, snapped
-    or sent out of the mesh) in a life from `start`, discounted like the guided growth's
-    indicator (`guide.frontier_per_life`)."""
+def frontier_uses(mesh: dict, meta: dict, T, keep, start: int, W, lam: float, qsd) -> tuple[float, float]:
+    """Expected numbers of frontier transitions (`guide.frontier_mask`: never expanded, snapped
+    or sent out of the mesh) in a life from `start` and in one from the quasi-stationary
+    distribution, discounted and capped like the guided growth's indicators
+    (`guide.frontier_per_life`, `guide.qsd_uses`)."""
     from . import guide
     far = guide.frontier_mask(mesh["dist"][keep], float(meta.get("config", {}).get("threshold", 1.0)))
-    return guide.frontier_per_life(T, start, W[keep], far)
+    return guide.frontier_per_life(T, start, W[keep], far), float(guide.qsd_uses(lam, qsd, W[keep])[far].sum())
 
 
 def residual_life(T, m, start: int, burn_in: int) -> float:
     """Exact mean residual life after `burn_in` steps from point `start` (module docstring)."""
     n = T.shape[0] - 1
-    Qt = T[:n, :n].T.tocsr()
+    Qt = T[:n, :n].T  # CSC: its products need no conversion
     p = np.zeros(n)
     p[start] = 1.0
     for _ in range(burn_in):
@@ -143,11 +145,13 @@ def analyze(mesh: dict, meta: dict, controller, mu: float, sigma: float, burn_in
     use = np.flatnonzero(w > 0)
     with np.errstate(invalid="ignore"):
         m_qsd = float(qsd @ m) if np.all(np.isfinite(m[qsd > 0])) else math.inf
-    frontier = frontier_per_life(mesh, meta, T, keep, i0, W)
-    if frontier > WARN_FRONTIER:
-        warnings = warnings + [f"a life from the nominal state takes {frontier:.2g} frontier transitions (successors "
-                               "the mesh never expanded, snapped to their nearest points): this answer depends on "
-                               "them; a mesh grown (guided) for this question would be more reliable"]
+    frontier, frontier_qsd = frontier_uses(mesh, meta, T, keep, i0, W, lam, qsd)
+    for where, uses, what in (("the nominal state", frontier, "the exact solve"),
+                              ("the quasi-stationary distribution", frontier_qsd, "eq. 15")):
+        if uses > WARN_FRONTIER:
+            warnings = warnings + [f"a life from {where} takes {uses:.2g} frontier transitions (successors the mesh "
+                                   f"never expanded, snapped to their nearest points): {what} depends on them; a mesh "
+                                   "grown (guided) for this question would be more reliable"]
     return {"controller": str(controller), "mu_deg": mu, "sigma_deg": sigma, "points": int(len(mesh["P"])),
             "lambda2": lam, "steps_eq15": n_eig, "steps_exact_nominal": float(m[i0]), "nominal_point": i0_full,
             "reachable_points": int(len(keep)),
@@ -155,6 +159,7 @@ def analyze(mesh: dict, meta: dict, controller, mu: float, sigma: float, burn_in
             "steps_residual": residual_life(T, m, i0, burn_in), "failure_reachable": bool(np.isfinite(m[i0])),
             "columns": mesh["columns"][use].tolist(), "probabilities": w[use].tolist(),
             "mass_outside": mass_outside(mesh["columns"], mu, sigma), "frontier_per_life": frontier,
+            "frontier_qsd_per_life": frontier_qsd,
             "warnings": warnings,
             "closed": bool(meta.get("closed", True)), "frontier_closed": bool(meta.get("frontier_closed", False)),
             "solve_s": time.perf_counter() - t0}

@@ -19,6 +19,11 @@ TABLE_IV_E3 = (3.5, 12.6, 2.6, 4.7, 1.4, 36.0, 2.4, 15.4, 66.6, 2.4)
 CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
 
 
+# Bumped when the guided growth selects differently for the same settings (2: the
+# quasi-stationary indicator, `analysis.guide.qsd_uses`), so an older checkpoint is not resumed.
+GUIDE_VERSION = 2
+
+
 @dataclasses.dataclass(frozen=True)
 class MeshConfig:
     controllers: tuple = (1, 2)
@@ -141,7 +146,10 @@ class MeshConfig:
         return {k: getattr(self, k) for k in self.MESH_FIELDS + extra}
 
     def digest(self) -> str:
-        return hashlib.sha256(json.dumps(self.mesh_dict(), sort_keys=True).encode()).hexdigest()[:16]
+        """Hash of the settings (and, for a guided mesh, of the guidance's algorithm version):
+        a checkpoint resumes only under the same digest."""
+        doc = self.mesh_dict() | ({"guide_version": GUIDE_VERSION} if self.guided else {})
+        return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
 
     @classmethod
     def load(cls, path) -> "MeshConfig":

@@ -39,7 +39,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .markov import chain_from_weights, column_weights, start_controller
+from .markov import chain_from_weights, column_weights, eq15_steps, perron, reachable_from, restrict, start_controller
 
 LIFE_CAP = 5000  # steps: the longest lives whose accuracy the guidance is asked to protect
 UNGUIDED_FRACTION = 0.95  # of the cap: discounted life above which a probe is not guided (~20x undiscounted)
@@ -99,11 +99,21 @@ def frontier_per_life(T, start: int, W, far, life_cap: float = LIFE_CAP) -> floa
     return float(max(x[start], 0.0))
 
 
+def qsd_uses(lam: float, qsd, W, life_cap: float = LIFE_CAP) -> np.ndarray:
+    """(n, ncol) expected uses of every transition in a life started from the quasi-stationary
+    distribution ``qsd`` (a stationary start: min(eq. 15's life, life_cap) · qsd[i] · W[i, k]).
+    Its frontier part is eq. 15's indicator: a cluster the walker seldom enters from the nominal
+    state but never leaves (e.g. two points that snap onto each other on every column) holds
+    the QSD, and its frontier use per life is large although the nominal start's is small."""
+    return min(eq15_steps(lam)[1], life_cap) * np.asarray(qsd)[:, None] * W
+
+
 class Selection(NamedTuple):
     """What one guided round asks for (see `guided_selection`)."""
     frontier: np.ndarray   # (n, ncol) frontier transitions' priority (0: not selected)
     refine: np.ndarray     # (n, ncol) in-mesh transitions' refinement priority (0: not selected)
-    totals: np.ndarray     # each probe's expected frontier transitions per life
+    totals: np.ndarray     # each probe's expected frontier transitions per life from the nominal point
+    totals_qsd: np.ndarray  # ... and from its quasi-stationary distribution (`qsd_uses`)
     guided: np.ndarray     # whether the probe may select
 
 
@@ -116,7 +126,9 @@ def guided_selection(M, columns, starts: dict, questions, d2, threshold: float, 
 
     * **frontier**: a guided probe whose frontier transitions (d² above ``threshold``, see
       `frontier_mask`) are used more than ``tolerance`` times per life selects its most used
-      ones up to ``coverage`` of that total; priority = the largest use among the probes;
+      ones up to ``coverage`` of that total; priority = the largest use among the probes. This
+      is done twice, for a life from the nominal point (`life_uses`) and for one from the
+      quasi-stationary distribution of the chain reachable from it (`qsd_uses`: eq. 15's life);
     * **refine** (resolution where the probe's life goes): every guided probe selects its
       ``refine_per_probe`` in-mesh transitions of largest *snapping error per life*,
       uses · d (d the distance to the assigned point, metric units), among those whose
@@ -131,25 +143,36 @@ def guided_selection(M, columns, starts: dict, questions, d2, threshold: float, 
     d = np.sqrt(np.nan_to_num(d2, nan=0.0)).ravel()
     fine = np.flatnonzero(~frontier.ravel() & (np.nan_to_num(d2, nan=0.0).ravel() > refine_threshold))
     priority, refine = np.zeros(M.shape), np.zeros(M.shape)
-    totals, guided = [], []
+    totals, totals_qsd, guided = [], [], []
     for c, mu, sigma in questions:
         W = np.broadcast_to(column_weights(columns, c, mu, sigma), M.shape)
-        uses = life_uses(chain_from_weights(M, W), starts[start_controller(c, ids)], W, life_cap).ravel()
-        u = uses[where]
-        totals.append(float(u.sum()))
+        T = chain_from_weights(M, W)
+        start = starts[start_controller(c, ids)]
+        uses = life_uses(T, start, W, life_cap).ravel()
         guided.append(bool(uses.sum() <= UNGUIDED_FRACTION * life_cap))  # rows of W sum to 1: Σ uses = Σ v, the discounted life
-        if not guided[-1]:
-            continue
-        if totals[-1] > tolerance:
-            order = np.argsort(-u, kind="stable")
-            take = order[:int(np.searchsorted(np.cumsum(u[order]), coverage * totals[-1])) + 1]
-            _raise(priority, where[take], u[take])
-        if refine_per_probe and len(fine):
+        totals.append(_cover(priority, where, uses[where], tolerance if guided[-1] else math.inf, coverage))
+        keep = reachable_from(T, start)
+        at_qsd = np.zeros(M.shape)
+        at_qsd[keep] = qsd_uses(*perron(restrict(T, keep)), W[keep], life_cap)
+        totals_qsd.append(_cover(priority, where, at_qsd.ravel()[where], tolerance if guided[-1] else math.inf,
+                                 coverage))
+        if guided[-1] and refine_per_probe and len(fine):
             err = uses[fine] * d[fine]
             top = np.argsort(-err, kind="stable")[:refine_per_probe]
             top = top[err[top] > 0]
             _raise(refine, fine[top], err[top] / max(float(np.dot(uses, d)), 1e-300))
-    return Selection(priority, refine, np.array(totals), np.array(guided))
+    return Selection(priority, refine, np.array(totals), np.array(totals_qsd), np.array(guided))
+
+
+def _cover(priority, where, u, tolerance: float, coverage: float) -> float:
+    """The total use Σ u; above `tolerance`, raise `priority` on the most used of `where` up to
+    `coverage` of it."""
+    total = float(u.sum())
+    if total > tolerance:
+        order = np.argsort(-u, kind="stable")
+        take = order[:int(np.searchsorted(np.cumsum(u[order]), coverage * total)) + 1]
+        _raise(priority, where[take], u[take])
+    return total
 
 
 def _raise(priority, flat_idx, values):

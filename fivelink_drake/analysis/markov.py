@@ -143,7 +143,7 @@ def perron(T: sp.csr_matrix) -> tuple[float, np.ndarray]:
         j = int(np.argmax(np.abs(w)))
         lam, vec = np.abs(w[j]), v[:, j]
     else:
-        w, v = spla.eigs(Q.T.tocsr(), k=1, which="LM", tol=1e-12, maxiter=10000)
+        w, v = spla.eigs(Q.T, k=1, which="LM", tol=1e-12, maxiter=10000)
         lam, vec = np.abs(w[0]), v[:, 0]
     vec = np.abs(np.real(vec))
     return float(np.real(lam)), vec / vec.sum()
@@ -160,8 +160,8 @@ def expected_steps(T: sp.csr_matrix, discount: float = 1.0) -> np.ndarray:
     out = np.full(n, np.inf)
     idx = np.flatnonzero(reach)
     if len(idx):
-        Qr = Q[idx][:, idx]
-        A = sp.identity(len(idx), format="csc") - Qr.tocsc()
+        Qr = Q if len(idx) == n else Q[idx][:, idx]
+        A = (sp.identity(len(idx), format="csr") - Qr).tocsr()
         out[idx] = _solve(A, np.ones(len(idx)))
     return out
 
@@ -173,11 +173,11 @@ def _solve(A, b, rtol: float = 1e-11):
     """A x = b: direct for small chains; BiCGSTAB for large ones (SuperLU's fill-in makes the
     direct solve take ~20 s at 10^4 states with 40 entries a row), checked, direct as fallback."""
     if A.shape[0] <= DIRECT_MAX:
-        return spla.spsolve(A, b)
-    x, info = spla.bicgstab(A.tocsr(), b, rtol=rtol, atol=0.0, maxiter=50 * A.shape[0])
+        return spla.spsolve(A.tocsc(), b)
+    x, info = spla.bicgstab(A, b, rtol=rtol, atol=0.0, maxiter=50 * A.shape[0])
     if info == 0 and np.linalg.norm(A @ x - b) <= 10 * rtol * np.linalg.norm(b) * max(1.0, np.abs(x).max()):
         return x
-    return spla.spsolve(A, b)
+    return spla.spsolve(A.tocsc(), b)
 
 
 def reachable_from(T, start) -> np.ndarray:

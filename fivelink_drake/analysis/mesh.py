@@ -59,8 +59,8 @@ def model_hash(config: MeshConfig) -> str:
     map's integration settings: what a mesh's transitions depend on besides its config."""
     from ..control.params import CONTROLLERS
     from ..fast import stepmap
-    from ..model.urdf import ModelParameters
-    parts = [ModelParameters.from_plant().as_array()]
+    from ..model.table import table_i
+    parts = [table_i()]
     parts += [np.r_[c, CONTROLLERS[c].as_array()] for c in config.controllers]
     parts.append(np.array([stepmap.DEFAULT_H]))
     h = hashlib.sha256(np.concatenate(parts).tobytes())
@@ -225,7 +225,8 @@ class MeshBuilder:
     def _guide(self, P, stats):
         """New points where the probes' chains use frontier transitions, then (with
         ``guide_refine_points``) where their lives snap farthest (`analysis.guide`): their
-        states, (parent, column) origins, and the worst guided probe's frontier transitions per life."""
+        states, (parent, column) origins, and the worst guided probe's frontier transitions per life
+        (from its nominal point or its quasi-stationary distribution)."""
         from .guide import guided_selection, probes
         c = self.config
         res = self._results(stats)
@@ -242,7 +243,7 @@ class MeshBuilder:
         if c.guide_max_points:
             rows = rows[:max(0, c.guide_max_points - len(P))]
         ncol = len(self.columns)
-        worst = float(sel.totals[sel.guided].max()) if sel.guided.any() else 0.0
+        worst = float(np.maximum(sel.totals, sel.totals_qsd)[sel.guided].max()) if sel.guided.any() else 0.0
         return X[rows], np.column_stack([rows // ncol, rows % ncol]), worst
 
     def _results(self, stats) -> dict:

@@ -18,7 +18,6 @@ must not depend on pydrake at run time (the compiled step map).
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
@@ -26,7 +25,8 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import PlanarJoint, RevoluteJoint, WeldJoint
 
-URDF_PATH = Path(__file__).resolve().parents[2] / "models" / "rabbit.urdf"
+from .table import URDF_PATH  # the one place the URDF's path is written
+
 AXIS = np.array([0.0, -1.0, 0.0])  # every joint turns about -y: counterclockwise in the x-z view
 LEGS = ("a", "b")
 
