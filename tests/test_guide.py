@@ -77,7 +77,9 @@ def test_refinement_adds_points_inside_cells(tmp_path):
     """With guide_refine_points, guided rounds also admit successors that lie inside a cell
     (d² at most the threshold) but farther than guide_refine_threshold from every point: the
     admitted points all lie farther than sqrt(guide_refine_threshold) from any other point, some
-    nearer than the threshold, and the refinement settings enter the digest only when on."""
+    nearer than the threshold, the same config builds the same mesh again (the guidance's
+    eigen-solves start from a fixed vector), and the refinement settings enter the digest only
+    when on."""
     config = MeshConfig(controllers=(1, 2), slope_min_deg=6.0, slope_max_deg=10.0, slope_step_deg=4.0,
                         seed_states=6, seed=1, metric="sensitivity", metric_samples=20, metric_walkers=8,
                         metric_steps=3, radius_scale=4.0, threshold=1.0, max_points=40, nominal_seeds=True,
@@ -87,7 +89,9 @@ def test_refinement_adds_points_inside_cells(tmp_path):
     assert "guide_refine_points" in refined.mesh_dict() and "guide_refine_points" not in config.mesh_dict()
     seeds = observe_seed_states(refined)
     build_mesh(refined, tmp_path / "r.npz", make_executor("serial"), progress=False, seed_fn=lambda c: seeds)
-    arrays, _ = load_mesh(tmp_path / "r.npz")
+    arrays, meta = load_mesh(tmp_path / "r.npz")
+    build_mesh(refined, tmp_path / "again.npz", make_executor("serial"), progress=False, seed_fn=lambda c: seeds)
+    assert load_mesh(tmp_path / "again.npz")[1]["checksum"] == meta["checksum"]  # the same mesh again
     from scipy.spatial import cKDTree
     z = arrays["P"] @ arrays["metric"].T
     d = cKDTree(z).query(z, k=2)[0][arrays["parent_iteration"] > 0, 1]  # seeds are not thresholded

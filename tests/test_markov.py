@@ -65,3 +65,15 @@ def test_unclosed_mesh_and_unknown_controller_refused():
     mesh["M"][0, 0] = -1
     with pytest.raises(ValueError, match="not closed"):
         transition_matrix(mesh, 1, 0, 1)
+
+
+def test_perron_gives_the_same_digits_every_call():
+    """λ2 and the QSD of a chain above the dense-solver size come out bit-identical on every call
+    (ARPACK's default start vector is random; a guided mesh's selection depends on these digits)."""
+    from fivelink_drake.analysis.markov import chain_from_weights, perron
+    rng = np.random.default_rng(0)
+    n = 400
+    T = chain_from_weights(rng.integers(0, n + 1, size=(n, 5)), np.full((n, 5), 0.2))
+    (lam_a, q_a), (lam_b, q_b) = perron(T), perron(T)
+    assert lam_a == lam_b and np.array_equal(q_a, q_b)
+    assert 0 < lam_a < 1 and q_a.sum() == pytest.approx(1.0) and q_a.min() >= 0

@@ -143,7 +143,10 @@ def perron(T: sp.csr_matrix) -> tuple[float, np.ndarray]:
         j = int(np.argmax(np.abs(w)))
         lam, vec = np.abs(w[j]), v[:, j]
     else:
-        w, v = spla.eigs(Q.T, k=1, which="LM", tol=1e-12, maxiter=10000)
+        # A fixed start vector (ARPACK's default is random): the same chain gives the same
+        # digits on every run, so guided meshes are reproducible. Uniform overlaps the Perron vector.
+        start = np.full(Q.shape[0], 1.0 / Q.shape[0])
+        w, v = spla.eigs(Q.T, k=1, which="LM", tol=1e-12, maxiter=10000, v0=start)
         lam, vec = np.abs(w[0]), v[:, 0]
     vec = np.abs(np.real(vec))
     return float(np.real(lam)), vec / vec.sum()
