@@ -115,18 +115,30 @@ def array_checksums(arrays) -> dict:
     return out
 
 
-def load_npz(path, what: str = "file") -> dict:
-    """All arrays of an npz, or an ArtifactError naming the file (missing, truncated, not npz)."""
+NPZ_ERRORS = (zipfile.BadZipFile, OSError, ValueError, EOFError, KeyError)
+
+
+def _existing_npz(path, what: str) -> Path:
     path = Path(path)
     if not path.exists():
         raise ArtifactError(f"{what} {path} does not exist")
     if not zipfile.is_zipfile(path):
         raise ArtifactError(f"{what} {path} is corrupt or truncated (not an .npz archive)")
+    return path
+
+
+def _npz_error(path, err, what: str = "mesh file") -> ArtifactError:
+    return ArtifactError(f"{what} {path} is corrupt or truncated ({type(err).__name__}: {err})")
+
+
+def load_npz(path, what: str = "file") -> dict:
+    """All arrays of an npz, or an ArtifactError naming the file (missing, truncated, not npz)."""
+    path = _existing_npz(path, what)
     try:
         with np.load(path, allow_pickle=False) as z:
             return {k: z[k] for k in z.files}
-    except (zipfile.BadZipFile, OSError, ValueError, EOFError, KeyError) as err:
-        raise ArtifactError(f"{what} {path} is corrupt or truncated ({type(err).__name__}: {err})") from None
+    except NPZ_ERRORS as err:
+        raise _npz_error(path, err, what) from None
 
 
 def save_mesh(path, arrays: dict, meta: dict):
@@ -135,22 +147,14 @@ def save_mesh(path, arrays: dict, meta: dict):
     atomic_savez(path, meta=np.array(json.dumps(meta, sort_keys=True)), **arrays)
 
 
-def _npz_error(path, err) -> ArtifactError:
-    return ArtifactError(f"mesh file {path} is corrupt or truncated ({type(err).__name__}: {err})")
-
-
 def _read_meta(path) -> dict:
-    path = Path(path)
-    if not path.exists():
-        raise ArtifactError(f"mesh file {path} does not exist")
-    if not zipfile.is_zipfile(path):
-        raise ArtifactError(f"mesh file {path} is corrupt or truncated (not an .npz archive)")
+    path = _existing_npz(path, "mesh file")
     try:
         with np.load(path, allow_pickle=False) as z:
             if "meta" not in z.files:
                 raise ArtifactError(f"mesh file {path} has no metadata: not a fivelink mesh")
             raw, names = str(z["meta"]), [k for k in z.files if k != "meta"]
-    except (zipfile.BadZipFile, OSError, ValueError, EOFError, KeyError) as err:
+    except NPZ_ERRORS as err:
         raise _npz_error(path, err) from None
     try:
         meta = json.loads(raw)
@@ -177,7 +181,7 @@ class LazyMesh(Mapping):
             try:
                 with np.load(self.path, allow_pickle=False) as z:
                     a = z[name]
-            except (zipfile.BadZipFile, OSError, ValueError, EOFError) as err:
+            except NPZ_ERRORS as err:
                 raise _npz_error(self.path, err) from None
             if name not in UNCHECKED and array_checksums({name: a}).get(name) != self._sums.get(name):
                 raise ArtifactError(f"mesh file {self.path}: checksum mismatch in array {name!r}, "
