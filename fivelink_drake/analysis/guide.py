@@ -27,6 +27,14 @@ tolerance (or the mesh reaches ``guide_max_points``). Near-immortal probes (chai
 metric their reachable set alone exceeds any budget here, and lives that long are outside what
 the guidance protects.
 
+The same frontier uses are also counted for a life started from the quasi-stationary
+distribution of the chain reachable from the nominal point (`qsd_uses`): a cluster that lives
+from nominal seldom enter but never leave (two points snapped onto each other on every column)
+holds the QSD and makes eq. 15 wrong while the nominal indicator stays small. With
+``guide_refine_points``, every round also refines inside cells: each probe picks the in-mesh
+transitions with the largest snapping error per life, uses · d, whose successors lie farther
+than ``guide_refine_threshold`` (d²) from every point.
+
 This is set-oriented refinement driven by an occupation measure (in the spirit of Dellnitz &
 Junge's subdivision, with the measure taken from the chain itself) — not in the paper.
 """
@@ -87,7 +95,7 @@ def frontier_per_life(T, start: int, W, far, life_cap: float = LIFE_CAP) -> floa
     """The probe indicator Σ_far uses for one start, without the visits vector: with
     f_i = Σ_k W[i, k] far[i, k] (the chance that a step from point i is a frontier transition),
     e_start (I − γ Q)⁻¹ f is the same number as ``life_uses(...)[far].sum()``, solved on the
-    right-hand side (BiCGSTAB converges on this side; GMRES fallback, then direct)."""
+    right-hand side (BiCGSTAB converges on this side; checked, a direct solve as fallback)."""
     Q = T[:-1, :-1]
     f = np.sum(np.where(far, W, 0.0), axis=1)
     if not f.any():
