@@ -147,7 +147,8 @@ def save_mesh(path, arrays: dict, meta: dict):
     atomic_savez(path, meta=np.array(json.dumps(meta, sort_keys=True)), **arrays)
 
 
-def _read_meta(path) -> dict:
+def _read_meta(path) -> tuple[dict, list]:
+    """(meta, the names of the other arrays) of a mesh file, format version checked."""
     path = _existing_npz(path, "mesh file")
     try:
         with np.load(path, allow_pickle=False) as z:
@@ -163,7 +164,7 @@ def _read_meta(path) -> dict:
     if meta.get("format_version") != FORMAT_VERSION:
         raise ArtifactError(f"mesh file {path} has format version {meta.get('format_version')!r}; "
                             f"this fivelink-drake reads version {FORMAT_VERSION}")
-    return meta | {"_arrays": names}
+    return meta, names
 
 
 class LazyMesh(Mapping):
@@ -200,8 +201,7 @@ def load_mesh(path, expect_model_hash: str | None = None, lazy: bool = False) ->
     """(arrays, meta) of a mesh file after checking its format version, checksum and hashes.
     ``lazy``: arrays as a `LazyMesh` (each read and checked on first use) when the file has
     per-array checksums (meshes written before them are read and checked whole)."""
-    meta = _read_meta(path)
-    names = meta.pop("_arrays")
+    meta, names = _read_meta(path)
     if lazy and isinstance(meta.get("checksums"), dict) and set(meta["checksums"]) <= set(names):
         arrays = LazyMesh(path, names, meta["checksums"])
     else:

@@ -47,7 +47,8 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .markov import chain_from_weights, column_weights, eq15_steps, perron, reachable_from, restrict, start_controller
+from .markov import (chain_from_weights, column_weights, eq15_steps, perron, reachable_from, restrict, solve,
+                     start_controller)
 
 LIFE_CAP = 5000  # steps: the longest lives whose accuracy the guidance is asked to protect
 UNGUIDED_FRACTION = 0.95  # of the cap: discounted life above which a probe is not guided (~20x undiscounted)
@@ -95,15 +96,12 @@ def frontier_per_life(T, start: int, W, far, life_cap: float = LIFE_CAP) -> floa
     """The probe indicator Σ_far uses for one start, without the visits vector: with
     f_i = Σ_k W[i, k] far[i, k] (the chance that a step from point i is a frontier transition),
     e_start (I − γ Q)⁻¹ f is the same number as ``life_uses(...)[far].sum()``, solved on the
-    right-hand side (BiCGSTAB converges on this side; checked, a direct solve as fallback)."""
+    right-hand side (`markov.solve`: BiCGSTAB converges on this side; checked, direct as fallback)."""
     Q = T[:-1, :-1]
     f = np.sum(np.where(far, W, 0.0), axis=1)
     if not f.any():
         return 0.0
-    A = (sp.identity(Q.shape[0], format="csr") - (1.0 - 1.0 / life_cap) * Q).tocsr()
-    x, info = spla.bicgstab(A, f, rtol=1e-10, atol=0.0, maxiter=20 * Q.shape[0])
-    if info != 0 or np.linalg.norm(A @ x - f) > 1e-8 * max(1.0, np.linalg.norm(f)):
-        x = spla.spsolve(A.tocsc(), f)
+    x = solve((sp.identity(Q.shape[0], format="csr") - (1.0 - 1.0 / life_cap) * Q).tocsr(), f)
     return float(max(x[start], 0.0))
 
 
@@ -148,8 +146,9 @@ def guided_selection(M, columns, starts: dict, questions, d2, threshold: float, 
     ids = sorted(starts)
     frontier = frontier_mask(d2, threshold)
     where = np.flatnonzero(frontier.ravel())
-    d = np.sqrt(np.nan_to_num(d2, nan=0.0)).ravel()
-    fine = np.flatnonzero(~frontier.ravel() & (np.nan_to_num(d2, nan=0.0).ravel() > refine_threshold))
+    d2 = np.nan_to_num(d2, nan=0.0).ravel()
+    d = np.sqrt(d2)
+    fine = np.flatnonzero(~frontier.ravel() & (d2 > refine_threshold))
     priority, refine = np.zeros(M.shape), np.zeros(M.shape)
     totals, totals_qsd, guided = [], [], []
     for c, mu, sigma in questions:
@@ -158,12 +157,12 @@ def guided_selection(M, columns, starts: dict, questions, d2, threshold: float, 
         start = starts[start_controller(c, ids)]
         uses = life_uses(T, start, W, life_cap).ravel()
         guided.append(bool(uses.sum() <= UNGUIDED_FRACTION * life_cap))  # rows of W sum to 1: Σ uses = Σ v, the discounted life
-        totals.append(_cover(priority, where, uses[where], tolerance if guided[-1] else math.inf, coverage))
+        tol = tolerance if guided[-1] else math.inf  # an unguided probe only reports its totals
+        totals.append(_cover(priority, where, uses[where], tol, coverage))
         keep = reachable_from(T, start)
         at_qsd = np.zeros(M.shape)
         at_qsd[keep] = qsd_uses(*perron(restrict(T, keep)), W[keep], life_cap)
-        totals_qsd.append(_cover(priority, where, at_qsd.ravel()[where], tolerance if guided[-1] else math.inf,
-                                 coverage))
+        totals_qsd.append(_cover(priority, where, at_qsd.ravel()[where], tol, coverage))
         if guided[-1] and refine_per_probe and len(fine):
             err = uses[fine] * d[fine]
             top = np.argsort(-err, kind="stable")[:refine_per_probe]

@@ -165,15 +165,15 @@ def expected_steps(T: sp.csr_matrix, discount: float = 1.0) -> np.ndarray:
     if len(idx):
         Qr = Q if len(idx) == n else Q[idx][:, idx]
         A = (sp.identity(len(idx), format="csr") - Qr).tocsr()
-        out[idx] = _solve(A, np.ones(len(idx)))
+        out[idx] = solve(A, np.ones(len(idx)))
     return out
 
 
 DIRECT_MAX = 3000  # states up to which (I - Q) m = 1 is solved directly (SuperLU)
 
 
-def _solve(A, b, rtol: float = 1e-11):
-    """A x = b: direct for small chains; BiCGSTAB for large ones (SuperLU's fill-in makes the
+def solve(A, b, rtol: float = 1e-11):
+    """A x = b (A = I − γQ of a chain, CSR): direct for small chains; BiCGSTAB for large ones (SuperLU's fill-in makes the
     direct solve take ~20 s at 10^4 states with 40 entries a row), checked, direct as fallback."""
     if A.shape[0] <= DIRECT_MAX:
         return spla.spsolve(A.tocsc(), b)

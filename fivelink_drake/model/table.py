@@ -34,16 +34,15 @@ def _key() -> str:
     return hashlib.sha256(URDF_PATH.read_bytes() + drake.encode()).hexdigest()[:24]
 
 
-def table_i(use_cache: bool = True) -> np.ndarray:
+def table_i() -> np.ndarray:
     """`ModelParameters.from_plant().as_array()` (13 numbers, the order of `ModelParameters`)."""
     path = cache_dir() / f"table_i-{_key()}.json"
-    if use_cache:
-        try:
-            values = np.array(json.loads(path.read_text()), dtype=float)
-            if values.shape == (13,) and np.all(np.isfinite(values)):
-                return values
-        except (OSError, ValueError, TypeError):
-            pass
+    try:
+        values = np.array(json.loads(path.read_text()), dtype=float)
+        if values.shape == (13,) and np.all(np.isfinite(values)):
+            return values
+    except (OSError, ValueError, TypeError):
+        pass
     from .urdf import ModelParameters
     values = ModelParameters.from_plant().as_array()
     try:
