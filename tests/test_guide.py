@@ -77,9 +77,9 @@ def test_refinement_adds_points_inside_cells(tmp_path):
     """With guide_refine_points, guided rounds also admit successors that lie inside a cell
     (d² at most the threshold) but farther than guide_refine_threshold from every point: the
     admitted points all lie farther than sqrt(guide_refine_threshold) from any other point, some
-    nearer than the threshold, the same config builds the same mesh again (the guidance's
-    eigen-solves start from a fixed vector), and the refinement settings enter the digest only
-    when on."""
+    nearer than the threshold, the same config builds the same mesh again, and the refinement
+    settings enter the digest only when on. (This mesh is too small to catch a random ARPACK
+    start; `test_markov.test_perron_gives_the_same_digits_every_call` does.)"""
     config = MeshConfig(controllers=(1, 2), slope_min_deg=6.0, slope_max_deg=10.0, slope_step_deg=4.0,
                         seed_states=6, seed=1, metric="sensitivity", metric_samples=20, metric_walkers=8,
                         metric_steps=3, radius_scale=4.0, threshold=1.0, max_points=40, nominal_seeds=True,
