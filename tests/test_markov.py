@@ -77,3 +77,52 @@ def test_perron_gives_the_same_digits_every_call():
     (lam_a, q_a), (lam_b, q_b) = perron(T), perron(T)
     assert lam_a == lam_b and np.array_equal(q_a, q_b)
     assert 0 < lam_a < 1 and q_a.sum() == pytest.approx(1.0) and q_a.min() >= 0
+
+
+def test_iterative_solve_agrees_with_the_direct_one():
+    """Above DIRECT_MAX states the solves run BiCGSTAB on x ↦ x − γQx (I − γQ never formed):
+    the same answers as SuperLU on the formed matrix, undiscounted and discounted."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    from fivelink_drake.analysis.markov import DIRECT_MAX, chain_from_weights, solve, transient
+    rng = np.random.default_rng(1)
+    n = DIRECT_MAX + 500
+    M = rng.integers(0, n, size=(n, 6))
+    M[rng.random((n, 6)) < 0.02] = n
+    Q = transient(chain_from_weights(M, np.full((n, 6), 1 / 6)))
+    b = rng.random(n)
+    for gamma in (1.0, 0.999):
+        direct = spla.spsolve((sp.identity(n, format="csc") - gamma * Q).tocsc(), b)
+        assert np.allclose(solve(Q, b, gamma), direct, rtol=1e-8, atol=0)
+
+
+def test_restrict_is_the_submatrix():
+    """`restrict` (row selection and relabelled columns) equals T[idx][:, idx], for a closed set
+    (the reachable one) and for a set with edges leaving it (dropped)."""
+    from fivelink_drake.analysis.markov import chain_from_weights, reachable_from, restrict
+    rng = np.random.default_rng(2)
+    n = 300
+    M = rng.integers(0, n + 1, size=(n, 4))
+    M[:50] = rng.integers(0, 50, size=(50, 4))  # points 0..49 reach only each other
+    T = chain_from_weights(M, np.full((n, 4), 0.25))
+    for keep in (reachable_from(T, 3), np.sort(rng.choice(n, 120, replace=False))):
+        idx = np.r_[keep, n]
+        R = restrict(T, keep)
+        assert R.shape == (len(idx), len(idx))
+        assert np.array_equal(R.toarray(), T[idx][:, idx].toarray())
+    assert len(reachable_from(T, 3)) <= 50
+
+
+def test_model_hash_does_not_import_numba():
+    """`fivelink analyze` checks a mesh's model hash; that must not load the compiled map's
+    machinery (numba: ~0.25 s of a 1 s command) once numba's cache folder carries the current
+    sources' stamp (written by the first import of `fivelink_drake.fast`, done here first)."""
+    import subprocess
+    import sys
+    subprocess.run([sys.executable, "-c", "import fivelink_drake.fast"], check=True)
+    code = ("import sys; from fivelink_drake.analysis.mesh import model_hash; "
+            "from fivelink_drake.analysis.config import MeshConfig; "
+            "model_hash(MeshConfig(controllers=[1, 2])); print('numba' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"

@@ -38,7 +38,7 @@ import numpy as np
 
 from .markov import (chain_from_weights, column_weights, eq15_steps, expected_steps, mass_outside, mesh_controllers,
                      metastable_steps, perron, point_weights, reachable_from, restrict, start_controller,
-                     transition_matrix)
+                     transient, transition_matrix)
 
 WARN_OUTSIDE = 0.01   # warn when more than this probability lies beyond the mesh's slopes
 WARN_FRONTIER = 0.1   # warn when a life from nominal takes more frontier transitions than this
@@ -93,20 +93,25 @@ def _radii(meta):
     return np.asarray(cfg["radii_e3"]) * 1e-3 * cfg["radius_scale"]
 
 
-def frontier_uses(mesh: dict, meta: dict, T, keep, start: int, W, lam: float, qsd) -> tuple[float, float]:
+def frontier_uses(mesh: dict, meta: dict, T, keep, start: int, W, lam: float, qsd, Q=None) -> tuple[float, float]:
     """Expected numbers of frontier transitions (`guide.frontier_mask`: never expanded, snapped
     or sent out of the mesh) in a life from `start` and in one from the quasi-stationary
     distribution, discounted and capped like the guided growth's indicators
-    (`guide.frontier_per_life`, `guide.qsd_uses`)."""
+    (`guide.frontier_per_life`; `guide.qsd_uses` summed over the frontier, min(eq. 15, cap) ·
+    qsd · f); ``Q``: `markov.transient(T)` if at hand."""
     from . import guide
     far = guide.frontier_mask(mesh["dist"][keep], float(meta.get("config", {}).get("threshold", 1.0)))
-    return guide.frontier_per_life(T, start, W[keep], far), float(guide.qsd_uses(lam, qsd, W[keep])[far].sum())
+    Wk = np.broadcast_to(W[0], far.shape) if W.strides[0] == 0 else W[keep]  # one row for every point: no copy
+    f = guide.frontier_chance(Wk, far)
+    at_qsd = min(eq15_steps(lam)[1], guide.LIFE_CAP) * float(np.dot(qsd, f))
+    return guide.frontier_per_life(T, start, f, Q=Q), at_qsd
 
 
-def residual_life(T, m, start: int, burn_in: int) -> float:
-    """Exact mean residual life after `burn_in` steps from point `start` (module docstring)."""
+def residual_life(T, m, start: int, burn_in: int, Q=None) -> float:
+    """Exact mean residual life after `burn_in` steps from point `start` (module docstring);
+    ``Q``: `markov.transient(T)` if at hand."""
     n = T.shape[0] - 1
-    Qt = T[:n, :n].T  # CSC: its products need no conversion
+    Qt = (transient(T) if Q is None else Q).T  # CSC: its products need no conversion
     p = np.zeros(n)
     p[start] = 1.0
     for _ in range(burn_in):
@@ -138,14 +143,15 @@ def analyze(mesh: dict, meta: dict, controller, mu: float, sigma: float, burn_in
     t0 = time.perf_counter()
     W = point_weights(mesh, controller, mu, sigma)
     T, keep, i0 = reachable_chain(mesh, controller, mu, sigma, i0_full, W)
-    lam, qsd = perron(T)
+    Q = transient(T)  # sliced once: four uses below
+    lam, qsd = perron(T, Q)
     lam, n_eig = eq15_steps(lam)
-    m = expected_steps(T)
+    m = expected_steps(T, Q=Q)
     w = W[i0_full]
     use = np.flatnonzero(w > 0)
     with np.errstate(invalid="ignore"):
         m_qsd = float(qsd @ m) if np.all(np.isfinite(m[qsd > 0])) else math.inf
-    frontier, frontier_qsd = frontier_uses(mesh, meta, T, keep, i0, W, lam, qsd)
+    frontier, frontier_qsd = frontier_uses(mesh, meta, T, keep, i0, W, lam, qsd, Q)
     for where, uses, what in (("the nominal state", frontier, "the exact solve"),
                               ("the quasi-stationary distribution", frontier_qsd, "eq. 15")):
         if uses > WARN_FRONTIER:
@@ -156,7 +162,7 @@ def analyze(mesh: dict, meta: dict, controller, mu: float, sigma: float, burn_in
             "lambda2": lam, "steps_eq15": n_eig, "steps_exact_nominal": float(m[i0]), "nominal_point": i0_full,
             "reachable_points": int(len(keep)),
             "steps_exact_qsd": m_qsd, "burn_in": int(burn_in),
-            "steps_residual": residual_life(T, m, i0, burn_in), "failure_reachable": bool(np.isfinite(m[i0])),
+            "steps_residual": residual_life(T, m, i0, burn_in, Q), "failure_reachable": bool(np.isfinite(m[i0])),
             "columns": mesh["columns"][use].tolist(), "probabilities": w[use].tolist(),
             "mass_outside": mass_outside(mesh["columns"], mu, sigma), "frontier_per_life": frontier,
             "frontier_qsd_per_life": frontier_qsd,

@@ -48,7 +48,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .markov import (chain_from_weights, column_weights, eq15_steps, perron, reachable_from, restrict, solve,
-                     start_controller)
+                     start_controller, transient)
 
 LIFE_CAP = 5000  # steps: the longest lives whose accuracy the guidance is asked to protect
 UNGUIDED_FRACTION = 0.95  # of the cap: discounted life above which a probe is not guided (~20x undiscounted)
@@ -92,16 +92,20 @@ def life_uses(T, start: int, W, life_cap: float = LIFE_CAP) -> np.ndarray:
     return discounted_visits(T, start, 1.0 - 1.0 / life_cap)[:, None] * W
 
 
-def frontier_per_life(T, start: int, W, far, life_cap: float = LIFE_CAP) -> float:
+def frontier_chance(W, far) -> np.ndarray:
+    """f_i = Σ_k W[i, k] far[i, k]: the chance that a step from point i is a frontier transition."""
+    W = np.asarray(W)
+    return far @ W[0] if W.strides[0] == 0 else np.einsum("ik,ik->i", W, far)
+
+
+def frontier_per_life(T, start: int, f, life_cap: float = LIFE_CAP, Q=None) -> float:
     """The probe indicator Σ_far uses for one start, without the visits vector: with
-    f_i = Σ_k W[i, k] far[i, k] (the chance that a step from point i is a frontier transition),
-    e_start (I − γ Q)⁻¹ f is the same number as ``life_uses(...)[far].sum()``, solved on the
-    right-hand side (`markov.solve`: BiCGSTAB converges on this side; checked, direct as fallback)."""
-    Q = T[:-1, :-1]
-    f = np.sum(np.where(far, W, 0.0), axis=1)
-    if not f.any():
+    f = `frontier_chance`, e_start (I − γ Q)⁻¹ f is the same number as
+    ``life_uses(...)[far].sum()``, solved on the right-hand side (`markov.solve`: BiCGSTAB
+    converges on this side; checked, direct as fallback). ``Q``: `markov.transient(T)` if at hand."""
+    if not np.any(f):
         return 0.0
-    x = solve((sp.identity(Q.shape[0], format="csr") - (1.0 - 1.0 / life_cap) * Q).tocsr(), f)
+    x = solve(transient(T) if Q is None else Q, f, 1.0 - 1.0 / life_cap)
     return float(max(x[start], 0.0))
 
 

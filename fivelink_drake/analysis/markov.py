@@ -132,10 +132,11 @@ def eq15_steps(lam: float) -> tuple[float, float]:
     return lam, (math.inf if lam >= 1 - 1e-12 else 1.0 / (1.0 - lam))
 
 
-def perron(T: sp.csr_matrix) -> tuple[float, np.ndarray]:
+def perron(T: sp.csr_matrix, Q=None) -> tuple[float, np.ndarray]:
     """(λ2, quasi-stationary distribution): the spectral radius of the transient block Q and
-    its left Perron vector normalised to sum 1 (one eigen-solve serves eq. 15 and the QSD)."""
-    Q = T[:-1, :-1]
+    its left Perron vector normalised to sum 1 (one eigen-solve serves eq. 15 and the QSD).
+    ``Q``: `transient(T)` when the caller has it already."""
+    Q = transient(T) if Q is None else Q
     if Q.shape[0] == 0:
         return 0.0, np.zeros(0)
     if Q.shape[0] < 200:
@@ -152,35 +153,42 @@ def perron(T: sp.csr_matrix) -> tuple[float, np.ndarray]:
     return float(np.real(lam)), vec / vec.sum()
 
 
-def expected_steps(T: sp.csr_matrix, discount: float = 1.0) -> np.ndarray:
+def expected_steps(T: sp.csr_matrix, discount: float = 1.0, Q=None) -> np.ndarray:
     """Exact mean number of steps until the failure state, from every mesh point (inf where
     failure is unreachable): m = 1 + Q m, counting the failing step as eq. 15's 1/(1-λ2) does.
     With discount γ < 1, m = 1 + γ Q m instead (finite everywhere, at most 1/(1-γ); well
-    conditioned where m would be astronomically large)."""
+    conditioned where m would be astronomically large). ``Q``: `transient(T)` if at hand."""
     n = T.shape[0] - 1
-    Q = T[:-1, :-1].tocsr() * discount
+    Q = transient(T) if Q is None else Q
     reach = _reaches_failure(T) if discount >= 1 else np.ones(n, bool)
     out = np.full(n, np.inf)
     idx = np.flatnonzero(reach)
     if len(idx):
         Qr = Q if len(idx) == n else Q[idx][:, idx]
-        A = (sp.identity(len(idx), format="csr") - Qr).tocsr()
-        out[idx] = solve(A, np.ones(len(idx)))
+        out[idx] = solve(Qr, np.ones(len(idx)), discount)
     return out
 
 
 DIRECT_MAX = 3000  # states up to which (I - Q) m = 1 is solved directly (SuperLU)
 
 
-def solve(A, b, rtol: float = 1e-11):
-    """A x = b (A = I − γQ of a chain, CSR): direct for small chains; BiCGSTAB for large ones (SuperLU's fill-in makes the
-    direct solve take ~20 s at 10^4 states with 40 entries a row), checked, direct as fallback."""
-    if A.shape[0] <= DIRECT_MAX:
-        return spla.spsolve(A.tocsc(), b)
-    x, info = spla.bicgstab(A, b, rtol=rtol, atol=0.0, maxiter=50 * A.shape[0])
+def solve(Q, b, gamma: float = 1.0, rtol: float = 1e-11):
+    """x with (I − γQ) x = b, Q a chain's transient block (CSR): direct for small chains;
+    BiCGSTAB for large ones (SuperLU's fill-in makes the direct solve take ~20 s at 10^4 states
+    with 40 entries a row) on the operator x ↦ x − γQx (I − γQ is never formed: that copy cost
+    as much as the solve), checked, direct as fallback."""
+    n = Q.shape[0]
+    if n <= DIRECT_MAX:
+        return spla.spsolve(_i_minus(Q, gamma), b)
+    A = spla.LinearOperator((n, n), matvec=lambda x: x - gamma * (Q @ x), dtype=float)
+    x, info = spla.bicgstab(A, b, rtol=rtol, atol=0.0, maxiter=50 * n)
     if info == 0 and np.linalg.norm(A @ x - b) <= 10 * rtol * np.linalg.norm(b) * max(1.0, np.abs(x).max()):
         return x
-    return spla.spsolve(A.tocsc(), b)
+    return spla.spsolve(_i_minus(Q, gamma), b)
+
+
+def _i_minus(Q, gamma: float) -> sp.csc_matrix:
+    return (sp.identity(Q.shape[0], format="csc") - gamma * Q).tocsc()
 
 
 def reachable_from(T, start) -> np.ndarray:
@@ -191,11 +199,28 @@ def reachable_from(T, start) -> np.ndarray:
 
 
 def restrict(T, keep) -> sp.csr_matrix:
-    """T on the states `keep` plus the failure state (the last one); mass leaving `keep` other
-    than to failure cannot occur when `keep` is closed under T (as `reachable_from` is)."""
+    """T on the states `keep` plus the failure state (the last one); entries leaving `keep` other
+    than to failure are dropped (none when `keep` is closed under T, as `reachable_from` is).
+    Row selection and a monotone relabelling of the columns (keep is sorted): ~3× faster than
+    the column fancy index on a 90,000-point chain, the same matrix entry for entry."""
+    T = sp.csr_matrix(T)
     n = T.shape[0] - 1
     idx = np.r_[keep, n]
-    return T.tocsr()[idx][:, idx]
+    sub = T[idx]
+    label = np.full(n + 1, -1, dtype=sub.indices.dtype)
+    label[idx] = np.arange(len(idx))
+    cols = label[sub.indices]
+    if np.all(cols >= 0):
+        return sp.csr_matrix((sub.data, cols, sub.indptr), shape=(len(idx), len(idx)))
+    rows = np.repeat(np.arange(len(idx)), np.diff(sub.indptr))
+    ok = cols >= 0
+    return sp.csr_matrix((sub.data[ok], (rows[ok], cols[ok])), shape=(len(idx), len(idx)))
+
+
+def transient(T) -> sp.csr_matrix:
+    """Q: the transient block T[:-1, :-1] (CSR). Callers answering several questions of one
+    chain slice it once and pass it on (`perron`, `expected_steps`, ... take ``Q=``)."""
+    return sp.csr_matrix(T)[:-1, :-1]
 
 
 def failure_distance(T) -> np.ndarray:

@@ -58,13 +58,13 @@ def model_hash(config: MeshConfig) -> str:
     """Hash of Table I (from the URDF), the meshed controllers' parameters and the compiled
     map's integration settings: what a mesh's transitions depend on besides its config."""
     from ..control.params import CONTROLLERS
-    from ..fast import stepmap
+    from ..fast import settings  # not `fast.stepmap`: that imports numba (~0.25 s)
     from ..model.table import table_i
     parts = [table_i()]
     parts += [np.r_[c, CONTROLLERS[c].as_array()] for c in config.controllers]
-    parts.append(np.array([stepmap.DEFAULT_H]))
+    parts.append(np.array([settings.DEFAULT_H]))
     h = hashlib.sha256(np.concatenate(parts).tobytes())
-    h.update(getattr(stepmap, "KERNEL_VERSION", "1").encode())
+    h.update(settings.KERNEL_VERSION.encode())
     return h.hexdigest()[:16]
 
 

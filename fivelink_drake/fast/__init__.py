@@ -5,11 +5,14 @@ so a function that calls into another module of this package would keep a stale 
 callee after that module changes. `_drop_stale_cache` (run on import, before any kernel module
 is loaded) therefore keys the whole package's cache by a digest of all its sources: when the
 digest differs from the one stamped in the cache folder, that folder's files of this package
-are removed and numba recompiles.
+are removed and numba recompiles. In the common case (numba's in-tree folder, no
+NUMBA_CACHE_DIR) a current stamp is recognised without importing numba, which costs ~0.25 s of
+every command that only needs this package's constants (e.g. `analysis.mesh.model_hash`).
 """
 from __future__ import annotations
 
 import hashlib
+import os
 from pathlib import Path
 
 _HERE = Path(__file__).resolve().parent
@@ -30,8 +33,22 @@ def _cache_dir() -> Path | None:
     return _HERE / "__pycache__"
 
 
+def _in_tree_stamp_current(digest: str) -> bool:
+    """Whether numba would cache in the in-tree folder (its first locator: no NUMBA_CACHE_DIR,
+    the folder writable) and that folder's stamp is `digest` — checked without importing numba."""
+    folder = _HERE / "__pycache__"
+    stamp = folder / _STAMP
+    try:
+        return (not os.environ.get("NUMBA_CACHE_DIR") and os.access(folder, os.W_OK)
+                and stamp.read_text() == digest)
+    except OSError:
+        return False
+
+
 def _drop_stale_cache() -> None:
     digest = hashlib.sha256(b"".join(p.read_bytes() for p in sorted(_HERE.glob("*.py")))).hexdigest()
+    if _in_tree_stamp_current(digest):
+        return
     folder = _cache_dir()
     if folder is None:
         return

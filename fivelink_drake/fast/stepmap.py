@@ -66,14 +66,11 @@ from ..control.params import CONTROLLERS, ControllerParams
 from ..model.terrain import MAX_SLOPE_DEG
 from ..sim.log import StepDiagnostics, StepRecord, check_state
 from . import kernels as kn
+from .settings import DEFAULT_H, DEFAULT_METHOD, DEFAULT_STEPS, KERNEL_VERSION  # noqa: F401 - re-exported
 
 FAILURE_NAMES = kn.FAILURE_NAMES
 FAILURE_CODES = {name: code for code, name in enumerate(FAILURE_NAMES)}
 METHODS = kn.METHODS
-DEFAULT_METHOD = "multirate"
-DEFAULT_STEPS = {"rk4": 5e-4, "multirate": 6e-3}  # s, each method's default step (module docstring)
-DEFAULT_H = DEFAULT_STEPS[DEFAULT_METHOD]  # s, the default method's step (in `analysis.mesh.model_hash`)
-KERNEL_VERSION = f"2-{DEFAULT_METHOD}"  # in `analysis.mesh.model_hash`: bump when results change
 _NO_TERMS = np.zeros((0, 2))
 
 
