@@ -25,18 +25,19 @@ def test_frontier_indicator_of_a_hand_made_chain():
     gamma = 1 - 1 / 5000
     v1 = gamma * p / (1 - gamma * p)
     d2 = np.where(frontier, 2.0, 0.5)  # threshold 1: only 1 -> 1 on slope -1 lies outside its cell
-    sel, _, totals, totals_qsd, _ = guided_selection(M, COLUMNS, {1: 0}, [(1, 0.0, 1.0)], d2, 1.0, 0.1, 0.9)
+    sel, _, totals, totals_qsd, _ = guided_selection(M, COLUMNS, {1: 0}, [(1, 0.0, 1.0)], d2, 1.0, 0.1, 0.9)[:5]
     assert totals[0] == pytest.approx(v1 * p, rel=1e-8)
     # From the QSD (all on point 1: λ2 = p, eq. 15's life 1 / (1 - p)) the transition is used
     # p / (1 - p) times per life.
     assert totals_qsd[0] == pytest.approx(p / (1 - p), rel=1e-8)
     assert (sel > 0).tolist() == frontier.tolist() and sel[1, 0] == pytest.approx(max(totals[0], totals_qsd[0]))
-    sel, _, _, _, _ = guided_selection(M, COLUMNS, {1: 0}, [(1, 0.0, 1.0)], d2, 1.0, totals_qsd[0] * 1.01, 0.9)
+    sel, _, _, _, _ = guided_selection(M, COLUMNS, {1: 0}, [(1, 0.0, 1.0)], d2, 1.0, totals_qsd[0] * 1.01, 0.9)[:5]
     assert not sel.any()  # below the tolerance nothing is expanded
     immortal = np.array([[1, 1], [1, 1], [3, 3]])  # once at 1, never fails: not guided
-    sel, _, totals, _, _ = guided_selection(immortal, COLUMNS, {1: 0}, [(1, 0.0, 1.0)], d2, 1.0, 0.1, 0.9)
+    sel, _, totals, _, _ = guided_selection(immortal, COLUMNS, {1: 0}, [(1, 0.0, 1.0)], d2, 1.0, 0.1, 0.9)[:5]
     assert totals[0] > 1000 and not sel.any()
     assert len(probes([1, 2], [0, 3], [1])) == 6 and ("random", 3.0, 1.0) in probes([1, 2], [0, 3], [1])
+    assert probes([2], [0, 3], [1]) == [(2, 0.0, 1.0), (2, 3.0, 1.0)]  # one controller: "random" is the same chain
 
 
 def test_guided_growth_meets_its_tolerance(tmp_path):
@@ -59,7 +60,7 @@ def test_guided_growth_meets_its_tolerance(tmp_path):
     assert guided.sum() >= 2 and arrays["iter_added"][guided][0] > 0 and "guided" in result.summary()
     _, _, totals, totals_qsd, guided_probes = guided_selection(arrays["M"], arrays["columns"], {1: 0, 2: 1},
                                                    probes([1, 2], [8.0], [1.5]), arrays["dist"],
-                                                   config.threshold, 0.5, 0.9)
+                                                   config.threshold, 0.5, 0.9)[:5]
     assert guided_probes.any()
     worst = np.maximum(totals, totals_qsd)[guided_probes].max()
     assert worst <= config.guide_tolerance or n >= config.guide_max_points
@@ -101,6 +102,50 @@ def test_refinement_adds_points_inside_cells(tmp_path):
         dataclasses.replace(refined, guide_refine_threshold=2.0)
 
 
+def test_walk_states_follow_the_real_map():
+    """`guide.walk_states` on a toy map (x₀ += slope, failure beyond |x₀| > 2.5): a walker takes
+    the column its weights give (probability 1 here), stops at its failure, and the states come
+    in (step, walker) order with their columns."""
+    from fivelink_drake.analysis.guide import walk_states
+    columns = np.array([[1, -1.0], [1, 1.0]])
+
+    def step(X, c, s):
+        nxt = X.copy()
+        nxt[:, 0] += s
+        return {"codes": (np.abs(nxt[:, 0]) > 2.5).astype(np.int8), "x_next": nxt}
+    weights = np.array([[0.0, 1.0], [1.0, 0.0]])  # walker 0 always uphill (+1), walker 1 always -1
+    S, k = walk_states(step, np.zeros((2, 10)), weights, columns, 5, np.random.default_rng(0))
+    assert S[:, 0].tolist() == [1, -1, 2, -2] and k.tolist() == [1, 0, 1, 0]  # both fail at their 3rd step
+    S, k = walk_states(step, np.zeros((400, 10)), np.full((400, 2), 0.5), columns, 1, np.random.default_rng(1))
+    assert 150 < (k == 1).sum() < 250 and np.array_equal(S[:, 0], columns[k, 1])
+
+
+def test_walk_guided_points_lie_outside_the_mesh(tmp_path):
+    """With guide_walk_lives, guided rounds also admit states of real walks (origin parent -2)
+    that lie outside every cell: each is farther than the threshold from every point admitted
+    before it; the same config builds the same mesh again; the settings enter the digest only
+    when on; bad values are named."""
+    config = MeshConfig(controllers=(1, 2), slope_min_deg=6.0, slope_max_deg=10.0, slope_step_deg=4.0,
+                        seed_states=6, seed=1, metric="sensitivity", metric_samples=20, metric_walkers=8,
+                        metric_steps=3, radius_scale=4.0, threshold=1.0, max_points=40, nominal_seeds=True,
+                        frontier_closure=True, batch_rows=64, guide_tolerance=0.05, guide_mu_deg=(8.0,),
+                        guide_sigma_deg=(1.5, 3.0), guide_max_points=4000)
+    walked = dataclasses.replace(config, guide_walk_lives=8, guide_walk_steps=5)
+    assert "guide_walk_lives" in walked.mesh_dict() and "guide_walk_lives" not in config.mesh_dict()
+    seeds = observe_seed_states(walked)
+    build_mesh(walked, tmp_path / "w.npz", make_executor("serial"), progress=False, seed_fn=lambda c: seeds)
+    arrays, meta = load_mesh(tmp_path / "w.npz")
+    build_mesh(walked, tmp_path / "again.npz", make_executor("serial"), progress=False, seed_fn=lambda c: seeds)
+    assert load_mesh(tmp_path / "again.npz")[1]["checksum"] == meta["checksum"]
+    z = arrays["P"] @ arrays["metric"].T
+    walk = np.flatnonzero(arrays["origin_parent"] == -2)
+    assert len(walk) > 0
+    for i in walk:
+        assert np.min(np.sum((z[:i] - z[i]) ** 2, axis=1)) > walked.threshold
+    with pytest.raises(ValueError, match="guide_walk_steps"):
+        dataclasses.replace(walked, guide_walk_steps=0)
+
+
 def test_far_successors_leave_the_mesh(tmp_path):
     """With frontier_far, a successor farther than it from every point goes to the failure
     state (not snapped), while cause and dist still record the step and its distance."""
@@ -117,6 +162,27 @@ def test_far_successors_leave_the_mesh(tmp_path):
     assert np.all(arrays["M"][(arrays["cause"] == 0) & ~far] < n)
     with pytest.raises(ValueError, match="frontier_far"):
         dataclasses.replace(config, frontier_far=0.5)
+
+
+def test_self_snapped_successors_leave_the_mesh(tmp_path):
+    """With frontier_self_fails, a successor that lies outside its own point's cell but would
+    be snapped back onto that point goes to the failure state (the step itself is ok); without
+    it the same mesh has such self-snaps, so the test can tell the two apart."""
+    config = MeshConfig(controllers=(1, 2), slope_min_deg=6.0, slope_max_deg=10.0, slope_step_deg=4.0,
+                        seed_states=6, seed=1, metric="sensitivity", metric_samples=20, metric_walkers=8,
+                        metric_steps=3, radius_scale=4.0, threshold=1.0, max_points=40, nominal_seeds=True,
+                        frontier_closure=True, batch_rows=64)
+    seeds = observe_seed_states(config)
+    strict = dataclasses.replace(config, frontier_self_fails=True)
+    assert "frontier_self_fails" in strict.mesh_dict() and "frontier_self_fails" not in config.mesh_dict()
+    for cfg, name in ((config, "plain.npz"), (strict, "strict.npz")):
+        build_mesh(cfg, tmp_path / name, make_executor("serial"), progress=False, seed_fn=lambda c: seeds)
+    (a, _), (b, _) = load_mesh(tmp_path / "plain.npz"), load_mesh(tmp_path / "strict.npz")
+    own = np.arange(len(a["P"]))[:, None]
+    selfsnap = (a["M"] == own) & (np.nan_to_num(a["dist"]) > config.threshold)
+    assert selfsnap.any()
+    assert np.all(b["M"][selfsnap] == len(b["P"])) and np.all(b["cause"][selfsnap] == 0)
+    assert np.array_equal(a["M"][~selfsnap], b["M"][~selfsnap])
 
 
 def test_guided_config_errors():

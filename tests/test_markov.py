@@ -126,3 +126,18 @@ def test_model_hash_does_not_import_numba():
             "model_hash(MeshConfig(controllers=[1, 2])); print('numba' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_a_reachable_immortal_set_makes_the_mean_infinite():
+    """Point 0 fails on slope -1 and goes to 1 on +1; 1 goes to itself on both (an immortal
+    point, as a point snapped onto itself is): from 0 the walker never fails with probability
+    p(+1) > 0, so m[0] = inf (not the mean of the lives that fail); 2 -> 0 or fails: inf too,
+    3 only fails: 1."""
+    from fivelink_drake.analysis.markov import immortal_reachable
+    M = np.array([[4, 1], [1, 1], [0, 4], [4, 4]], np.int32)
+    mesh = {"M": M, "columns": np.array([[1, -1.0], [1, 1.0]])}
+    T = transition_matrix(mesh, 1, 0.0, 1.0)
+    m = expected_steps(T)
+    assert np.isinf(m[:3]).all() and m[3] == pytest.approx(1.0)
+    assert immortal_reachable(T, 0) == 1 and immortal_reachable(T, 3) == 0
+    assert np.isfinite(expected_steps(T, discount=0.9)).all()

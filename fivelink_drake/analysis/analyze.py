@@ -22,6 +22,9 @@ object):
   never expanded) in a life from the nominal point — the error indicator of `analysis.guide`;
   a warning above 0.1; ``frontier_qsd_per_life``: the same for a life from the quasi-stationary
   distribution (eq. 15's start, `guide.qsd_uses`), with the same warning;
+* ``immortal_points``: how many of the reachable points never fail (failure unreachable from
+  them); any makes the exact solve from nominal infinite (`markov.expected_steps`), with a
+  warning;
 * ``points``, ``reachable_points`` (the points the chain can reach from the nominal point: λ2,
   the quasi-stationary distribution and the solves are computed on these — points reached only
   under another controller or slope set do not enter this question), ``solve_s``,
@@ -37,8 +40,8 @@ import time
 import numpy as np
 
 from .markov import (chain_from_weights, column_weights, eq15_steps, expected_steps, mass_outside, mesh_controllers,
-                     metastable_steps, perron, point_weights, reachable_from, restrict, start_controller,
-                     transient, transition_matrix)
+                     immortal_reachable, metastable_steps, perron, point_weights, reachable_from, restrict,
+                     start_controller, transient, transition_matrix)
 
 WARN_OUTSIDE = 0.01   # warn when more than this probability lies beyond the mesh's slopes
 WARN_FRONTIER = 0.1   # warn when a life from nominal takes more frontier transitions than this
@@ -152,6 +155,12 @@ def analyze(mesh: dict, meta: dict, controller, mu: float, sigma: float, burn_in
     with np.errstate(invalid="ignore"):
         m_qsd = float(qsd @ m) if np.all(np.isfinite(m[qsd > 0])) else math.inf
     frontier, frontier_qsd = frontier_uses(mesh, meta, T, keep, i0, W, lam, qsd, Q)
+    immortal = immortal_reachable(T, i0) if not math.isfinite(m[i0]) else 0
+    if immortal:
+        warnings = warnings + [f"{immortal} of the {len(keep)} points the chain reaches from the nominal state never fail "
+                               "(failure is unreachable from them): the chain's mean life is infinite"
+                               + (" — an artifact of the mesh (those points snap onto each other from outside their "
+                                  "cells), not a finding" if frontier_qsd > WARN_FRONTIER else "")]
     for where, uses, what in (("the nominal state", frontier, "the exact solve"),
                               ("the quasi-stationary distribution", frontier_qsd, "eq. 15")):
         if uses > WARN_FRONTIER:
@@ -163,6 +172,7 @@ def analyze(mesh: dict, meta: dict, controller, mu: float, sigma: float, burn_in
             "reachable_points": int(len(keep)),
             "steps_exact_qsd": m_qsd, "burn_in": int(burn_in),
             "steps_residual": residual_life(T, m, i0, burn_in, Q), "failure_reachable": bool(np.isfinite(m[i0])),
+            "immortal_points": immortal,
             "columns": mesh["columns"][use].tolist(), "probabilities": w[use].tolist(),
             "mass_outside": mass_outside(mesh["columns"], mu, sigma), "frontier_per_life": frontier,
             "frontier_qsd_per_life": frontier_qsd,

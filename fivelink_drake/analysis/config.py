@@ -48,6 +48,7 @@ class MeshConfig:
     nominal_seeds: bool = False
     frontier_closure: bool = False
     frontier_far: float = 0.0
+    frontier_self_fails: bool = False
     guide_tolerance: float = 0.0
     guide_coverage: float = 0.9
     guide_mu_deg: tuple = ()
@@ -55,6 +56,8 @@ class MeshConfig:
     guide_max_points: int = 0
     guide_refine_points: int = 0
     guide_refine_threshold: float = 0.25
+    guide_walk_lives: int = 0
+    guide_walk_steps: int = 64
     batch_rows: int = 16384
 
     MESH_FIELDS = ("controllers", "slope_min_deg", "slope_max_deg", "slope_step_deg", "threshold",
@@ -65,6 +68,7 @@ class MeshConfig:
     # off (0) they do not enter the digest, so meshes built before they existed keep theirs.
     GUIDE_FIELDS = ("frontier_far", "guide_tolerance", "guide_coverage", "guide_mu_deg", "guide_sigma_deg", "guide_max_points")
     REFINE_FIELDS = ("guide_refine_points", "guide_refine_threshold")  # in the digest only when refining
+    WALK_FIELDS = ("guide_walk_lives", "guide_walk_steps")  # in the digest only when walking
 
     def __post_init__(self):
         for field in dataclasses.fields(self):
@@ -111,6 +115,9 @@ class MeshConfig:
                              "(lists of probe slopes, deg; sigmas > 0)")
         if not 0 < self.guide_coverage <= 1:
             raise ValueError(f"mesh config: guide_coverage must lie in (0, 1], got {self.guide_coverage}")
+        if self.guide_walk_lives < 0 or self.guide_walk_steps < 1:
+            raise ValueError("mesh config: guide_walk_lives must be >= 0 and guide_walk_steps >= 1, got "
+                             f"{self.guide_walk_lives}, {self.guide_walk_steps}")
         if self.guide_refine_points < 0 or not 0 < self.guide_refine_threshold < self.threshold:
             raise ValueError("mesh config: guide_refine_points must be >= 0 and guide_refine_threshold in "
                              f"(0, threshold = {self.threshold:g}), got {self.guide_refine_points}, "
@@ -142,7 +149,9 @@ class MeshConfig:
 
     def mesh_dict(self) -> dict:
         extra = tuple(k for k in self.GUIDE_FIELDS if self.guided or (k == "frontier_far" and self.frontier_far))
+        extra += ("frontier_self_fails",) if self.frontier_self_fails else ()
         extra += self.REFINE_FIELDS if self.guided and self.guide_refine_points else ()
+        extra += self.WALK_FIELDS if self.guided and self.guide_walk_lives else ()
         return {k: getattr(self, k) for k in self.MESH_FIELDS + extra}
 
     def digest(self) -> str:

@@ -35,6 +35,15 @@ holds the QSD and makes eq. 15 wrong while the nominal indicator stays small. Wi
 transitions with the largest snapping error per life, uses · d, whose successors lie farther
 than ``guide_refine_threshold`` (d²) from every point.
 
+With ``guide_walk_lives``, every round also walks the *real* map (`walk_states`): each guided
+probe's walkers start at its nominal point and at points drawn from its chain's
+quasi-stationary distribution, take ``guide_walk_steps`` steps on columns drawn with the
+probe's eq. 14 probabilities, and the states they reach that lie outside every cell become
+points. The chain can only point at frontier transitions of its own points; a walker whose
+real state drifts out of the mesh between points (controller 2 on N(0°, 3°): 2.2% of its
+simulated steps on the 90,000-point default, against 1.1% frontier transitions in the chain)
+is seen only by walking.
+
 This is set-oriented refinement driven by an occupation measure (in the spirit of Dellnitz &
 Junge's subdivision, with the measure taken from the chain itself) — not in the paper.
 """
@@ -55,8 +64,10 @@ UNGUIDED_FRACTION = 0.95  # of the cap: discounted life above which a probe is n
 
 
 def probes(controllers, mus, sigmas) -> list:
-    """(controller, µ, σ) for every mesh controller and "random" over the µ × σ grid (deg)."""
-    return [(c, float(m), float(s)) for c in [*controllers, "random"] for m in mus for s in sigmas]
+    """(controller, µ, σ) for every mesh controller and "random" over the µ × σ grid (deg);
+    a one-controller mesh has no "random" probe (it would be the same chain)."""
+    which = [*controllers, "random"] if len(controllers) > 1 else list(controllers)
+    return [(c, float(m), float(s)) for c in which for m in mus for s in sigmas]
 
 
 def discounted_visits(T, start: int, gamma: float) -> np.ndarray:
@@ -125,11 +136,12 @@ class Selection(NamedTuple):
     totals: np.ndarray     # each probe's expected frontier transitions per life from the nominal point
     totals_qsd: np.ndarray  # ... and from its quasi-stationary distribution (`qsd_uses`)
     guided: np.ndarray     # whether the probe may select
+    qsd_draws: tuple = ()  # per probe: points drawn from its quasi-stationary distribution (``qsd_draws``)
 
 
 def guided_selection(M, columns, starts: dict, questions, d2, threshold: float, tolerance: float,
                      coverage: float, refine_per_probe: int = 0, refine_threshold: float = math.inf,
-                     life_cap: float = LIFE_CAP) -> Selection:
+                     life_cap: float = LIFE_CAP, qsd_draws: int = 0, rng=None) -> Selection:
     """One round of guided growth over the probe `questions` (controller, µ, σ), from each
     probe's expected uses per life of every transition (`life_uses`; ``starts`` maps a
     controller id to its nominal point, "random" starting at the first controller's):
@@ -146,7 +158,9 @@ def guided_selection(M, columns, starts: dict, questions, d2, threshold: float, 
       ranks its own share, so long lives do not claim everything);
     * a probe is guided when its discounted life is at most UNGUIDED_FRACTION × life_cap (an
       undiscounted life below ~20 × life_cap; near-immortal questions such as controller 2
-      downhill would spend the budget on lives far beyond it)."""
+      downhill would spend the budget on lives far beyond it);
+    * with ``qsd_draws``, each probe's ``qsd_draws`` points drawn (``rng``) from its
+      quasi-stationary distribution: starts of `walk_states`."""
     ids = sorted(starts)
     frontier = frontier_mask(d2, threshold)
     where = np.flatnonzero(frontier.ravel())
@@ -154,7 +168,7 @@ def guided_selection(M, columns, starts: dict, questions, d2, threshold: float, 
     d = np.sqrt(d2)
     fine = np.flatnonzero(~frontier.ravel() & (d2 > refine_threshold))
     priority, refine = np.zeros(M.shape), np.zeros(M.shape)
-    totals, totals_qsd, guided = [], [], []
+    totals, totals_qsd, guided, draws = [], [], [], []
     for c, mu, sigma in questions:
         W = np.broadcast_to(column_weights(columns, c, mu, sigma), M.shape)
         T = chain_from_weights(M, W)
@@ -165,14 +179,44 @@ def guided_selection(M, columns, starts: dict, questions, d2, threshold: float, 
         totals.append(_cover(priority, where, uses[where], tol, coverage))
         keep = reachable_from(T, start)
         at_qsd = np.zeros(M.shape)
-        at_qsd[keep] = qsd_uses(*perron(restrict(T, keep)), W[keep], life_cap)
+        lam, qsd = perron(restrict(T, keep))
+        at_qsd[keep] = qsd_uses(lam, qsd, W[keep], life_cap)
+        if qsd_draws:
+            draws.append(keep[rng.choice(len(keep), size=qsd_draws, p=qsd)])
         totals_qsd.append(_cover(priority, where, at_qsd.ravel()[where], tol, coverage))
         if guided[-1] and refine_per_probe and len(fine):
             err = uses[fine] * d[fine]
             top = np.argsort(-err, kind="stable")[:refine_per_probe]
             top = top[err[top] > 0]
             _raise(refine, fine[top], err[top] / max(float(np.dot(uses, d)), 1e-300))
-    return Selection(priority, refine, np.array(totals), np.array(totals_qsd), np.array(guided))
+    return Selection(priority, refine, np.array(totals), np.array(totals_qsd), np.array(guided), draws)
+
+
+def walk_states(step, starts, weights, columns, steps: int, rng) -> tuple[np.ndarray, np.ndarray]:
+    """States the real map reaches: walker w starts at ``starts[w]`` (10,) and takes up to
+    ``steps`` steps, each on a column drawn (``rng``) from ``weights[w]`` (its probe's eq. 14
+    probabilities over the columns (controller, slope)), until it fails. ``step(X, c, s)`` is
+    the batched step map (`analysis.executors.step_rows`). Returns the successful steps' next
+    states (N, 10) and their columns (N,), in (step, walker) order."""
+    X = np.array(starts, float)
+    cum = np.cumsum(weights, axis=1)
+    alive = np.ones(len(X), bool)
+    states, cols = [], []
+    for _ in range(steps):
+        act = np.flatnonzero(alive)
+        if not len(act):
+            break
+        u = rng.random(len(act))[:, None] * cum[act, -1:]
+        k = np.minimum((cum[act] < u).sum(axis=1), cum.shape[1] - 1)
+        res = step(X[act], columns[k, 0].astype(np.int64), columns[k, 1])
+        ok = res["codes"] == 0
+        X[act[ok]] = res["x_next"][ok]
+        alive[act[~ok]] = False
+        states.append(res["x_next"][ok])
+        cols.append(k[ok])
+    if not states:
+        return np.zeros((0, 10)), np.zeros(0, np.int64)
+    return np.concatenate(states), np.concatenate(cols)
 
 
 def _cover(priority, where, u, tolerance: float, coverage: float) -> float:

@@ -154,19 +154,45 @@ def perron(T: sp.csr_matrix, Q=None) -> tuple[float, np.ndarray]:
 
 
 def expected_steps(T: sp.csr_matrix, discount: float = 1.0, Q=None) -> np.ndarray:
-    """Exact mean number of steps until the failure state, from every mesh point (inf where
-    failure is unreachable): m = 1 + Q m, counting the failing step as eq. 15's 1/(1-λ2) does.
-    With discount γ < 1, m = 1 + γ Q m instead (finite everywhere, at most 1/(1-γ); well
-    conditioned where m would be astronomically large). ``Q``: `transient(T)` if at hand."""
+    """Exact mean number of steps until the failure state, from every mesh point: m = 1 + Q m,
+    counting the failing step as eq. 15's 1/(1-λ2) does. Infinite where the walker never fails
+    with positive probability: at points from which failure is unreachable, *and* at points from
+    which such a point is reachable (an immortal set, e.g. points snapped onto themselves —
+    `immortal_reachable`). With discount γ < 1, m = 1 + γ Q m instead (finite everywhere, at most
+    1/(1-γ); well conditioned where m would be astronomically large). ``Q``: `transient(T)` if
+    at hand."""
     n = T.shape[0] - 1
     Q = transient(T) if Q is None else Q
-    reach = _reaches_failure(T) if discount >= 1 else np.ones(n, bool)
+    finite = ~_reaches_immortal(T) if discount >= 1 else np.ones(n, bool)
     out = np.full(n, np.inf)
-    idx = np.flatnonzero(reach)
+    idx = np.flatnonzero(finite)
     if len(idx):
-        Qr = Q if len(idx) == n else Q[idx][:, idx]
+        Qr = Q if len(idx) == n else Q[idx][:, idx]  # exact: no edge leaves `finite` (it is closed under T)
         out[idx] = solve(Qr, np.ones(len(idx)), discount)
     return out
+
+
+def _reaches_immortal(T) -> np.ndarray:
+    """Points that can reach a point from which failure is unreachable (those points included)."""
+    immortal = np.flatnonzero(~_reaches_failure(T))
+    n = T.shape[0] - 1
+    if not len(immortal):
+        return np.zeros(n, bool)
+    # backward search from all immortal points at once: a super-source (index n) pointing at them
+    back = sp.csr_matrix(T)[:n, :n].T.tocsr()
+    src = sp.csr_matrix((np.ones(len(immortal)), (np.zeros(len(immortal), int), immortal)), shape=(1, n))
+    G = sp.bmat([[back, None], [src, sp.csr_matrix((1, 1))]], format="csr")
+    seen = csgraph.breadth_first_order(G, n, directed=True, return_predecessors=False)
+    out = np.zeros(n + 1, bool)
+    out[seen] = True
+    return out[:n]
+
+
+def immortal_reachable(T, start: int) -> int:
+    """How many points reachable from `start` never fail (failure unreachable from them): any
+    makes the mean life from `start` infinite in the chain."""
+    keep = reachable_from(T, start)
+    return int(np.sum(~_reaches_failure(T)[keep]))
 
 
 DIRECT_MAX = 3000  # states up to which (I - Q) m = 1 is solved directly (SuperLU)

@@ -17,7 +17,12 @@ stays in the artifact as the error indicator, and the artifact is marked ``front
 With ``frontier_far`` > 0 a successor farther than that (d²) from every point is not snapped
 (a far snap can turn a point into its own successor on every column: an immortal trap) but
 sent to the failure state, as a step out of the meshed set; ``cause`` stays 0 (the step itself
-did not fail), ``dist`` keeps the distance. Guided growth (``guide_tolerance`` > 0,
+did not fail), ``dist`` keeps the distance. With ``frontier_self_fails = true`` a successor
+that would be snapped back onto its own point from outside that point's cell (d² above the
+threshold) goes to the failure state too: the walker moved by more than a cell into a region
+with no point, and the snap would make it stand still — a point whose every successor does this
+never fails in the chain (measured on a 150,000-point controller-2 mesh: 13 such points,
+reachable from the nominal state, made every mean life infinite). Guided growth (``guide_tolerance`` > 0,
 `analysis.guide`) then expands the frontier where the probe questions' chains use it.
 With ``nominal_seeds = true`` the first seeds are the controllers' nominal (level-ground)
 pre-impact states (`sim.nominal`), recorded in the metadata as ``nominal_points``.
@@ -52,6 +57,7 @@ from .config import MeshConfig
 from .executors import RESULT_FIELDS, SerialExecutor, failure_names
 
 SEED_WARMUP_STEPS = 5  # steps walked before the seed states are recorded (start-up transient)
+WALK_STREAM = 7  # the guided rounds' random stream: default_rng([seed, WALK_STREAM, round])
 
 
 def model_hash(config: MeshConfig) -> str:
@@ -224,27 +230,66 @@ class MeshBuilder:
 
     def _guide(self, P, stats):
         """New points where the probes' chains use frontier transitions, then (with
-        ``guide_refine_points``) where their lives snap farthest (`analysis.guide`): their
-        states, (parent, column) origins, and the worst guided probe's frontier transitions per life
-        (from its nominal point or its quasi-stationary distribution)."""
+        ``guide_walk_lives``) where real walks leave the mesh, then (with ``guide_refine_points``)
+        where the chains' lives snap farthest (`analysis.guide`): their states, (parent, column)
+        origins (parent -2 for a walk's state), and the worst guided probe's frontier
+        transitions per life (from its nominal point or its quasi-stationary distribution)."""
         from .guide import guided_selection, probes
         c = self.config
         res = self._results(stats)
         X, ok = res["x_next"].reshape(-1, 10), res["codes"] == 0
         M, d2 = self._snap(P, X.reshape(*ok.shape, 10), ok)
         questions = probes(c.controllers, c.guide_mu_deg, c.guide_sigma_deg)
+        rng = np.random.default_rng([c.seed, WALK_STREAM, len(stats)])
         sel = guided_selection(M, self.columns, self._nominal_points(), questions, d2, c.threshold,
                                c.guide_tolerance, c.guide_coverage,
-                               c.guide_refine_points // len(questions), c.guide_refine_threshold)
-        rows = self._admit(P, X, _by_priority(sel.frontier))
-        if c.guide_refine_points:
-            fine = self._admit(np.vstack([P, X[rows]]), X, _by_priority(sel.refine), c.guide_refine_threshold)
-            rows = np.r_[rows, fine[:c.guide_refine_points]]
-        if c.guide_max_points:
-            rows = rows[:max(0, c.guide_max_points - len(P))]
+                               c.guide_refine_points // len(questions), c.guide_refine_threshold,
+                               qsd_draws=c.guide_walk_lives - c.guide_walk_lives // 2, rng=rng)
         ncol = len(self.columns)
+        rows = self._admit(P, X, _by_priority(sel.frontier))
+        new, origin = X[rows], np.column_stack([rows // ncol, rows % ncol])
+        if c.guide_walk_lives:
+            S, k = self._walks(P, questions, sel, rng, len(stats))
+            keep = self._admit(np.vstack([P, new]), S, np.arange(len(S)))
+            new, origin = np.vstack([new, S[keep]]), np.vstack([origin, np.column_stack([np.full(len(keep), -2), k[keep]])])
+        if c.guide_refine_points:
+            fine = self._admit(np.vstack([P, new]), X, _by_priority(sel.refine), c.guide_refine_threshold)
+            fine = fine[:c.guide_refine_points]
+            new, origin = np.vstack([new, X[fine]]), np.vstack([origin, np.column_stack([fine // ncol, fine % ncol])])
+        if c.guide_max_points:
+            new, origin = new[:max(0, c.guide_max_points - len(P))], origin[:max(0, c.guide_max_points - len(P))]
         worst = float(np.maximum(sel.totals, sel.totals_qsd)[sel.guided].max()) if sel.guided.any() else 0.0
-        return X[rows], np.column_stack([rows // ncol, rows % ncol]), worst
+        return new, origin, worst
+
+    def _walks(self, P, questions, sel, rng, round_):
+        """`guide.walk_states` for the guided probes: ``guide_walk_lives`` walkers each, half from
+        its nominal point, half from its quasi-stationary draws, on the real map."""
+        from .executors import step_rows
+        from .guide import walk_states
+        from .markov import column_weights, start_controller
+        c = self.config
+        starts, weights = [], []
+        ids = sorted(self._nominal_points())
+        for (ctrl, mu, sigma), guided, draws in zip(questions, sel.guided, sel.qsd_draws):
+            if guided:
+                home = self._nominal_points()[start_controller(ctrl, ids)]
+                starts.append(np.r_[np.full(c.guide_walk_lives // 2, home), draws])
+                weights.append(np.broadcast_to(column_weights(self.columns, ctrl, mu, sigma),
+                                               (c.guide_walk_lives, len(self.columns))))
+        if not starts:
+            return np.zeros((0, 10)), np.zeros(0, np.int64)
+        from tqdm import tqdm
+        bar = tqdm(total=c.guide_walk_steps, unit="step", disable=not self.progress, file=sys.stderr,
+                   desc=f"round {round_}: walks ({len(starts) * c.guide_walk_lives} walkers)")
+        check = c.check_liftoff
+
+        def step(X, cols, slopes):
+            bar.update(1)
+            return step_rows(X, cols, slopes, check)
+        out = walk_states(step, P[np.concatenate(starts)], np.concatenate(weights), self.columns, c.guide_walk_steps,
+                          rng)
+        bar.close()
+        return out
 
     def _results(self, stats) -> dict:
         """Every finished iteration's step results, (points, columns, ...) in point order."""
@@ -264,11 +309,14 @@ class MeshBuilder:
 
     def _snap(self, P, X, ok):
         """M (n, ncol): each successor's nearest point (n for a failed step, and with
-        ``frontier_far`` for a successor farther than that from every point: outside the mesh),
-        and its distance d²."""
+        ``frontier_far`` for a successor farther than that from every point: outside the mesh;
+        with ``frontier_self_fails`` for one snapped back onto its own point from outside its
+        cell), and its distance d²."""
         n = len(P)
         d, j = cKDTree(self._z(P)).query(self._z(np.nan_to_num(X)))
         inside = ok & ((d ** 2 <= self.config.frontier_far) if self.config.frontier_far else True)
+        if self.config.frontier_self_fails:  # X is (points, columns, 10): row i's parent is point i
+            inside &= ~((j == np.arange(len(j))[:, None]) & (d ** 2 > self.config.threshold))
         return np.where(inside, j, n), np.where(ok, d ** 2, np.nan)
 
     def _nominal_points(self) -> dict:
