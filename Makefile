@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 OUT ?= out
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test bench parity mesh mesh-paper validate clean
+.PHONY: venv demo test bench parity mesh mesh-c2 mesh-paper validate clean
 
 venv: $(STAMP)
 
@@ -37,6 +37,11 @@ mesh: $(STAMP)
 	mkdir -p $(OUT)
 	$(BIN)/fivelink mesh --config default --out $(OUT)/mesh.npz $(if $(wildcard $(OUT)/mesh.npz.ckpt),--resume,)
 
+# the scoped controller-2 mesh (configs/c2.toml, ~11 min on 2 cores): controller-2 questions only
+mesh-c2: $(STAMP)
+	mkdir -p $(OUT)
+	$(BIN)/fivelink mesh --config c2 --out $(OUT)/mesh_c2.npz $(if $(wildcard $(OUT)/mesh_c2.npz.ckpt),--resume,)
+
 mesh-paper: $(STAMP)
 	mkdir -p $(OUT)
 	$(BIN)/fivelink mesh --config paper --out $(OUT)/mesh_paper.npz $(if $(wildcard $(OUT)/mesh_paper.npz.ckpt),--resume,)
@@ -46,7 +51,9 @@ VALIDATE_BUDGET ?= 2200000
 validate: $(STAMP)
 	test -f $(OUT)/mesh.npz || $(MAKE) mesh
 	$(BIN)/fivelink validate $(OUT)/mesh.npz --out $(OUT)/validate --budget $(VALIDATE_BUDGET)
-	$(BIN)/fivelink safety $(OUT)/mesh.npz --simulate --lives 20 --steps 80 --json > $(OUT)/validate/safety.json
+	# the paper's safe set (margin 0) may see a fall (exit 1: recorded in the JSON, README); the margin-2 one must not
+	-$(BIN)/fivelink safety $(OUT)/mesh.npz --simulate --lives 20 --steps 80 --json > $(OUT)/validate/safety.json
+	$(BIN)/fivelink safety $(OUT)/mesh.npz --simulate --lives 20 --steps 80 --margin 2 --json > $(OUT)/validate/safety_margin2.json
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache

@@ -232,6 +232,10 @@ def _add_safety(sub):
     saf.add_argument("--lives", type=_positive_int, default=20, help="--simulate: start points per check")
     saf.add_argument("--steps", type=_positive_int, default=80, help="--simulate: steps per life from safe points")
     saf.add_argument("--seed", type=_nonnegative_int, default=0)
+    saf.add_argument("--margin", type=number(0, 100, "metric units"), default=0.0,
+                     help="model error allowed after every step: the adversary may also move the state to any point "
+                          "within this distance (mesh metric; a cell's radius is 1) of the chain's successor; 0: the "
+                          "paper's safe set")
     saf.add_argument("--plots", metavar="DIR",
                      help="write fig7.png (angles) and fig8.png (rates): safe and unsafe points for switching")
     saf.add_argument("--json", action="store_true",
@@ -605,11 +609,12 @@ def cmd_safety(args):
         output_dir("--plots", args.plots)
     arrays, meta = _load_checked_mesh(args.mesh)
     with blame("--bounds", " ".join(f"{v:g}" for v in args.bounds or ())):
-        report = safety_report(arrays, args.bounds)
+        report = safety_report(arrays, args.bounds, args.margin)
     written = _safety_plots(args.plots, arrays, report) if args.plots else []
     for key, r in report["policies"].items():
         if args.simulate and r["bounds"] is not None:
-            r["simulation"] = check_policy(arrays, meta, r["controllers"], r["bounds"], args.lives, args.steps, args.seed)
+            r["simulation"] = check_policy(arrays, meta, r["controllers"], r["bounds"], args.lives, args.steps, args.seed,
+                                           args.margin)
     fell = any(sim["falls"] for r in report["policies"].values()
                for mode, sim in r.get("simulation", {}).items() if mode != "unsafe")
     if args.json:

@@ -141,3 +141,31 @@ def test_a_reachable_immortal_set_makes_the_mean_infinite():
     assert np.isinf(m[:3]).all() and m[3] == pytest.approx(1.0)
     assert immortal_reachable(T, 0) == 1 and immortal_reachable(T, 3) == 0
     assert np.isfinite(expected_steps(T, discount=0.9)).all()
+
+
+def test_a_scoped_mesh_refuses_what_it_cannot_answer():
+    """A one-controller (scoped) mesh answers that controller only: random switching there
+    would silently be that controller every step, and the switching policies need both."""
+    from fivelink_drake.analysis.markov import column_weights
+    from fivelink_drake.analysis.policies import make_policy
+    columns = np.array([[2, -1.0], [2, 0.0], [2, 1.0]])
+    assert column_weights(columns, 2, 0.0, 1.0).sum() == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="two controllers"):
+        column_weights(columns, "random", 0.0, 1.0)
+    with pytest.raises(ValueError, match="scoped mesh"):
+        column_weights(columns, 1, 0.0, 1.0)
+    for spec in ("simple", "optimal"):
+        with pytest.raises(ValueError, match="controllers 1 and 2"):
+            make_policy(spec, {"columns": columns, "M": np.zeros((1, 3), np.int32)}, 0.0, 1.0)
+
+
+def test_analyze_reports_a_near_immortal_chain_without_solving_it():
+    """λ2 = 1 to working precision (point 0 stays on slope 0 and fails only on a slope 20 σ
+    away): eq. 15 and the exact solves are infinite, with a warning, and no singular system is
+    handed to a solver (on a 66,809-point chain that took SuperLU > 10 min and 3 GB)."""
+    from fivelink_drake.analysis.analyze import analyze
+    mesh = {"M": np.array([[0, 1]], np.int32), "columns": np.array([[1, 0.0], [1, 40.0]]), "P": np.zeros((1, 10)),
+            "dist": np.zeros((1, 2), np.float32), "metric": np.eye(10)}
+    a = analyze(mesh, {"config": {"threshold": 1.0}, "nominal_points": {"1": 0}}, 1, 0.0, 1.0)
+    assert a["steps_eq15"] == np.inf and a["steps_exact_nominal"] == np.inf and a["steps_exact_qsd"] == np.inf
+    assert any("10^12" in w for w in a["warnings"])

@@ -28,6 +28,24 @@ def test_levels_and_safe_sets_of_a_hand_made_chain():
     np.testing.assert_array_equal(safe_mask(HAND, (1, 2), (-1, 0)), [True, True, False, True])
 
 
+def test_margin_lets_the_adversary_move_the_state_to_nearby_points():
+    """Points on a line (metric units): 0 at x = 0 goes to 1; 1 at x = 3 stays at 1; 2 at
+    x = 4.5 fails. Without a margin 0 and 1 are safe; with R = 2 the adversary may put the
+    walker landing on 1 onto 2 (1.5 away), so 1 and 0 are unsafe at level 2; with R = 1 nothing
+    changes; a margin below every spacing gives the same levels as none."""
+    P = np.zeros((3, 10))
+    P[:, 0] = [0.0, 3.0, 4.5]
+    line = {"columns": np.array([[1, 0.0]]), "M": np.array([[1], [1], [3]], np.int32), "P": P, "metric": np.eye(10)}
+    np.testing.assert_array_equal(levels(line, (1,), (0, 0)), [np.inf, np.inf, 1])
+    np.testing.assert_array_equal(levels(line, (1,), (0, 0), margin=1.0), [np.inf, np.inf, 1])
+    np.testing.assert_array_equal(levels(line, (1,), (0, 0), margin=2.0), [2, 2, 1])
+    apart = {**HAND, "P": np.eye(4, 10) * 10.0}  # HAND's points 10 units apart (there they coincide)
+    for ctrl in ((1,), (2,), (1, 2)):
+        np.testing.assert_array_equal(levels(apart, ctrl, (-1, 1), margin=1.0), levels(HAND, ctrl, (-1, 1)))
+    with pytest.raises(ValueError, match="margin"):
+        safety_report(line, margin=-1.0)
+
+
 def test_widest_bounds_of_a_hand_made_chain():
     w = widest_bounds(HAND, (1, 2))
     assert w["upper_by_lower"] == {-1.0: 0.0, 0.0: 1.0, 1.0: 1.0}
@@ -63,8 +81,14 @@ def test_safety_cli_json_plots_and_bad_input(ci_mesh, tmp_path):
         assert "bounds" in p and "safe_points" in p
     r = run("safety", str(ci_mesh), "--bounds", "0", "0", "--json")
     assert r.returncode == 0 and json.loads(r.stdout)["policies"]["1"]["bounds"] == [0.0, 0.0]
+    wide = run("safety", str(ci_mesh), "--bounds", "0", "0", "--margin", "3", "--json")
+    narrow = json.loads(r.stdout)["policies"]
+    assert wide.returncode == 0 and json.loads(wide.stdout)["margin"] == 3.0
+    for key, p in json.loads(wide.stdout)["policies"].items():  # a margin only removes safe points
+        assert set(p["safe_points"]) <= set(narrow[key]["safe_points"])
     for args, needle in ((("--bounds", "-10", "0"), "not one of the mesh's slopes"),
-                         (("--bounds", "8", "0"), "A <= B"), (("--bounds", "0"), "expected 2 arguments")):
+                         (("--bounds", "8", "0"), "A <= B"), (("--bounds", "0"), "expected 2 arguments"),
+                         (("--margin", "-1"), "outside the allowed range")):
         r = run("safety", str(ci_mesh), *args)
         assert r.returncode == 2 and needle in r.stderr and "Traceback" not in r.stderr, (args, r.stderr)
 

@@ -10,7 +10,9 @@ object):
   "random" and the switching policies of `policies`), to compare with simulation from the
   nominal state;
 * ``steps_exact_qsd``: the same averaged over the quasi-stationary distribution (= eq. 15 up to
-  the eigen-solver's tolerance);
+  the eigen-solver's tolerance); where λ2 = 1 to 12 digits (eq. 15 infinite) the exact solves
+  are not attempted and reported infinite, with a warning (lives beyond ~10^12 steps; the
+  system is singular to working precision — it took SuperLU minutes and gigabytes before);
 * ``steps_residual``: the chain's exact mean residual life after ``burn_in`` steps from the
   nominal point, (p_K · m) with p_K = e₀ Q^K / |e₀ Q^K| — what a simulation's residual life
   after the same burn-in measures (eq. 15 is its limit K → ∞);
@@ -149,7 +151,12 @@ def analyze(mesh: dict, meta: dict, controller, mu: float, sigma: float, burn_in
     Q = transient(T)  # sliced once: four uses below
     lam, qsd = perron(T, Q)
     lam, n_eig = eq15_steps(lam)
-    m = expected_steps(T, Q=Q)
+    if math.isinf(n_eig):  # λ2 = 1 to 1e-12: I − Q is singular to working precision
+        m = np.full(len(keep), np.inf)
+        warnings = warnings + ["λ2 = 1 to 12 digits: lives in this chain exceed ~10^12 steps, so the exact solves "
+                               "are reported as infinite (not attempted: the system is singular to working precision)"]
+    else:
+        m = expected_steps(T, Q=Q)
     w = W[i0_full]
     use = np.flatnonzero(w > 0)
     with np.errstate(invalid="ignore"):

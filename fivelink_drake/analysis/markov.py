@@ -56,6 +56,9 @@ def column_weights(columns, controller, mu: float, sigma: float) -> np.ndarray:
     cols = np.asarray(columns, float)
     ids = mesh_controllers(cols)
     if isinstance(controller, str) and controller == "random":
+        if len(ids) < 2:
+            raise ValueError(f"random switching needs a mesh with two controllers; this one has only {ids} "
+                             "(a scoped mesh: ask for that controller, or use the default mesh)")
         chosen = ids
     else:
         try:
@@ -63,7 +66,8 @@ def column_weights(columns, controller, mu: float, sigma: float) -> np.ndarray:
         except (TypeError, ValueError):
             chosen = [None]
         if chosen[0] not in ids:
-            raise ValueError(f"controller {controller!r} is not in this mesh (it has {ids}; or use 'random')")
+            raise ValueError(f"controller {controller!r} is not in this mesh (it has {ids}"
+                             + ("; or use 'random')" if len(ids) > 1 else ": a scoped mesh)"))
     w = np.zeros(len(cols))
     for c in chosen:
         mine = np.flatnonzero(cols[:, 0] == c)
@@ -249,19 +253,27 @@ def transient(T) -> sp.csr_matrix:
     return sp.csr_matrix(T)[:-1, :-1]
 
 
-def failure_distance(T) -> np.ndarray:
+def failure_distance(T, dilate=None) -> np.ndarray:
     """The fewest steps from each point to the failure state along edges of T (backward
-    breadth-first search; inf where failure is unreachable)."""
+    breadth-first search; inf where failure is unreachable). ``dilate(points) -> points``: each
+    level's newly reached points are replaced by this superset before the next level is searched
+    from it (the model-error margin of `analysis.safety`); each point enters a search once."""
     n = T.shape[0] - 1
     R = sp.csr_matrix(T).T.tocsr()
     dist = np.full(n + 1, np.inf)
     dist[n] = 0
+    searched = np.zeros(n + 1, bool)
+    searched[n] = True
     frontier, d = np.array([n]), 0
     while len(frontier):
         d += 1
         nxt = np.unique(R[frontier].indices)
         nxt = nxt[~np.isfinite(dist[nxt])]
         dist[nxt] = d
+        if dilate is not None and len(nxt):
+            nxt = np.asarray(dilate(nxt), dtype=np.int64)
+            nxt = nxt[~searched[nxt]]
+        searched[nxt] = True
         frontier = nxt
     return dist[:n]
 

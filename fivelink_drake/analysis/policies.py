@@ -238,7 +238,10 @@ def make_policy(spec, mesh=None, mu: float = 0.0, sigma: float = 1.0, sigma_n: f
                 meta=None):
     """The controller choice named `spec`: an id or "random" (returned as is), "simple"
     (`SimpleSwitching(sigma_n, band)`) or "optimal" (`optimal_policy` for this question; needs
-    the mesh)."""
+    the mesh). Both switch between controllers 1 and 2: a mesh without both is refused."""
+    if spec in ("simple", "optimal") and mesh is not None and mesh_controllers(mesh["columns"]) != [1, 2]:
+        raise ValueError(f"the {spec} switching policy chooses between controllers 1 and 2; this mesh has "
+                         f"{mesh_controllers(mesh['columns'])} (a scoped mesh: use the default mesh)")
     if spec == "simple":
         return SimpleSwitching(sigma_n, band)
     if spec == "optimal":

@@ -24,6 +24,12 @@ inside another such interval, and the *widest* is the maximal one of largest wid
 take steps on admissible slopes chosen by a greedy adversary (the column whose predicted next
 point (the nearest mesh point's M entry) is nearest the unsafe set in the mesh's metric, or
 deepest inside it) or at random, with the compiled step map and the mesh's failure set.
+
+Margin (``margin`` R, mesh metric units; `fivelink safety --margin`): the chain moves a cell
+to its point's successor, the true state anywhere in the cell lands near it instead. With R > 0
+the adversary may also put the state on any point within R of each successor, so a point is
+safe only if its admissible successors stay R away from the unsafe set — a safe set robust to a
+bounded model error of R (R = 0: the paper's definition).
 """
 from __future__ import annotations
 
@@ -71,47 +77,67 @@ def admissible(columns, controllers, bounds) -> np.ndarray:
     return np.flatnonzero(ok)
 
 
-def levels(mesh: dict, controllers, bounds) -> np.ndarray:
+def levels(mesh: dict, controllers, bounds, margin: float = 0.0) -> np.ndarray:
     """Fewest admissible steps from each point to failure (inf = safe): the backward search of
-    the module docstring on the graph of admissible edges i → M[i, k], k ∈ K."""
+    the module docstring on the graph of admissible edges i → M[i, k], k ∈ K. With ``margin``
+    R > 0 (mesh metric units) the adversary may also move the state, after every step, to any
+    point within R of the chain's successor (`_ball_dilation`)."""
     W = np.zeros(mesh["M"].shape)
     W[:, admissible(mesh["columns"], controllers, bounds)] = 1.0
-    return failure_distance(chain_from_weights(mesh["M"], W))
+    T = chain_from_weights(mesh["M"], W)
+    return failure_distance(T, _ball_dilation(mesh, margin) if margin > 0 else None)
 
 
-def safe_mask(mesh: dict, controllers, bounds) -> np.ndarray:
-    return ~np.isfinite(levels(mesh, controllers, bounds))
+def _ball_dilation(mesh: dict, margin: float):
+    """`markov.failure_distance`'s ``dilate`` for a bounded model error: a point is unsafe at
+    level d when an admissible edge leads to a point *within `margin`* of one unsafe at level
+    < d (or to failure). The chain's successor of a cell is its point's successor, while the
+    true state anywhere in the cell lands near it, not on it (a safe start fell in simulation
+    after its true state had been nearest an unsafe point); the margin covers that difference.
+    Each newly unsafe point is dilated once, by a k-d tree ball query."""
+    from scipy.spatial import cKDTree
+    z = np.asarray(mesh["P"], float) @ np.asarray(mesh["metric"], float).T
+    tree = cKDTree(z)
+
+    def dilate(points):
+        near = tree.query_ball_point(z[points], margin)
+        return np.unique(np.concatenate([points, *[np.asarray(b, np.int64) for b in near]]))
+    return dilate
 
 
-def widest_bounds(mesh: dict, controllers) -> dict:
+def safe_mask(mesh: dict, controllers, bounds, margin: float = 0.0) -> np.ndarray:
+    return ~np.isfinite(levels(mesh, controllers, bounds, margin))
+
+
+def widest_bounds(mesh: dict, controllers, margin: float = 0.0) -> dict:
     """Upper bound b*(a) per lower bound a, the maximal intervals and the widest (docstring).
     Two pointers: b*(a) does not decrease with a, so each (a, b) is tried at most once."""
     s = mesh_slopes(mesh["columns"])
     best, count, j = {}, {}, 0
     for i, a in enumerate(s):
         j = max(j, i)
-        while j < len(s) and safe_mask(mesh, controllers, (a, s[j])).any():
+        while j < len(s) and safe_mask(mesh, controllers, (a, s[j]), margin).any():
             j += 1
         if j > i:  # s[j - 1] is the largest b with a non-empty safe set
             best[float(a)] = float(s[j - 1])
-            count[float(a)] = int(safe_mask(mesh, controllers, (a, s[j - 1])).sum())
+            count[float(a)] = int(safe_mask(mesh, controllers, (a, s[j - 1]), margin).sum())
         j = max(j - 1, i + 1)
     maximal = [(a, b) for a, b in best.items() if not any(a2 < a and b2 >= b for a2, b2 in best.items())]
     widest = max(maximal, key=lambda ab: (ab[1] - ab[0], count[ab[0]], -abs(ab[0] + ab[1]))) if maximal else None
     return {"upper_by_lower": best, "maximal": maximal, "widest": widest}
 
 
-def policy_report(mesh: dict, controllers, bounds=None) -> dict:
+def policy_report(mesh: dict, controllers, bounds=None, margin: float = 0.0) -> dict:
     """One policy's answer: the widest bounds, and the safe points and unsafe levels for
-    `bounds` (default: the widest)."""
-    wide = widest_bounds(mesh, controllers)
+    `bounds` (default: the widest), with the model-error `margin` of `levels`."""
+    wide = widest_bounds(mesh, controllers, margin)
     use = bounds if bounds is not None else wide["widest"]
     out = {"controllers": list(controllers), "widest": _pair(wide["widest"]),
            "maximal": [_pair(ab) for ab in wide["maximal"]],
            "upper_by_lower": {f"{a:g}": b for a, b in wide["upper_by_lower"].items()}}
     if use is None:
         return {**out, "bounds": None, "safe_points": [], "safe_count": 0, "unsafe_levels": {}}
-    lev = levels(mesh, controllers, use)
+    lev = levels(mesh, controllers, use, margin)
     finite = lev[np.isfinite(lev)].astype(int)
     within = Counter(np.minimum(finite, 3).tolist())
     return {**out, "bounds": _pair(use), "width": use[1] - use[0],
@@ -124,25 +150,28 @@ def _pair(ab):
     return None if ab is None else [float(ab[0]), float(ab[1])]
 
 
-def safety_report(mesh: dict, bounds=None) -> dict:
+def safety_report(mesh: dict, bounds=None, margin: float = 0.0) -> dict:
     """``{"policies": {"1": …, "2": …, "switching": …}}`` (`policy_report` each, with the
-    paper's bounds beside); `bounds` (a, b) replaces the widest for the safe points."""
+    paper's bounds beside); `bounds` (a, b) replaces the widest for the safe points; `margin`
+    (metric units, ≥ 0) is the model error of `levels`."""
+    if not (math.isfinite(margin) and margin >= 0):
+        raise ValueError(f"the safety margin must be a finite number >= 0 (mesh metric units), got {margin}")
     if bounds is not None:
         bounds = check_bounds(mesh["columns"], bounds)
     out = {}
     for key, ids in policies(mesh["columns"]).items():
-        out[key] = policy_report(mesh, ids, bounds)
+        out[key] = policy_report(mesh, ids, bounds, margin)
         out[key]["paper_bounds"] = list(PAPER_BOUNDS[key]) if key in PAPER_BOUNDS else None
-    return {"policies": out, "requested_bounds": _pair(bounds), "points": int(len(mesh["M"]))}
+    return {"policies": out, "requested_bounds": _pair(bounds), "points": int(len(mesh["M"])), "margin": float(margin)}
 
 
 # --- checks by full simulation ------------------------------------------------------------------
-def adversary_scores(mesh: dict, controllers, bounds) -> np.ndarray:
+def adversary_scores(mesh: dict, controllers, bounds, margin: float = 0.0) -> np.ndarray:
     """Score of landing on each state (n + 1 entries; the adversary picks the least): for a safe
     point its distance (mesh metric) to the nearest unsafe point, for an unsafe point -1/level
     (deeper is lower), for the failure state -inf."""
     from .nearest import NearestPoint
-    lev = levels(mesh, controllers, bounds)
+    lev = levels(mesh, controllers, bounds, margin)
     safe = ~np.isfinite(lev)
     score = np.empty(len(lev) + 1)
     score[-1] = -np.inf
@@ -156,7 +185,7 @@ def adversary_scores(mesh: dict, controllers, bounds) -> np.ndarray:
 
 
 def simulate_bounded(mesh: dict, meta: dict, controllers, bounds, start_points, steps: int,
-                     mode: str = "adversarial", seed: int = 0) -> dict:
+                     mode: str = "adversarial", seed: int = 0, margin: float = 0.0) -> dict:
     """Lives from the states of mesh points `start_points`, `steps` steps each on admissible
     columns picked by the greedy adversary or uniformly at random (module docstring); full
     simulation with the mesh's failure set. Counts falls (and the step they happened at) and
@@ -167,7 +196,7 @@ def simulate_bounded(mesh: dict, meta: dict, controllers, bounds, start_points, 
         raise ValueError(f"mode must be adversarial or random, got {mode!r}")
     cols = np.asarray(mesh["columns"], float)
     adm = admissible(cols, controllers, bounds)
-    score = adversary_scores(mesh, controllers, bounds)
+    score = adversary_scores(mesh, controllers, bounds, margin)
     near, rng = NearestPoint(mesh), np.random.default_rng(seed)
     X = np.asarray(mesh["P"], float)[np.asarray(start_points, int)].copy()
     alive = np.ones(len(X), bool)
@@ -195,19 +224,19 @@ def simulate_bounded(mesh: dict, meta: dict, controllers, bounds, start_points, 
 
 
 def check_policy(mesh: dict, meta: dict, controllers, bounds, lives: int = 20, steps: int = 100,
-                 seed: int = 0) -> dict:
+                 seed: int = 0, margin: float = 0.0) -> dict:
     """Simulation checks of one policy's safe set: `lives` sampled safe points walked `steps`
     steps by the adversary and at random (no fall is the claim), and `lives` sampled unsafe
     points walked 2 steps by the adversary (how many fall within one or two steps)."""
-    lev = levels(mesh, controllers, bounds)
+    lev = levels(mesh, controllers, bounds, margin)
     rng = np.random.default_rng(seed)
     safe, unsafe = np.flatnonzero(~np.isfinite(lev)), np.flatnonzero(np.isfinite(lev))
     out = {}
     if len(safe):
         starts = rng.choice(safe, size=min(lives, len(safe)), replace=False)
         for mode in ("adversarial", "random"):
-            out[mode] = simulate_bounded(mesh, meta, controllers, bounds, starts, steps, mode, seed)
+            out[mode] = simulate_bounded(mesh, meta, controllers, bounds, starts, steps, mode, seed, margin)
     if len(unsafe):
         starts = rng.choice(unsafe, size=min(lives, len(unsafe)), replace=False)
-        out["unsafe"] = simulate_bounded(mesh, meta, controllers, bounds, starts, 2, "adversarial", seed)
+        out["unsafe"] = simulate_bounded(mesh, meta, controllers, bounds, starts, 2, "adversarial", seed, margin)
     return out
