@@ -110,7 +110,8 @@ def build_parser() -> Parser:
                          "fivelink mesh --config paper --out out/mesh_paper.npz --resume"))
     mesh.add_argument("--out", required=True, metavar="FILE", help="the mesh artifact (.npz); checkpoints go to FILE.ckpt/")
     mesh.add_argument("--config", default="default",
-                      help="a config of configs/ by name (default, paper, paper_contact, ci) or a TOML file")
+                      help="a config of configs/ by name (default; c2, the scoped controller-2 mesh; paper, paper_contact, "
+                           "ci) or a TOML file")
     mesh.add_argument("--executor", default="process", choices=["serial", "process", "dask"],
                       help="where the steps run: this process, local processes, or a Dask cluster")
     mesh.add_argument("--workers", type=_positive_int, default=None,
