@@ -193,3 +193,15 @@ def test_guided_config_errors():
     with pytest.raises(ValueError, match="guide_coverage"):
         MeshConfig(guide_tolerance=0.1, nominal_seeds=True, frontier_closure=True, guide_mu_deg=(2.0,),
                    guide_sigma_deg=(1.0,), guide_coverage=1.5)
+
+
+def test_every_shipped_config_loads():
+    """configs/*.toml all load and pass the config checks; the scoped controller-2 config has
+    one controller, 21 probes (no duplicate "random") and the self-snap rule in its digest."""
+    from fivelink_drake.analysis.config import names
+    loaded = {name: MeshConfig.named(name) for name in names()}
+    assert {"default", "c2", "paper", "ci"} <= set(loaded)
+    c2 = loaded["c2"]
+    assert c2.controllers == (2,) and c2.frontier_self_fails and "frontier_self_fails" in c2.mesh_dict()
+    assert len(probes(c2.controllers, c2.guide_mu_deg, c2.guide_sigma_deg)) == 21
+    assert "frontier_self_fails" not in loaded["default"].mesh_dict()  # the default's digest is unchanged
