@@ -94,15 +94,33 @@ def _ball_dilation(mesh: dict, margin: float):
     < d (or to failure). The chain's successor of a cell is its point's successor, while the
     true state anywhere in the cell lands near it, not on it (a safe start fell in simulation
     after its true state had been nearest an unsafe point); the margin covers that difference.
-    Each newly unsafe point is dilated once, by a k-d tree ball query."""
-    from scipy.spatial import cKDTree
-    z = np.asarray(mesh["P"], float) @ np.asarray(mesh["metric"], float).T
-    tree = cKDTree(z)
+    The pairs of points within `margin` (mesh metric) are found once per mesh and margin
+    (`_neighbours`): the widest-bounds search calls this for ~40 bounds."""
+    near = _neighbours(mesh, margin)
 
     def dilate(points):
-        near = tree.query_ball_point(z[points], margin)
-        return np.unique(np.concatenate([points, *[np.asarray(b, np.int64) for b in near]]))
+        return np.union1d(points, near[points].indices)
     return dilate
+
+
+_NEIGHBOURS = []  # [(P, metric, margin, graph)]: the last mesh's, held by reference (not by id)
+
+
+def _neighbours(mesh: dict, margin: float):
+    """CSR graph of the point pairs within `margin` of each other (`nearest.NearestPoint`'s
+    k-d tree on the metric coordinates), cached for the last (points, metric, margin)."""
+    import scipy.sparse as sp
+
+    from .nearest import NearestPoint
+    P, L = mesh["P"], mesh["metric"]
+    if _NEIGHBOURS and _NEIGHBOURS[0][0] is P and _NEIGHBOURS[0][1] is L and _NEIGHBOURS[0][2] == margin:
+        return _NEIGHBOURS[0][3]
+    pairs = NearestPoint(mesh).tree.query_pairs(margin, output_type="ndarray")
+    n = len(P)
+    graph = sp.csr_matrix((np.ones(2 * len(pairs)), (np.r_[pairs[:, 0], pairs[:, 1]], np.r_[pairs[:, 1], pairs[:, 0]])),
+                          shape=(n, n))
+    _NEIGHBOURS[:] = [(P, L, margin, graph)]
+    return graph
 
 
 def safe_mask(mesh: dict, controllers, bounds, margin: float = 0.0) -> np.ndarray:
