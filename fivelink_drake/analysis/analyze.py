@@ -106,8 +106,7 @@ def frontier_uses(mesh: dict, meta: dict, T, keep, start: int, W, lam: float, qs
     qsd · f); ``Q``: `markov.transient(T)` if at hand."""
     from . import guide
     far = guide.frontier_mask(mesh["dist"][keep], float(meta.get("config", {}).get("threshold", 1.0)))
-    Wk = np.broadcast_to(W[0], far.shape) if W.strides[0] == 0 else W[keep]  # one row for every point: no copy
-    f = guide.frontier_chance(Wk, far)
+    f = guide.frontier_chance(W, far, keep)
     at_qsd = min(eq15_steps(lam)[1], guide.LIFE_CAP) * float(np.dot(qsd, f))
     return guide.frontier_per_life(T, start, f, Q=Q), at_qsd
 

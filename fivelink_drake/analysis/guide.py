@@ -103,10 +103,14 @@ def life_uses(T, start: int, W, life_cap: float = LIFE_CAP) -> np.ndarray:
     return discounted_visits(T, start, 1.0 - 1.0 / life_cap)[:, None] * W
 
 
-def frontier_chance(W, far) -> np.ndarray:
-    """f_i = Σ_k W[i, k] far[i, k]: the chance that a step from point i is a frontier transition."""
+def frontier_chance(W, far, rows=None) -> np.ndarray:
+    """f_i = Σ_k W[rows[i], k] far[i, k]: the chance that a step from point i is a frontier
+    transition (``rows``: the points of W that `far`'s rows are, default all). A W with one row
+    for every point (a broadcast: a controller id or "random") is not copied."""
     W = np.asarray(W)
-    return far @ W[0] if W.strides[0] == 0 else np.einsum("ik,ik->i", W, far)
+    if W.strides[0] == 0:
+        return far @ W[0]
+    return np.einsum("ik,ik->i", W if rows is None else W[rows], far)
 
 
 def frontier_per_life(T, start: int, f, life_cap: float = LIFE_CAP, Q=None) -> float:

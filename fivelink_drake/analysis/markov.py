@@ -178,18 +178,7 @@ def expected_steps(T: sp.csr_matrix, discount: float = 1.0, Q=None) -> np.ndarra
 
 def _reaches_immortal(T) -> np.ndarray:
     """Points that can reach a point from which failure is unreachable (those points included)."""
-    immortal = np.flatnonzero(~_reaches_failure(T))
-    n = T.shape[0] - 1
-    if not len(immortal):
-        return np.zeros(n, bool)
-    # backward search from all immortal points at once: a super-source (index n) pointing at them
-    back = sp.csr_matrix(T)[:n, :n].T.tocsr()
-    src = sp.csr_matrix((np.ones(len(immortal)), (np.zeros(len(immortal), int), immortal)), shape=(1, n))
-    G = sp.bmat([[back, None], [src, sp.csr_matrix((1, 1))]], format="csr")
-    seen = csgraph.breadth_first_order(G, n, directed=True, return_predecessors=False)
-    out = np.zeros(n + 1, bool)
-    out[seen] = True
-    return out[:n]
+    return _reaching(T, np.flatnonzero(~_reaches_failure(T)))
 
 
 def immortal_reachable(T, start: int) -> int:
@@ -280,11 +269,27 @@ def failure_distance(T, dilate=None) -> np.ndarray:
 
 def _reaches_failure(T) -> np.ndarray:
     """Points from which the failure state is reachable."""
-    n = T.shape[0] - 1
-    back = csgraph.breadth_first_order(sp.csr_matrix(T).T.tocsr(), n, directed=True, return_predecessors=False)
-    out = np.zeros(n + 1, bool)
-    out[back] = True
-    return out[:n]
+    return _reaching(T, [T.shape[0] - 1])
+
+
+def _reaching(T, targets) -> np.ndarray:
+    """(n,) bool over the transient states: those from which some state of `targets` is
+    reachable along T's edges (targets included) — one backward breadth-first search, from a
+    super-source pointing at all targets when there are several."""
+    size = T.shape[0]
+    targets = np.asarray(targets, dtype=np.int64)
+    if not len(targets):
+        return np.zeros(size - 1, bool)
+    back = sp.csr_matrix(T).T.tocsr()
+    if len(targets) == 1:
+        graph, source = back, int(targets[0])
+    else:
+        src = sp.csr_matrix((np.ones(len(targets)), (np.zeros(len(targets), np.int64), targets)), shape=(1, size))
+        graph, source = sp.bmat([[back, None], [src, sp.csr_matrix((1, 1))]], format="csr"), size
+    seen = csgraph.breadth_first_order(graph, source, directed=True, return_predecessors=False)
+    out = np.zeros(graph.shape[0], bool)
+    out[seen] = True
+    return out[:size - 1]
 
 
 def quasi_stationary(T: sp.csr_matrix) -> np.ndarray:
