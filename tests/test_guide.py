@@ -14,6 +14,13 @@ from fivelink_drake.analysis.mesh import build_mesh, observe_seed_states
 COLUMNS = np.array([[1, -1.0], [1, 1.0]])
 
 
+# A mesh of seconds: both controllers on slopes 6 and 10 deg, a sensitivity metric from few
+# samples, breadth-first to 40 points and frontier-closed; the tests add guidance to it.
+TINY = MeshConfig(controllers=(1, 2), slope_min_deg=6.0, slope_max_deg=10.0, slope_step_deg=4.0, seed_states=6,
+                  seed=1, metric="sensitivity", metric_samples=20, metric_walkers=8, metric_steps=3, radius_scale=4.0,
+                  threshold=1.0, max_points=40, nominal_seeds=True, frontier_closure=True, batch_rows=64)
+
+
 def test_frontier_indicator_of_a_hand_made_chain():
     """Point 0 (the start) goes to 1 on slope -1 and to 2 on slope +1; 1 stays at 1 on -1 and
     fails on +1; 2 fails on both. Only 1 -> 1 on slope -1 is a frontier transition. With the
@@ -45,10 +52,7 @@ def test_guided_growth_meets_its_tolerance(tmp_path):
     chain's worst guided probe uses the frontier at most `guide_tolerance` times per life (or the
     guided point budget is spent), the guided rounds added points, and the artifact reports the
     indicator per round."""
-    base = MeshConfig(controllers=(1, 2), slope_min_deg=6.0, slope_max_deg=10.0, slope_step_deg=4.0,
-                      seed_states=6, seed=1, metric="sensitivity", metric_samples=20, metric_walkers=8,
-                      metric_steps=3, radius_scale=4.0, threshold=1.0, max_points=40, nominal_seeds=True,
-                      frontier_closure=True, batch_rows=64)
+    base = TINY
     config = dataclasses.replace(base, guide_tolerance=0.5, guide_coverage=0.9, guide_mu_deg=(8.0,),
                                  guide_sigma_deg=(1.5,), guide_max_points=400)
     seeds = observe_seed_states(config)
@@ -81,11 +85,8 @@ def test_refinement_adds_points_inside_cells(tmp_path):
     nearer than the threshold, the same config builds the same mesh again, and the refinement
     settings enter the digest only when on. (This mesh is too small to catch a random ARPACK
     start; `test_markov.test_perron_gives_the_same_digits_every_call` does.)"""
-    config = MeshConfig(controllers=(1, 2), slope_min_deg=6.0, slope_max_deg=10.0, slope_step_deg=4.0,
-                        seed_states=6, seed=1, metric="sensitivity", metric_samples=20, metric_walkers=8,
-                        metric_steps=3, radius_scale=4.0, threshold=1.0, max_points=40, nominal_seeds=True,
-                        frontier_closure=True, batch_rows=64, guide_tolerance=0.5, guide_mu_deg=(8.0,),
-                        guide_sigma_deg=(1.5,), guide_max_points=300)
+    config = dataclasses.replace(TINY, guide_tolerance=0.5, guide_mu_deg=(8.0,), guide_sigma_deg=(1.5,),
+                                 guide_max_points=300)
     refined = dataclasses.replace(config, guide_refine_points=40, guide_refine_threshold=0.25)
     assert "guide_refine_points" in refined.mesh_dict() and "guide_refine_points" not in config.mesh_dict()
     seeds = observe_seed_states(refined)
@@ -125,11 +126,8 @@ def test_walk_guided_points_lie_outside_the_mesh(tmp_path):
     that lie outside every cell: each is farther than the threshold from every point admitted
     before it; the same config builds the same mesh again; the settings enter the digest only
     when on; bad values are named."""
-    config = MeshConfig(controllers=(1, 2), slope_min_deg=6.0, slope_max_deg=10.0, slope_step_deg=4.0,
-                        seed_states=6, seed=1, metric="sensitivity", metric_samples=20, metric_walkers=8,
-                        metric_steps=3, radius_scale=4.0, threshold=1.0, max_points=40, nominal_seeds=True,
-                        frontier_closure=True, batch_rows=64, guide_tolerance=0.05, guide_mu_deg=(8.0,),
-                        guide_sigma_deg=(1.5, 3.0), guide_max_points=4000)
+    config = dataclasses.replace(TINY, guide_tolerance=0.05, guide_mu_deg=(8.0,), guide_sigma_deg=(1.5, 3.0),
+                                 guide_max_points=4000)
     walked = dataclasses.replace(config, guide_walk_lives=8, guide_walk_steps=5)
     assert "guide_walk_lives" in walked.mesh_dict() and "guide_walk_lives" not in config.mesh_dict()
     seeds = observe_seed_states(walked)
@@ -149,10 +147,7 @@ def test_walk_guided_points_lie_outside_the_mesh(tmp_path):
 def test_far_successors_leave_the_mesh(tmp_path):
     """With frontier_far, a successor farther than it from every point goes to the failure
     state (not snapped), while cause and dist still record the step and its distance."""
-    config = MeshConfig(controllers=(1, 2), slope_min_deg=6.0, slope_max_deg=10.0, slope_step_deg=4.0,
-                        seed_states=6, seed=1, metric="sensitivity", metric_samples=20, metric_walkers=8,
-                        metric_steps=3, radius_scale=4.0, threshold=1.0, max_points=40, nominal_seeds=True,
-                        frontier_closure=True, frontier_far=2.0, batch_rows=64)
+    config = dataclasses.replace(TINY, frontier_far=2.0)
     seeds = observe_seed_states(config)
     build_mesh(config, tmp_path / "f.npz", make_executor("serial"), progress=False, seed_fn=lambda c: seeds)
     arrays, _ = load_mesh(tmp_path / "f.npz")
@@ -168,10 +163,7 @@ def test_self_snapped_successors_leave_the_mesh(tmp_path):
     """With frontier_self_fails, a successor that lies outside its own point's cell but would
     be snapped back onto that point goes to the failure state (the step itself is ok); without
     it the same mesh has such self-snaps, so the test can tell the two apart."""
-    config = MeshConfig(controllers=(1, 2), slope_min_deg=6.0, slope_max_deg=10.0, slope_step_deg=4.0,
-                        seed_states=6, seed=1, metric="sensitivity", metric_samples=20, metric_walkers=8,
-                        metric_steps=3, radius_scale=4.0, threshold=1.0, max_points=40, nominal_seeds=True,
-                        frontier_closure=True, batch_rows=64)
+    config = TINY
     seeds = observe_seed_states(config)
     strict = dataclasses.replace(config, frontier_self_fails=True)
     assert "frontier_self_fails" in strict.mesh_dict() and "frontier_self_fails" not in config.mesh_dict()

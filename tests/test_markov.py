@@ -79,9 +79,10 @@ def test_perron_gives_the_same_digits_every_call():
     assert 0 < lam_a < 1 and q_a.sum() == pytest.approx(1.0) and q_a.min() >= 0
 
 
-def test_iterative_solve_agrees_with_the_direct_one():
+def test_iterative_solve_agrees_with_the_direct_one(monkeypatch):
     """Above DIRECT_MAX states the solves run BiCGSTAB on x ↦ x − γQx (I − γQ never formed):
-    the same answers as SuperLU on the formed matrix, undiscounted and discounted."""
+    the same answers as SuperLU on the formed matrix, undiscounted and discounted — and the
+    iterative answer is the one returned (the direct fallback is disabled while solving)."""
     import scipy.sparse as sp
     import scipy.sparse.linalg as spla
 
@@ -92,9 +93,13 @@ def test_iterative_solve_agrees_with_the_direct_one():
     M[rng.random((n, 6)) < 0.02] = n
     Q = transient(chain_from_weights(M, np.full((n, 6), 1 / 6)))
     b = rng.random(n)
+    direct = {gamma: spla.spsolve((sp.identity(n, format="csc") - gamma * Q).tocsc(), b) for gamma in (1.0, 0.999)}
+
+    def no_direct(*args, **kwargs):
+        raise AssertionError("the iterative solve fell back to SuperLU")
+    monkeypatch.setattr(spla, "spsolve", no_direct)
     for gamma in (1.0, 0.999):
-        direct = spla.spsolve((sp.identity(n, format="csc") - gamma * Q).tocsc(), b)
-        assert np.allclose(solve(Q, b, gamma), direct, rtol=1e-8, atol=0)
+        assert np.allclose(solve(Q, b, gamma), direct[gamma], rtol=1e-8, atol=0)
 
 
 def test_restrict_is_the_submatrix():
