@@ -216,7 +216,7 @@ class MeshBuilder:
                           "guide_worst": math.nan})
             if not frontier:
                 rows = self._admit(P, res["x_next"], np.flatnonzero(res["codes"] == 0))
-                new, parent = res["x_next"][rows], np.column_stack([start + rows // ncol, rows % ncol])
+                new, parent = res["x_next"][rows], _origin(rows, ncol, start)
             elif self.config.guided:
                 new, parent, stats[-1]["guide_worst"] = self._guide(P, stats)
             else:
@@ -247,7 +247,7 @@ class MeshBuilder:
                                qsd_draws=c.guide_walk_lives - c.guide_walk_lives // 2, rng=rng)
         ncol = len(self.columns)
         rows = self._admit(P, X, _by_priority(sel.frontier))
-        new, origin = X[rows], np.column_stack([rows // ncol, rows % ncol])
+        new, origin = X[rows], _origin(rows, ncol)
         if c.guide_walk_lives:
             S, k = self._walks(P, questions, sel, rng, len(stats))
             keep = self._admit(np.vstack([P, new]), S, np.arange(len(S)))
@@ -255,9 +255,10 @@ class MeshBuilder:
         if c.guide_refine_points:
             fine = self._admit(np.vstack([P, new]), X, _by_priority(sel.refine), c.guide_refine_threshold)
             fine = fine[:c.guide_refine_points]
-            new, origin = np.vstack([new, X[fine]]), np.vstack([origin, np.column_stack([fine // ncol, fine % ncol])])
+            new, origin = np.vstack([new, X[fine]]), np.vstack([origin, _origin(fine, ncol)])
         if c.guide_max_points:
-            new, origin = new[:max(0, c.guide_max_points - len(P))], origin[:max(0, c.guide_max_points - len(P))]
+            cap = max(0, c.guide_max_points - len(P))
+            new, origin = new[:cap], origin[:cap]
         worst = float(np.maximum(sel.totals, sel.totals_qsd)[sel.guided].max()) if sel.guided.any() else 0.0
         return new, origin, worst
 
@@ -269,10 +270,10 @@ class MeshBuilder:
         from .markov import column_weights, start_controller
         c = self.config
         starts, weights = [], []
-        ids = sorted(self._nominal_points())
+        homes = self._nominal_points()
         for (ctrl, mu, sigma), guided, draws in zip(questions, sel.guided, sel.qsd_draws):
             if guided:
-                home = self._nominal_points()[start_controller(ctrl, ids)]
+                home = homes[start_controller(ctrl, sorted(homes))]
                 starts.append(np.r_[np.full(c.guide_walk_lives // 2, home), draws])
                 weights.append(np.broadcast_to(column_weights(self.columns, ctrl, mu, sigma),
                                                (c.guide_walk_lives, len(self.columns))))
@@ -444,6 +445,11 @@ class MeshBuilder:
         names = self._failure_names()
         codes, counts = np.unique(cause[cause > 0], return_counts=True)
         return {names[int(c)]: int(k) for c, k in zip(codes, counts)}
+
+
+def _origin(rows, ncol: int, first: int = 0) -> np.ndarray:
+    """(parent point, column) of flat (point, column) row indices whose first point is `first`."""
+    return np.column_stack([first + rows // ncol, rows % ncol])
 
 
 def _by_priority(priority) -> np.ndarray:
