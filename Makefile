@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 OUT ?= out
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test bench parity mesh mesh-c2 mesh-paper validate clean
+.PHONY: venv demo test bench parity mesh mesh-c2 mesh-paper validate validate-c2 clean
 
 venv: $(STAMP)
 
@@ -54,6 +54,15 @@ validate: $(STAMP)
 	# the paper's safe set (margin 0) may see a fall (exit 1: recorded in the JSON, README); the margin-2 one must not
 	-$(BIN)/fivelink safety $(OUT)/mesh.npz --simulate --lives 20 --steps 80 --json > $(OUT)/validate/safety.json
 	$(BIN)/fivelink safety $(OUT)/mesh.npz --simulate --lives 20 --steps 80 --margin 2 --json > $(OUT)/validate/safety_margin2.json
+
+# the scoped controller-2 mesh on validate's controller-2 cases, against the simulations validate
+# ran (reused: same cases, slope columns, failure set, seed and burn-in; minutes, not an hour)
+C2_CASES ?= 2:6:1.5,2:5:1,2:4:2,2:2:3,2:0:3
+validate-c2: $(STAMP)
+	test -f $(OUT)/mesh_c2.npz || $(MAKE) mesh-c2
+	test -f $(OUT)/validate/validation.json || $(MAKE) validate
+	$(BIN)/fivelink validate $(OUT)/mesh_c2.npz --out $(OUT)/validate_c2 --cases $(C2_CASES) --budget $(VALIDATE_BUDGET) \
+		--truth $(OUT)/validate/validation.json
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache

@@ -220,8 +220,8 @@ def reachable_from(T, start) -> np.ndarray:
 def restrict(T, keep) -> sp.csr_matrix:
     """T on the states `keep` plus the failure state (the last one); entries leaving `keep` other
     than to failure are dropped (none when `keep` is closed under T, as `reachable_from` is).
-    Row selection and a monotone relabelling of the columns (keep is sorted): ~3× faster than
-    the column fancy index on a 90,000-point chain, the same matrix entry for entry."""
+    Row selection and a monotone relabelling of the columns (keep is sorted): 0.10 s instead
+    of the column fancy index's 0.24 s on a 90,000-point chain (cProfile), entry for entry."""
     T = sp.csr_matrix(T)
     n = T.shape[0] - 1
     idx = np.r_[keep, n]
