@@ -197,3 +197,82 @@ def test_every_shipped_config_loads():
     assert c2.controllers == (2,) and c2.frontier_self_fails and "frontier_self_fails" in c2.mesh_dict()
     assert len(probes(c2.controllers, c2.guide_mu_deg, c2.guide_sigma_deg)) == 21
     assert "frontier_self_fails" not in loaded["default"].mesh_dict()  # the default's digest is unchanged
+
+
+def test_requested_columns_unite_the_selecting_probes_masks():
+    from fivelink_drake.analysis.guide import requested_columns
+    takes = (np.array([0, 5]), np.array([5, 7]))
+    masks = np.array([[True, False, False], [False, False, True]])
+    got = requested_columns(takes, masks, [5, 7, 0, -1, 3])
+    assert got.tolist() == [[True, False, True], [False, False, True], [True, False, False],
+                            [False, False, False], [False, False, False]]
+
+
+def test_guided_points_step_only_the_columns_their_probes_use(tmp_path):
+    """With guide_column_weight w, a guided point is stepped only on the columns its selecting
+    probes weigh at least w (N(7°, 1°) on slopes 6 and 10: 0.84 / 0.16 per controller, so
+    w = 0.3 asks for slope 6 only); every other (point, column) borrows the transition of the
+    nearest point (metric) that stepped that column, with d² at least the squared distance to
+    it. The chain is closed, `cause` is -1 exactly where borrowed, the same config builds the
+    same mesh with another batch size, analyze's frontier indicator is the builder's, and bad
+    weights are named."""
+    config = dataclasses.replace(TINY, guide_tolerance=0.05, guide_mu_deg=(7.0,), guide_sigma_deg=(1.0,),
+                                 guide_max_points=4000, guide_refine_points=200, guide_column_weight=0.3)
+    assert "guide_column_weight" in config.mesh_dict()
+    assert "guide_column_weight" not in dataclasses.replace(config, guide_column_weight=0.0).mesh_dict()
+    seeds = observe_seed_states(config)
+    build_mesh(config, tmp_path / "l.npz", make_executor("serial"), progress=False, seed_fn=lambda c: seeds)
+    arrays, meta = load_mesh(tmp_path / "l.npz")
+    src, M, dist = arrays["borrowed_from"], arrays["M"], arrays["dist"]
+    borrowed = src >= 0
+    assert 0 < borrowed.sum() < borrowed.size and (M >= 0).all()
+    assert np.array_equal(arrays["cause"] < 0, borrowed) and (~borrowed).any(axis=1).all()
+    assert not borrowed[arrays["parent_iteration"] <= 2].any()  # breadth-first points: every column
+    z = arrays["P"] @ arrays["metric"].T
+    for i, k in zip(*np.nonzero(borrowed)):
+        have = np.flatnonzero(~borrowed[:, k])
+        d = np.linalg.norm(z[have] - z[i], axis=1)
+        j = src[i, k]
+        assert not borrowed[j, k] and M[i, k] == M[j, k]
+        assert np.linalg.norm(z[j] - z[i]) == pytest.approx(d.min(), rel=1e-9)
+        assert dist[i, k] >= np.linalg.norm(z[j] - z[i]) ** 2 * (1 - 1e-5)
+    other = dataclasses.replace(config, batch_rows=7)
+    build_mesh(other, tmp_path / "b7.npz", make_executor("serial"), progress=False, seed_fn=lambda c: seeds)
+    assert load_mesh(tmp_path / "b7.npz")[1]["checksum"] == meta["checksum"]
+    _, _, totals, totals_qsd, guided_probes = guided_selection(M, arrays["columns"], {1: 0, 2: 1},
+                                                              probes([1, 2], [7.0], [1.0]), dist,
+                                                              config.threshold, 0.05, 0.9)[:5]
+    from fivelink_drake.analysis.analyze import analyze
+    for k, (c, mu, sigma) in enumerate(probes([1, 2], [7.0], [1.0])):
+        assert analyze(arrays, meta, c, mu, sigma)["frontier_per_life"] == pytest.approx(totals[k], rel=1e-6, abs=1e-9)
+    with pytest.raises(ValueError, match="guide_column_weight"):
+        dataclasses.replace(config, guide_column_weight=1.5)
+
+
+def test_a_column_lazy_build_interrupted_mid_round_resumes_to_the_same_mesh(tmp_path):
+    """The rows a round asks for (borrowed transitions to step, new points' columns) are kept in
+    the checkpoint: a build stopped inside a guided round and resumed gives the artifact of an
+    uninterrupted build."""
+    from fivelink_drake.analysis.executors import SerialExecutor
+
+    class Stops(SerialExecutor):
+        def __init__(self, after):
+            self.left = after
+
+        def run(self, tasks, fn=None):
+            for item in super().run(tasks, fn):
+                if self.left == 0:
+                    raise KeyboardInterrupt
+                self.left -= 1
+                yield item
+    config = dataclasses.replace(TINY, guide_tolerance=0.05, guide_mu_deg=(7.0,), guide_sigma_deg=(1.0,),
+                                 guide_max_points=4000, guide_column_weight=0.3, batch_rows=8)
+    seeds = observe_seed_states(config)
+    build_mesh(config, tmp_path / "clean.npz", make_executor("serial"), progress=False, seed_fn=lambda c: seeds)
+    clean = load_mesh(tmp_path / "clean.npz")[1]["checksum"]
+    out = tmp_path / "stopped.npz"
+    with pytest.raises(KeyboardInterrupt):  # 55 batches of 8 rows: inside the first guided rounds
+        build_mesh(config, out, Stops(55), progress=False, seed_fn=lambda c: seeds)
+    assert not out.exists()
+    build_mesh(config, out, make_executor("serial"), resume=True, progress=False, seed_fn=lambda c: seeds)
+    assert load_mesh(out)[1]["checksum"] == clean

@@ -58,6 +58,7 @@ class MeshConfig:
     guide_refine_threshold: float = 0.25
     guide_walk_lives: int = 0
     guide_walk_steps: int = 64
+    guide_column_weight: float = 0.0
     batch_rows: int = 16384
 
     MESH_FIELDS = ("controllers", "slope_min_deg", "slope_max_deg", "slope_step_deg", "threshold",
@@ -69,6 +70,7 @@ class MeshConfig:
     GUIDE_FIELDS = ("frontier_far", "guide_tolerance", "guide_coverage", "guide_mu_deg", "guide_sigma_deg", "guide_max_points")
     REFINE_FIELDS = ("guide_refine_points", "guide_refine_threshold")  # in the digest only when refining
     WALK_FIELDS = ("guide_walk_lives", "guide_walk_steps")  # in the digest only when walking
+    LAZY_FIELDS = ("guide_column_weight",)  # in the digest only when guided points are stepped on some columns
 
     def __post_init__(self):
         for field in dataclasses.fields(self):
@@ -115,6 +117,9 @@ class MeshConfig:
                              "(lists of probe slopes, deg; sigmas > 0)")
         if not 0 < self.guide_coverage <= 1:
             raise ValueError(f"mesh config: guide_coverage must lie in (0, 1], got {self.guide_coverage}")
+        if not 0 <= self.guide_column_weight < 1:
+            raise ValueError("mesh config: guide_column_weight must lie in [0, 1) (0: every guided point is "
+                             f"stepped on every column), got {self.guide_column_weight:g}")
         if self.guide_walk_lives < 0 or self.guide_walk_steps < 1:
             raise ValueError("mesh config: guide_walk_lives must be >= 0 and guide_walk_steps >= 1, got "
                              f"{self.guide_walk_lives}, {self.guide_walk_steps}")
@@ -152,6 +157,7 @@ class MeshConfig:
         extra += ("frontier_self_fails",) if self.frontier_self_fails else ()
         extra += self.REFINE_FIELDS if self.guided and self.guide_refine_points else ()
         extra += self.WALK_FIELDS if self.guided and self.guide_walk_lives else ()
+        extra += self.LAZY_FIELDS if self.guided and self.guide_column_weight else ()
         return {k: getattr(self, k) for k in self.MESH_FIELDS + extra}
 
     def digest(self) -> str:

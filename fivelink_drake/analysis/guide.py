@@ -141,6 +141,7 @@ class Selection(NamedTuple):
     totals_qsd: np.ndarray  # ... and from its quasi-stationary distribution (`qsd_uses`)
     guided: np.ndarray     # whether the probe may select
     qsd_draws: tuple = ()  # per probe: points drawn from its quasi-stationary distribution (``qsd_draws``)
+    takes: tuple = ()      # per probe: the flat indices (point · ncol + column) it selected, either kind
 
 
 def guided_selection(M, columns, starts: dict, questions, d2, threshold: float, tolerance: float,
@@ -172,7 +173,7 @@ def guided_selection(M, columns, starts: dict, questions, d2, threshold: float, 
     d = np.sqrt(d2)
     fine = np.flatnonzero(~frontier.ravel() & (d2 > refine_threshold))
     priority, refine = np.zeros(M.shape), np.zeros(M.shape)
-    totals, totals_qsd, guided, draws = [], [], [], []
+    totals, totals_qsd, guided, draws, takes = [], [], [], [], []
     for c, mu, sigma in questions:
         W = np.broadcast_to(column_weights(columns, c, mu, sigma), M.shape)
         T = chain_from_weights(M, W)
@@ -180,20 +181,35 @@ def guided_selection(M, columns, starts: dict, questions, d2, threshold: float, 
         uses = life_uses(T, start, W, life_cap).ravel()
         guided.append(bool(uses.sum() <= UNGUIDED_FRACTION * life_cap))  # rows of W sum to 1: Σ uses = Σ v, the discounted life
         tol = tolerance if guided[-1] else math.inf  # an unguided probe only reports its totals
-        totals.append(_cover(priority, where, uses[where], tol, coverage))
+        total, take = _cover(priority, where, uses[where], tol, coverage)
+        totals.append(total)
         keep = reachable_from(T, start)
         at_qsd = np.zeros(M.shape)
         lam, qsd = perron(restrict(T, keep))
         at_qsd[keep] = qsd_uses(lam, qsd, W[keep], life_cap)
         if qsd_draws:
             draws.append(keep[rng.choice(len(keep), size=qsd_draws, p=qsd)])
-        totals_qsd.append(_cover(priority, where, at_qsd.ravel()[where], tol, coverage))
+        total, take_qsd = _cover(priority, where, at_qsd.ravel()[where], tol, coverage)
+        totals_qsd.append(total)
+        take = [take, take_qsd]
         if guided[-1] and refine_per_probe and len(fine):
             err = uses[fine] * d[fine]
             top = np.argsort(-err, kind="stable")[:refine_per_probe]
             top = top[err[top] > 0]
             _raise(refine, fine[top], err[top] / max(float(np.dot(uses, d)), 1e-300))
-    return Selection(priority, refine, np.array(totals), np.array(totals_qsd), np.array(guided), draws)
+            take.append(fine[top])
+        takes.append(np.concatenate(take))
+    return Selection(priority, refine, np.array(totals), np.array(totals_qsd), np.array(guided), draws, tuple(takes))
+
+
+def requested_columns(takes, masks, flat) -> np.ndarray:
+    """(len(flat), ncol) bool: for each flat transition index (-1: none), the union of the column
+    masks ``masks[p]`` of the probes p whose ``takes[p]`` (`Selection.takes`) include it."""
+    flat = np.asarray(flat, np.int64)
+    out = np.zeros((len(flat), np.shape(masks)[1]), bool)
+    for take, mask in zip(takes, masks):
+        out[np.isin(flat, take)] |= mask
+    return out
 
 
 def walk_states(step, starts, weights, columns, steps: int, rng) -> tuple[np.ndarray, np.ndarray]:
@@ -223,15 +239,16 @@ def walk_states(step, starts, weights, columns, steps: int, rng) -> tuple[np.nda
     return np.concatenate(states), np.concatenate(cols)
 
 
-def _cover(priority, where, u, tolerance: float, coverage: float) -> float:
-    """The total use Σ u; above `tolerance`, raise `priority` on the most used of `where` up to
-    `coverage` of it."""
+def _cover(priority, where, u, tolerance: float, coverage: float) -> tuple[float, np.ndarray]:
+    """The total use Σ u, and the flat indices taken: above `tolerance`, raise `priority` on the
+    most used of `where` up to `coverage` of it."""
     total = float(u.sum())
-    if total > tolerance:
-        order = np.argsort(-u, kind="stable")
-        take = order[:int(np.searchsorted(np.cumsum(u[order]), coverage * total)) + 1]
-        _raise(priority, where[take], u[take])
-    return total
+    if total <= tolerance:
+        return total, np.zeros(0, np.int64)
+    order = np.argsort(-u, kind="stable")
+    take = order[:int(np.searchsorted(np.cumsum(u[order]), coverage * total)) + 1]
+    _raise(priority, where[take], u[take])
+    return total, where[take]
 
 
 def _raise(priority, flat_idx, values):

@@ -181,17 +181,27 @@ class MeshBuilder:
         return np.asarray(X) @ self.L.T
 
     def _state(self):
+        """(P, origin, stats, stepped, pending): the points, their (parent, column) origins, the
+        finished iterations' statistics, the flat (point · ncol + column) rows stepped so far in
+        iteration order, and the rows the next iteration steps."""
         path = self.ckpt / "state.npz"
         if path.exists():
             s = load_npz(path, "checkpoint state")
-            return s["P"], s["origin"], [dict(zip(s["stat_keys"], row)) for row in s["stats"].tolist()]
+            stats = [dict(zip(s["stat_keys"], row)) for row in s["stats"].tolist()]
+            return s["P"], s["origin"], stats, s["stepped"], s["pending"]
         seeds = self._seeds()
-        return seeds, np.full((len(seeds), 2), -1, np.int64), []
+        none = np.zeros(0, np.int64)
+        return seeds, np.full((len(seeds), 2), -1, np.int64), [], none, self._all_rows(0, len(seeds))
 
-    def _save_state(self, P, origin, stats):
-        keys = ["iteration", "start", "parents", "rows", "added", "failures", "wall_s", "frontier", "guide_worst"]
+    def _save_state(self, P, origin, stats, stepped, pending):
+        keys = ["iteration", "points", "parents", "rows", "added", "failures", "wall_s", "frontier", "guide_worst"]
         atomic_savez(self.ckpt / "state.npz", P=P, origin=origin, stat_keys=np.array(keys),
-                     stats=np.array([[s[k] for k in keys] for s in stats], dtype=float).reshape(-1, len(keys)))
+                     stats=np.array([[s[k] for k in keys] for s in stats], dtype=float).reshape(-1, len(keys)),
+                     stepped=stepped, pending=pending)
+
+    def _all_rows(self, first: int, last: int) -> np.ndarray:
+        """The flat rows of every column of points first..last-1."""
+        return np.arange(first * len(self.columns), last * len(self.columns), dtype=np.int64)
 
     def _batch_path(self, it, b):
         return self.ckpt / f"it{it:03d}_b{b:06d}.npz"
@@ -200,45 +210,50 @@ class MeshBuilder:
     def run(self) -> MeshResult:
         t0 = time.perf_counter()
         self._open_checkpoint()
-        P, origin, stats = self._state()
+        P, origin, stats, stepped, pending = self._state()
         self.L = self._metric()
-        start = int(stats[-1]["start"] + stats[-1]["parents"]) if stats else 0
-        while start < len(P):
+        ncol = len(self.columns)
+        while len(pending):
             frontier = self._guard_hit(P, stats)
             if frontier and not self.config.frontier_closure:
                 break
             it = len(stats) + 1
             t_it = time.perf_counter()
-            res = self._iterate(it, P, start)
-            ncol = len(self.columns)
-            stats.append({"iteration": it, "start": start, "parents": len(P) - start, "rows": len(res["codes"]),
-                          "added": 0, "failures": int(np.sum(res["codes"] != 0)), "frontier": int(frontier),
-                          "guide_worst": math.nan})
+            res = self._iterate(it, P, pending)
+            stats.append({"iteration": it, "points": len(P), "parents": len(np.unique(pending // ncol)),
+                          "rows": len(pending), "added": 0, "failures": int(np.sum(res["codes"] != 0)),
+                          "frontier": int(frontier), "guide_worst": math.nan})
+            stepped = np.r_[stepped, pending]
+            expand, columns = np.zeros(0, np.int64), None  # columns None: every column of the new points
             if not frontier:
                 rows = self._admit(P, res["x_next"], np.flatnonzero(res["codes"] == 0))
-                new, parent = res["x_next"][rows], _origin(rows, ncol, start)
+                new, parent = res["x_next"][rows], _origin(pending[rows], ncol)
             elif self.config.guided:
-                new, parent, stats[-1]["guide_worst"] = self._guide(P, stats)
+                new, parent, stats[-1]["guide_worst"], columns, expand = self._guide(P, stats, stepped)
             else:
                 new, parent = np.zeros((0, 10)), np.zeros((0, 2), np.int64)
             stats[-1].update(added=len(new), wall_s=time.perf_counter() - t_it)
-            start = len(P)
+            pending = np.r_[expand, self._all_rows(len(P), len(P) + len(new)) if columns is None else
+                            len(P) * ncol + np.flatnonzero(columns)]
             P = np.vstack([P, new])
             origin = np.vstack([origin, parent])
-            self._save_state(P, origin, stats)
-        return self._finish(P, origin, stats, time.perf_counter() - t0)
+            self._save_state(P, origin, stats, stepped, pending)
+        return self._finish(P, origin, stats, stepped, time.perf_counter() - t0)
 
-    def _guide(self, P, stats):
+    def _guide(self, P, stats, stepped):
         """New points where the probes' chains use frontier transitions, then (with
         ``guide_walk_lives``) where real walks leave the mesh, then (with ``guide_refine_points``)
         where the chains' lives snap farthest (`analysis.guide`): their states, (parent, column)
-        origins (parent -2 for a walk's state), and the worst guided probe's frontier
-        transitions per life (from its nominal point or its quasi-stationary distribution)."""
+        origins (parent -2 for a walk's state), the worst guided probe's frontier transitions per
+        life (from its nominal point or its quasi-stationary distribution), and what to step next:
+        with ``guide_column_weight`` the new points' columns (bool (new, ncol), see `_columns`) and
+        the borrowed transitions of existing points the selection asks to step (flat rows); else
+        None (every column of the new points) and no rows."""
         from .guide import guided_selection, probes
         c = self.config
-        res = self._results(stats)
-        X, ok = res["x_next"].reshape(-1, 10), res["codes"] == 0
-        M, d2 = self._snap(P, X.reshape(*ok.shape, 10), ok)
+        res = self._results(stats, stepped, len(P))
+        X = res["x_next"].reshape(-1, 10)
+        M, d2, source = self._transitions(P, res)
         questions = probes(c.controllers, c.guide_mu_deg, c.guide_sigma_deg)
         rng = np.random.default_rng([c.seed, WALK_STREAM, len(stats)])
         sel = guided_selection(M, self.columns, self._nominal_points(), questions, d2, c.threshold,
@@ -246,21 +261,51 @@ class MeshBuilder:
                                c.guide_refine_points // len(questions), c.guide_refine_threshold,
                                qsd_draws=c.guide_walk_lives - c.guide_walk_lives // 2, rng=rng)
         ncol = len(self.columns)
-        rows = self._admit(P, X, _by_priority(sel.frontier))
+        real = source.ravel() < 0  # transitions stepped (not borrowed): their successors are known
+        order, fine = _by_priority(sel.frontier), _by_priority(sel.refine)
+        rows = self._admit(P, X, order[real[order]])
         new, origin = X[rows], _origin(rows, ncol)
         if c.guide_walk_lives:
             S, k = self._walks(P, questions, sel, rng, len(stats))
             keep = self._admit(np.vstack([P, new]), S, np.arange(len(S)))
             new, origin = np.vstack([new, S[keep]]), np.vstack([origin, np.column_stack([np.full(len(keep), -2), k[keep]])])
+            rows = np.r_[rows, np.full(len(keep), -1)]  # a walk's state comes from no transition
         if c.guide_refine_points:
-            fine = self._admit(np.vstack([P, new]), X, _by_priority(sel.refine), c.guide_refine_threshold)
-            fine = fine[:c.guide_refine_points]
-            new, origin = np.vstack([new, X[fine]]), np.vstack([origin, _origin(fine, ncol)])
-        if c.guide_max_points:
-            cap = max(0, c.guide_max_points - len(P))
-            new, origin = new[:cap], origin[:cap]
+            more = self._admit(np.vstack([P, new]), X, fine[real[fine]], c.guide_refine_threshold)
+            more = more[:c.guide_refine_points]
+            new, origin, rows = np.vstack([new, X[more]]), np.vstack([origin, _origin(more, ncol)]), np.r_[rows, more]
+        room = not c.guide_max_points or len(P) < c.guide_max_points
+        cap = max(0, c.guide_max_points - len(P)) if c.guide_max_points else len(new)
+        new, origin, rows = new[:cap], origin[:cap], rows[:cap]
         worst = float(np.maximum(sel.totals, sel.totals_qsd)[sel.guided].max()) if sel.guided.any() else 0.0
-        return new, origin, worst
+        if not c.guide_column_weight:
+            return new, origin, worst, None, np.zeros(0, np.int64)
+        borrowed = np.r_[order[~real[order]], fine[~real[fine]]] if room else np.zeros(0, np.int64)
+        columns, expand = self._columns(sel, questions, rows, borrowed, source >= 0)
+        return new, origin, worst, columns, expand
+
+    def _columns(self, sel, questions, rows, borrowed, unstepped):
+        """With ``guide_column_weight`` w: the columns each new point is stepped on, and the rows
+        of existing points to step. A transition selected by some probes asks for every column
+        those probes weigh at least w (eq. 14; `guide.requested_columns`). A new point gets what
+        the transition it comes from asks for (``rows``; -1, a walk's state: every column); a
+        selected borrowed transition is stepped, with every column it asks for at its point that
+        the point has not stepped."""
+        from .guide import requested_columns
+        from .markov import column_weights
+        ncol = len(self.columns)
+        masks = []
+        for q in questions:  # a probe asks at least for its most likely columns
+            w = column_weights(self.columns, *q)
+            masks.append(w >= min(self.config.guide_column_weight, w.max()))
+        want = requested_columns(sel.takes, masks, np.r_[rows, borrowed])
+        columns = want[:len(rows)]
+        columns[rows < 0] = True
+        ask = want[len(rows):]
+        ask[np.arange(len(borrowed)), borrowed % ncol] = True
+        grid = np.zeros(unstepped.shape, bool)
+        np.logical_or.at(grid, borrowed // ncol, ask)
+        return columns, np.flatnonzero(grid & unstepped)
 
     def _walks(self, P, questions, sel, rng, round_):
         """`guide.walk_states` for the guided probes: ``guide_walk_lives`` walkers each, half from
@@ -292,21 +337,62 @@ class MeshBuilder:
         bar.close()
         return out
 
-    def _results(self, stats) -> dict:
-        """Every finished iteration's step results, (points, columns, ...) in point order."""
+    def _results(self, stats, stepped, n: int) -> dict:
+        """Every finished iteration's step results as (n, ncol, ...) arrays: the row
+        ``stepped[j]`` = point · ncol + column holds its step; a row never stepped has code -1
+        and NaN elsewhere."""
         ncol = len(self.columns)
-        out = {f: [] for f in RESULT_FIELDS}
+        parts, first = [], 0
         for st in stats:
-            it, parents = int(st["iteration"]), int(st["parents"])
-            key = (it, parents)
+            it, rows = int(st["iteration"]), int(st["rows"])
+            key = (it, rows)
             if key not in self._cache:
-                nb = math.ceil(parents * ncol / self.config.batch_rows)
-                parts = [load_npz(self._batch_path(it, b), "checkpoint batch") for b in range(nb)]
-                self._cache[key] = {f: np.concatenate([r[f] for r in parts]) for f in RESULT_FIELDS}
-            for f in RESULT_FIELDS:
-                out[f].append(self._cache[key][f])
-        res = {f: np.concatenate(v) for f, v in out.items()}
-        return {f: v.reshape(-1, ncol, *v.shape[1:]) for f, v in res.items()}
+                nb = math.ceil(rows / self.config.batch_rows)
+                chunks = [load_npz(self._batch_path(it, b), "checkpoint batch") for b in range(nb)]
+                self._cache[key] = {f: np.concatenate([r[f] for r in chunks]) for f in RESULT_FIELDS}
+            parts.append(self._cache[key])
+            first += rows
+        out = {}
+        for f in RESULT_FIELDS:
+            values = [p[f] for p in parts]
+            if len(stepped) == n * ncol and np.array_equal(stepped, np.arange(n * ncol)):
+                out[f] = np.concatenate(values)  # every row, in order: no scatter
+            else:
+                like = values[0] if values else np.zeros(0)
+                fill = -1 if f == "codes" else np.nan
+                out[f] = np.full((n * ncol, *like.shape[1:]), fill, like.dtype)
+                if values:
+                    out[f][stepped] = np.concatenate(values)
+        return {f: v.reshape(n, ncol, *v.shape[1:]) for f, v in out.items()}
+
+    def _transitions(self, P, res):
+        """M, d² and the borrowing source (-1: stepped) of every (point, column): `_snap` for the
+        stepped rows, and with ``guide_column_weight`` `_borrow` for the others."""
+        ok = res["codes"] == 0
+        M, d2 = self._snap(P, res["x_next"], ok)
+        stepped = res["codes"] >= 0
+        source = np.full(M.shape, -1, np.int32)
+        if self.config.guide_column_weight and not stepped.all():
+            self._borrow(P, M, d2, source, stepped)
+        else:
+            M[~stepped] = -1
+        return M, d2, source
+
+    def _borrow(self, P, M, d2, source, stepped):
+        """Fill the rows never stepped (in place): (point i, column k) takes the transition of the
+        nearest point j (metric) that stepped column k — M[i, k] = M[j, k] — with d² =
+        (|z_i − z_j| + d_jk)², the distance its successor may lie from the assigned point (the
+        metric measures how far successors differ, `analysis.metric`), so a transition borrowed
+        from far is a frontier transition that guided growth can select (and step)."""
+        z = self._z(P)
+        for k in range(M.shape[1]):
+            have, need = np.flatnonzero(stepped[:, k]), np.flatnonzero(~stepped[:, k])
+            if not len(need) or not len(have):
+                continue
+            d, j = cKDTree(z[have]).query(z[need], workers=-1)
+            j = have[j]
+            source[need, k], M[need, k] = j, M[j, k]
+            d2[need, k] = (d + np.sqrt(np.nan_to_num(d2[j, k], nan=0.0))) ** 2
 
     def _snap(self, P, X, ok):
         """M (n, ncol): each successor's nearest point (n for a failed step, and with
@@ -314,11 +400,13 @@ class MeshBuilder:
         with ``frontier_self_fails`` for one snapped back onto its own point from outside its
         cell), and its distance d²."""
         n = len(P)
-        d, j = cKDTree(self._z(P)).query(self._z(np.nan_to_num(X)))
-        inside = ok & ((d ** 2 <= self.config.frontier_far) if self.config.frontier_far else True)
+        d2, j = np.full(ok.shape, np.nan), np.full(ok.shape, n, np.int64)
+        d, j[ok] = cKDTree(self._z(P)).query(self._z(X[ok]))  # only the successful steps' successors
+        d2[ok] = d ** 2
+        inside = ok & ((np.nan_to_num(d2) <= self.config.frontier_far) if self.config.frontier_far else True)
         if self.config.frontier_self_fails:  # X is (points, columns, 10): row i's parent is point i
-            inside &= ~((j == np.arange(len(j))[:, None]) & (d ** 2 > self.config.threshold))
-        return np.where(inside, j, n), np.where(ok, d ** 2, np.nan)
+            inside &= ~((j == np.arange(len(j))[:, None]) & (np.nan_to_num(d2) > self.config.threshold))
+        return np.where(inside, j, n), d2
 
     def _nominal_points(self) -> dict:
         """{controller: index of its nominal point} (the first seeds, with ``nominal_seeds``)."""
@@ -328,15 +416,14 @@ class MeshBuilder:
         c = self.config
         return bool((c.max_iterations and len(stats) >= c.max_iterations) or (c.max_points and len(P) > c.max_points))
 
-    def _rows(self, P, start, it):
-        parents = np.arange(start, len(P))
+    def _rows(self, P, rows):
+        """The step map's inputs (states, controllers, slopes) of flat rows point · ncol + column."""
         ncol = len(self.columns)
-        X = np.repeat(P[start:], ncol, axis=0)
-        cols = np.tile(np.arange(ncol), len(parents))
-        return X, self.columns[cols, 0].astype(np.int64), self.columns[cols, 1]
+        cols = rows % ncol
+        return P[rows // ncol], self.columns[cols, 0].astype(np.int64), self.columns[cols, 1]
 
-    def _iterate(self, it, P, start) -> dict:
-        X, c, s = self._rows(P, start, it)
+    def _iterate(self, it, P, rows) -> dict:
+        X, c, s = self._rows(P, rows)
         B = self.config.batch_rows
         nb = math.ceil(len(X) / B)
         todo = [b for b in range(nb) if not self._batch_ok(it, b)]
@@ -391,34 +478,35 @@ class MeshBuilder:
         # admitted one is not new, as the rule "> threshold" says.
         return rows[idx[keep]]
 
-    def _finish(self, P, origin, stats, wall) -> MeshResult:
+    def _finish(self, P, origin, stats, stepped, wall) -> MeshResult:
         n, ncol = len(P), len(self.columns)
         frontier = bool(stats and stats[-1]["frontier"])
         closed = (not stats or stats[-1]["added"] == 0) and not frontier
-        fields = {f: np.full((n, ncol), np.nan, np.float32) for f in
-                  ("max_friction_ratio", "min_normal_force", "scuff_depth", "liftoff_velocity", "impulse_ratio",
-                   "duration")}
-        res = self._results(stats) if stats else {f: np.zeros((0, ncol)) for f in RESULT_FIELDS}
+        names = ("max_friction_ratio", "min_normal_force", "scuff_depth", "liftoff_velocity", "impulse_ratio",
+                 "duration")
+        fields = {f: np.full((n, ncol), np.nan, np.float32) for f in names}
         cause = np.full((n, ncol), -1, np.int8)
         M = np.full((n, ncol), -1, np.int32)
         dist = np.full((n, ncol), np.nan, np.float32)
-        done = len(res["codes"])
-        cause[:done] = res["codes"]
-        if done:
-            M[:done], dist[:done] = self._snap(P, res["x_next"], res["codes"] == 0)
-        for f in fields:
-            fields[f][:done] = res[f]
+        borrowed = {}
+        if stats:
+            res = self._results(stats, stepped, n)
+            cause[:], fields = res["codes"], {f: res[f].astype(np.float32) for f in names}
+            M[:], dist[:], source = self._transitions(P, res)
+            if self.config.guide_column_weight:
+                borrowed = {"borrowed_from": source}
         failures = self._failure_counts(cause)
         arrays = {"P": P, "M": M, "cause": cause, "dist": dist, "columns": self.columns,
                   "origin_parent": origin[:, 0].astype(np.int32), "origin_column": origin[:, 1].astype(np.int16),
                   "parent_iteration": self._point_iterations(stats, n),
-                  "iter_points": np.array([s["start"] + s["parents"] for s in stats], np.int64),
+                  "iter_points": np.array([s["points"] for s in stats], np.int64),
                   "iter_added": np.array([s["added"] for s in stats], np.int64),
                   "iter_rows": np.array([s["rows"] for s in stats], np.int64),
                   "iter_failures": np.array([s["failures"] for s in stats], np.int64),
                   "iter_wall_s": np.array([s["wall_s"] for s in stats]), "metric": self.L,
                   "iter_guide_worst": np.array([s.get("guide_worst", math.nan) for s in stats]),
-                  **{("friction_ratio" if f == "max_friction_ratio" else f): v for f, v in fields.items()}}
+                  **{("friction_ratio" if f == "max_friction_ratio" else f): v for f, v in fields.items()},
+                  **borrowed}
         nominal = {str(c): i for c, i in self._nominal_points().items()}
         save_mesh(self.out, arrays, {**self.meta, "seed": self.config.seed, "closed": bool(closed),
                                      "frontier_closed": frontier, "nominal_points": nominal,
@@ -434,7 +522,7 @@ class MeshBuilder:
     def _point_iterations(stats, n):
         out = np.zeros(n, np.int16)
         for s in stats:
-            out[int(s["start"] + s["parents"]):] = int(s["iteration"])
+            out[int(s["points"]):] = int(s["iteration"])
         return out
 
     @staticmethod
@@ -447,9 +535,9 @@ class MeshBuilder:
         return {names[int(c)]: int(k) for c, k in zip(codes, counts)}
 
 
-def _origin(rows, ncol: int, first: int = 0) -> np.ndarray:
-    """(parent point, column) of flat (point, column) row indices whose first point is `first`."""
-    return np.column_stack([first + rows // ncol, rows % ncol])
+def _origin(rows, ncol: int) -> np.ndarray:
+    """(parent point, column) of flat row indices point · ncol + column."""
+    return np.column_stack([rows // ncol, rows % ncol])
 
 
 def _by_priority(priority) -> np.ndarray:
