@@ -276,3 +276,46 @@ def test_a_column_lazy_build_interrupted_mid_round_resumes_to_the_same_mesh(tmp_
     assert not out.exists()
     build_mesh(config, out, make_executor("serial"), resume=True, progress=False, seed_fn=lambda c: seeds)
     assert load_mesh(out)[1]["checksum"] == clean
+
+
+def _selection(totals, totals_qsd, takes_qsd, priority):
+    from fivelink_drake.analysis.guide import Selection
+    n = len(totals)
+    return Selection(np.asarray(priority, float), np.zeros(len(priority)), np.asarray(totals, float),
+                     np.asarray(totals_qsd, float), np.ones(n, bool), (), tuple(takes_qsd), tuple(takes_qsd))
+
+
+def test_trapped_probes_are_those_whose_qsd_indicator_dwarfs_the_nominal_one():
+    """A probe is trapped when its QSD indicator exceeds TRAP_FACTOR times its nominal one (at
+    least the tolerance); `trap_rows` are the QSD selections of the trapped probes only, by
+    priority."""
+    from fivelink_drake.analysis.guide import TRAP_FACTOR, trap_rows, trapped
+    sel = _selection([0.01, 1.0, 0.02], [5.0, 2.0, 0.1], [np.array([3, 1]), np.array([0]), np.array([2])],
+                     [0.0, 0.5, 0.0, 0.9, 0.0])
+    assert TRAP_FACTOR == 10 and trapped(sel, 0.05).tolist() == [True, False, False]
+    assert trap_rows(sel, 0.05).tolist() == [3, 1]
+    assert trap_rows(sel, 1.0).tolist() == []  # 5 < 10 x max(0.01, 1.0)
+
+
+def test_repair_rounds_come_after_the_point_budget_and_are_bounded(tmp_path):
+    """Below guide_max_points a round may admit every selection up to the budget; from there,
+    only REPAIR_ROUNDS rounds of trapped probes' QSD selections up to guide_repair_points more,
+    and nothing without a repair budget."""
+    from fivelink_drake.analysis.mesh import REPAIR_ROUNDS, MeshBuilder
+    config = dataclasses.replace(TINY, guide_tolerance=0.05, guide_mu_deg=(7.0,), guide_sigma_deg=(1.0,),
+                                 guide_max_points=100, guide_repair_points=10)
+    builder = MeshBuilder(config, tmp_path / "m.npz", progress=False)
+    sel = _selection([0.01, 1.0], [5.0, 2.0], [np.array([3]), np.array([1])], [0.0, 0.5, 0.0, 0.9])
+    limit, order, fine = builder._round_plan(np.zeros((50, 10)), [{"points": 40}], sel)
+    assert limit == 100 and order.tolist() == [3, 1] and fine.tolist() == []
+    stats = [{"points": 40}, {"points": 100}]
+    limit, order, fine = builder._round_plan(np.zeros((100, 10)), stats, sel)
+    assert limit == 110 and order.tolist() == [3]
+    stats += [{"points": 101}] * REPAIR_ROUNDS
+    assert builder._round_plan(np.zeros((103, 10)), stats, sel)[1].tolist() == []
+    plain = MeshBuilder(dataclasses.replace(config, guide_repair_points=0), tmp_path / "p.npz", progress=False)
+    limit, order, _ = plain._round_plan(np.zeros((100, 10)), stats[:2], sel)
+    assert limit == 100 and order.tolist() == []
+    assert "guide_repair_points" in config.mesh_dict() and "guide_repair_points" not in plain.config.mesh_dict()
+    with pytest.raises(ValueError, match="guide_repair_points"):
+        dataclasses.replace(config, guide_max_points=0)

@@ -275,3 +275,30 @@ def test_sensitivity_gram_of_a_linear_map_over_several_steps():
         expect = sum(np.linalg.matrix_power(A, t).T @ W @ np.linalg.matrix_power(A, t)
                      for t in range(1, horizon + 1))
         assert np.allclose(G, expect, rtol=1e-4, atol=1e-8 * np.abs(expect).max())
+
+
+def test_clipped_gram_caps_each_samples_weight():
+    """With metric_clip c a sample weighs at most c times the median one: on a map whose
+    Jacobian is A at 19 states and 100 A at one (trace 10⁴ times the others), c = 10 weighs that
+    state 10 · median / its trace, so G = (19 + 10) / 20 · AᵀWA instead of (19 + 10⁴) / 20 ·
+    AᵀWA; c = 0 is the plain mean. The setting enters the digest only when on; c < 1 is named."""
+    from fivelink_drake.analysis.metric import sensitivity_gram
+    rng = np.random.default_rng(4)
+    A = rng.standard_normal((10, 10)) / np.sqrt(10)
+    R = np.full(10, 1e-2)
+    states = rng.standard_normal((20, 10)) * 1e-2
+    states[7, 0] = 5.0  # the sensitive state
+
+    def step_fn(X, c, s):
+        gain = np.where(np.abs(X[:, :1] - 5.0) < 1.0, 100.0, 1.0)
+        return {"codes": np.zeros(len(X), int), "x_next": gain * (X @ A.T)}
+    base = A.T @ np.diag(1 / R ** 2) @ A
+    cols = np.array([[1, 0.0]])
+    plain = sensitivity_gram(states, cols, R, 1, 0, step_fn, 1)
+    assert np.allclose(plain, (19 + 1e4) / 20 * base, rtol=1e-4)
+    clipped = sensitivity_gram(states, cols, R, 1, 0, step_fn, 1, clip=10.0)
+    assert np.allclose(clipped, (19 + 10) / 20 * base, rtol=1e-4)
+    config = MeshConfig(metric="sensitivity", metric_clip=30.0)
+    assert "metric_clip" in config.mesh_dict() and "metric_clip" not in MeshConfig(metric="sensitivity").mesh_dict()
+    with pytest.raises(ValueError, match="metric_clip"):
+        MeshConfig(metric_clip=0.5)

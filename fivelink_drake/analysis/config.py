@@ -45,6 +45,7 @@ class MeshConfig:
     metric_steps: int = 8
     metric_columns_per_state: int = 3
     metric_horizon: int = 1
+    metric_clip: float = 0.0
     nominal_seeds: bool = False
     frontier_closure: bool = False
     frontier_far: float = 0.0
@@ -59,6 +60,7 @@ class MeshConfig:
     guide_walk_lives: int = 0
     guide_walk_steps: int = 64
     guide_column_weight: float = 0.0
+    guide_repair_points: int = 0
     batch_rows: int = 16384
 
     MESH_FIELDS = ("controllers", "slope_min_deg", "slope_max_deg", "slope_step_deg", "threshold",
@@ -71,6 +73,8 @@ class MeshConfig:
     REFINE_FIELDS = ("guide_refine_points", "guide_refine_threshold")  # in the digest only when refining
     WALK_FIELDS = ("guide_walk_lives", "guide_walk_steps")  # in the digest only when walking
     LAZY_FIELDS = ("guide_column_weight",)  # in the digest only when guided points are stepped on some columns
+    CLIP_FIELDS = ("metric_clip",)  # in the digest only when the Gram estimate is clipped
+    REPAIR_FIELDS = ("guide_repair_points",)  # in the digest only when repairing traps after the budget
 
     def __post_init__(self):
         for field in dataclasses.fields(self):
@@ -91,6 +95,9 @@ class MeshConfig:
         from .metric import METRICS
         if self.metric not in METRICS:
             raise ValueError(f"mesh config: metric must be one of {METRICS}, got {self.metric!r}")
+        if self.metric_clip and not self.metric_clip >= 1:
+            raise ValueError(f"mesh config: metric_clip must be 0 (off) or >= 1 (a multiple of the median), "
+                             f"got {self.metric_clip:g}")
         for name in ("threshold", "radius_scale", "metric_regularization"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"mesh config: {name} must be positive")
@@ -117,6 +124,9 @@ class MeshConfig:
                              "(lists of probe slopes, deg; sigmas > 0)")
         if not 0 < self.guide_coverage <= 1:
             raise ValueError(f"mesh config: guide_coverage must lie in (0, 1], got {self.guide_coverage}")
+        if self.guide_repair_points < 0 or (self.guide_repair_points and not self.guide_max_points):
+            raise ValueError("mesh config: guide_repair_points must be >= 0, and needs guide_max_points (the "
+                             f"repair rounds come after that budget), got {self.guide_repair_points}")
         if not 0 <= self.guide_column_weight < 1:
             raise ValueError("mesh config: guide_column_weight must lie in [0, 1) (0: every guided point is "
                              f"stepped on every column), got {self.guide_column_weight:g}")
@@ -155,9 +165,11 @@ class MeshConfig:
     def mesh_dict(self) -> dict:
         extra = tuple(k for k in self.GUIDE_FIELDS if self.guided or (k == "frontier_far" and self.frontier_far))
         extra += ("frontier_self_fails",) if self.frontier_self_fails else ()
+        extra += self.CLIP_FIELDS if self.metric_clip else ()
         extra += self.REFINE_FIELDS if self.guided and self.guide_refine_points else ()
         extra += self.WALK_FIELDS if self.guided and self.guide_walk_lives else ()
         extra += self.LAZY_FIELDS if self.guided and self.guide_column_weight else ()
+        extra += self.REPAIR_FIELDS if self.guided and self.guide_repair_points else ()
         return {k: getattr(self, k) for k in self.MESH_FIELDS + extra}
 
     def digest(self) -> str:

@@ -61,6 +61,7 @@ from .markov import (chain_from_weights, column_weights, eq15_steps, perron, rea
 
 LIFE_CAP = 5000  # steps: the longest lives whose accuracy the guidance is asked to protect
 UNGUIDED_FRACTION = 0.95  # of the cap: discounted life above which a probe is not guided (~20x undiscounted)
+TRAP_FACTOR = 10.0  # a QSD indicator this many times the nominal one marks a trap (`trapped`)
 
 
 def probes(controllers, mus, sigmas) -> list:
@@ -142,6 +143,7 @@ class Selection(NamedTuple):
     guided: np.ndarray     # whether the probe may select
     qsd_draws: tuple = ()  # per probe: points drawn from its quasi-stationary distribution (``qsd_draws``)
     takes: tuple = ()      # per probe: the flat indices (point · ncol + column) it selected, either kind
+    takes_qsd: tuple = ()  # per probe: those of them selected for its quasi-stationary life (`qsd_uses`)
 
 
 def guided_selection(M, columns, starts: dict, questions, d2, threshold: float, tolerance: float,
@@ -173,7 +175,7 @@ def guided_selection(M, columns, starts: dict, questions, d2, threshold: float, 
     d = np.sqrt(d2)
     fine = np.flatnonzero(~frontier.ravel() & (d2 > refine_threshold))
     priority, refine = np.zeros(M.shape), np.zeros(M.shape)
-    totals, totals_qsd, guided, draws, takes = [], [], [], [], []
+    totals, totals_qsd, guided, draws, takes, takes_qsd = [], [], [], [], [], []
     for c, mu, sigma in questions:
         W = np.broadcast_to(column_weights(columns, c, mu, sigma), M.shape)
         T = chain_from_weights(M, W)
@@ -192,6 +194,7 @@ def guided_selection(M, columns, starts: dict, questions, d2, threshold: float, 
         total, take_qsd = _cover(priority, where, at_qsd.ravel()[where], tol, coverage)
         totals_qsd.append(total)
         take = [take, take_qsd]
+        takes_qsd.append(take_qsd)
         if guided[-1] and refine_per_probe and len(fine):
             err = uses[fine] * d[fine]
             top = np.argsort(-err, kind="stable")[:refine_per_probe]
@@ -199,7 +202,26 @@ def guided_selection(M, columns, starts: dict, questions, d2, threshold: float, 
             _raise(refine, fine[top], err[top] / max(float(np.dot(uses, d)), 1e-300))
             take.append(fine[top])
         takes.append(np.concatenate(take))
-    return Selection(priority, refine, np.array(totals), np.array(totals_qsd), np.array(guided), draws, tuple(takes))
+    return Selection(priority, refine, np.array(totals), np.array(totals_qsd), np.array(guided), draws, tuple(takes),
+                     tuple(takes_qsd))
+
+
+def trapped(sel: Selection, tolerance: float, factor: float = TRAP_FACTOR) -> np.ndarray:
+    """The guided probes whose quasi-stationary indicator exceeds `factor` times their nominal
+    one (at least the tolerance): a small cluster of points that snap onto each other holds the
+    QSD (random switching on N(3°, 1°) on a 140,000-point build: 0.057 frontier transitions per
+    life from nominal, 2,500 — the cap — from the QSD, through 16 transitions)."""
+    return sel.guided & (sel.totals_qsd > factor * np.maximum(sel.totals, tolerance))
+
+
+def trap_rows(sel: Selection, tolerance: float) -> np.ndarray:
+    """The frontier transitions (flat) the `trapped` probes select for their QSD lives, highest
+    priority first."""
+    which = [t for t, bad in zip(sel.takes_qsd, trapped(sel, tolerance)) if bad]
+    if not which:
+        return np.zeros(0, np.int64)
+    flat = np.unique(np.concatenate(which))
+    return flat[np.argsort(-sel.frontier.ravel()[flat], kind="stable")]
 
 
 def requested_columns(takes, masks, flat) -> np.ndarray:

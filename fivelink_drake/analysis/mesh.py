@@ -58,6 +58,7 @@ from .executors import RESULT_FIELDS, SerialExecutor, failure_names
 
 SEED_WARMUP_STEPS = 5  # steps walked before the seed states are recorded (start-up transient)
 WALK_STREAM = 7  # the guided rounds' random stream: default_rng([seed, WALK_STREAM, round])
+REPAIR_ROUNDS = 3  # guided rounds after the point budget that may undo quasi-stationary traps (`_round_plan`)
 
 
 def model_hash(config: MeshConfig) -> str:
@@ -262,20 +263,20 @@ class MeshBuilder:
                                qsd_draws=c.guide_walk_lives - c.guide_walk_lives // 2, rng=rng)
         ncol = len(self.columns)
         real = source.ravel() < 0  # transitions stepped (not borrowed): their successors are known
-        order, fine = _by_priority(sel.frontier), _by_priority(sel.refine)
+        limit, order, fine = self._round_plan(P, stats, sel)
         rows = self._admit(P, X, order[real[order]])
         new, origin = X[rows], _origin(rows, ncol)
-        if c.guide_walk_lives:
+        if c.guide_walk_lives and len(P) < limit:
             S, k = self._walks(P, questions, sel, rng, len(stats))
             keep = self._admit(np.vstack([P, new]), S, np.arange(len(S)))
             new, origin = np.vstack([new, S[keep]]), np.vstack([origin, np.column_stack([np.full(len(keep), -2), k[keep]])])
             rows = np.r_[rows, np.full(len(keep), -1)]  # a walk's state comes from no transition
-        if c.guide_refine_points:
+        if len(fine):
             more = self._admit(np.vstack([P, new]), X, fine[real[fine]], c.guide_refine_threshold)
             more = more[:c.guide_refine_points]
             new, origin, rows = np.vstack([new, X[more]]), np.vstack([origin, _origin(more, ncol)]), np.r_[rows, more]
-        room = not c.guide_max_points or len(P) < c.guide_max_points
-        cap = max(0, c.guide_max_points - len(P)) if c.guide_max_points else len(new)
+        room = len(P) < limit
+        cap = max(0, limit - len(P)) if limit < math.inf else len(new)
         new, origin, rows = new[:cap], origin[:cap], rows[:cap]
         worst = float(np.maximum(sel.totals, sel.totals_qsd)[sel.guided].max()) if sel.guided.any() else 0.0
         if not c.guide_column_weight:
@@ -283,6 +284,22 @@ class MeshBuilder:
         borrowed = np.r_[order[~real[order]], fine[~real[fine]]] if room else np.zeros(0, np.int64)
         columns, expand = self._columns(sel, questions, rows, borrowed, source >= 0)
         return new, origin, worst, columns, expand
+
+    def _round_plan(self, P, stats, sel):
+        """(point limit, frontier transitions, in-mesh transitions) a guided round may admit, by
+        priority. Below ``guide_max_points`` every selected transition; from there on, with
+        ``guide_repair_points``, up to REPAIR_ROUNDS *repair rounds* admit only what the
+        `guide.trapped` probes select for their quasi-stationary lives (a trap the last capped
+        round created has nothing else to undo it), up to ``guide_repair_points`` more points."""
+        from .guide import trap_rows
+        c = self.config
+        if not c.guide_max_points or len(P) < c.guide_max_points:
+            return c.guide_max_points or math.inf, _by_priority(sel.frontier), _by_priority(sel.refine)
+        none = np.zeros(0, np.int64)
+        repairs = sum(s["points"] >= c.guide_max_points for s in stats)  # this round included
+        if not c.guide_repair_points or repairs > REPAIR_ROUNDS:
+            return c.guide_max_points, none, none
+        return c.guide_max_points + c.guide_repair_points, trap_rows(sel, c.guide_tolerance), none
 
     def _columns(self, sel, questions, rows, borrowed, unstepped):
         """With ``guide_column_weight`` w: the columns each new point is stepped on, and the rows

@@ -58,10 +58,13 @@ def sample_states(seeds, columns, walkers: int, steps: int, seed: int, step_fn) 
     return np.concatenate(out)
 
 
-def sensitivity_gram(states, columns, radii, per_state: int, seed: int, step_fn, horizon: int = 1) -> np.ndarray:
+def sensitivity_gram(states, columns, radii, per_state: int, seed: int, step_fn, horizon: int = 1,
+                     clip: float = 0.0) -> np.ndarray:
     """G = Σ_{t=1..horizon} mean J_tᵀ diag(1/R²) J_t over the states, `per_state` random columns
     each, J_t the Jacobian of t steps (a fresh random column per step; forward differences
-    carried through the steps). horizon 1 is the one-step G."""
+    carried through the steps). horizon 1 is the one-step G. With ``clip`` c > 0 each sample's
+    term is scaled by min(1, c · median / its trace), so no sample weighs more than c times the
+    median one (`_clipped`)."""
     R = np.asarray(radii, float)
     rng = np.random.default_rng([seed, 11])
     k = rng.integers(len(columns), size=(len(states), per_state)).ravel()
@@ -81,9 +84,21 @@ def sensitivity_gram(states, columns, radii, per_state: int, seed: int, step_fn,
             break
         Y = res["x_next"].reshape(-1, 11, 10)
         J = (Y[ok, 1:, :] - Y[ok, :1, :]) / dx[None, :, None] / R[None, None, :]  # (n, input, output)
-        G += np.einsum("nio,njo->ij", J, J) / ok.sum()
+        Jw = J * np.sqrt(_clipped(J, clip))[:, None, None] if clip else J
+        G += np.einsum("nio,njo->ij", Jw, Jw) / ok.sum()
         rows = np.nan_to_num(res["x_next"])
     return G
+
+
+def _clipped(J, clip: float) -> np.ndarray:
+    """Per-sample weights min(1, clip · median(tr) / tr), tr = trace JᵀJ.
+
+    The sampled sensitivities are heavy-tailed: on the default config's 300 states the traces'
+    median is 2.3e5, their 90th percentile 6.4e6 and their largest 3.7e8, so a few samples set
+    the mean's largest eigenvalue (mostly along q2) and with it the cell size along that
+    direction everywhere."""
+    tr = np.einsum("nio,nio->n", J, J)
+    return np.minimum(1.0, clip * np.median(tr) / np.maximum(tr, 1e-300))
 
 
 def sensitivity_map(G: np.ndarray, radii, regularization: float) -> np.ndarray:
@@ -103,5 +118,5 @@ def metric_map(config, seeds, step_fn) -> np.ndarray:
     rng = np.random.default_rng([config.seed, 13])
     states = states[rng.permutation(len(states))[:config.metric_samples]]
     G = sensitivity_gram(states, config.columns, radii, config.metric_columns_per_state, config.seed, step_fn,
-                          config.metric_horizon)
+                         config.metric_horizon, config.metric_clip)
     return sensitivity_map(G, radii, config.metric_regularization)
