@@ -300,7 +300,8 @@ def test_trapped_probes_are_those_whose_qsd_indicator_dwarfs_the_nominal_one():
 def test_repair_rounds_come_after_the_point_budget_and_are_bounded(tmp_path):
     """Below guide_max_points a round may admit every selection up to the budget; from there,
     only REPAIR_ROUNDS rounds of trapped probes' QSD selections up to guide_repair_points more,
-    and nothing without a repair budget."""
+    and nothing without a repair budget; nothing at all (refinement included) once no probe
+    exceeds the tolerance."""
     from fivelink_drake.analysis.mesh import REPAIR_ROUNDS, MeshBuilder
     config = dataclasses.replace(TINY, guide_tolerance=0.05, guide_mu_deg=(7.0,), guide_sigma_deg=(1.0,),
                                  guide_max_points=100, guide_repair_points=10)
@@ -316,6 +317,9 @@ def test_repair_rounds_come_after_the_point_budget_and_are_bounded(tmp_path):
     plain = MeshBuilder(dataclasses.replace(config, guide_repair_points=0), tmp_path / "p.npz", progress=False)
     limit, order, _ = plain._round_plan(np.zeros((100, 10)), stats[:2], sel)
     assert limit == 100 and order.tolist() == []
+    calm = _selection([0.01, 0.04], [0.03, 0.05], [np.array([3]), np.array([1])], [0.0, 0.5, 0.0, 0.9])
+    limit, order, fine = builder._round_plan(np.zeros((50, 10)), [{"points": 40}], calm)
+    assert limit == 50 and order.tolist() == [] and fine.tolist() == []  # converged: the growth ends
     assert "guide_repair_points" in config.mesh_dict() and "guide_repair_points" not in plain.config.mesh_dict()
     with pytest.raises(ValueError, match="guide_repair_points"):
         dataclasses.replace(config, guide_max_points=0)

@@ -287,15 +287,19 @@ class MeshBuilder:
 
     def _round_plan(self, P, stats, sel):
         """(point limit, frontier transitions, in-mesh transitions) a guided round may admit, by
-        priority. Below ``guide_max_points`` every selected transition; from there on, with
+        priority. Nothing once no guided probe exceeds ``guide_tolerance`` (the growth has
+        converged; refinement stops with it). Below ``guide_max_points`` every selected
+        transition; from there on, with
         ``guide_repair_points``, up to REPAIR_ROUNDS *repair rounds* admit only what the
         `guide.trapped` probes select for their quasi-stationary lives (a trap the last capped
         round created has nothing else to undo it), up to ``guide_repair_points`` more points."""
         from .guide import trap_rows
         c = self.config
+        none = np.zeros(0, np.int64)
+        if not np.any(np.maximum(sel.totals, sel.totals_qsd)[sel.guided] > c.guide_tolerance):
+            return min(len(P), c.guide_max_points or len(P)), none, none  # converged: no refinement either
         if not c.guide_max_points or len(P) < c.guide_max_points:
             return c.guide_max_points or math.inf, _by_priority(sel.frontier), _by_priority(sel.refine)
-        none = np.zeros(0, np.int64)
         repairs = sum(s["points"] >= c.guide_max_points for s in stats)  # this round included
         if not c.guide_repair_points or repairs > REPAIR_ROUNDS:
             return c.guide_max_points, none, none
