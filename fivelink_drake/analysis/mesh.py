@@ -23,7 +23,13 @@ threshold) goes to the failure state too: the walker moved by more than a cell i
 with no point, and the snap would make it stand still — a point whose every successor does this
 never fails in the chain (measured on a 150,000-point controller-2 mesh: 13 such points,
 reachable from the nominal state, made every mean life infinite). Guided growth (``guide_tolerance`` > 0,
-`analysis.guide`) then expands the frontier where the probe questions' chains use it.
+`analysis.guide`) then expands the frontier where the probe questions' chains use it, until no
+guided probe exceeds the tolerance or the mesh has ``guide_max_points``; with
+``guide_repair_points``, up to REPAIR_ROUNDS more rounds admit only what probes trapped in a
+quasi-stationary cluster select (`_round_plan`). With ``guide_column_weight`` w a guided point
+is stepped only on the columns its selecting probes weigh at least w, and every (point, column)
+never stepped borrows the transition of the nearest point that stepped that column (`_borrow`;
+the artifact's ``borrowed_from``).
 With ``nominal_seeds = true`` the first seeds are the controllers' nominal (level-ground)
 pre-impact states (`sim.nominal`), recorded in the metadata as ``nominal_points``.
 
@@ -34,7 +40,8 @@ size nor executor. The final map M points every transition at its nearest point 
 mesh (``n`` for the absorbing failure state).
 
 Checkpoints (``OUT.ckpt/``): ``meta.json`` (config and model hashes), ``seeds.npy``,
-``state.npz`` (points and per-iteration statistics at the start of the current iteration) and
+``state.npz`` (points, per-iteration statistics, the flat rows point · ncol + column stepped so
+far and the rows the current iteration steps, as at its start) and
 one ``itKKK_bBBBBB.npz`` per finished batch, each written atomically (temp file + rename), so
 a run killed at any moment resumes with ``resume=True`` without redoing finished batches.
 """
