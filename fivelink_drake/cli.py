@@ -473,6 +473,10 @@ def cmd_mesh_info(args):
           f"{'closed' if meta['closed'] else 'NOT closed'}; points per iteration: "
           + " ".join(str(int(v)) for v in arrays["iter_points"]))
     print("failed transitions: " + (", ".join(f"{names[c]} {k}" for c, k in zip(codes, counts)) or "none"))
+    if "borrowed_from" in arrays:
+        borrowed = int(np.sum(arrays["borrowed_from"] >= 0))
+        print(f"borrowed transitions (column selection, never stepped): {borrowed} of {cause.size} "
+              f"({100 * borrowed / cause.size:.1f}%)")
     print("quasi-2-D structure (deg, deg/s): spread and residual after a quadratic fit over (q1, qd4)")
     print(format_table(quasi_2d_spread(arrays)))
     return 0

@@ -208,7 +208,7 @@ def test_requested_columns_unite_the_selecting_probes_masks():
                             [False, False, False], [False, False, False]]
 
 
-def test_guided_points_step_only_the_columns_their_probes_use(tmp_path):
+def test_guided_points_step_only_the_columns_their_probes_use(tmp_path, capsys):
     """With guide_column_weight w, a guided point is stepped only on the columns its selecting
     probes weigh at least w (N(7°, 1°) on slopes 6 and 10: 0.84 / 0.16 per controller, so
     w = 0.3 asks for slope 6 only); every other (point, column) borrows the transition of the
@@ -247,6 +247,10 @@ def test_guided_points_step_only_the_columns_their_probes_use(tmp_path):
         assert analyze(arrays, meta, c, mu, sigma)["frontier_per_life"] == pytest.approx(totals[k], rel=1e-6, abs=1e-9)
     with pytest.raises(ValueError, match="guide_column_weight"):
         dataclasses.replace(config, guide_column_weight=1.5)
+    from fivelink_drake.cli import main
+    main(["mesh-info", "--mesh", str(tmp_path / "l.npz")])
+    assert f"borrowed transitions (column selection, never stepped): {borrowed.sum()} of {borrowed.size}" in \
+        capsys.readouterr().out
 
 
 def test_a_column_lazy_build_interrupted_mid_round_resumes_to_the_same_mesh(tmp_path):

@@ -20,8 +20,9 @@ object):
   policy: its column probabilities at the nominal point);
 * ``mass_outside``: the probability of slopes beyond the mesh's slope set (clipped to its end
   columns by eq. 14), with a warning in ``warnings`` above 1%;
-* ``frontier_per_life``: the expected number of frontier transitions (successors the mesh
-  never expanded) in a life from the nominal point — the error indicator of `analysis.guide`;
+* ``frontier_per_life``: the expected number of frontier transitions (successors farther than
+  a cell from every point: never expanded, or borrowed from a far point, see `analysis.mesh`)
+  in a life from the nominal point — the error indicator of `analysis.guide`;
   a warning above 0.1; ``frontier_qsd_per_life``: the same for a life from the quasi-stationary
   distribution (eq. 15's start, `guide.qsd_uses`), with the same warning;
 * ``immortal_points``: how many of the reachable points never fail (failure unreachable from
@@ -100,7 +101,7 @@ def _radii(meta):
 
 def frontier_uses(mesh: dict, meta: dict, T, keep, start: int, W, lam: float, qsd, Q=None) -> tuple[float, float]:
     """Expected numbers of frontier transitions (`guide.frontier_mask`: never expanded, snapped
-    or sent out of the mesh) in a life from `start` and in one from the quasi-stationary
+    or sent out of the mesh, or borrowed from a far point) in a life from `start` and in one from the quasi-stationary
     distribution, discounted and capped like the guided growth's indicators
     (`guide.frontier_per_life`; `guide.qsd_uses` summed over the frontier, min(eq. 15, cap) ·
     qsd · f); ``Q``: `markov.transient(T)` if at hand."""
@@ -170,8 +171,9 @@ def analyze(mesh: dict, meta: dict, controller, mu: float, sigma: float, burn_in
     for where, uses, what in (("the nominal state", frontier, "the exact solve"),
                               ("the quasi-stationary distribution", frontier_qsd, "eq. 15")):
         if uses > WARN_FRONTIER:
-            warnings = warnings + [f"a life from {where} takes {uses:.2g} frontier transitions (successors the mesh "
-                                   f"never expanded, snapped to their nearest points): {what} depends on them; a mesh "
+            warnings = warnings + [f"a life from {where} takes {uses:.2g} frontier transitions (successors farther than a "
+                                   "cell from every point, never expanded or borrowed from a far point, snapped to "
+                                   f"their nearest points): {what} depends on them; a mesh "
                                    "grown (guided) for this question would be more reliable"]
     return {"controller": str(controller), "mu_deg": mu, "sigma_deg": sigma, "points": int(len(mesh["P"])),
             "lambda2": lam, "steps_eq15": n_eig, "steps_exact_nominal": float(m[i0]), "nominal_point": i0_full,
