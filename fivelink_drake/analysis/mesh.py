@@ -259,7 +259,7 @@ class MeshBuilder:
         None (every column of the new points) and no rows."""
         from .guide import guided_selection, probes
         c = self.config
-        res = self._results(stats, stepped, len(P))
+        res = self._results(stats, stepped, len(P), ("x_next", "codes"))  # not the diagnostics
         X = res["x_next"].reshape(-1, 10)
         M, d2, source = self._transitions(P, res)
         questions = probes(c.controllers, c.guide_mu_deg, c.guide_sigma_deg)
@@ -304,7 +304,7 @@ class MeshBuilder:
         c = self.config
         none = np.zeros(0, np.int64)
         if not np.any(np.maximum(sel.totals, sel.totals_qsd)[sel.guided] > c.guide_tolerance):
-            return min(len(P), c.guide_max_points or len(P)), none, none  # converged: no refinement either
+            return len(P), none, none  # converged: no new point, no refinement either
         if not c.guide_max_points or len(P) < c.guide_max_points:
             return c.guide_max_points or math.inf, _by_priority(sel.frontier), _by_priority(sel.refine)
         repairs = sum(s["points"] >= c.guide_max_points for s in stats)  # this round included
@@ -365,12 +365,12 @@ class MeshBuilder:
         bar.close()
         return out
 
-    def _results(self, stats, stepped, n: int) -> dict:
-        """Every finished iteration's step results as (n, ncol, ...) arrays: the row
-        ``stepped[j]`` = point · ncol + column holds its step; a row never stepped has code -1
-        and NaN elsewhere."""
+    def _results(self, stats, stepped, n: int, fields=RESULT_FIELDS) -> dict:
+        """Every finished iteration's step results (``fields``) as (n, ncol, ...) arrays: the
+        row ``stepped[j]`` = point · ncol + column holds its step; a row never stepped has code
+        -1 and NaN elsewhere."""
         ncol = len(self.columns)
-        parts, first = [], 0
+        parts = []
         for st in stats:
             it, rows = int(st["iteration"]), int(st["rows"])
             key = (it, rows)
@@ -379,11 +379,11 @@ class MeshBuilder:
                 chunks = [load_npz(self._batch_path(it, b), "checkpoint batch") for b in range(nb)]
                 self._cache[key] = {f: np.concatenate([r[f] for r in chunks]) for f in RESULT_FIELDS}
             parts.append(self._cache[key])
-            first += rows
+        in_order = len(stepped) == n * ncol and np.array_equal(stepped, np.arange(n * ncol))
         out = {}
-        for f in RESULT_FIELDS:
+        for f in fields:
             values = [p[f] for p in parts]
-            if len(stepped) == n * ncol and np.array_equal(stepped, np.arange(n * ncol)):
+            if in_order:
                 out[f] = np.concatenate(values)  # every row, in order: no scatter
             else:
                 like = values[0] if values else np.zeros(0)
