@@ -184,12 +184,13 @@ def safety_report(mesh: dict, bounds=None, margin: float = 0.0) -> dict:
 
 
 # --- checks by full simulation ------------------------------------------------------------------
-def adversary_scores(mesh: dict, controllers, bounds, margin: float = 0.0) -> np.ndarray:
+def adversary_scores(mesh: dict, controllers, bounds, margin: float = 0.0, lev=None) -> np.ndarray:
     """Score of landing on each state (n + 1 entries; the adversary picks the least): for a safe
     point its distance (mesh metric) to the nearest unsafe point, for an unsafe point -1/level
-    (deeper is lower), for the failure state -inf."""
+    (deeper is lower), for the failure state -inf. ``lev``: `levels` for these arguments, if at
+    hand."""
     from .nearest import NearestPoint
-    lev = levels(mesh, controllers, bounds, margin)
+    lev = levels(mesh, controllers, bounds, margin) if lev is None else lev
     safe = ~np.isfinite(lev)
     score = np.empty(len(lev) + 1)
     score[-1] = -np.inf
@@ -203,18 +204,19 @@ def adversary_scores(mesh: dict, controllers, bounds, margin: float = 0.0) -> np
 
 
 def simulate_bounded(mesh: dict, meta: dict, controllers, bounds, start_points, steps: int,
-                     mode: str = "adversarial", seed: int = 0, margin: float = 0.0) -> dict:
+                     mode: str = "adversarial", seed: int = 0, margin: float = 0.0, score=None) -> dict:
     """Lives from the states of mesh points `start_points`, `steps` steps each on admissible
     columns picked by the greedy adversary or uniformly at random (module docstring); full
     simulation with the mesh's failure set. Counts falls (and the step they happened at) and
-    the steps on which the nearest mesh point of the true state was unsafe."""
+    the steps on which the nearest mesh point of the true state was unsafe. ``score``:
+    `adversary_scores` for these arguments, if at hand."""
     from .executors import failure_names, step_rows
     from .nearest import NearestPoint
     if mode not in ("adversarial", "random"):
         raise ValueError(f"mode must be adversarial or random, got {mode!r}")
     cols = np.asarray(mesh["columns"], float)
     adm = admissible(cols, controllers, bounds)
-    score = adversary_scores(mesh, controllers, bounds, margin)
+    score = adversary_scores(mesh, controllers, bounds, margin) if score is None else score
     near, rng = NearestPoint(mesh), np.random.default_rng(seed)
     X = np.asarray(mesh["P"], float)[np.asarray(start_points, int)].copy()
     alive = np.ones(len(X), bool)
@@ -247,14 +249,16 @@ def check_policy(mesh: dict, meta: dict, controllers, bounds, lives: int = 20, s
     steps by the adversary and at random (no fall is the claim), and `lives` sampled unsafe
     points walked 2 steps by the adversary (how many fall within one or two steps)."""
     lev = levels(mesh, controllers, bounds, margin)
+    score = adversary_scores(mesh, controllers, bounds, margin, lev)  # once for the three walks
     rng = np.random.default_rng(seed)
     safe, unsafe = np.flatnonzero(~np.isfinite(lev)), np.flatnonzero(np.isfinite(lev))
     out = {}
     if len(safe):
         starts = rng.choice(safe, size=min(lives, len(safe)), replace=False)
         for mode in ("adversarial", "random"):
-            out[mode] = simulate_bounded(mesh, meta, controllers, bounds, starts, steps, mode, seed, margin)
+            out[mode] = simulate_bounded(mesh, meta, controllers, bounds, starts, steps, mode, seed, margin, score)
     if len(unsafe):
         starts = rng.choice(unsafe, size=min(lives, len(unsafe)), replace=False)
-        out["unsafe"] = simulate_bounded(mesh, meta, controllers, bounds, starts, 2, "adversarial", seed, margin)
+        out["unsafe"] = simulate_bounded(mesh, meta, controllers, bounds, starts, 2, "adversarial", seed, margin,
+                                         score)
     return out
