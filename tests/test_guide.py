@@ -278,6 +278,10 @@ def test_a_column_lazy_build_interrupted_mid_round_resumes_to_the_same_mesh(tmp_
     with pytest.raises(KeyboardInterrupt):  # 55 batches of 8 rows: inside the first guided rounds
         build_mesh(config, out, Stops(55), progress=False, seed_fn=lambda c: seeds)
     assert not out.exists()
+    state = np.load(str(out) + ".ckpt/state.npz")
+    guide_worst = state["stats"][:, list(state["stat_keys"]).index("guide_worst")]
+    assert np.isfinite(guide_worst[-1])  # the stop came while stepping rows a guided round asked for
+    assert not np.array_equal(state["pending"], np.arange(state["pending"][0], state["pending"][-1] + 1))
     build_mesh(config, out, make_executor("serial"), resume=True, progress=False, seed_fn=lambda c: seeds)
     assert load_mesh(out)[1]["checksum"] == clean
 
