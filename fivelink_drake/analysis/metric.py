@@ -93,10 +93,11 @@ def sensitivity_gram(states, columns, radii, per_state: int, seed: int, step_fn,
 def _clipped(J, clip: float) -> np.ndarray:
     """Per-sample weights min(1, clip · median(tr) / tr), tr = trace JᵀJ.
 
-    The sampled sensitivities are heavy-tailed: on the default config's 300 states the traces'
-    median is 2.3e5, their 90th percentile 6.4e6 and their largest 3.7e8, so a few samples set
-    the mean's largest eigenvalue (mostly along q2) and with it the cell size along that
-    direction everywhere."""
+    The sampled sensitivities are heavy-tailed: on the default config's 300 states the one-step
+    traces' median is 2.3e5, their 90th percentile 6.4e6 and their largest 3.7e8; one two-step
+    sample (controller 2 then 2, trace 1.4e12, 5e7 times the two-step median) makes the two-step
+    term along q2 2.1e9 instead of 6.1e6, and with it sets the default metric's cell size along
+    q2 everywhere (README, "The last round of work")."""
     tr = np.einsum("nio,nio->n", J, J)
     return np.minimum(1.0, clip * np.median(tr) / np.maximum(tr, 1e-300))
 
