@@ -119,6 +119,60 @@ def test_restrict_is_the_submatrix():
     assert len(reachable_from(T, 3)) <= 50
 
 
+def _same_csr(A, B) -> bool:
+    return (A.shape == B.shape and np.array_equal(A.indptr, B.indptr) and np.array_equal(A.indices, B.indices)
+            and np.array_equal(A.data, B.data))
+
+
+@pytest.mark.parametrize("weights", ["broadcast", "per-row"])
+def test_direct_reachable_chain_is_the_restricted_one_entry_for_entry(weights):
+    """`analyze`'s fast path — `reachable_points` over M's successor lists, the chain built on
+    those points, `transient` without the slice — gives bit for bit what the reference path
+    (the full chain, `reachable_from`, `restrict`, T[:-1, :-1]) gives, duplicates and zero
+    weights included; on a set that is not closed, the same matrix to rounding."""
+    from fivelink_drake.analysis.markov import (chain_from_weights, reachable_from, reachable_points, restrict,
+                                                transient)
+    rng = np.random.default_rng(5)
+    n, k = 400, 6
+    M = rng.integers(0, n + 1, size=(n, k)).astype(np.int32)
+    M[:60] = rng.integers(0, 60, size=(60, k))  # 0..59 reach only each other (and never fail)
+    M[100:110, :3] = 105  # duplicates within rows
+    w = np.array([0.3, 0.0, 0.2, 0.1, 0.4, 0.0])  # zero weights: no edge
+    W = np.broadcast_to(w, M.shape) if weights == "broadcast" else rng.random((n, k)) * (rng.random((n, k)) > 0.3)
+    T = chain_from_weights(M, W)
+    for start in (3, 100, 250):
+        keep = reachable_from(T, start)
+        assert np.array_equal(reachable_points(M, W, start), keep)
+        R = chain_from_weights(M, W, keep)
+        assert _same_csr(R, restrict(T, keep))
+        assert _same_csr(transient(R), R[:-1, :-1].tocsr())
+    assert len(reachable_from(T, 3)) <= 60
+    open_set = np.sort(rng.choice(n, 150, replace=False))
+    assert abs(chain_from_weights(M, W, open_set) - restrict(T, open_set)).max() < 1e-15
+
+
+def test_expected_steps_certificate_never_hides_an_immortal_set():
+    """Given λ2 < 1, `expected_steps` keeps its first solve only if m > 0 and Q m < m certify
+    that every point fails (Collatz–Wielandt); a chain with an immortal point — whatever λ2 a
+    caller passes — still gets m = inf there, and a chain without one the same digits as the
+    search-first path."""
+    from fivelink_drake.analysis.markov import _certifies, chain_from_weights, transient
+    M = np.array([[4, 1], [1, 1], [0, 4], [4, 4]], np.int32)
+    T = chain_from_weights(M, np.full(M.shape, 0.5))
+    Q = transient(T)
+    m = expected_steps(T, Q=Q, lam=0.5)  # a wrong λ2 on purpose: the certificate must refuse
+    assert np.isinf(m[:3]).all() and m[3] == pytest.approx(1.0)
+    assert not _certifies(Q, np.array([3.0, 3.0, 3.0, 1.0]))
+    rng = np.random.default_rng(1)
+    n = 3500  # above DIRECT_MAX: the iterative solve
+    M = rng.integers(0, n, size=(n, 8)).astype(np.int32)
+    M[:, 0] = n  # each step fails with probability 1/8
+    T = chain_from_weights(M, np.full(M.shape, 1 / 8))
+    lam, _ = metastable_steps(T)
+    assert np.array_equal(expected_steps(T, lam=lam), expected_steps(T))
+    assert np.allclose(expected_steps(T, lam=lam), 8.0)
+
+
 def test_model_hash_does_not_import_numba():
     """`fivelink analyze` checks a mesh's model hash; that must not load the compiled map's
     machinery (numba: ~0.25 s of a 1 s command) once numba's cache folder carries the current

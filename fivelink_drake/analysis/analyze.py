@@ -43,8 +43,8 @@ import time
 import numpy as np
 
 from .markov import (chain_from_weights, column_weights, eq15_steps, expected_steps, mass_outside, mesh_controllers,
-                     immortal_reachable, metastable_steps, perron, point_weights, reachable_from, restrict,
-                     start_controller, transient, transition_matrix)
+                     immortal_reachable, metastable_steps, perron, point_weights, reachable_points,
+                     start_controller, transient)
 
 WARN_OUTSIDE = 0.01   # warn when more than this probability lies beyond the mesh's slopes
 WARN_FRONTIER = 0.1   # warn when a life from nominal takes more frontier transitions than this
@@ -131,9 +131,9 @@ def residual_life(T, m, start: int, burn_in: int, Q=None) -> float:
 def reachable_chain(mesh: dict, controller, mu: float, sigma: float, start: int, W=None):
     """(T on the points reachable from `start` plus failure, those points, start's index in it);
     W the question's `point_weights` when the caller has them already."""
-    T_full = transition_matrix(mesh, controller, mu, sigma) if W is None else chain_from_weights(mesh["M"], W)
-    keep = reachable_from(T_full, start)
-    return restrict(T_full, keep), keep, int(np.searchsorted(keep, start))
+    W = point_weights(mesh, controller, mu, sigma) if W is None else W
+    keep = reachable_points(mesh["M"], W, start)
+    return chain_from_weights(mesh["M"], W, keep), keep, int(np.searchsorted(keep, start))
 
 
 def steps_eq15(mesh: dict, meta: dict, controller, mu: float, sigma: float) -> float:
@@ -156,7 +156,7 @@ def analyze(mesh: dict, meta: dict, controller, mu: float, sigma: float, burn_in
         warnings = warnings + ["λ2 = 1 to 12 digits: lives in this chain exceed ~10^12 steps, so the exact solves "
                                "are reported as infinite (not attempted: the system is singular to working precision)"]
     else:
-        m = expected_steps(T, Q=Q)
+        m = expected_steps(T, Q=Q, lam=lam)
     w = W[i0_full]
     use = np.flatnonzero(w > 0)
     with np.errstate(invalid="ignore"):

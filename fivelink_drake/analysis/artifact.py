@@ -93,7 +93,7 @@ def _feed(h, name: str, a):
     h.update(name.encode())
     h.update(str(a.dtype).encode())
     h.update(str(a.shape).encode())
-    h.update(a.tobytes())
+    h.update(a.reshape(-1).view(np.uint8) if a.size else b"")  # the bytes of tobytes(), without its copy
 
 
 def checksum(arrays) -> str:

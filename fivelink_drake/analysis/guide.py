@@ -95,7 +95,7 @@ def discounted_visits(T, start: int, gamma: float) -> np.ndarray:
 def frontier_mask(dist, threshold: float) -> np.ndarray:
     """The frontier transitions: successful steps whose successor lies farther than the
     threshold (d²) from every point (``dist`` NaN for a failed step)."""
-    return np.nan_to_num(dist, nan=0.0) > threshold
+    return np.greater(dist, threshold)  # NaN compares False
 
 
 def life_uses(T, start: int, W, life_cap: float = LIFE_CAP) -> np.ndarray:
@@ -110,7 +110,7 @@ def frontier_chance(W, far, rows=None) -> np.ndarray:
     for every point (a broadcast: a controller id or "random") is not copied."""
     W = np.asarray(W)
     if W.strides[0] == 0:
-        return far @ W[0]
+        return np.einsum("ik,k->i", far, W[0])  # buffered: no float copy of `far` (far @ w makes one)
     return np.einsum("ik,ik->i", W if rows is None else W[rows], far)
 
 

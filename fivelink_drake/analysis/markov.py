@@ -19,6 +19,7 @@ sums over both controllers' columns. Zero weights are not stored (they are not e
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import scipy.sparse as sp
@@ -108,16 +109,58 @@ def point_weights(mesh: dict, controller, mu: float, sigma: float) -> np.ndarray
     return np.broadcast_to(w, mesh["M"].shape)
 
 
-def chain_from_weights(M, W) -> sp.csr_matrix:
-    """T = Σ_k diag(W[:, k]) onehot(M[:, k]) plus the absorbing failure state n (T[n, n] = 1)."""
-    n = len(M)
-    _check_closed(M, n)
+def chain_from_weights(M, W, keep=None) -> sp.csr_matrix:
+    """T = Σ_k diag(W[:, k]) onehot(M[:, k]) plus the absorbing failure state n (T[n, n] = 1).
+    ``keep`` (sorted point indices, closed under T as `reachable_points` gives them): T on those
+    points plus failure, built directly — entry for entry ``restrict(chain_from_weights(M, W), keep)``
+    without the full chain's arrays (a 4.3 M-entry chain: ~0.3 s of copies less); for a ``keep``
+    that is not closed, the same matrix to rounding (duplicates summed in another order)."""
+    _check_closed(M, len(M))
     W = np.asarray(W)
-    edge = W > 0
-    indptr = np.r_[0, np.cumsum(edge.sum(axis=1)), edge.sum() + 1]
-    T = sp.csr_matrix((np.r_[W[edge], 1.0], np.r_[M[edge], n], indptr), shape=(n + 1, n + 1))
+    broadcast = W.ndim == 2 and W.strides[0] == 0  # one row for every point (an id or "random")
+    if keep is not None:
+        label = np.full(len(M) + 1, -1, dtype=M.dtype)
+        label[keep], label[len(M)] = np.arange(len(keep)), len(keep)
+        M = label[M[keep]]
+        W = np.broadcast_to(W[0], M.shape) if broadcast else W[keep]
+    n = len(M)
+    # Each array is written once, the failure row's entry in its last slot (fresh memory is
+    # costly on a small VM: ~5 ms per MB touched, so np.r_/np.tile copies are avoided).
+    if broadcast and np.all(M >= 0):  # the same entries as the general case, in the same order
+        cols = np.flatnonzero(W[0] > 0)
+        data, succ = np.empty(n * len(cols) + 1), np.empty(n * len(cols) + 1, M.dtype)
+        data[:-1].reshape(n, len(cols))[:] = W[0, cols]
+        succ[:-1].reshape(n, len(cols))[:] = M if len(cols) == M.shape[1] else np.take(M, cols, axis=1)
+        indptr = np.arange(n + 2) * len(cols)
+        indptr[-1] = indptr[-2] + 1
+    else:  # M < 0 here: entries leaving `keep`, dropped as `restrict` drops them
+        edge = (W > 0) & (M >= 0)
+        indptr = np.r_[0, np.cumsum(edge.sum(axis=1)), 0]
+        indptr[-1] = indptr[-2] + 1
+        data, succ = np.empty(indptr[-1]), np.empty(indptr[-1], M.dtype)
+        data[:-1], succ[:-1] = W[edge], M[edge]
+    data[-1], succ[-1] = 1.0, n
+    T = sp.csr_matrix((data, succ, indptr), shape=(n + 1, n + 1))
     T.sum_duplicates()
     return T
+
+
+def reachable_points(M, W, start: int) -> np.ndarray:
+    """Sorted indices of the points reachable from `start` along the steps of positive weight
+    (`reachable_from` on ``chain_from_weights(M, W)``, without building the chain): a
+    breadth-first search over M's successor lists, one level at a time."""
+    n = len(M)
+    W = np.asarray(W)
+    cols = np.flatnonzero(W[0] > 0) if W.ndim == 2 and W.strides[0] == 0 else None
+    seen = np.zeros(n + 1, bool)
+    seen[n] = seen[start] = True  # failure (index n) is never expanded
+    level = np.array([int(start)])
+    while len(level):
+        succ = M[level][:, cols] if cols is not None else M[level][W[level] > 0]
+        succ = np.unique(succ[~seen[succ]])
+        seen[succ] = True
+        level = succ
+    return np.flatnonzero(seen[:n])
 
 
 def transition_matrix(mesh: dict, controller, mu: float, sigma: float) -> sp.csr_matrix:
@@ -157,16 +200,24 @@ def perron(T: sp.csr_matrix, Q=None) -> tuple[float, np.ndarray]:
     return float(np.real(lam)), vec / vec.sum()
 
 
-def expected_steps(T: sp.csr_matrix, discount: float = 1.0, Q=None) -> np.ndarray:
+def expected_steps(T: sp.csr_matrix, discount: float = 1.0, Q=None, lam: float | None = None) -> np.ndarray:
     """Exact mean number of steps until the failure state, from every mesh point: m = 1 + Q m,
     counting the failing step as eq. 15's 1/(1-λ2) does. Infinite where the walker never fails
     with positive probability: at points from which failure is unreachable, *and* at points from
     which such a point is reachable (an immortal set, e.g. points snapped onto themselves —
     `immortal_reachable`). With discount γ < 1, m = 1 + γ Q m instead (finite everywhere, at most
     1/(1-γ); well conditioned where m would be astronomically large). ``Q``: `transient(T)` if
-    at hand."""
+    at hand. ``lam``: Q's spectral radius (`perron`) if at hand: below 1 − 1e-9, the solve is tried
+    on all points first and kept when its m certifies itself (`_certifies`), which skips the
+    immortal-set search (two graph searches and a transpose of T)."""
     n = T.shape[0] - 1
     Q = transient(T) if Q is None else Q
+    if discount >= 1 and lam is not None and lam < 1 - 1e-9 and n > 0:
+        with warnings.catch_warnings():  # a speculative solve: a singular system is caught below
+            warnings.simplefilter("ignore", spla.MatrixRankWarning)
+            m = solve(Q, np.ones(n))
+        if _certifies(Q, m):
+            return m
     finite = ~_reaches_immortal(T) if discount >= 1 else np.ones(n, bool)
     out = np.full(n, np.inf)
     idx = np.flatnonzero(finite)
@@ -174,6 +225,14 @@ def expected_steps(T: sp.csr_matrix, discount: float = 1.0, Q=None) -> np.ndarra
         Qr = Q if len(idx) == n else Q[idx][:, idx]  # exact: no edge leaves `finite` (it is closed under T)
         out[idx] = solve(Qr, np.ones(len(idx)), discount)
     return out
+
+
+def _certifies(Q, m) -> bool:
+    """Whether m proves that failure is reachable from every point: m > 0 with Q m < m row by
+    row bounds Q's spectral radius by max_i (Q m)_i / m_i < 1 (Collatz–Wielandt), and a
+    closed set of points that never fail would have spectral radius 1. A solve that went wrong
+    (an immortal set makes I − Q singular) fails the test, and the exact search decides."""
+    return bool(np.all(np.isfinite(m)) and np.all(m >= 1.0 - 1e-6) and np.all(m - Q @ m >= 0.5))
 
 
 def _reaches_immortal(T) -> np.ndarray:
@@ -238,8 +297,15 @@ def restrict(T, keep) -> sp.csr_matrix:
 
 def transient(T) -> sp.csr_matrix:
     """Q: the transient block T[:-1, :-1] (CSR). Callers answering several questions of one
-    chain slice it once and pass it on (`perron`, `expected_steps`, ... take ``Q=``)."""
-    return sp.csr_matrix(T)[:-1, :-1]
+    chain slice it once and pass it on (`perron`, `expected_steps`, ... take ``Q=``). The first
+    n rows without their entries in column n: entry for entry the slice, without its copies."""
+    T = sp.csr_matrix(T)
+    n = T.shape[0] - 1
+    end = T.indptr[n]
+    inside = T.indices[:end] != n
+    rows = np.searchsorted(T.indptr, np.flatnonzero(~inside), side="right") - 1  # of the failure entries
+    indptr = T.indptr[:n + 1] - np.r_[0, np.cumsum(np.bincount(rows, minlength=n))].astype(T.indptr.dtype)
+    return sp.csr_matrix((T.data[:end][inside], T.indices[:end][inside], indptr), shape=(n, n))
 
 
 def failure_distance(T, dilate=None) -> np.ndarray:
