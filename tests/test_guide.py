@@ -331,3 +331,31 @@ def test_repair_rounds_come_after_the_point_budget_and_are_bounded(tmp_path):
     assert "guide_repair_points" in config.mesh_dict() and "guide_repair_points" not in plain.config.mesh_dict()
     with pytest.raises(ValueError, match="guide_repair_points"):
         dataclasses.replace(config, guide_max_points=0)
+
+
+def test_cover_and_qsd_uses_equal_their_dense_definitions():
+    """The selection's two shortcuts are exact: `_top_cover` (sorting only the positive uses)
+    takes what the stable descending order of all uses cut at coverage takes — with zeros,
+    tiny negative solver noise, ties and a coverage of 1 whose cut passes the positives — and
+    `qsd_uses` at flat indices is min(eq. 15, cap) · qsd[i] · W[i, k], zero off the kept points."""
+    from fivelink_drake.analysis.guide import _top_cover, qsd_uses
+
+    def dense(u, target):
+        order = np.argsort(-u, kind="stable")
+        return order[:int(np.searchsorted(np.cumsum(u[order]), target)) + 1]
+
+    rng = np.random.default_rng(3)
+    u = rng.random(5000) * (rng.random(5000) < 0.3)
+    u[rng.integers(0, 5000, 50)] = -1e-19  # a solve's noise
+    u[:20] = u[20]  # ties
+    for coverage in (0.1, 0.9, 1.0, 1.5):
+        target = coverage * float(u.sum())
+        assert np.array_equal(_top_cover(u, target, np.flatnonzero(u > 0)), dense(u, target))
+    n, k = 30, 4
+    W = rng.random((n, k))
+    keep = np.array([2, 5, 7, 11])
+    qsd = np.array([0.1, 0.2, 0.3, 0.4])
+    flat = rng.choice(n * k, 50, replace=False)
+    full = np.zeros((n, k))
+    full[keep] = min(1 / (1 - 0.99), 60.0) * qsd[:, None] * W[keep]
+    assert np.array_equal(qsd_uses(0.99, qsd, keep, W, flat, life_cap=60.0), full.ravel()[flat])

@@ -78,7 +78,7 @@ def discounted_visits(T, start: int, gamma: float) -> np.ndarray:
     orthogonal to most of the space); solving for u = v − e_start instead, Aᵀ u = γ Qᵀ e_start
     (the start's successors), BiCGSTAB converges ~10× faster than restarted GMRES. Checked;
     GMRES, then a direct solve, as fallbacks."""
-    Q = T[:-1, :-1]
+    Q = transient(T)
     n = Q.shape[0]
     A = (sp.identity(n, format="csr") - gamma * Q).T.tocsr()
     b = np.zeros(n)
@@ -125,13 +125,17 @@ def frontier_per_life(T, start: int, f, life_cap: float = LIFE_CAP, Q=None) -> f
     return float(max(x[start], 0.0))
 
 
-def qsd_uses(lam: float, qsd, W, life_cap: float = LIFE_CAP) -> np.ndarray:
-    """(n, ncol) expected uses of every transition in a life started from the quasi-stationary
-    distribution ``qsd`` (a stationary start: min(eq. 15's life, life_cap) · qsd[i] · W[i, k]).
+def qsd_uses(lam: float, qsd, keep, W, flat, life_cap: float = LIFE_CAP) -> np.ndarray:
+    """Expected uses, in a life started from the quasi-stationary distribution ``qsd`` over the
+    points ``keep`` (a stationary start: min(eq. 15's life, life_cap) · qsd[i] · W[i, k], zero
+    off ``keep``), of the transitions at the flat indices ``flat`` (point · ncol + column).
     Its frontier part is eq. 15's indicator: a cluster the walker seldom enters from the nominal
     state but never leaves (e.g. two points that snap onto each other on every column) holds
     the QSD, and its frontier use per life is large although the nominal start's is small."""
-    return min(eq15_steps(lam)[1], life_cap) * np.asarray(qsd)[:, None] * W
+    scaled = np.zeros(W.shape[0])
+    scaled[keep] = min(eq15_steps(lam)[1], life_cap) * np.asarray(qsd)
+    rows, cols = np.divmod(flat, W.shape[1])
+    return scaled[rows] * W[rows, cols]
 
 
 class Selection(NamedTuple):
@@ -186,19 +190,18 @@ def guided_selection(M, columns, starts: dict, questions, d2, threshold: float, 
         total, take = _cover(priority, where, uses[where], tol, coverage)
         totals.append(total)
         keep = reachable_from(T, start)
-        at_qsd = np.zeros(M.shape)
         lam, qsd = perron(restrict(T, keep))
-        at_qsd[keep] = qsd_uses(lam, qsd, W[keep], life_cap)
+        at_qsd = qsd_uses(lam, qsd, keep, W, where, life_cap)
         if qsd_draws:
             draws.append(keep[rng.choice(len(keep), size=qsd_draws, p=qsd)])
-        total, take_qsd = _cover(priority, where, at_qsd.ravel()[where], tol, coverage)
+        total, take_qsd = _cover(priority, where, at_qsd, tol, coverage)
         totals_qsd.append(total)
         take = [take, take_qsd]
         takes_qsd.append(take_qsd)
         if guided[-1] and refine_per_probe and len(fine):
             err = uses[fine] * d[fine]
-            top = np.argsort(-err, kind="stable")[:refine_per_probe]
-            top = top[err[top] > 0]
+            pos = np.flatnonzero(err > 0)  # the stable order's first positive entries, sorted among them only
+            top = pos[np.argsort(-err[pos], kind="stable")[:refine_per_probe]]
             _raise(refine, fine[top], err[top] / max(float(np.dot(uses, d)), 1e-300))
             take.append(fine[top])
         takes.append(np.concatenate(take))
@@ -267,10 +270,21 @@ def _cover(priority, where, u, tolerance: float, coverage: float) -> tuple[float
     total = float(u.sum())
     if total <= tolerance:
         return total, np.zeros(0, np.int64)
-    order = np.argsort(-u, kind="stable")
-    take = order[:int(np.searchsorted(np.cumsum(u[order]), coverage * total)) + 1]
+    take = _top_cover(u, coverage * total, np.flatnonzero(u > 0))
     _raise(priority, where[take], u[take])
     return total, where[take]
+
+
+def _top_cover(u, target: float, pos) -> np.ndarray:
+    """The stable descending order of u cut where its running sum reaches `target`: sorted
+    over the positive entries ``pos`` only when the cut falls among them (zeros sort after
+    them, in the same order), which is the whole order's cut entry for entry."""
+    order = pos[np.argsort(-u[pos], kind="stable")]
+    cut = int(np.searchsorted(np.cumsum(u[order]), target))
+    if cut >= len(order):  # the cut reaches past the positive entries: the whole order
+        order = np.argsort(-u, kind="stable")
+        cut = int(np.searchsorted(np.cumsum(u[order]), target))
+    return order[:cut + 1]
 
 
 def _raise(priority, flat_idx, values):
