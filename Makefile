@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 OUT ?= out
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test bench parity mesh mesh-c2 mesh-paper validate validate-c2 clean
+.PHONY: venv demo test bench parity mesh mesh-c1 mesh-c2 mesh-paper validate validate-c1 validate-c2 clean
 
 venv: $(STAMP)
 
@@ -44,6 +44,11 @@ mesh-c2: $(STAMP)
 	mkdir -p $(OUT)
 	$(BIN)/fivelink mesh --config c2 --out $(OUT)/mesh_c2.npz $(if $(wildcard $(OUT)/mesh_c2.npz.ckpt),--resume,)
 
+# the scoped controller-1 mesh (configs/c1.toml, ~20 s): controller-1 questions only
+mesh-c1: $(STAMP)
+	mkdir -p $(OUT)
+	$(BIN)/fivelink mesh --config c1 --out $(OUT)/mesh_c1.npz $(if $(wildcard $(OUT)/mesh_c1.npz.ckpt),--resume,)
+
 mesh-paper: $(STAMP)
 	mkdir -p $(OUT)
 	$(BIN)/fivelink mesh --config paper --out $(OUT)/mesh_paper.npz $(if $(wildcard $(OUT)/mesh_paper.npz.ckpt),--resume,)
@@ -59,6 +64,13 @@ validate: $(STAMP)
 
 # the scoped controller-2 mesh on validate's controller-2 cases, against the simulations validate
 # ran (reused: same cases, slope columns, failure set, seed and burn-in; minutes, not an hour)
+C1_CASES ?= 1:3:2,1:0:3,1:1:2,1:-4:1.5
+validate-c1: $(STAMP)
+	test -f $(OUT)/mesh_c1.npz || $(MAKE) mesh-c1
+	test -f $(OUT)/validate/validation.json || $(MAKE) validate
+	$(BIN)/fivelink validate $(OUT)/mesh_c1.npz --out $(OUT)/validate_c1 --cases $(C1_CASES) --budget $(VALIDATE_BUDGET) \
+		--truth $(OUT)/validate/validation.json
+
 C2_CASES ?= 2:6:1.5,2:5:1,2:4:2,2:2:3,2:0:3
 validate-c2: $(STAMP)
 	test -f $(OUT)/mesh_c2.npz || $(MAKE) mesh-c2
