@@ -117,8 +117,9 @@ class MeshResult:
         lines = [f"mesh: {self.points} points after {len(self.iterations)} iterations, "
                  f"{self.total_steps} steps, {self.wall_s:.1f} s wall"
                  + ("" if self.closed else
-                    " — frontier-closed (growth stopped by max_points/max_iterations; the last points' "
-                    "successors were assigned to their nearest points)" if self.frontier_closed else
+                    " — frontier-closed (the growth ended, converged below guide_tolerance or at "
+                    "max_points/max_iterations; the last points' successors were assigned to their "
+                    "nearest points)" if self.frontier_closed else
                     " — NOT CLOSED (stopped by max_iterations/max_points; the last points were not expanded)")]
         for it in self.iterations:
             lines.append(f"  iteration {it['iteration']}: {it['rows']} steps from {it['parents']} points, "
