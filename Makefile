@@ -9,11 +9,11 @@ STAMP := $(VENV)/.installed
 
 venv: $(STAMP)
 
+# compileall: bytecode written once (with PYTHONDONTWRITEBYTECODE set, every command would compile the package, ~0.1 s)
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -e '.[test]'
-	# bytecode written once: with PYTHONDONTWRITEBYTECODE set, every command would compile the package (~0.1 s)
 	$(BIN)/python -m compileall -q fivelink_drake
 	touch $(STAMP)
 
