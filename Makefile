@@ -53,7 +53,7 @@ mesh-paper: $(STAMP)
 	mkdir -p $(OUT)
 	$(BIN)/fivelink mesh --config paper --out $(OUT)/mesh_paper.npz $(if $(wildcard $(OUT)/mesh_paper.npz.ckpt),--resume,)
 
-# about an hour on 2 cores: ~8 M simulated steps, for ±5% intervals on the cases up to ~2,000 steps
+# ~32 min on 2 cores on the default mesh: ±5% intervals on the cases up to ~2,000 steps
 VALIDATE_BUDGET ?= 2200000
 validate: $(STAMP)
 	test -f $(OUT)/mesh.npz || $(MAKE) mesh
