@@ -13,20 +13,22 @@ compared with the chain's transition of that (point, column):
 
     .venv/bin/python scripts/snap_diagnostic.py out/mesh.npz 1 3 1 [LIVES]
 
-Measured (README, "The last round of work"), controller 1 on N(3°, 1°): on a 32,225-point mesh
-with a clipped metric (2,000 lives) real failure 0.0008 per step, chain 0.0005 at the snapped
-pairs, successor agreement 0.896; on the default (300 lives, 29 s) 0.0008, 0.0007, 0.878.
+Measured (README, "The round before"), controller 1 on N(3°, 1°): on a 32,225-point mesh with
+the metric clipped at 30 (2,000 lives) real failure 0.0008 per step, chain 0.0005 at the snapped
+pairs, successor agreement 0.896; on the 113,000-point default of that round (300 lives, 29 s)
+0.0008, 0.0007, 0.878; on the scoped controller-1 mesh (configs/c1.toml, 100 lives, 8 s) 0.0007,
+0.0008, 0.899.
 """
 import sys
 import time
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from fivelink_drake.analysis import markov
 from fivelink_drake.analysis.analyze import nominal_point
 from fivelink_drake.analysis.artifact import load_mesh
 from fivelink_drake.analysis.executors import step_rows
+from fivelink_drake.analysis.nearest import NearestPoint
 
 MAX_STEPS = 400
 SEED = 5
@@ -34,9 +36,9 @@ SEED = 5
 
 def walk(mesh, meta, controller, mu, sigma, lives):
     """Per step of every life: (snapping distance, real failed, chain failed, same successor)."""
-    P, M, cols, L = mesh["P"], mesh["M"], mesh["columns"], mesh["metric"]
+    P, M, cols = mesh["P"], mesh["M"], mesh["columns"]
     n = len(P)
-    tree = cKDTree(P @ L.T)
+    near = NearestPoint(mesh)
     rng = np.random.default_rng(SEED)
     w = markov.point_weights(mesh, controller, mu, sigma)[0]
     X = np.repeat(P[nominal_point(mesh, meta, controller)][None], lives, 0)
@@ -47,13 +49,13 @@ def walk(mesh, meta, controller, mu, sigma, lives):
         if not len(act):
             break
         k = rng.choice(len(cols), size=len(act), p=w)
-        d, i = tree.query(X[act] @ L.T)
+        i, d = near(X[act])
         res = step_rows(X[act], cols[k, 0].astype(np.int64), cols[k, 1], bool(meta["config"].get("check_liftoff")))
         real_fail = res["codes"] != 0
         chain_next = M[i, k]
         same = np.zeros(len(act), bool)
         if (~real_fail).any():
-            same[~real_fail] = tree.query(res["x_next"][~real_fail] @ L.T)[1] == chain_next[~real_fail]
+            same[~real_fail] = near(res["x_next"][~real_fail])[0] == chain_next[~real_fail]
         rows.append(np.column_stack([d, real_fail, chain_next == n, same]))
         X[act[~real_fail]] = res["x_next"][~real_fail]
         alive[act[real_fail]] = False

@@ -350,7 +350,7 @@ def test_cover_and_qsd_uses_equal_their_dense_definitions():
     u[:20] = u[20]  # ties
     for coverage in (0.1, 0.9, 1.0, 1.5):
         target = coverage * float(u.sum())
-        assert np.array_equal(_top_cover(u, target, np.flatnonzero(u > 0)), dense(u, target))
+        assert np.array_equal(_top_cover(u, target), dense(u, target))
     n, k = 30, 4
     W = rng.random((n, k))
     keep = np.array([2, 5, 7, 11])

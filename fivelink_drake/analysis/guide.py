@@ -56,8 +56,8 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .markov import (chain_from_weights, column_weights, eq15_steps, perron, reachable_from, restrict, solve,
-                     start_controller, transient)
+from .markov import (chain_from_weights, column_weights, eq15_steps, perron, reachable_from, restrict, shared_row,
+                     solve, start_controller, transient)
 
 LIFE_CAP = 5000  # steps: the longest lives whose accuracy the guidance is asked to protect
 UNGUIDED_FRACTION = 0.95  # of the cap: discounted life above which a probe is not guided (~20x undiscounted)
@@ -109,7 +109,7 @@ def frontier_chance(W, far, rows=None) -> np.ndarray:
     transition (``rows``: the points of W that `far`'s rows are, default all). A W with one row
     for every point (a broadcast: a controller id or "random") is not copied."""
     W = np.asarray(W)
-    if W.strides[0] == 0:
+    if shared_row(W):
         return np.einsum("ik,k->i", far, W[0])  # buffered: no float copy of `far` (far @ w makes one)
     return np.einsum("ik,ik->i", W if rows is None else W[rows], far)
 
@@ -200,8 +200,7 @@ def guided_selection(M, columns, starts: dict, questions, d2, threshold: float, 
         takes_qsd.append(take_qsd)
         if guided[-1] and refine_per_probe and len(fine):
             err = uses[fine] * d[fine]
-            pos = np.flatnonzero(err > 0)  # the stable order's first positive entries, sorted among them only
-            top = pos[np.argsort(-err[pos], kind="stable")[:refine_per_probe]]
+            top = _descending(err)[:refine_per_probe]
             _raise(refine, fine[top], err[top] / max(float(np.dot(uses, d)), 1e-300))
             take.append(fine[top])
         takes.append(np.concatenate(take))
@@ -270,16 +269,23 @@ def _cover(priority, where, u, tolerance: float, coverage: float) -> tuple[float
     total = float(u.sum())
     if total <= tolerance:
         return total, np.zeros(0, np.int64)
-    take = _top_cover(u, coverage * total, np.flatnonzero(u > 0))
+    take = _top_cover(u, coverage * total)
     _raise(priority, where[take], u[take])
     return total, where[take]
 
 
-def _top_cover(u, target: float, pos) -> np.ndarray:
-    """The stable descending order of u cut where its running sum reaches `target`: sorted
-    over the positive entries ``pos`` only when the cut falls among them (zeros sort after
-    them, in the same order), which is the whole order's cut entry for entry."""
-    order = pos[np.argsort(-u[pos], kind="stable")]
+def _descending(u) -> np.ndarray:
+    """The positive entries of u, largest first (ties by index): the head of the stable
+    descending order of all of u, sorted over the positive entries only."""
+    pos = np.flatnonzero(u > 0)
+    return pos[np.argsort(-u[pos], kind="stable")]
+
+
+def _top_cover(u, target: float) -> np.ndarray:
+    """The stable descending order of u cut where its running sum reaches `target`: the
+    positive entries' order (`_descending`) when the cut falls among them, which is the whole
+    order's cut entry for entry; the whole order when it reaches past them."""
+    order = _descending(u)
     cut = int(np.searchsorted(np.cumsum(u[order]), target))
     if cut >= len(order):  # the cut reaches past the positive entries: the whole order
         order = np.argsort(-u, kind="stable")

@@ -109,6 +109,13 @@ def point_weights(mesh: dict, controller, mu: float, sigma: float) -> np.ndarray
     return np.broadcast_to(w, mesh["M"].shape)
 
 
+def shared_row(W) -> bool:
+    """Whether W (n, ncol) is one row shared by every point (`point_weights` of a controller id
+    or "random": a broadcast, not a copy), so W[0] stands for all of it."""
+    W = np.asarray(W)
+    return W.ndim == 2 and W.strides[0] == 0
+
+
 def chain_from_weights(M, W, keep=None) -> sp.csr_matrix:
     """T = Σ_k diag(W[:, k]) onehot(M[:, k]) plus the absorbing failure state n (T[n, n] = 1).
     ``keep`` (sorted point indices, closed under T as `reachable_points` gives them): T on those
@@ -117,23 +124,26 @@ def chain_from_weights(M, W, keep=None) -> sp.csr_matrix:
     that is not closed, the same matrix to rounding (duplicates summed in another order)."""
     _check_closed(M, len(M))
     W = np.asarray(W)
-    broadcast = W.ndim == 2 and W.strides[0] == 0  # one row for every point (an id or "random")
+    broadcast = shared_row(W)
+    inside = True  # every successor a point of the chain or failure (M was checked closed)
     if keep is not None:
         label = np.full(len(M) + 1, -1, dtype=M.dtype)
         label[keep], label[len(M)] = np.arange(len(keep)), len(keep)
         M = label[M[keep]]
         W = np.broadcast_to(W[0], M.shape) if broadcast else W[keep]
+        inside = bool(np.all(M >= 0))
     n = len(M)
-    # Each array is written once, the failure row's entry in its last slot (fresh memory is
-    # costly on a small VM: ~5 ms per MB touched, so np.r_/np.tile copies are avoided).
-    if broadcast and np.all(M >= 0):  # the same entries as the general case, in the same order
+    # Each array is written once, the failure row's entry in its last slot: memory touched for
+    # the first time is slow here (a 19 MB gather took 94 ms in a fresh process, 29 ms the next
+    # time), so the np.r_ / np.tile copies are avoided.
+    if broadcast and inside:  # the same entries as the general case, in the same order
         cols = np.flatnonzero(W[0] > 0)
         data, succ = np.empty(n * len(cols) + 1), np.empty(n * len(cols) + 1, M.dtype)
         data[:-1].reshape(n, len(cols))[:] = W[0, cols]
         succ[:-1].reshape(n, len(cols))[:] = M if len(cols) == M.shape[1] else np.take(M, cols, axis=1)
         indptr = np.arange(n + 2) * len(cols)
         indptr[-1] = indptr[-2] + 1
-    else:  # M < 0 here: entries leaving `keep`, dropped as `restrict` drops them
+    else:  # per-row weights, or entries leaving `keep` (M < 0), dropped as `restrict` drops them
         edge = (W > 0) & (M >= 0)
         indptr = np.r_[0, np.cumsum(edge.sum(axis=1)), 0]
         indptr[-1] = indptr[-2] + 1
@@ -151,7 +161,7 @@ def reachable_points(M, W, start: int) -> np.ndarray:
     breadth-first search over M's successor lists, one level at a time."""
     n = len(M)
     W = np.asarray(W)
-    cols = np.flatnonzero(W[0] > 0) if W.ndim == 2 and W.strides[0] == 0 else None
+    cols = np.flatnonzero(W[0] > 0) if shared_row(W) else None
     seen = np.zeros(n + 1, bool)
     seen[n] = seen[start] = True  # failure (index n) is never expanded
     level = np.array([int(start)])
