@@ -39,19 +39,11 @@ mesh: $(STAMP)
 	mkdir -p $(OUT)
 	$(BIN)/fivelink mesh --config default --out $(OUT)/mesh.npz $(if $(wildcard $(OUT)/mesh.npz.ckpt),--resume,)
 
-# the scoped controller-2 mesh (configs/c2.toml, ~11 min on 2 cores): controller-2 questions only
-mesh-c2: $(STAMP)
+# configs/NAME.toml into out/mesh_NAME.npz, resuming if interrupted: c1 (~40 s) and c2 (~11 min)
+# are scoped to one controller (its questions only); paper is the paper's recipe (does not close)
+mesh-c1 mesh-c2 mesh-paper: mesh-%: $(STAMP)
 	mkdir -p $(OUT)
-	$(BIN)/fivelink mesh --config c2 --out $(OUT)/mesh_c2.npz $(if $(wildcard $(OUT)/mesh_c2.npz.ckpt),--resume,)
-
-# the scoped controller-1 mesh (configs/c1.toml, ~20 s): controller-1 questions only
-mesh-c1: $(STAMP)
-	mkdir -p $(OUT)
-	$(BIN)/fivelink mesh --config c1 --out $(OUT)/mesh_c1.npz $(if $(wildcard $(OUT)/mesh_c1.npz.ckpt),--resume,)
-
-mesh-paper: $(STAMP)
-	mkdir -p $(OUT)
-	$(BIN)/fivelink mesh --config paper --out $(OUT)/mesh_paper.npz $(if $(wildcard $(OUT)/mesh_paper.npz.ckpt),--resume,)
+	$(BIN)/fivelink mesh --config $* --out $(OUT)/mesh_$*.npz $(if $(wildcard $(OUT)/mesh_$*.npz.ckpt),--resume,)
 
 # ~32 min on 2 cores on the default mesh: ±5% intervals on the cases up to ~2,000 steps
 VALIDATE_BUDGET ?= 2200000
@@ -62,20 +54,14 @@ validate: $(STAMP)
 	-$(BIN)/fivelink safety $(OUT)/mesh.npz --simulate --lives 20 --steps 80 --json > $(OUT)/validate/safety.json
 	$(BIN)/fivelink safety $(OUT)/mesh.npz --simulate --lives 20 --steps 80 --margin 2 --json > $(OUT)/validate/safety_margin2.json
 
-# the scoped controller-2 mesh on validate's controller-2 cases, against the simulations validate
-# ran (reused: same cases, slope columns, failure set, seed and burn-in; minutes, not an hour)
+# a scoped mesh on validate's cases of its controller, against the simulations validate ran
+# (reused: same cases, slope columns, failure set, seed and burn-in; seconds, not half an hour)
 C1_CASES ?= 1:3:2,1:0:3,1:1:2,1:-4:1.5
-validate-c1: $(STAMP)
-	test -f $(OUT)/mesh_c1.npz || $(MAKE) mesh-c1
-	test -f $(OUT)/validate/validation.json || $(MAKE) validate
-	$(BIN)/fivelink validate $(OUT)/mesh_c1.npz --out $(OUT)/validate_c1 --cases $(C1_CASES) --budget $(VALIDATE_BUDGET) \
-		--truth $(OUT)/validate/validation.json
-
 C2_CASES ?= 2:6:1.5,2:5:1,2:4:2,2:2:3,2:0:3
-validate-c2: $(STAMP)
-	test -f $(OUT)/mesh_c2.npz || $(MAKE) mesh-c2
+validate-c1 validate-c2: validate-c%: $(STAMP)
+	test -f $(OUT)/mesh_c$*.npz || $(MAKE) mesh-c$*
 	test -f $(OUT)/validate/validation.json || $(MAKE) validate
-	$(BIN)/fivelink validate $(OUT)/mesh_c2.npz --out $(OUT)/validate_c2 --cases $(C2_CASES) --budget $(VALIDATE_BUDGET) \
+	$(BIN)/fivelink validate $(OUT)/mesh_c$*.npz --out $(OUT)/validate_c$* --cases $(C$*_CASES) --budget $(VALIDATE_BUDGET) \
 		--truth $(OUT)/validate/validation.json
 
 clean:
