@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 OUT ?= out
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test bench parity mesh mesh-c1 mesh-c2 mesh-paper validate validate-c1 validate-c2 clean
+.PHONY: venv demo test bench parity mesh mesh-c1 mesh-c2 mesh-paper validate validate-c1 validate-c2 fidelity clean
 
 venv: $(STAMP)
 
@@ -31,6 +31,7 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python scripts/bench.py
+	$(BIN)/python scripts/bench_sensitivity.py
 
 parity: $(STAMP)
 	$(BIN)/python scripts/parity.py --rows 500 --accuracy 1e-5
@@ -63,6 +64,13 @@ validate-c1 validate-c2: validate-c%: $(STAMP)
 	test -f $(OUT)/validate/validation.json || $(MAKE) validate
 	$(BIN)/fivelink validate $(OUT)/mesh_c$*.npz --out $(OUT)/validate_c$* --cases $(C$*_CASES) --budget $(VALIDATE_BUDGET) \
 		--truth $(OUT)/validate/validation.json
+
+# the fidelity study (docs/fidelity.md): the paper's claims measured on the model variants of
+# analysis/variants.py by full simulation (~7 min a variant on 2 cores; resumable), then the
+# search over the leg COM offsets (scripts/fidelity_search.py, ~2 min a grid point)
+fidelity: $(STAMP)
+	$(BIN)/python scripts/fidelity.py --out $(OUT)/fidelity --lives 100 --max-steps 1000
+	$(BIN)/python scripts/fidelity_search.py --out $(OUT)/fidelity_search
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache

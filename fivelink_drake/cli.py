@@ -16,8 +16,8 @@ import sys
 
 import numpy as np
 
-from .cli_args import (EXIT_BAD_INPUT, EXIT_CODES, CliError, Parser, blame, integer, number,
-                       output_dir, output_file, version)
+from .cli_args import (EXIT_BAD_INPUT, EXIT_CODES, CliError, Parser, add_model_option, blame, integer,
+                       load_model_option, number, output_dir, output_file, version)
 
 DEG = 180 / math.pi
 _positive_int = integer(1)
@@ -200,6 +200,10 @@ def build_parser() -> Parser:
     val.add_argument("--quiet", action="store_true", help="no progress bar")
     val.set_defaults(func=cmd_validate)
     _add_safety(sub)
+    from .cli_sensitivity import add_sensitivity
+    add_sensitivity(sub, _question_args, add_model_option)
+    for name in ("walk", "step", "mesh", "analyze", "montecarlo", "validate", "safety", "report"):
+        add_model_option(sub.choices[name])
     return parser
 
 
@@ -260,6 +264,9 @@ def _add_report(sub):
                      help="simulated steps per simulation point (Fig. 9, Table V); 0 skips full simulation")
     rep.add_argument("--validation", metavar="DIR", help="a `fivelink validate` output folder to include")
     rep.add_argument("--seed", type=_nonnegative_int, default=0)
+    rep.add_argument("--fidelity", metavar="JSON",
+                     help="a fidelity study (scripts/fidelity.py's fidelity.json) for its section "
+                          "(default: the study shipped in docs/fidelity.json)")
     rep.set_defaults(func=cmd_report)
 
 
@@ -296,7 +303,8 @@ def cmd_walk(args):
     terrain = _walk_terrain(args)
     controller = _walk_controller(args)
     walker, meshcat = _walk_engine(args)
-    x0 = reference_guess(CONTROLLERS[controller if isinstance(controller, int) else getattr(controller, "start", 1)])
+    known = walker.controllers if getattr(args, "model", None) else CONTROLLERS
+    x0 = reference_guess(known[controller if isinstance(controller, int) else getattr(controller, "start", 1)])
     bar = tqdm(total=args.steps, unit="step", disable=args.quiet, file=sys.stderr)
     log = walker.walk(x0, args.steps, controller, terrain, args.seed, progress=lambda ev: bar.update(1))
     bar.close()
@@ -349,7 +357,7 @@ def _walk_controller(args):
         return "random"
     if args.controller not in ("simple", "optimal"):
         return int(args.controller)
-    mesh, meta = _load_checked_mesh(args.mesh) if args.controller == "optimal" else (None, None)
+    mesh, meta = _load_checked_mesh(args.mesh, args) if args.controller == "optimal" else (None, None)
     return _policy(args, mesh, meta)
 
 
@@ -365,7 +373,7 @@ def _walk_engine(args):
     """(walker, meshcat or None) for --engine, --accuracy, --html and --plots."""
     from .engines import make_walker
     if args.engine == "fast":
-        return make_walker("fast"), None
+        return make_walker("fast", **_model_kw(args)), None
     from .sim.walker import WalkerOptions
     accuracy = 1e-4 if args.accuracy is None else args.accuracy
     with blame("--accuracy", accuracy):
@@ -374,7 +382,13 @@ def _walk_engine(args):
     if args.html:
         from .sim.playback import quiet_meshcat
         meshcat = quiet_meshcat()
-    return make_walker("drake", options=options, meshcat=meshcat), meshcat
+    return make_walker("drake", options=options, meshcat=meshcat, **_model_kw(args)), meshcat
+
+
+def _model_kw(args) -> dict:
+    """{"model": spec} for the walkers when --model is given (else the literal model's defaults)."""
+    model = _model_or_none(args)
+    return {} if model is None else {"model": model}
 
 
 def _write_walk(args, log, meshcat, x0, terrain) -> tuple[list, list]:
@@ -424,16 +438,16 @@ def cmd_step(args):
 
     from .engines import step_rows
     from .fast.rows import read_rows, write_results
-    from .fast.stepmap import FAILURE_NAMES
+    from .fast.failures import failure_names
 
     results = output_file("--out", args.results, (".csv", ".npy"))
     X, controllers, slopes = read_rows(args.rows)
     bar = tqdm(total=len(X), unit="step", disable=args.engine == "fast", file=sys.stderr)
-    result = step_rows(args.engine, X, controllers, slopes, progress=bar.update)
+    result = step_rows(args.engine, X, controllers, slopes, progress=bar.update, model=_model_or_none(args))
     bar.close()
     results.parent.mkdir(parents=True, exist_ok=True)
     write_results(results, result)
-    names, counts = np.unique([FAILURE_NAMES[c] for c in result.codes], return_counts=True)
+    names, counts = np.unique([failure_names()[c] for c in result.codes], return_counts=True)
     print(f"{len(X)} rows: " + ", ".join(f"{n} {k}" for n, k in zip(names, counts)) + f"; wrote {args.results}")
     return 0
 
@@ -453,7 +467,8 @@ def cmd_mesh(args):
     output_file("--out", args.out)
     executor = make_executor(args.executor, args.workers, args.scheduler)
     try:
-        result = build_mesh(config, args.out, executor, resume=args.resume, progress=not args.quiet)
+        result = build_mesh(config, args.out, executor, resume=args.resume, progress=not args.quiet,
+                            model=_model_or_none(args))
     finally:
         executor.close()
     print(result.summary())
@@ -482,13 +497,23 @@ def cmd_mesh_info(args):
     return 0
 
 
-def _load_checked_mesh(path):
-    from .analysis.artifact import check_model_hash, load_mesh
+def _load_checked_mesh(path, args=None):
+    """The mesh's arrays and meta, checked against the code and its own model (the model file
+    it records); with --model, that model must be the mesh's."""
+    from .analysis.artifact import check_model_hash, load_mesh, mesh_model, question_model
     from .analysis.config import MeshConfig
     from .analysis.mesh import model_hash
     arrays, meta = load_mesh(path, lazy=True)
-    check_model_hash(path, meta, model_hash(MeshConfig(**meta["config"])))
+    check_model_hash(path, meta, model_hash(MeshConfig(**meta["config"]), mesh_model(meta)))
+    if args is not None and getattr(args, "model", None):
+        with blame("--model", args.model):
+            question_model(load_model_option(args), meta)
     return arrays, meta
+
+
+def _model_or_none(args):
+    """--model's ModelSpec, or None when not given (the literal model)."""
+    return load_model_option(args) if getattr(args, "model", None) else None
 
 
 def _json_dump(obj):
@@ -499,7 +524,7 @@ def _json_dump(obj):
 
 def cmd_analyze(args):
     from .analysis.analyze import analyze
-    arrays, meta = _load_checked_mesh(args.mesh)
+    arrays, meta = _load_checked_mesh(args.mesh, args)
     r = analyze(arrays, meta, _policy(args, arrays, meta), args.mu, args.sigma, args.burn_in)
     for w in r["warnings"]:
         print(f"fivelink: warning: {w}", file=sys.stderr)
@@ -541,7 +566,7 @@ def cmd_montecarlo(args):
     if args.mesh and args.discrete:
         raise CliError("give either --mesh (walk the chain) or --discrete (simulate on its slopes), not both")
     path = args.mesh or args.discrete
-    arrays, meta = _load_checked_mesh(path) if path else (None, None)
+    arrays, meta = _load_checked_mesh(path, args) if path else (None, None)
     start, what = _start_states(args, arrays)
     executor = None
     if args.executor != "serial":
@@ -551,7 +576,8 @@ def cmd_montecarlo(args):
         run = mcm.run_question(_policy(args, arrays, meta), args.mu, args.sigma, args.lives, start=start, mesh=arrays,
                                meta=meta, chain=bool(args.mesh), check_liftoff=args.check_liftoff,
                                burn_in=args.burn_in, max_steps=args.max_steps, walkers=args.walkers,
-                               seed=args.seed, progress=not args.quiet, executor=executor)
+                               seed=args.seed, progress=not args.quiet, executor=executor,
+                               model=_model_or_none(args))
     finally:
         if executor is not None:
             executor.close()
@@ -587,7 +613,7 @@ def _cases(text):
 def cmd_validate(args):
     from pathlib import Path
     from .analysis.validation import run_validation
-    arrays, meta = _load_checked_mesh(args.mesh)
+    arrays, meta = _load_checked_mesh(args.mesh, args)
     cases = _cases(args.cases)
     Path(args.out).mkdir(parents=True, exist_ok=True)
     from .analysis.validation import load_truth
@@ -612,7 +638,7 @@ def cmd_safety(args):
     from .analysis.safety import check_policy, safety_report
     if args.plots:
         output_dir("--plots", args.plots)
-    arrays, meta = _load_checked_mesh(args.mesh)
+    arrays, meta = _load_checked_mesh(args.mesh, args)
     with blame("--bounds", " ".join(f"{v:g}" for v in args.bounds or ())):
         report = safety_report(arrays, args.bounds, args.margin)
     written = _safety_plots(args.plots, arrays, report) if args.plots else []
@@ -666,11 +692,13 @@ def cmd_report(args):
     out = output_dir("--out", args.out)
     if args.validation and not (Path(args.validation) / "validation.json").is_file():
         raise CliError(f"--validation {args.validation}: no validation.json there; run `fivelink validate MESH --out DIR`")
-    arrays, meta = _load_checked_mesh(args.mesh)
+    arrays, meta = _load_checked_mesh(args.mesh, args)
     s = np.unique(arrays["columns"][:, 1])
     mus = [float(m) for m in np.arange(-10, 10 + 1e-9, args.mu_step) if s[0] <= m <= s[-1]]
+    if args.fidelity and not Path(args.fidelity).is_file():
+        raise CliError(f"--fidelity {args.fidelity}: no such file; run `python scripts/fidelity.py --out DIR`")
     path = build_report(arrays, meta, out, Path(args.mesh).name, mus, not args.no_optimal, args.budget, args.seed,
-                        args.validation)
+                        args.validation, args.fidelity)
     print(f"wrote {path}")
     return 0
 

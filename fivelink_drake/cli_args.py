@@ -124,3 +124,19 @@ def _writable_ancestor(option: str, folder: Path):
         raise CliError(f"{option}: cannot create folder {folder}: {probe} is a file, not a directory")
     if not os.access(probe, os.W_OK | os.X_OK):
         raise CliError(f"{option}: folder {probe} is not writable; choose another location")
+
+
+def add_model_option(parser):
+    """--model NAME|FILE: the model file every simulation of the command uses."""
+    parser.add_argument("--model", default=None, metavar="NAME|FILE",
+                        help="model file: a name in models/ (literal, ...) or a path to a .toml "
+                             "(default: the mesh's model for a mesh command, else literal)")
+
+
+def load_model_option(args):
+    """The `model.spec.ModelSpec` of --model (literal when not given); CliError naming it."""
+    from .model.spec import DEFAULT_MODEL, ModelFileError, load_model
+    try:
+        return load_model(getattr(args, "model", None) or DEFAULT_MODEL)
+    except ModelFileError as err:
+        raise CliError(f"--model {args.model}: {err}") from None

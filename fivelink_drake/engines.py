@@ -5,6 +5,12 @@ and the source of playback); ``make_walker("fast")`` is the compiled engine
 (`fast.walker.FastWalker`). Both offer ``step(x_pre, controller, slope_deg) -> StepRecord`` and
 ``walk(x0, steps, controller_or_policy, terrain, seed, progress) -> WalkLog``.
 `step_rows` runs a batch of rows on either engine and returns a `fast.stepmap.BatchResult`.
+
+Both take ``model=``: a model file's name, path or `model.spec.ModelSpec` (None: models/rabbit.urdf,
+the shipped controllers, no optional failures), whose plant, controllers and failure set
+(`model.spec.FailureSet`) both engines then use; the failure codes of a model's optional
+failures (slip, impact_slip, scuff, no_liftoff, stance_liftoff) follow the step map's
+(`fast.failures.failure_names`).
 """
 from __future__ import annotations
 
@@ -13,7 +19,11 @@ import numpy as np
 ENGINES = ("drake", "fast")
 
 
-def make_walker(engine: str = "drake", **kwargs):
+def make_walker(engine: str = "drake", model=None, **kwargs):
+    """`sim.walker.Walker` ("drake") or `fast.walker.FastWalker` ("fast") of `model` (None: the
+    literal reading of models/rabbit.urdf); kwargs go to the walker."""
+    if model is not None:
+        kwargs["model"] = model
     if engine == "drake":
         from .sim.walker import Walker
         return Walker(**kwargs)
@@ -23,14 +33,21 @@ def make_walker(engine: str = "drake", **kwargs):
     raise ValueError(f"unknown engine {engine!r}: choose one of {ENGINES}")
 
 
-def step_rows(engine: str, X, controllers, slopes_deg, progress=None):
-    """One step per row on the chosen engine: a `BatchResult` (drake rows run one by one)."""
+def step_rows(engine: str, X, controllers, slopes_deg, progress=None, model=None):
+    """One step per row on the chosen engine: a `BatchResult` (drake rows run one by one).
+
+    model: as `make_walker`'s; its failure set is applied on both engines (the compiled map's
+    rows by `fast.failures.apply_failure_set`, as `analysis.executors.step_rows`; the Drake
+    walker's by its feasibility options, `sim.walker.options_for_model`)."""
     from .fast.stepmap import FastStepMap
     if engine == "fast":
-        return FastStepMap().step_batch(X, controllers, slopes_deg)
-    fast = FastStepMap()
+        if model is None:
+            return FastStepMap().step_batch(X, controllers, slopes_deg)
+        fast = FastStepMap(model=model)
+        return _with_failure_set(fast.step_batch(X, controllers, slopes_deg), fast.model)
+    fast = FastStepMap() if model is None else FastStepMap(model=model)
     X, _, s, c = fast.validate(X, controllers, slopes_deg)  # same checks before any work
-    walker = make_walker(engine)
+    walker = make_walker(engine) if model is None else make_walker(engine, model=fast.model)
     records = []
     for x, cid, slope in zip(X, c, s):
         records.append(walker.step(x, int(cid), float(slope)) if np.all(np.isfinite(x)) else None)
@@ -39,9 +56,22 @@ def step_rows(engine: str, X, controllers, slopes_deg, progress=None):
     return batch_from_records(records, X, c, s)
 
 
+def _with_failure_set(r, model):
+    """BatchResult `r` of the compiled map with `model`'s failure set applied (codes, x_next)."""
+    from .fast.failures import apply_failure_set, has_rules
+    f = model.failures
+    if has_rules(f, f.liftoff):
+        r.codes = apply_failure_set(vars(r), f, f.liftoff, model.mu_s)
+        r.x_next = np.where((r.codes == 0)[:, None], r.x_next, np.nan)
+    return r
+
+
 def batch_from_records(records, X, controllers, slopes_deg):
-    """A `BatchResult` from Drake `StepRecord`s (None = a non-finite input row)."""
-    from .fast.stepmap import FAILURE_CODES, BatchResult
+    """A `BatchResult` from Drake `StepRecord`s (None = a non-finite input row); a failure name
+    gets its code of `fast.failures.failure_names` (integrator errors: non_finite's)."""
+    from .fast.failures import failure_codes
+    from .fast.stepmap import BatchResult
+    FAILURE_CODES = failure_codes()
     n = len(records)
     nan = np.full(n, np.nan)
     out = BatchResult(x_next=np.full((n, 10), np.nan), x_end=np.array(X, float), codes=np.zeros(n, np.int64),

@@ -8,7 +8,8 @@ paper's, with Figs. 7–8; Figs. 5–6; Fig. 9 (`analysis.fig9`, eq. 15 per poli
 points when ``budget`` > 0); Table V (eq. 15, the chain's exact mean from the nominal state, the
 mesh Monte Carlo of eq. 14 with 1000 lives, full simulation on the mesh's slope columns when the
 budget buys 30 lives of the predicted length, "—" otherwise) beside
-the paper's four rows; the validation table of `fivelink validate` when given. Each section
+the paper's four rows; the validation table of `fivelink validate` when given; the fidelity
+study (the paper's claims measured on model variants, `analysis.fidelity`). Each section
 ends with a short note on where and why the numbers differ from the paper.
 """
 from __future__ import annotations
@@ -171,19 +172,45 @@ def validation_section(path) -> str:
     return _section("Validation (chain against simulation, like with like)", body)
 
 
+FIDELITY_JSON = Path(__file__).resolve().parents[1] / "docs" / "fidelity.json"  # the shipped study
+
+
+def fidelity_section(path=None, mesh_model_name: str = "literal") -> str:
+    """The fidelity study's table (`analysis.fidelity`: the paper's claims, measured by full
+    simulation on model variants): `path` (a `scripts/fidelity.py` output), else the study
+    shipped in docs/fidelity.json."""
+    from .analysis.fidelity import CLAIM_TITLES, CLAIMS
+    path = Path(path) if path else FIDELITY_JSON
+    if not path.is_file():
+        return _section("Fidelity to the paper", f"<p>no study at {html.escape(str(path))}: run "
+                        "<code>python scripts/fidelity.py --out DIR</code> and pass <code>--fidelity DIR/fidelity.json</code></p>")
+    results = json.loads(path.read_text())
+    names = list(results)
+    header = ["claim (paper)"] + [n + (" (this mesh)" if n == mesh_model_name else "") for n in names]
+    rows = [[CLAIM_TITLES[c]] + [("✓ " if results[n]["rows"][c]["pass"] else "✗ ") + results[n]["rows"][c]["text"]
+                                 for n in names] for c in CLAIMS]
+    rows.append(["claims satisfied"] + [f"{results[n]['score']} of {len(CLAIMS)}" for n in names])
+    settings = results[names[0]]["settings"]
+    note = (f"Each cell is measured by full simulation on that model variant ({settings['lives']} lives per question, "
+            f"censored at {settings['max_steps']} steps with the exponential estimator; docs/fidelity.md explains "
+            f"each claim and variant). Source: {path}.")
+    return _section("Fidelity to the paper: its claims on model variants", _table(header, rows), note)
+
+
 STYLE = ("body{font-family:sans-serif;max-width:1800px;margin:1em auto}table{border-collapse:collapse;margin:.5em 0}"
-         "td,th{border:1px solid #aaa;padding:2px 6px;text-align:right}img{max-width:100%;display:block}"
+         "td,th{border:1px solid #aaa;padding:2px 6px;text-align:right;vertical-align:top}img{max-width:100%;display:block}"
          ".note{background:#ffd;padding:.4em}")
 
 
 def build_report(mesh, meta, out, mesh_name: str, mus=MUS, optimal: bool = True, budget: int = 3000,
-                 seed: int = 0, validation=None) -> Path:
+                 seed: int = 0, validation=None, fidelity=None) -> Path:
     """Write DIR/index.html and its PNGs; the page's path."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     safety_html, _ = safety_section(mesh, out)
     parts = [mesh_section(mesh, meta), fig4_section(mesh, meta, out, seed), safety_html, fig9_section(mesh, meta, out, tuple(mus), optimal, budget, seed),
-             table5_section(mesh, meta, budget, seed), validation_section(validation)]
+             table5_section(mesh, meta, budget, seed), validation_section(validation),
+             fidelity_section(fidelity, (meta.get("model") or {}).get("name", "literal"))]
     title = f"fivelink-drake report: {html.escape(mesh_name)}"
     page = (f"<!doctype html><html><head><meta charset=utf-8><title>{title}</title><style>{STYLE}</style></head>"
             f"<body><h1>{title}</h1><p>Saglam &amp; Byl, ICRA 2013: every result beside the paper's.</p>"

@@ -1,8 +1,8 @@
 <?xml version="1.0"?>
 <!--
-  RABBIT-like planar five-link walker of Saglam & Byl (ICRA 2013), Table I.
-  The single source of the model's numbers: fivelink_drake reads masses, inertias,
-  lengths and COM offsets from the MultibodyPlant parsed from this file.
+  RABBIT-like planar five-link walker of Saglam & Byl (ICRA 2013), Table I: model "literal".
+  Written by fivelink_drake.model.urdf_text.render_urdf from the model file; do not edit by
+  hand (edit the model file, then `python -m fivelink_drake.model.urdf_text`).
 
   Frames: every link frame sits at the link's proximal joint with +z pointing from the
   distal end to the proximal joint for the legs (a leg hangs along -z) and from the hip to
@@ -61,7 +61,7 @@
     <inertial>
       <origin xyz="0 0 -0.24"/>
       <mass value="3.2"/>
-      <inertia ixx="0.20" ixy="0" ixz="0" iyy="0.20" iyz="0" izz="0.20"/>
+      <inertia ixx="0.2" ixy="0" ixz="0" iyy="0.2" iyz="0" izz="0.2"/>
     </inertial>
     <visual>
       <origin xyz="0 0.02 -0.2"/>
@@ -111,7 +111,7 @@
     <inertial>
       <origin xyz="0 0 -0.24"/>
       <mass value="3.2"/>
-      <inertia ixx="0.20" ixy="0" ixz="0" iyy="0.20" iyz="0" izz="0.20"/>
+      <inertia ixx="0.2" ixy="0" ixz="0" iyy="0.2" iyz="0" izz="0.2"/>
     </inertial>
     <visual>
       <origin xyz="0 -0.02 -0.2"/>

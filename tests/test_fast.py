@@ -11,7 +11,7 @@ from fivelink_drake.fast.stepmap import FAILURE_NAMES, FastStepMap
 from fivelink_drake.sim.nominal import nominal_state
 from fivelink_drake.model.dynamics import SwingDynamics
 from fivelink_drake.model.impact import ImpactModel
-from fivelink_drake.model.urdf import ModelParameters
+from fivelink_drake.model.urdf import parameters_from_plant
 
 POINT_NAMES = ("stance_foot", "stance_knee", "hip", "torso_top", "swing_knee", "swing_foot")
 DEG = np.pi / 180
@@ -24,7 +24,7 @@ def swing():
 
 @pytest.fixture(scope="module")
 def K():
-    return kn.model_constants(ModelParameters.from_plant().as_array())
+    return kn.model_constants(parameters_from_plant().as_array())
 
 
 @pytest.fixture(scope="module")
@@ -73,7 +73,7 @@ def test_point_bias_acceleration_by_finite_difference(K):
 def test_closed_loop_matches_drake_controller(swing):
     from fivelink_drake.control.smc import SlidingModeController
     smc = SlidingModeController(dynamics=swing)
-    K = kn.model_constants(ModelParameters.from_plant().as_array())
+    K = kn.model_constants(parameters_from_plant().as_array())
     rng = np.random.default_rng(2)
     for _ in range(200):
         x = np.r_[rng.uniform(-4, 4, 5), rng.normal(0, 3, 5)]

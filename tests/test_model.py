@@ -6,16 +6,16 @@ import pytest
 
 from conftest import random_states
 from fivelink_drake.model.coordinates import ABS, floating_positions
-from fivelink_drake.model.urdf import ModelParameters, make_floating_plant, make_pinned_plant
+from fivelink_drake.model.urdf import make_floating_plant, make_pinned_plant, parameters_from_plant
 
 
 def test_urdf_matches_table_1():
-    p = ModelParameters.from_plant()
+    p = parameters_from_plant()
     expected = dict(m_torso=12, m_femur=6.8, m_tip=3.2, I_torso=1.33, I_femur=0.47, I_tip=0.20,
                     l_torso=0.63, l_femur=0.4, l_tip=0.4, p_torso=0.24, p_femur=0.11, p_tip=0.24, g=9.81)
     for name, value in expected.items():
         assert getattr(p, name) == pytest.approx(value, abs=1e-12), name
-    np.testing.assert_allclose(ModelParameters.from_plant(make_pinned_plant()).as_array(), p.as_array(), atol=1e-14)
+    np.testing.assert_allclose(parameters_from_plant(make_pinned_plant()).as_array(), p.as_array(), atol=1e-14)
     assert p.total_mass == pytest.approx(32.0)
 
 
@@ -25,7 +25,7 @@ def _e(phi):
 
 def test_points_follow_the_paper_convention(dynamics):
     """Hand-built link vectors (docs/conventions.md) against the re-rooted Drake plant."""
-    p = ModelParameters.from_plant()
+    p = parameters_from_plant()
     for x in random_states(200, seed=1):
         phi = ABS @ x[:5]  # stance tip, stance femur, torso, swing femur, swing tip
         knee1 = -p.l_tip * _e(phi[0])
@@ -99,9 +99,9 @@ def test_table_i_cache_matches_the_plant_and_survives_damage(tmp_path, monkeypat
     """`model.table.table_i` (memoized Table I, what the mesh's model hash uses) equals the numbers
     read from a freshly built plant, from an empty cache, a filled one and a damaged one."""
     from fivelink_drake.model import table
-    from fivelink_drake.model.urdf import ModelParameters
+    from fivelink_drake.model.urdf import parameters_from_plant
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
-    fresh = ModelParameters.from_plant().as_array()
+    fresh = parameters_from_plant().as_array()
     np.testing.assert_array_equal(table.table_i(), fresh)  # miss: read and written
     entries = list((tmp_path / "fivelink-drake").glob("table_i-*.json"))
     assert len(entries) == 1

@@ -76,12 +76,12 @@ def nominal_point(mesh: dict, meta: dict, controller) -> int:
     known = meta.get("nominal_points") or {}
     if str(c) in known:
         return int(known[str(c)])
-    x = nominal_state_of(controller, ids)
+    x = nominal_state_of(controller, ids, meta=meta)
     L = mesh["metric"] if "metric" in mesh else np.diag(1.0 / _radii(meta))
     return int(np.argmin(np.sum(((mesh["P"] - x) @ L.T) ** 2, axis=1)))
 
 
-def nominal_state_of(controller, ids, mesh=None, meta=None) -> np.ndarray:
+def nominal_state_of(controller, ids, mesh=None, meta=None, model=None) -> np.ndarray:
     """The nominal (level-ground) pre-impact state a question starts from: the mesh's own point
     when the mesh was seeded with it (the chain and the simulation then start from the same
     state, and it is not settled again), else settled with the compiled map (`sim.nominal`)."""
@@ -89,9 +89,11 @@ def nominal_state_of(controller, ids, mesh=None, meta=None) -> np.ndarray:
     known = (meta or {}).get("nominal_points") or {}
     if mesh is not None and str(c) in known:
         return np.array(mesh["P"][int(known[str(c)])])
-    from ..fast.stepmap import FastStepMap
     from ..sim.nominal import nominal_state
-    return nominal_state(c, FastStepMap().step)
+    from .artifact import mesh_model
+    from .executors import step_map
+    fast = step_map(model if model is not None else mesh_model(meta))
+    return nominal_state(c, fast.step, fast.controllers)
 
 
 def _radii(meta):

@@ -220,3 +220,44 @@ def check_model_hash(path, meta: dict, expect_model_hash: str):
     if meta.get("model_hash") != expect_model_hash:
         raise ArtifactError(f"mesh file {path} was built for model/controller hash {meta.get('model_hash')}, "
                             f"but the current model and controllers hash to {expect_model_hash}; rebuild the mesh")
+
+
+def mesh_model(meta: dict | None):
+    """The `model.spec.ModelSpec` a mesh was built with (its file's text is in the meta), or
+    None for the literal model (and for meshes written before models were data)."""
+    entry = (meta or {}).get("model")
+    if not entry or entry.get("digest") == _literal_digest():
+        return None
+    from ..model.spec import ModelFileError, parse_model
+    try:
+        spec = parse_model(entry["toml"], source=f"mesh model {entry.get('name')}")
+    except (KeyError, ModelFileError) as err:
+        raise ArtifactError(f"the mesh's model record is damaged ({err}); rebuild the mesh") from None
+    if spec.digest() != entry.get("digest"):
+        raise ArtifactError(f"the mesh's model {entry.get('name')} no longer has digest {entry.get('digest')} "
+                            "(its model file format changed); rebuild the mesh")
+    return spec
+
+
+def question_model(model, meta: dict | None):
+    """The model a question on a mesh runs: `model` (a ModelSpec, or None for the mesh's own).
+    A model other than the mesh's is refused (its transitions would be another robot's)."""
+    built = mesh_model(meta)
+    if model is None or meta is None:
+        return built if model is None else (None if model.digest() == _literal_digest() else model)
+    given = None if model.digest() == _literal_digest() else model
+    if (given and given.digest()) != (built and built.digest()):
+        name = (built.name if built else "literal")
+        raise ValueError(f"model {model.name} ({model.digest()}) is not the mesh's model {name}: pass --model {name} "
+                         "or build a mesh for this model (fivelink mesh --model ...)")
+    return built
+
+
+def non_literal(model):
+    """`model`, or None when it is None or the literal model (whose meshes carry no record)."""
+    return None if model is None or model.digest() == _literal_digest() else model
+
+
+def _literal_digest() -> str:
+    from ..model.spec import load_model
+    return load_model().digest()

@@ -15,39 +15,44 @@ import os
 
 import numpy as np
 
-_MAP = None
+from ..fast.failures import CONTACT_FAILURES, MODEL_FAILURES, apply_failure_set, failure_names  # noqa: F401
+
+_MAPS = {}  # model digest -> FastStepMap, built once per process and model
 RESULT_FIELDS = ("x_next", "codes", "max_friction_ratio", "min_normal_force", "scuff_depth",
                  "liftoff_velocity", "impulse_ratio", "duration")
-# Failure codes the mesh adds to the step map's (`fast.stepmap.FAILURE_NAMES`) when the config
-# asks for unilateral-contact checks: the names match the Drake walker's.
-CONTACT_FAILURES = ("no_liftoff", "stance_liftoff")
+# Failure codes the mesh adds to the step map's (`fast.stepmap.FAILURE_NAMES`) for the optional
+# parts of a model's failure set (`model.spec.FailureSet`) and the mesh config's check_liftoff,
+# and the rules that set them (`apply_failure_set`), live in `fast.failures` (imported above),
+# shared with `fast.walker.FastWalker` and `engines.step_rows`; the names match the Drake
+# walker's. Appended only, so a stored code keeps its meaning.
 
 
-def failure_names() -> list:
-    from ..fast.stepmap import FAILURE_NAMES
-    return list(FAILURE_NAMES) + list(CONTACT_FAILURES)
-
-
-def step_rows(X, controllers, slopes_deg, check_liftoff: bool = False) -> dict:
-    """The compiled step map on one batch (built once per process).
-
-    check_liftoff: a step whose starting impact leaves the trailing foot on or into the ground
-    (lift-off velocity ≤ 0) fails as ``no_liftoff``; one whose stance foot would need a pulling
-    normal force (min Fn ≤ 0) fails as ``stance_liftoff`` — the unilateral-contact conditions
-    of Westervelt et al. (ch. 3), as `WalkerOptions(check_liftoff=True)` does in the Drake walker.
-    """
-    global _MAP
-    if _MAP is None:
+def step_map(model=None):
+    """The compiled step map of `model` (a `model.spec.ModelSpec`; None: the literal model),
+    built once per process."""
+    key = None if model is None else model.digest()
+    if key not in _MAPS:
         from ..fast.stepmap import FastStepMap
-        _MAP = FastStepMap()
-    r = _MAP.step_batch(X, controllers, slopes_deg)
+        _MAPS[key] = FastStepMap(model=model)
+    return _MAPS[key]
+
+
+def step_rows(X, controllers, slopes_deg, check_liftoff: bool = False, model=None) -> dict:
+    """The compiled step map of `model` on one batch, with the model's failure set applied.
+
+    check_liftoff (or the model's ``failures.liftoff``): a step whose starting impact leaves the
+    trailing foot on or into the ground (lift-off velocity ≤ 0) fails as ``no_liftoff``; one
+    whose stance foot would need a pulling normal force (min Fn ≤ 0) fails as
+    ``stance_liftoff`` — the unilateral-contact conditions of Westervelt et al. (ch. 3), as
+    `WalkerOptions(check_liftoff=True)` does in the Drake walker. The rest of the model's
+    failure set is `apply_failure_set`.
+    """
+    r = step_map(model).step_batch(X, controllers, slopes_deg)
     out = {f: np.asarray(getattr(r, f)) for f in RESULT_FIELDS}
-    if check_liftoff:
-        names = failure_names()
-        ok = out["codes"] == 0
-        out["codes"] = out["codes"].copy()
-        out["codes"][ok & ~(out["min_normal_force"] > 0)] = names.index("stance_liftoff")
-        out["codes"][ok & ~(out["liftoff_velocity"] > 0)] = names.index("no_liftoff")
+    failures = None if model is None else model.failures
+    liftoff = check_liftoff or (failures is not None and failures.liftoff)
+    if liftoff or (failures is not None and not failures.is_default_but_liftoff):
+        out["codes"] = apply_failure_set(out, failures, liftoff, None if model is None else model.mu_s)
         out["x_next"] = np.where((out["codes"] == 0)[:, None], out["x_next"], np.nan)
     return out
 

@@ -48,6 +48,7 @@ a run killed at any moment resumes with ``resume=True`` without redoing finished
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 import math
@@ -68,29 +69,39 @@ WALK_STREAM = 7  # the guided rounds' random stream: default_rng([seed, WALK_STR
 REPAIR_ROUNDS = 3  # guided rounds after the point budget that may undo quasi-stationary traps (`_round_plan`)
 
 
-def model_hash(config: MeshConfig) -> str:
+def model_hash(config: MeshConfig, model=None) -> str:
     """Hash of Table I (from the URDF), the meshed controllers' parameters and the compiled
-    map's integration settings: what a mesh's transitions depend on besides its config."""
-    from ..control.params import CONTROLLERS
+    map's integration settings: what a mesh's transitions depend on besides its config.
+    model: a `model.spec.ModelSpec` other than the literal one (its digest enters too; the
+    literal model, or None, gives the hash meshes have always had)."""
+    from ..control.params import CONTROLLERS, controllers_from_model
     from ..fast import settings  # not `fast.stepmap`: that imports numba (~0.25 s)
     from ..model.table import table_i
-    parts = [table_i()]
-    parts += [np.r_[c, CONTROLLERS[c].as_array()] for c in config.controllers]
+    from .artifact import non_literal
+    model = non_literal(model)
+    controllers = CONTROLLERS if model is None else controllers_from_model(model)
+    parts = [table_i(model)]
+    # digest_array: as_array without its option entries when the options are the defaults
+    parts += [np.r_[c, controllers[c].digest_array()] for c in config.controllers]
     parts.append(np.array([settings.DEFAULT_H]))
     h = hashlib.sha256(np.concatenate(parts).tobytes())
     h.update(settings.KERNEL_VERSION.encode())
+    if model is not None:
+        h.update(model.digest().encode())
     return h.hexdigest()[:16]
 
 
-def observe_seed_states(config: MeshConfig, engine: str = "fast") -> np.ndarray:
+def observe_seed_states(config: MeshConfig, engine: str = "fast", model=None) -> np.ndarray:
     """Pre-impact states of a walk on the eq. 11 terrain, controller random each step (seeded),
-    after `SEED_WARMUP_STEPS` steps from the first controller's reference guess."""
-    from ..control.params import CONTROLLERS
+    after `SEED_WARMUP_STEPS` steps from the first controller's reference guess (on `model`,
+    a `model.spec.ModelSpec`, default the literal one)."""
+    from ..control.params import CONTROLLERS, controllers_from_model
     from ..engines import make_walker
     from ..model.terrain import SineTerrain
     from ..sim.nominal import reference_guess
-    controllers = {c: CONTROLLERS[c] for c in config.controllers}
-    walker = make_walker(engine, controllers=controllers)
+    known = CONTROLLERS if model is None else controllers_from_model(model)
+    controllers = {c: known[c] for c in config.controllers}
+    walker = make_walker(engine, controllers=controllers, **({} if model is None else {"model": model}))
     x0 = reference_guess(controllers[config.controllers[0]])
     log = walker.walk(x0, config.seed_states + SEED_WARMUP_STEPS, "random", SineTerrain(), seed=config.seed)
     if log.failure:
@@ -133,7 +144,11 @@ class MeshResult:
 
 class MeshBuilder:
     def __init__(self, config: MeshConfig, out, executor=None, resume: bool = False,
-                 progress: bool = True, seed_fn=observe_seed_states):
+                 progress: bool = True, seed_fn=observe_seed_states, model=None):
+        from .artifact import non_literal
+        self.model = non_literal(model)
+        if self.model is not None and seed_fn is observe_seed_states:
+            seed_fn = functools.partial(observe_seed_states, model=self.model)
         self.config, self.out = config, Path(out)
         self.executor = executor or SerialExecutor()
         self.ckpt = Path(str(self.out) + ".ckpt")
@@ -142,7 +157,9 @@ class MeshBuilder:
         self._cache = {}  # (iteration, parents) -> that iteration's step results (`_results`)
         self.L = None  # the metric's map z = L x, fixed once the seeds are known (`_metric`)
         self.meta = {"config": config.mesh_dict(), "config_digest": config.digest(),
-                     "model_hash": model_hash(config)}
+                     "model_hash": model_hash(config, self.model)}
+        if self.model is not None:
+            self.meta["model"] = {**self.model.summary(), "toml": self.model.to_toml()}
 
     # --- checkpoint -------------------------------------------------------------------------------
     def _open_checkpoint(self):
@@ -181,7 +198,7 @@ class MeshBuilder:
         if path.exists():
             return load_npz(path, "checkpoint metric")["L"]
         check = self.config.check_liftoff
-        L = metric_map(self.config, self._seeds(), lambda X, c, s: step_rows(X, c, s, check))
+        L = metric_map(self.config, self._seeds(), lambda X, c, s: step_rows(X, c, s, check, self.model))
         L = L / self.config.radius_scale
         atomic_savez(path, L=L)
         return L
@@ -360,7 +377,7 @@ class MeshBuilder:
 
         def step(X, cols, slopes):
             bar.update(1)
-            return step_rows(X, cols, slopes, check)
+            return step_rows(X, cols, slopes, check, self.model)
         out = walk_states(step, P[np.concatenate(starts)], np.concatenate(weights), self.columns, c.guide_walk_steps,
                           rng)
         bar.close()
@@ -458,8 +475,8 @@ class MeshBuilder:
         todo = [b for b in range(nb) if not self._batch_ok(it, b)]
         tag = self.meta["config_digest"]
         check = self.config.check_liftoff
-        tasks = ((f"{tag}-{it}-{b}", (X[b * B:(b + 1) * B], c[b * B:(b + 1) * B], s[b * B:(b + 1) * B], check))
-                 for b in todo)
+        tasks = ((f"{tag}-{it}-{b}", (X[b * B:(b + 1) * B], c[b * B:(b + 1) * B], s[b * B:(b + 1) * B], check,
+                                      self.model)) for b in todo)
         bar = self._bar(it, len(X), len(P), (nb - len(todo)) * B)
         for key, res in self.executor.run(tasks):
             b = int(key.rsplit("-", 1)[1])
@@ -587,5 +604,6 @@ def _versions() -> dict:
     return out
 
 
-def build_mesh(config: MeshConfig, out, executor=None, resume=False, progress=True, seed_fn=observe_seed_states):
-    return MeshBuilder(config, out, executor, resume, progress, seed_fn).run()
+def build_mesh(config: MeshConfig, out, executor=None, resume=False, progress=True, seed_fn=observe_seed_states,
+               model=None):
+    return MeshBuilder(config, out, executor, resume, progress, seed_fn, model).run()

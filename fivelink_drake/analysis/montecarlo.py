@@ -138,7 +138,7 @@ def _progress_bar(total, show, unit="life"):
 def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, ids=(1, 2),
                    check_liftoff: bool = False, max_steps: int = 1_000_000, walkers: int = 512,
                    seed: int = 0, progress: bool = False, failure_names=None, first_life: int = 0,
-                   executor=None, chunk: int = 256) -> LifeTable:
+                   executor=None, chunk: int = 256, model=None) -> LifeTable:
     """Run `lives` lives of the compiled step map, each to failure (or `max_steps`).
 
     With an `executor` (`analysis.executors`: process pool or Dask) the lives run in chunks of
@@ -146,7 +146,9 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
     result is the same on every executor.
     starts: (10,) pre-impact state for every life, or (lives, 10) one per life (rad, rad/s);
     controller: an id, "random" or a policy callable (see `controller_chooser`); each step the
-    slope is drawn first, then the controller.
+    slope is drawn first, then the controller. model: a `model.spec.ModelSpec` (its step map and
+    failure set; default the literal model). The same seed gives life i the same slopes under
+    every model (common random numbers, `analysis.sensitivity`).
     """
     from .executors import failure_names as names_fn, step_rows
     lives, walkers, max_steps = int(lives), int(walkers), int(max_steps)
@@ -159,7 +161,7 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
     choose = controller_chooser(controller, ids)
     if executor is not None:
         return _simulate_chunks(executor, starts, slopes, controller, ids, check_liftoff, max_steps, walkers,
-                                seed, progress, chunk)
+                                seed, progress, chunk, model)
     names = failure_names or names_fn()
     lengths = np.zeros(lives, np.int64)
     censored = np.zeros(lives, bool)
@@ -184,7 +186,7 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
         act = np.flatnonzero(slot_life >= 0)
         s = np.array([slopes.draw(rngs[i])[0] for i in act])
         c = np.array([choose(rngs[i], X[i], s[j]) for j, i in enumerate(act)])
-        res = step_rows(X[act], c, s, check_liftoff)
+        res = step_rows(X[act], c, s, check_liftoff, model)
         steps += len(act)
         lengths[slot_life[act]] += 1
         for j, i in enumerate(act):
@@ -202,14 +204,14 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
     return LifeTable(lengths, censored, dict(causes), time.perf_counter() - t0, steps)
 
 
-def _chunk_task(starts, slopes, controller, ids, check_liftoff, max_steps, walkers, seed, first_life):
+def _chunk_task(starts, slopes, controller, ids, check_liftoff, max_steps, walkers, seed, first_life, model=None):
     t = simulate_lives(starts, len(starts), slopes, controller, ids=ids, check_liftoff=check_liftoff,
-                       max_steps=max_steps, walkers=walkers, seed=seed, first_life=first_life)
+                       max_steps=max_steps, walkers=walkers, seed=seed, first_life=first_life, model=model)
     return {"lengths": t.lengths, "censored": t.censored, "causes": t.causes, "steps": t.steps}
 
 
 def _simulate_chunks(executor, starts, slopes, controller, ids, check_liftoff, max_steps, walkers, seed,
-                     progress, chunk) -> LifeTable:
+                     progress, chunk, model=None) -> LifeTable:
     if callable(controller) and executor.name != "serial":
         import pickle
         try:
@@ -220,7 +222,7 @@ def _simulate_chunks(executor, starts, slopes, controller, ids, check_liftoff, m
     lives = len(starts)
     firsts = list(range(0, lives, chunk))
     tasks = ((a, (np.array(starts[a:a + chunk]), slopes, controller, tuple(ids), check_liftoff, max_steps,
-                  min(walkers, chunk), seed, a)) for a in firsts)
+                  min(walkers, chunk), seed, a, model)) for a in firsts)
     parts, t0 = {}, time.perf_counter()
     bar = _progress_bar(lives, progress)
     for key, res in executor.run(tasks, fn=_chunk_task):
@@ -288,7 +290,7 @@ def chain_lives(T, start, lives: int, seed: int = 0, max_steps: int = 1_000_000)
 def run_question(controller, mu: float, sigma: float, lives: int, *, start="nominal", mesh=None, meta=None,
                  chain: bool = False, check_liftoff: bool = False, burn_in: int = 10,
                  max_steps: int = 1_000_000, walkers: int = 512, seed: int = 0, progress: bool = False,
-                 executor=None) -> dict:
+                 executor=None, model=None) -> dict:
     """Mean steps before failure for `controller` on slopes ~ N(mu, sigma), as a summary dict.
 
     Without a mesh: full simulation on continuous slopes from `start` ("nominal": the
@@ -296,7 +298,11 @@ def run_question(controller, mu: float, sigma: float, lives: int, *, start="nomi
     With a mesh: its slope columns (eq. 14) and failure set (its ``check_liftoff`` or the
     argument), and ``start="qsd"`` samples the start states from the chain's quasi-stationary
     distribution; ``chain=True`` walks the mesh's chain itself (mesh Monte Carlo) instead.
+    model: a `model.spec.ModelSpec` (default: the mesh's model, else the literal one; a model
+    other than the mesh's is refused).
     """
+    from .artifact import question_model
+    model = question_model(model, meta)
     from .analyze import check_question, nominal_point
     from .markov import quasi_stationary, transition_matrix
     warnings = []
@@ -317,18 +323,24 @@ def run_question(controller, mu: float, sigma: float, lives: int, *, start="nomi
         s0 = nominal_point(mesh, meta, controller) if start == "nominal" else quasi_stationary(T)
         table = chain_lives(T, s0, lives, seed=seed, max_steps=max_steps)
     else:
-        table = simulate_lives(_starts(start, controller, ids, mesh, meta, T, lives, seed), lives, slopes, controller,
+        table = simulate_lives(_starts(start, controller, ids, mesh, meta, T, lives, seed, model), lives, slopes, controller,
                                ids=ids, check_liftoff=check_liftoff, max_steps=max_steps, walkers=walkers,
-                               seed=seed, progress=progress, executor=executor)
+                               seed=seed, progress=progress, executor=executor, model=model)
     out = table.summary(burn_in)
     out.update({"controller": str(controller), "mu_deg": mu, "sigma_deg": sigma, "kind": "chain" if chain else
                 "simulation", "slopes": "mesh columns" if mesh is not None else "continuous",
                 "start": start if isinstance(start, str) else np.rad2deg(start).tolist(),
-                "check_liftoff": bool(check_liftoff), "seed": int(seed), "warnings": warnings})
+                "check_liftoff": bool(check_liftoff), "seed": int(seed), "warnings": warnings,
+                "model": (model or _literal()).summary()})
     return out
 
 
-def _starts(start, controller, ids, mesh, meta, T, lives, seed):
+def _literal():
+    from ..model.spec import load_model
+    return load_model()
+
+
+def _starts(start, controller, ids, mesh, meta, T, lives, seed, model=None):
     if isinstance(start, str) and start == "qsd":
         from .markov import quasi_stationary
         p = quasi_stationary(T)
@@ -336,5 +348,5 @@ def _starts(start, controller, ids, mesh, meta, T, lives, seed):
         return mesh["P"][idx]
     if isinstance(start, str) and start == "nominal":
         from .analyze import nominal_state_of
-        return nominal_state_of(controller, ids, mesh, meta)
+        return nominal_state_of(controller, ids, mesh, meta, model)
     return np.asarray(start, float)

@@ -223,6 +223,8 @@ def simulate_bounded(mesh: dict, meta: dict, controllers, bounds, start_points, 
     fell_at, off_safe, taken = np.zeros(len(X), int), 0, 0
     causes, names = Counter(), failure_names()
     check = bool(meta["config"].get("check_liftoff", False))
+    from .artifact import mesh_model
+    model = mesh_model(meta)
     for step in range(1, steps + 1):
         idx = np.flatnonzero(alive)
         if not len(idx):
@@ -231,7 +233,7 @@ def simulate_bounded(mesh: dict, meta: dict, controllers, bounds, start_points, 
         off_safe += int(np.sum(np.isfinite(score[j]) & (score[j] < 0)))
         pick = (adm[np.argmin(score[mesh["M"][j][:, adm]], axis=1)] if mode == "adversarial"
                 else adm[rng.integers(len(adm), size=len(idx))])
-        res = step_rows(X[idx], cols[pick, 0].astype(int), cols[pick, 1], check)
+        res = step_rows(X[idx], cols[pick, 0].astype(int), cols[pick, 1], check, model)
         taken += len(idx)
         ok = res["codes"] == 0
         X[idx[ok]] = res["x_next"][ok]

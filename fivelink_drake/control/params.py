@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import math
 
 import numpy as np
 
@@ -22,9 +23,19 @@ TABLE_III = {1: (267.5, 0.0, -45.0, 0.0, -60.0), 2: (240.0, 0.0, -45.0, 0.0, -40
 class ControllerParams:
     """One sliding-mode controller (eqs. 7–10).
 
-    q_ref: [q2_ref, q3_ref, q4_ref1, q5_ref] (rad) used while q2 < q1 (phase 0, swing knee
-    retracted); q4_ref2 (rad) replaces q4_ref1 once q2 ≥ q1 (phase 1). tau, k, alpha: (4,)
-    time constants (s), gains and exponents of σ = ė + e/τ and v = -k |σ|^(2α-1) sign σ.
+    q_ref: [q2_ref, q3_ref, q4_ref1, q5_ref] (rad) used in phase 0 (swing knee retracted);
+    q4_ref2 (rad) replaces q4_ref1 in phase 1. tau, k, alpha: (4,) time constants (s), gains
+    and exponents of σ = ė + e/τ and v = -k |σ|^(2α-1) sign σ.
+
+    Options (the defaults are the paper's controller, bit for bit):
+
+    * q4_switch: when eq. 10 latches phase 0 → 1. "q2_lt_q1" (default): once q2 ≥ q1 (the
+      swing femur passes the stance femur); "swing_foot_passes": once the swing foot passes the
+      stance foot horizontally (swing foot x ≥ 0, the touchdown-arming condition, so the switch
+      coincides with arming). A step starts in phase 1 if the rule's condition already holds
+      after the impact.
+    * torque_limit (N m, > 0, default inf = none): actuator saturation, each u_i clipped to
+      [-limit, limit] and the dynamics driven by the clipped torque.
     """
 
     name: str
@@ -33,6 +44,11 @@ class ControllerParams:
     tau: tuple = TABLE_II["tau"]
     k: tuple = TABLE_II["k"]
     alpha: tuple = TABLE_II["alpha"]
+    q4_switch: str = "q2_lt_q1"
+    torque_limit: float = math.inf
+
+    Q4_SWITCHES = ("q2_lt_q1", "swing_foot_passes")  # codes 0, 1 in `as_array` (not a field)
+    N_BASE = 17  # entries of `as_array` before the options (what digests hash for default options)
 
     def __post_init__(self):
         for field, n in (("q_ref", 4), ("tau", 4), ("k", 4), ("alpha", 4)):
@@ -46,6 +62,18 @@ class ControllerParams:
             raise ValueError(f"controller {self.name!r}: tau and k must be positive")
         if not all(0.5 <= a < 1 for a in self.alpha):
             raise ValueError(f"controller {self.name!r}: alpha must lie in [0.5, 1), got {self.alpha}")
+        if not isinstance(self.q4_switch, str) or self.q4_switch not in self.Q4_SWITCHES:
+            raise ValueError(f"controller {self.name!r}: unknown q4_switch {self.q4_switch!r}: "
+                             f"choose one of {self.Q4_SWITCHES}")
+        limit = self.torque_limit
+        try:
+            ok = not isinstance(limit, (bool, str)) and float(limit) > 0  # NaN fails too
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise ValueError(f"controller {self.name!r}: torque_limit must be a number > 0 N m "
+                             f"(inf for no limit), got {limit!r}")
+        object.__setattr__(self, "torque_limit", float(limit))
 
     @classmethod
     def from_degrees(cls, name, q2_ref, q3_ref, q4_ref1, q4_ref2, q5_ref, **gains):
@@ -54,15 +82,30 @@ class ControllerParams:
         return cls(name, tuple(rad([q2_ref, q3_ref, q4_ref1, q5_ref])), float(rad(q4_ref2)), **gains)
 
     def reference(self, phase: int) -> np.ndarray:
-        """qc_ref (rad) for phase 0 (q2 < q1: q4_ref1) or phase 1 (q4_ref2), eq. 10."""
+        """qc_ref (rad) for phase 0 (q4_ref1) or phase 1 (q4_ref2), eq. 10 (`q4_switch`)."""
         ref = np.array(self.q_ref)
         if phase:
             ref[2] = self.q4_ref2
         return ref
 
+    @property
+    def default_options(self) -> bool:
+        """Whether q4_switch and torque_limit are the defaults (the paper's controller)."""
+        return self.q4_switch == self.Q4_SWITCHES[0] and self.torque_limit == math.inf
+
     def as_array(self) -> np.ndarray:
-        """[q_ref(4), q4_ref2, tau(4), k(4), alpha(4)]: the layout the compiled kernels read."""
-        return np.array([*self.q_ref, self.q4_ref2, *self.tau, *self.k, *self.alpha])
+        """[q_ref(4), q4_ref2, tau(4), k(4), alpha(4), q4_switch code, torque_limit]: the layout
+        the compiled kernels read (`fast.control_law`; code 0 = q2_lt_q1, 1 = swing_foot_passes;
+        the limit in N m, inf for none)."""
+        return np.array([*self.q_ref, self.q4_ref2, *self.tau, *self.k, *self.alpha,
+                         float(self.Q4_SWITCHES.index(self.q4_switch)), self.torque_limit])
+
+    def digest_array(self) -> np.ndarray:
+        """What provenance hashes (`controllers_digest`, `analysis.mesh.model_hash`): `as_array`
+        without the two option entries when both options are the defaults (so digests made
+        before the options existed still match), the whole of it otherwise."""
+        a = self.as_array()
+        return a[:self.N_BASE] if self.default_options else a
 
 
 CONTROLLERS = {cid: ControllerParams.from_degrees(f"controller {cid}", *refs) for cid, refs in TABLE_III.items()}
@@ -79,5 +122,24 @@ def get_controller(cid) -> ControllerParams:
 def controllers_digest(controllers=None) -> str:
     """Hash of the controller set's parameters (artifact provenance)."""
     controllers = CONTROLLERS if controllers is None else controllers
-    data = np.concatenate([np.r_[cid, controllers[cid].as_array()] for cid in sorted(controllers)])
+    data = np.concatenate([np.r_[cid, controllers[cid].digest_array()] for cid in sorted(controllers)])
     return hashlib.sha256(data.tobytes()).hexdigest()[:16]
+
+
+def controllers_from_model(model) -> dict:
+    """{id: ControllerParams} of a model file (`model.spec.ModelSpec`): Table III's sets in its
+    angle convention, Table II's gains on the outputs its columns name, its q4 switch and torque
+    limit (options left at their defaults are not passed, so the literal model's controllers
+    are today's `CONTROLLERS`, digest included)."""
+    gains = model.gains()
+    options = {}
+    if model.q4_switch != "q2_lt_q1":
+        options["q4_switch"] = model.q4_switch
+    if model.torque_limit != float("inf"):
+        options["torque_limit"] = model.torque_limit
+    out = {}
+    for cid in model.controller_ids:
+        r = model.references_internal(cid)
+        out[cid] = ControllerParams.from_degrees(f"controller {cid}", r["q2_ref"], r["q3_ref"], r["q4_ref1"],
+                                                 r["q4_ref2"], r["q5_ref"], **gains, **options)
+    return out

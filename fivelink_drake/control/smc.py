@@ -2,11 +2,13 @@
 
 Input ports:
   ``state`` (10): x = [q; q̇] in the paper's coordinates (rad, rad/s);
-  ``mode`` (2): [controller id, q4 reference phase] — the phase is 0 while the swing leg is
-  behind (q2 < q1, q4_ref1) and 1 after (q4_ref2). It is a latched mode of the hybrid
-  system (`sim.hybrid`), switched by a witness function, so the law never chatters on q2 = q1.
+  ``mode`` (2): [controller id, q4 reference phase] — the phase is 0 before the controller's
+  q4_switch condition (default: while the swing leg is behind, q2 < q1, q4_ref1) and 1 after
+  (q4_ref2). It is a latched mode of the hybrid system (`sim.hybrid`), switched by a witness
+  function, so the law never chatters on the switching surface.
 Output port:
-  ``torque`` (4): u = [u1..u4] (N m) on q1..q4, eq. 4 with v from eq. 9.
+  ``torque`` (4): u = [u1..u4] (N m) on q1..q4, eq. 4 with v from eq. 9, each clipped to
+  [-torque_limit, torque_limit] when the controller has a limit (`ControllerParams`).
 
 D and C q̇ + G come from the pinned MultibodyPlant (`model.dynamics.SwingDynamics`).
 """
@@ -16,7 +18,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..model.dynamics import SwingDynamics
-from .law import computed_torque, sliding_mode_v
+from .law import computed_torque, saturate, sliding_mode_v
 from .params import CONTROLLERS
 
 
@@ -37,9 +39,10 @@ class SlidingModeController(LeafSystem):
 
     def torque(self, x, cid, phase) -> np.ndarray:
         q, qd = np.asarray(x[:5]), np.asarray(x[5:])
-        v = sliding_mode_v(self.params(cid), int(round(phase)), q, qd)
+        params = self.params(cid)
+        v = sliding_mode_v(params, int(round(phase)), q, qd)
         d = self.dynamics
-        return computed_torque(d.mass_matrix(q), d.bias(q, qd), d.B, v)
+        return saturate(params, computed_torque(d.mass_matrix(q), d.bias(q, qd), d.B, v))
 
     def _calc_torque(self, context, output):
         x = self.state_port.Eval(context)

@@ -6,8 +6,10 @@ exponent α_i:
     e_i = q_{i+2} - r_i,   σ_i = ė_i + e_i / τ_i,   v_i = -k_i |σ_i|^(2α_i - 1) sign σ_i,
 
 and the computed torque makes q̈c = v exactly (`closed_loop`). The references are piecewise
-constant: r_2 (q4) is q4_ref1 in phase 0 (q2 < q1) and q4_ref2 in phase 1 (eq. 10). So each
-output is an independent planar ODE in (e, σ):
+constant: r_2 (q4) is q4_ref1 in phase 0 and q4_ref2 in phase 1 (eq. 10; the latch rule is the
+controller's q4_switch, `q4_switch`: q2 ≥ q1 by default, or the swing foot passing the stance
+foot). While no torque is clipped (`torque_limit`; always without a limit) each output is an
+independent planar ODE in (e, σ):
 
     ė = σ - e/τ,   σ̇ = v(σ) + ė/τ = -k φ(σ) + (σ - e/τ)/τ,   φ(σ) = |σ|^p sign σ, p = 2α - 1,
 
@@ -15,7 +17,13 @@ stiff near σ = 0 (∂v/∂σ = -k p |σ|^(p-1) → -∞ for p < 1), cheap, and 
 dynamics. `implicit_stage` solves the implicit-Euler-type stage of that ODE in closed form
 (used by the multirate integrator, `fast.integrate`).
 
-Layout cp (NCP = 17): `ControllerParams.as_array()` = [q_ref(4), q4_ref2, tau(4), k(4), alpha(4)].
+Layout cp (NCP = 19): `ControllerParams.as_array()` = [q_ref(4), q4_ref2, tau(4), k(4), alpha(4),
+q4_switch code, torque_limit]: entry CP_SWITCH (17) is `SWITCH_Q2_LT_Q1` (0, the default) or
+`SWITCH_FOOT_PASSES` (1, `ControllerParams.Q4_SWITCHES`), entry CP_TLIM (18) the actuator
+limit in N m (inf: none; `fast.closed_loop.closed_loop_sat`, `fast.step`). The first
+NCP_BASE = 17 entries are the layout from before the options existed (what the provenance
+digests hash for controllers with default options); a shorter cp (17 entries) reads as the
+default options.
 """
 from __future__ import annotations
 
@@ -23,8 +31,24 @@ import math
 
 from numba import njit
 
-NCP = 17
-CP_REF, CP_REF2, CP_TAU, CP_K, CP_ALPHA = 0, 4, 5, 9, 13
+NCP = 19
+NCP_BASE = 17
+CP_REF, CP_REF2, CP_TAU, CP_K, CP_ALPHA, CP_SWITCH, CP_TLIM = 0, 4, 5, 9, 13, 17, 18
+SWITCH_Q2_LT_Q1, SWITCH_FOOT_PASSES = 0, 1
+
+
+@njit(cache=True, inline="always")
+def q4_switch(cp):
+    """The q4-reference latch rule of cp: `SWITCH_Q2_LT_Q1` or `SWITCH_FOOT_PASSES`."""
+    if cp.shape[0] > CP_SWITCH and cp[CP_SWITCH] == 1.0:
+        return SWITCH_FOOT_PASSES
+    return SWITCH_Q2_LT_Q1
+
+
+@njit(cache=True, inline="always")
+def torque_limit(cp):
+    """The actuator limit of cp (N m; inf: none)."""
+    return cp[CP_TLIM] if cp.shape[0] > CP_TLIM else math.inf
 
 
 @njit(cache=True, inline="always")

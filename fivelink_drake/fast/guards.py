@@ -11,7 +11,9 @@ terms, and then the sums are skipped (the ramp-only arithmetic, bit for bit).
 Guards (index G_*, NG of them) all fire when their value goes from > 0 to <= 0: arming (the
 swing foot passes the stance foot, -x_swing_foot), the q4-reference phase of eq. 10 (q1 - q2),
 touchdown (the swing foot's clearance, once armed), and the failures: the clearances of the
-stance knee, the swing knee, the hip and the torso top.
+stance knee, the swing knee, the hip and the torso top. G_PHASE is the default q4_switch rule
+("q2_lt_q1"); for a controller with "swing_foot_passes" `fast.step` ignores it and latches the
+phase at the G_ARM crossing instead (the same condition).
 """
 from __future__ import annotations
 

@@ -1,6 +1,7 @@
 """Integrators of the swing phase and the location of events on their discrete solutions.
 
-Two methods advance a state x (10: q, q̇ in rad, rad/s) by a step h at fixed phase:
+Two methods (and an internal third, `RK4_SAT`) advance a state x (10: q, q̇ in rad, rad/s) by a
+step h at fixed phase:
 
 * `RK4` (method 0): classical RK4 on the full closed loop ẋ = f(x) (`closed_loop`), 4
   evaluations per step (k1 supplied by the caller, who samples the diagnostics there). The
@@ -18,6 +19,9 @@ Two methods advance a state x (10: q, q̇ in rad, rad/s) by a step h at fixed ph
     (v does not enter it, so it is smooth); q̇1 at the step's end from L.
   5 evaluations of the robot's terms per step (L, L̇ at the start, 3 RK4 stages, q̇1 at the
   end), each cheaper than one of `closed_loop`.
+* `RK4_SAT` (method 2, internal: not in `METHODS`): `RK4` on the closed loop with the torque
+  saturated at the controller's torque_limit (`closed_loop.closed_loop_sat`), for the steps
+  whose torque exceeds the limit (`fast.step`), where the decoupling MULTIRATE relies on fails.
 
 Events: a guard (`guards`) that goes from > 0 to <= 0 over a step is located by the Illinois
 method on the re-integrated step of size θh, bracket ≤ `EVENT_TOL` s, so the event sits on
@@ -30,13 +34,13 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .closed_loop import closed_loop, pin_momentum, zero_dynamics
+from .closed_loop import closed_loop, closed_loop_sat, pin_momentum, zero_dynamics
 from .control_law import CP_K, CP_TAU, law_exponent, reference
 from .guards import guards_h
 from .outputs import NW4, outputs_substep
 
-RK4, MULTIRATE = 0, 1
-METHODS = ("rk4", "multirate")
+RK4, MULTIRATE, RK4_SAT = 0, 1, 2
+METHODS = ("rk4", "multirate")  # the user-facing methods (RK4_SAT is chosen by `fast.step`)
 MR_SUBSTEPS = 2  # sub-steps of the controlled outputs per zero-dynamics RK4 step (even)
 EVENT_TOL = 1e-10  # s, width of the bracket an event is located in
 NWORK = 6  # rows (10 each) of the work array `ws` of `advance`
@@ -56,6 +60,23 @@ def rk4(x, h, K, cp, phase, out, k1, k2, k3, k4, tmp, aux):
     for i in range(10):
         tmp[i] = x[i] + h * k3[i]
     closed_loop(tmp, K, cp, phase, k4, aux, False)
+    for i in range(10):
+        out[i] = x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@njit(cache=True)
+def rk4_sat(x, h, K, cp, phase, out, k1, k2, k3, k4, tmp, aux):
+    """`rk4` on `closed_loop_sat` (the torque saturated at cp's torque_limit); k1 = ẋ(x) given,
+    from `closed_loop_sat` too."""
+    for i in range(10):
+        tmp[i] = x[i] + 0.5 * h * k1[i]
+    closed_loop_sat(tmp, K, cp, phase, k2, aux, False)
+    for i in range(10):
+        tmp[i] = x[i] + 0.5 * h * k2[i]
+    closed_loop_sat(tmp, K, cp, phase, k3, aux, False)
+    for i in range(10):
+        tmp[i] = x[i] + h * k3[i]
+    closed_loop_sat(tmp, K, cp, phase, k4, aux, False)
     for i in range(10):
         out[i] = x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
@@ -107,6 +128,9 @@ def advance(method, x, h, K, cp, phase, out, ws, aux):
     given (RK4's k1). Returns the evaluations of the robot's terms it made."""
     if method == RK4:
         rk4(x, h, K, cp, phase, out, ws[0], ws[1], ws[2], ws[3], ws[4], aux)
+        return 3
+    if method == RK4_SAT:
+        rk4_sat(x, h, K, cp, phase, out, ws[0], ws[1], ws[2], ws[3], ws[4], aux)
         return 3
     multirate(x, h, K, cp, phase, out, ws[5])
     return 5

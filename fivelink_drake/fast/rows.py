@@ -34,7 +34,8 @@ from pathlib import Path
 import numpy as np
 
 from ..model.coordinates import state_range_error
-from .kernels import DIAG_NAMES, FAILURE_NAMES
+from .failures import failure_names
+from .kernels import DIAG_NAMES
 
 ROW_COLUMNS = ("controller", "slope_deg", "q1", "q2", "q3", "q4", "q5", "qd1", "qd2", "qd3", "qd4", "qd5")
 STATE_COLUMNS = ROW_COLUMNS[2:]
@@ -145,5 +146,5 @@ def write_results(path, result) -> None:
         for i, row in enumerate(T):
             vals = [repr(float(v)) for v in row]
             code = int(row[3])
-            out = [str(int(row[0])), str(int(row[1])), vals[2], str(code), FAILURE_NAMES[code]] + vals[4:]
+            out = [str(int(row[0])), str(int(row[1])), vals[2], str(code), failure_names()[code]] + vals[4:]
             w.writerow(out)

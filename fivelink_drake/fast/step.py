@@ -7,6 +7,38 @@ the step is cut there, the event applied and the integration restarted (so the q
 jump of eq. 10 and the arming never sit inside a step). The swing phase ends at touchdown
 (code OK), at a failure guard, at `MAX_STEP_TIME` (TIMEOUT) or when the state blows up.
 
+Controller options (`ControllerParams`, read from cp by `control_law.q4_switch` and
+`control_law.torque_limit`):
+
+* q4_switch "swing_foot_passes": the phase starts at 1 if the swing foot is already at or ahead
+  of the stance foot after the impact, else it latches at the arming event (G_ARM), whose
+  crossing is located as every event's; G_PHASE is then ignored. The integrators are
+  unchanged (the reference is still piecewise constant): against `stepmap.reference_step`
+  with the same rule, 40 walk rows, outcomes agreed, max |Δq| 6.9e-6 rad, |Δq̇| 8.6e-5 rad/s.
+* torque_limit (finite): the computed torque is clipped to ±limit and the robot moves under
+  the clipped torque (`closed_loop.closed_loop_sat`). That breaks the exact decoupling q̈c = v
+  the MULTIRATE integrator rests on, but only while a torque is clipped, so `step_one` takes
+  every step unsaturated first (the row's method and h: exact for a step that never needs
+  more than the limit) and re-runs, from the same pre-impact state, the steps whose sampled
+  peak torque exceeds (1 - `SAT_MARGIN`) × limit, or is not finite, with `integrate.RK4_SAT`
+  (classical RK4 on the saturated closed loop, events located on its discrete solution) at
+  step `SAT_H` = `settings.DEFAULT_STEPS["rk4"]` (5e-4 s; RK4 rows: their own h). The outputs
+  and diagnostics are the re-run's (peak torques are of the applied, clipped torque, so never
+  above the limit); rhs counts hold both runs. The choice lives here, in the per-row kernel,
+  so `FastStepMap.step_batch`, `FastWalker` and every other caller of `step_one` agree.
+  The 5 % margin covers the diagnostics' sampling: on 2000 walk rows a joint's peak sampled
+  by MULTIRATE (h = 6e-3) was at most 3.7 % (99th percentile 1.6 %) under the one sampled by
+  RK4 at h = 1e-4, so a step whose torque grazes the limit between samples is re-run too.
+  Accuracy of the re-run against `stepmap.reference_step` with the same limit (DOP853, 1e-12,
+  the saturated closed loop throughout), limit 150 N m, 24 walk rows (slopes N(0, 3°), both
+  controllers, 7 of them swing-knee failures under the limit): outcomes agreed, max
+  |Δq| 2.5e-5 rad (1.4e-3°), max |Δq̇| 1.3e-4 rad/s (7.6e-3 °/s), inside the map's 2e-3°,
+  2e-2 °/s targets (the old RK4 default's accuracy, `stepmap` docstring). Cost of a
+  re-run row: its unsaturated run plus RK4's ~5,300 evaluations; 2000 walk rows at 150 N m
+  (99.5 % of them re-run) ran at ~290 steps/s against ~1,550 without a limit (2 busy cores),
+  i.e. RK4's own speed. A saturated integrator cheaper than RK4 would need the clipped
+  torque's coupling of the outputs handled in the multirate scheme; not done.
+
 Layout diag (NDIAG): duration (s), length (m), peak_torque(4) (N m), max_friction_ratio,
 min_normal_force (N), impulse_ratio, liftoff_velocity (m/s), scuff_depth (m).
 Failure codes: see `FAILURE_NAMES`.
@@ -18,10 +50,12 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .closed_loop import closed_loop
+from .closed_loop import closed_loop, closed_loop_sat
+from .control_law import SWITCH_FOOT_PASSES, q4_switch, torque_limit
 from .guards import G_ARM, G_PHASE, NG, ground_slope, guards_h, swing_foot_x
 from .impact import impact
-from .integrate import NWORK, advance, locate
+from .integrate import MULTIRATE, NWORK, RK4_SAT, advance, locate
+from .settings import DEFAULT_STEPS
 
 # failure codes (0 = ok); names match the Drake walker's causes
 OK, STANCE_KNEE, SWING_KNEE, HIP, TORSO_TOP, TIMEOUT, NON_FINITE, INVALID_STATE = range(8)
@@ -33,6 +67,8 @@ DIAG_NAMES = ("duration", "length", "peak_torque_1", "peak_torque_2", "peak_torq
 NDIAG = len(DIAG_NAMES)
 D_DUR, D_LEN, D_PEAK, D_RATIO, D_MINFN, D_IMPR, D_LIFT, D_SCUFF = 0, 1, 2, 6, 7, 8, 9, 10
 MAX_STEP_TIME = 3.0  # s
+SAT_H = DEFAULT_STEPS["rk4"]  # s, RK4_SAT's step for a saturated multirate row (module docstring)
+SAT_MARGIN = 0.05  # a row is re-run saturated once a sampled peak torque exceeds (1 - this) limit
 _EVENT_CODES = (-1, -1, OK, STANCE_KNEE, SWING_KNEE, HIP, TORSO_TOP)  # by guard index
 
 
@@ -45,9 +81,13 @@ def _all_finite(x):
 
 
 @njit(cache=True)
-def _sample(x, K, cp, phase, armed, clr, tn, nn, diag, xd, aux):
-    """ẋ into xd and the diagnostics' sample at x (tn, nn: the ground's tangent and normal)."""
-    closed_loop(x, K, cp, phase, xd, aux, True)
+def _sample(x, K, cp, phase, armed, clr, tn, nn, diag, xd, aux, method):
+    """ẋ into xd and the diagnostics' sample at x (tn, nn: the ground's tangent and normal); for
+    RK4_SAT of the saturated closed loop (the applied, clipped torque)."""
+    if method == RK4_SAT:
+        closed_loop_sat(x, K, cp, phase, xd, aux, True)
+    else:
+        closed_loop(x, K, cp, phase, xd, aux, True)
     for i in range(4):
         a = abs(aux[i])
         if a > diag[D_PEAK + i]:
@@ -101,6 +141,11 @@ def step_one(x_pre, K, cp, slope_deg, gx, gc0, ST, h, method, x_next, x_end, dia
     """One step of the Poincaré map with integrator `method` (`integrate.RK4` or `MULTIRATE`)
     at step h (s). Returns the failure code (0 = ok).
 
+    With a finite torque limit in cp the step is taken unsaturated first and, if its sampled
+    peak torque exceeds (1 - `SAT_MARGIN`) times the limit (or is not finite), taken again
+    with `RK4_SAT` (the saturated closed loop) at step `SAT_H` (MULTIRATE) or h (RK4); see the
+    module docstring. Outputs and diagnostics are then the second run's, counts hold both.
+
     Ground (`guards`): slope_deg, gx = the stance foot's world x, gc0 = the stance foot's height
     over the ramp part of the ground, ST (K, 2) the sine terms (a_j m, w_j rad/m). The ground
     frame of the diagnostics is the local one at the stance foot (`ground_slope`).
@@ -109,6 +154,23 @@ def step_one(x_pre, K, cp, slope_deg, gx, gc0, ST, h, method, x_next, x_end, dia
     diag (NDIAG) as in the module docstring; counts[0] += evaluations of the robot's terms
     (`closed_loop`, or the zero dynamics' for MULTIRATE), counts[1] += events located.
     """
+    code = swing_step(x_pre, K, cp, slope_deg, gx, gc0, ST, h, method, x_next, x_end, diag, counts)
+    lim = torque_limit(cp)
+    if lim < math.inf and code != INVALID_STATE and method != RK4_SAT:
+        within = True
+        for i in range(4):
+            if not diag[D_PEAK + i] <= (1.0 - SAT_MARGIN) * lim:  # NaN too
+                within = False
+        if not within:
+            hs = SAT_H if method == MULTIRATE else h
+            code = swing_step(x_pre, K, cp, slope_deg, gx, gc0, ST, hs, RK4_SAT, x_next, x_end, diag, counts)
+    return code
+
+
+@njit(cache=True)
+def swing_step(x_pre, K, cp, slope_deg, gx, gc0, ST, h, method, x_next, x_end, diag, counts):
+    """`step_one` without the saturation logic: one run of `method` (`RK4`, `MULTIRATE` or
+    `RK4_SAT`) at step h, the q4 reference latched by cp's q4_switch rule."""
     x = np.empty(10)
     tn = np.empty(2)
     nn = np.empty(2)
@@ -116,7 +178,11 @@ def step_one(x_pre, K, cp, slope_deg, gx, gc0, ST, h, method, x_next, x_end, dia
     if code >= 0:
         return code
     tan_s = math.tan(slope_deg * math.pi / 180.0)
-    phase = 1 if x[1] >= x[0] else 0
+    switch = q4_switch(cp)
+    if switch == SWITCH_FOOT_PASSES:  # phase latched with the arming (G_PHASE unused)
+        phase = 1 if swing_foot_x(x, K) >= 0.0 else 0
+    else:
+        phase = 1 if x[1] >= x[0] else 0
     armed = swing_foot_x(x, K) > 0.0
     ws = np.empty((NWORK, 10)); aux = np.empty(6); xn = np.empty(10); xs = np.empty(10)
     gv = np.empty(NG); gn = np.empty(NG); gs = np.empty(NG)
@@ -126,7 +192,7 @@ def step_one(x_pre, K, cp, slope_deg, gx, gc0, ST, h, method, x_next, x_end, dia
     nev = 0
     while code < 0:
         # ẋ at the step's start (RK4's k1) doubles as the diagnostics' sample
-        _sample(x, K, cp, phase, armed, clr, tn, nn, diag, ws[0], aux)
+        _sample(x, K, cp, phase, armed, clr, tn, nn, diag, ws[0], aux, method)
         nrhs += 1
         hs = h
         timeout = False
@@ -144,6 +210,8 @@ def step_one(x_pre, K, cp, slope_deg, gx, gc0, ST, h, method, x_next, x_end, dia
         best = 2.0
         which = -1
         for gi in range(NG):
+            if gi == G_PHASE and switch == SWITCH_FOOT_PASSES:
+                continue
             if gv[gi] > 0.0 and gn[gi] <= 0.0:
                 th, n = locate(gi, method, x, xn, hs, gv[gi], gn[gi], best, K, cp, tan_s, gx, gc0, ST, phase,
                                armed, xs, gs, ws, aux)
@@ -168,17 +236,19 @@ def step_one(x_pre, K, cp, slope_deg, gx, gc0, ST, h, method, x_next, x_end, dia
         t += best * hs
         if which == G_ARM or which == G_PHASE:  # sample the law's last values before it switches
             clr = guards_h(x, K, tan_s, gx, gc0, ST, phase, armed, gs)
-            _sample(x, K, cp, phase, armed, clr, tn, nn, diag, ws[0], aux)
+            _sample(x, K, cp, phase, armed, clr, tn, nn, diag, ws[0], aux, method)
             nrhs += 1
         if which == G_ARM:
             armed = True
+            if switch == SWITCH_FOOT_PASSES:
+                phase = 1
         elif which == G_PHASE:
             phase = 1
         else:
             code = _EVENT_CODES[which]
         clr = guards_h(x, K, tan_s, gx, gc0, ST, phase, armed, gv)
     if code != NON_FINITE:
-        _sample(x, K, cp, phase, armed, clr, tn, nn, diag, ws[0], aux)  # the step's end
+        _sample(x, K, cp, phase, armed, clr, tn, nn, diag, ws[0], aux, method)  # the step's end
         nrhs += 1
     x_end[:] = x
     if code == OK:

@@ -5,7 +5,7 @@ swing phase on the ramp of the given slope through the new stance foot, stopped 
 touchdown; phase latch of eq. 10, touchdown armed once the swing foot passes the stance foot,
 failures when a knee, the hip or the torso top reaches the ground, a 3 s timeout), with the
 physics in `fast.kernels` (numba, no pydrake) and the numbers read at construction from the
-URDF plant (`ModelParameters.from_plant`) and the controller dataclasses
+URDF plant (`model.urdf.parameters_from_plant`) and the controller dataclasses
 (`ControllerParams.as_array`). The ground may also carry a sum of sines in world x (eq. 11's
 terrain; `step_batch`'s foot_world, sine_terms, ground_z), which is what `fast.walker.FastWalker`
 uses to walk the height-field terrains; ramp rows run the unchanged ramp-only arithmetic.
@@ -48,6 +48,12 @@ located to 1e-10 s on the discrete solution. Speed: see `make bench` and the REA
 
 Failure codes (`FAILURE_NAMES[code]`): 0 ok, 1 stance_knee, 2 swing_knee, 3 hip, 4 torso_top,
 5 timeout, 6 non_finite (the integration blew up), 7 invalid_state (a non-finite input row).
+
+Controller options (`ControllerParams.q4_switch`, `torque_limit`; defaults bit-identical to the
+map before they existed): the q4 switch at the swing foot passing the stance foot runs the same
+integrators; a finite torque limit re-runs every step whose sampled torque comes within 5 % of
+it with RK4 on the saturated closed loop at h = 5e-4 s (accuracy and cost: `fast.step`'s
+docstring), so such rows cost about what `method="rk4"` does.
 
 Diagnostics are sampled at the post-impact state, after every (macro) step, and on both sides
 of every event (Drake's walker samples after every error-controlled step), so peak torques,
@@ -122,13 +128,23 @@ class BatchResult:
 class FastStepMap:
     """The compiled step map. ``step_batch(X, controllers, slopes_deg)`` runs N rows in parallel.
 
-    controllers: {id: ControllerParams} (default: the shipped `CONTROLLERS`); plant: a Drake
-    plant to read Table I from (default: the URDF's floating plant); method: the integrator,
+    model: a model file's name, path or `model.spec.ModelSpec` (its Table I, read back through
+    its URDF's plant, and its controllers; the failure set is applied above the map, by
+    `analysis.executors.step_rows`); controllers: {id: ControllerParams} (default: the model's,
+    or the shipped `CONTROLLERS`); plant: a Drake plant to read Table I from (default: the
+    URDF's floating plant); method: the integrator,
     "multirate" or "rk4" (`METHODS`, module docstring; default `DEFAULT_METHOD`); h: its step (s),
     a float or {id: float} (default `DEFAULT_STEPS[method]`).
     """
 
-    def __init__(self, controllers=None, plant=None, params=None, h=None, method=None):
+    def __init__(self, controllers=None, plant=None, params=None, h=None, method=None, model=None):
+        self.model = None if model is None else _model_spec(model)
+        if self.model is not None:
+            from ..control.params import controllers_from_model
+            from ..model.parameters import ModelParameters
+            from ..model.table import table_i
+            params = ModelParameters(*table_i(self.model)) if params is None else params
+            controllers = controllers_from_model(self.model) if controllers is None else controllers
         self.method = DEFAULT_METHOD if method is None else method
         if self.method not in METHODS:
             raise ValueError(f"unknown method {self.method!r}: choose among {METHODS}")
@@ -136,8 +152,8 @@ class FastStepMap:
         if h is None:
             h = DEFAULT_STEPS[self.method]
         if params is None:
-            from ..model.urdf import ModelParameters
-            params = ModelParameters.from_plant(plant)
+            from ..model.urdf import parameters_from_plant
+            params = parameters_from_plant(plant)
         self.params = params
         self.P = np.ascontiguousarray(params.as_array(), dtype=np.float64)
         if self.P.shape != (kn.NP,):
@@ -293,6 +309,11 @@ class FastStepMap:
         return np.array(states), codes
 
 
+def _model_spec(model):
+    from ..model.spec import load_model
+    return load_model(model)
+
+
 def walk_rows(n: int, fast: "FastStepMap | None" = None, seed: int = 0, sigma_deg: float = 3.0,
               walkers: int = 64, slopes=None, nominal=None):
     """n (state, controller, slope) rows from real walks of the fast map.
@@ -330,7 +351,10 @@ def reference_step(x_pre, cp: np.ndarray, slope_deg: float, K: np.ndarray, rtol:
                    atol: float = 1e-12, gx: float = 0.0, gc0: float = 0.0, sine_terms=None):
     """The same step with scipy's DOP853 on the same right-hand side and events (a reference
     for the integrator only, slow). Ground: the kernel's (gx, gc0, sine_terms), see
-    `fast.kernels`; default the ramp through the stance foot. Returns (code, x_end (10,), duration)."""
+    `fast.kernels`; default the ramp through the stance foot. The controller options in cp are
+    honoured: the q4_switch rule (with "swing_foot_passes" the phase latches at the arming
+    event) and a finite torque_limit (the saturated closed loop `closed_loop_sat` throughout,
+    no unsaturated first pass). Returns (code, x_end (10,), duration)."""
     ST = _NO_TERMS if sine_terms is None else np.ascontiguousarray(sine_terms, dtype=np.float64).reshape(-1, 2)
     from scipy.integrate import solve_ivp
 
@@ -340,14 +364,21 @@ def reference_step(x_pre, cp: np.ndarray, slope_deg: float, K: np.ndarray, rtol:
     tan_s = math.tan(math.radians(slope_deg))
     xp, _, _ = kn.impact_alloc(K, x)
     x = xp
-    phase = 1 if x[1] >= x[0] else 0
+    cp = np.ascontiguousarray(cp, dtype=np.float64)
+    foot_switch = kn.q4_switch(cp) == kn.SWITCH_FOOT_PASSES
+    rhs = kn.closed_loop_sat_rhs if kn.torque_limit(cp) < math.inf else kn.closed_loop_rhs
+    if foot_switch:
+        phase = 1 if kn.swing_foot_x(x, K) >= 0 else 0
+    else:
+        phase = 1 if x[1] >= x[0] else 0
     armed = kn.swing_foot_x(x, K) > 0
     t = 0.0
     gv = np.empty(kn.NG)
     codes = {kn.G_TOUCH: kn.OK, kn.G_SKNEE: kn.STANCE_KNEE, kn.G_WKNEE: kn.SWING_KNEE, kn.G_HIP: kn.HIP,
              kn.G_TOP: kn.TORSO_TOP}
     while True:
-        active = [g for g in range(kn.NG) if not ((g == kn.G_ARM and armed) or (g == kn.G_PHASE and phase)
+        active = [g for g in range(kn.NG) if not ((g == kn.G_ARM and armed)
+                                                  or (g == kn.G_PHASE and (phase or foot_switch))
                                                   or (g == kn.G_TOUCH and not armed))]
 
         def make(g, ph=phase, ar=armed):
@@ -357,7 +388,7 @@ def reference_step(x_pre, cp: np.ndarray, slope_deg: float, K: np.ndarray, rtol:
             ev.terminal, ev.direction = True, -1
             return ev
         events = [make(g) for g in active]
-        sol = solve_ivp(lambda _t, y, ph=phase: kn.closed_loop_rhs(y, K, cp, ph), (t, kn.MAX_STEP_TIME), x,
+        sol = solve_ivp(lambda _t, y, ph=phase: rhs(y, K, cp, ph), (t, kn.MAX_STEP_TIME), x,
                         method="DOP853", rtol=rtol, atol=atol, events=events)
         if not np.all(np.isfinite(sol.y[:, -1])):
             return kn.NON_FINITE, sol.y[:, -1], sol.t[-1]
@@ -369,6 +400,7 @@ def reference_step(x_pre, cp: np.ndarray, slope_deg: float, K: np.ndarray, rtol:
         x, t = sol.y_events[i][0], te
         if g == kn.G_ARM:
             armed = True
+            phase = 1 if foot_switch else phase
         elif g == kn.G_PHASE:
             phase = 1
         else:

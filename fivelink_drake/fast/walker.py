@@ -22,6 +22,14 @@ is then the post-impact state, as the Drake walker's) and ``stance_liftoff`` (th
 normal force reached zero during the swing; the record ends at the touchdown). ``friction_limit`` is not supported by
 the fast engine (it raises). The Drake walker's integration settings (integrator, accuracy,
 max_step_size) do not apply: the fast engine's accuracy is set by its integrator (``method``) and step ``h``.
+
+``FastWalker(model=spec)`` walks a model file (`model.spec.ModelSpec`): `FastStepMap(model=spec)`
+(its Table I through its URDF's plant, its controllers) and its failure set, applied to every
+step the map completes by `fast.failures.apply_failure_set` as the mesh and Monte Carlo do
+(``timeout`` for timeout_s < 3 s, ``scuff``, ``impact_slip``, ``slip`` at Table I's µs, and the
+lift-off checks above with ``failures.liftoff``); the record of such a step ends at its
+touchdown (x_end), its x_pre is None. The Drake walker (`sim.walker.Walker(model=spec)`)
+names the same failures at the same thresholds but stops at the first failing sample.
 """
 from __future__ import annotations
 
@@ -34,6 +42,7 @@ from ..model.terrain import Ground, HeightFunction, Level, SineTerrain, Terrain,
 from ..sim.log import StepDiagnostics, StepRecord, WalkLog, check_state
 from ..sim.policy import make_policy
 from . import kernels as kn
+from .failures import has_rules, step_failure
 from .stepmap import FAILURE_NAMES, FastStepMap
 
 _NO_TERMS = np.zeros((0, 2))
@@ -57,13 +66,17 @@ class FastWalker:
 
     controllers: {id: ControllerParams} (default the shipped ones); options: a
     `sim.walker.WalkerOptions` (only check_liftoff and max_step_time = 3 s are meaningful here;
-    friction_limit and record_trajectory raise); check_liftoff: overrides options'; method, h:
+    friction_limit, impact_friction_limit, scuff_tolerance and record_trajectory raise);
+    check_liftoff: overrides options'; method, h:
     the integrator and its step (s) (`FastStepMap`); fast: an existing `FastStepMap` to reuse
-    (then controllers, method and h are its own).
+    (then controllers, method, h and model are its own); model: a model file's name, path or
+    `model.spec.ModelSpec` (default: the fast map's, else models/rabbit.urdf with no optional
+    failures): its map and failure set (module docstring); an explicit check_liftoff, or
+    options' check_liftoff = True, wins over its ``failures.liftoff``.
     """
 
     def __init__(self, controllers=None, options=None, *, check_liftoff=None, friction_limit=None,
-                 h=None, method=None, fast: FastStepMap | None = None, params=None):
+                 h=None, method=None, fast: FastStepMap | None = None, params=None, model=None):
         if options is not None:
             if getattr(options, "friction_limit", None) is not None:
                 friction_limit = options.friction_limit
@@ -73,12 +86,30 @@ class FastWalker:
             if mst != kn.MAX_STEP_TIME:
                 raise ValueError(f"max_step_time={mst!r} is not supported by the fast engine "
                                  f"(fixed at {kn.MAX_STEP_TIME} s): use engine='drake'")
-            if check_liftoff is None:
-                check_liftoff = bool(getattr(options, "check_liftoff", False))
+            for name in ("impact_friction_limit", "scuff_tolerance"):
+                if getattr(options, name, None) is not None:
+                    raise ValueError(f"{name} is not supported by the fast engine: use a model file's [failures] "
+                                     "(model=...) or engine='drake'")
+            if check_liftoff is None and getattr(options, "check_liftoff", False):
+                check_liftoff = True
         if friction_limit is not None:
             raise ValueError("friction_limit is not supported by the fast engine: use engine='drake'")
+        if model is not None:
+            from ..model.spec import load_model
+            model = load_model(model)
+        elif fast is not None:
+            model = getattr(fast, "model", None)
+        self.model = model
+        self.failures = None if model is None else model.failures
+        self.mu_s = None if model is None else float(model.mu_s)
+        if check_liftoff is None and self.failures is not None:
+            check_liftoff = self.failures.liftoff
         self.check_liftoff = bool(check_liftoff)
-        self.fast = fast if fast is not None else FastStepMap(controllers, params=params, h=h, method=method)
+        self._rules = self.failures is not None and has_rules(self.failures, False)
+        if fast is None:
+            fast = (FastStepMap(controllers, params=params, h=h, method=method) if model is None
+                    else FastStepMap(controllers, params=params, h=h, method=method, model=model))
+        self.fast = fast
         self.controllers = self.fast.controllers
         self.K = self.fast.K
         self._cp = {c: np.ascontiguousarray(self.fast.CP[i]) for i, c in enumerate(self.fast.ids)}
@@ -91,7 +122,12 @@ class FastWalker:
         stance foot (at the origin), like `Walker.step`."""
         self._check_controller(controller)
         check_slope(slope_deg)
-        return self.fast.step(x_pre, controller, slope_deg)
+        rec = self.fast.step(x_pre, controller, slope_deg)
+        if rec.failure is None and self.model is not None and has_rules(self.failures, self.check_liftoff):
+            failure = step_failure(rec.diagnostics, self.failures, self.check_liftoff, self.mu_s)
+            if failure is not None:
+                rec = dataclasses.replace(rec, failure=failure, x_pre=None)
+        return rec
 
     def walk(self, x0, steps: int, controller=1, terrain: Terrain | None = None, seed: int = 0,
              progress=None) -> WalkLog:
@@ -127,6 +163,8 @@ class FastWalker:
             failure = None if code == kn.OK else FAILURE_NAMES[code]
             if failure is None and self.check_liftoff and not diag[kn.D_MINFN] > 0:
                 failure = "stance_liftoff"  # the stance foot would have to pull on the ground
+            if failure is None and self._rules:  # the model's failure set (lift-off checked above)
+                failure = step_failure(_diagnostics(diag), self.failures, False, self.mu_s)
             log.records.append(StepRecord(
                 index=k, controller=cid, slope_deg=ground.slope_deg, x_pre=None if failure else x_next,
                 failure=failure, x_end=x_end, t_end=t_end, foot=foot, diagnostics=_diagnostics(diag)))

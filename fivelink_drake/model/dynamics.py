@@ -31,10 +31,13 @@ XZ = [0, 2]
 
 
 class SwingDynamics:
-    """D, C q̇ + G, B, kinematics and energy of the pinned model, in paper coordinates."""
+    """D, C q̇ + G, B, kinematics and energy of the pinned model, in paper coordinates.
 
-    def __init__(self, plant=None):
-        self.plant = plant if plant is not None else make_pinned_plant()
+    plant: a pinned plant (`model.urdf.make_pinned_plant`); default: the pinned plant of
+    `model` (a `model.spec.ModelSpec`; None: models/rabbit.urdf, the literal reading)."""
+
+    def __init__(self, plant=None, model=None):
+        self.plant = plant if plant is not None else make_pinned_plant(model)
         self.context = self.plant.CreateDefaultContext()
         self.A, self.b = pinned_affine(self.plant)
         self.frames = {k: self.plant.GetFrameByName(f) for k, f in POINTS.items()}

@@ -33,11 +33,14 @@ class ImpactResult:
 
 
 class ImpactModel:
-    """The impact map Δ on the floating plant, fed by the pinned model's kinematics."""
+    """The impact map Δ on the floating plant, fed by the pinned model's kinematics.
 
-    def __init__(self, swing: SwingDynamics | None = None, plant=None):
-        self.swing = swing if swing is not None else SwingDynamics()
-        self.plant = plant if plant is not None else make_floating_plant()
+    swing, plant: the pinned dynamics and the floating plant; each defaults to the one of
+    `model` (a `model.spec.ModelSpec`; None: models/rabbit.urdf, the literal reading)."""
+
+    def __init__(self, swing: SwingDynamics | None = None, plant=None, model=None):
+        self.swing = swing if swing is not None else SwingDynamics(model=model)
+        self.plant = plant if plant is not None else make_floating_plant(model=model)
         self.context = self.plant.CreateDefaultContext()
         self.world = self.plant.world_frame()
         self.feet = {leg: self.plant.GetFrameByName(f"foot_{leg}") for leg in "ab"}

@@ -1,12 +1,13 @@
-"""Table I as numbers, without building a plant when the URDF has not changed.
+"""Table I as numbers, without building a plant when the model has not changed.
 
-`ModelParameters.from_plant` (`model.urdf`) parses ``models/rabbit.urdf`` into a Drake plant and
-reads the masses, inertias, lengths and COM offsets back (SI units). That needs pydrake (~0.4 s
-to import), which a question on a mesh (`fivelink analyze`) otherwise never loads. `table_i`
+`model.urdf.parameters_from_plant` parses a model's URDF into a Drake plant and reads the
+masses, inertias, lengths and COM offsets back (SI units). That needs pydrake (~0.4 s to
+import), which a question on a mesh (`fivelink analyze`) otherwise never loads. `table_i(model)`
 returns the same array, memoized in the user's cache directory under the SHA-256 of the URDF's
-bytes and the Drake version: a changed URDF or Drake misses the cache and is read again.
-An unreadable or damaged cache entry is ignored and rewritten; a cache that cannot be written
-only costs the plant.
+text, gravity and the Drake version: a changed model or Drake misses the cache and is read
+again. An unreadable or damaged cache entry is ignored and rewritten; a cache that cannot be
+written only costs the plant. Reading the numbers back through the plant (rather than from the
+model file) keeps the compiled map on exactly the doubles the Drake diagram uses.
 """
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-URDF_PATH = Path(__file__).resolve().parents[2] / "models" / "rabbit.urdf"
+from .parameters import URDF_PATH
 
 
 def cache_dir() -> Path:
@@ -26,25 +27,27 @@ def cache_dir() -> Path:
     return Path(root) / "fivelink-drake"
 
 
-def _key() -> str:
+def _key(model) -> str:
     try:
         drake = metadata.version("drake")
     except metadata.PackageNotFoundError:
         drake = "unknown"
-    return hashlib.sha256(URDF_PATH.read_bytes() + drake.encode()).hexdigest()[:24]
+    text = URDF_PATH.read_bytes() if model is None else model.urdf().encode() + repr(model.parameters().g).encode()
+    return hashlib.sha256(text + drake.encode()).hexdigest()[:24]
 
 
-def table_i() -> np.ndarray:
-    """`ModelParameters.from_plant().as_array()` (13 numbers, the order of `ModelParameters`)."""
-    path = cache_dir() / f"table_i-{_key()}.json"
+def table_i(model=None) -> np.ndarray:
+    """`parameters_from_plant(make_floating_plant(model=model)).as_array()` (13 numbers, the
+    order of `ModelParameters`); model: a `model.spec.ModelSpec`, None for models/rabbit.urdf."""
+    path = cache_dir() / f"table_i-{_key(model)}.json"
     try:
         values = np.array(json.loads(path.read_text()), dtype=float)
         if values.shape == (13,) and np.all(np.isfinite(values)):
             return values
     except (OSError, ValueError, TypeError):
         pass
-    from .urdf import ModelParameters
-    values = ModelParameters.from_plant().as_array()
+    from .urdf import make_floating_plant, parameters_from_plant
+    values = parameters_from_plant(make_floating_plant(model=model)).as_array()
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(f".{os.getpid()}.tmp")

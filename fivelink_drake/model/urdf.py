@@ -11,13 +11,13 @@ are built from it:
   and torso angle) plus the four actuated joints. The rigid impact of Section II-C and the
   meshcat visualisation use it.
 
-`ModelParameters` reads the masses (kg), rotational inertias about the COM about y (kg m²),
-link lengths (m) and COM offsets from the proximal joint (m) from a plant, for code that
-must not depend on pydrake at run time (the compiled step map).
+`parameters_from_plant` reads the masses (kg), rotational inertias about the COM about y (kg m²),
+link lengths (m) and COM offsets from the proximal joint (m) back from a plant as
+`model.parameters.ModelParameters`, for code that must not depend on pydrake at run time (the
+compiled step map). Every plant takes an optional `model` (`model.spec.ModelSpec`): its URDF
+(`model.urdf_text`) and gravity replace the literal reading's.
 """
 from __future__ import annotations
-
-import dataclasses
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
@@ -25,23 +25,29 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import PlanarJoint, RevoluteJoint, WeldJoint
 
-from .table import URDF_PATH  # the one place the URDF's path is written
+from .parameters import URDF_PATH, ModelParameters
 
 AXIS = np.array([0.0, -1.0, 0.0])  # every joint turns about -y: counterclockwise in the x-z view
 LEGS = ("a", "b")
 
 
-def _parse(plant: MultibodyPlant):
-    model = Parser(plant).AddModels(str(URDF_PATH))[0]
-    return model
+def _parse(plant: MultibodyPlant, model=None):
+    """Add the walker of `model` (a `model.spec.ModelSpec`; None: models/rabbit.urdf, the
+    literal reading) to `plant`, with the model's gravity."""
+    if model is None:
+        return Parser(plant).AddModels(str(URDF_PATH))[0]
+    instance = Parser(plant).AddModelsFromString(model.urdf(), "urdf")[0]
+    plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -model.parameters().g])
+    return instance
 
 
-def make_floating_plant(scene_graph=None) -> MultibodyPlant:
-    """The 7-DOF extended model: planar joint world→torso (x, z of the hip, torso angle ψ)."""
+def make_floating_plant(scene_graph=None, model=None) -> MultibodyPlant:
+    """The 7-DOF extended model: planar joint world→torso (x, z of the hip, torso angle ψ);
+    `model`: a `model.spec.ModelSpec` (default: the literal reading's URDF)."""
     plant = MultibodyPlant(time_step=0.0)
     if scene_graph is not None:
         plant.RegisterAsSourceForSceneGraph(scene_graph)
-    _parse(plant)
+    _parse(plant, model)
     # A frame whose x-y plane is the world x-z plane and whose z axis is world -y.
     R = RotationMatrix.MakeXRotation(np.pi / 2)
     F = plant.AddFrame(_offset("xz_plane_world", plant.world_frame(), R))
@@ -51,7 +57,7 @@ def make_floating_plant(scene_graph=None) -> MultibodyPlant:
     return plant
 
 
-def make_pinned_plant() -> MultibodyPlant:
+def make_pinned_plant(model=None) -> MultibodyPlant:
     """The 5-DOF swing-phase model with the foot of leg ``a`` pinned at the world origin.
 
     Joint angles θ (rad), all about -y: ``stance_ankle`` (world → foot_a: the absolute angle
@@ -59,7 +65,7 @@ def make_pinned_plant() -> MultibodyPlant:
     (femur_a → torso, = -hip_a), then the URDF's ``hip_b`` and ``knee_b``.
     """
     plant = MultibodyPlant(time_step=0.0)
-    _parse(plant)
+    _parse(plant, model)
     for name in ("hip_a", "knee_a", "foot_a"):
         X_PC = _joint_offset(plant, name)
         plant.RemoveJoint(plant.GetJointByName(name))
@@ -96,59 +102,30 @@ def _reverse(plant, name, X_PC: RigidTransform):
         plant.AddJoint(RevoluteJoint(label, parent_frame, at_joint, AXIS, damping=0.0))
 
 
-@dataclasses.dataclass(frozen=True)
-class ModelParameters:
-    """Table I as read from the URDF (SI units: kg, kg m², m, m/s²)."""
+def parameters_from_plant(plant: MultibodyPlant | None = None) -> ModelParameters:
+    """Table I read back from a finalized plant built from a URDF (default: the literal
+    model's floating plant): masses, inertias about the COM about y, lengths, COM offsets."""
+    if plant is None:
+        plant = make_floating_plant()
 
-    m_torso: float
-    m_femur: float
-    m_tip: float
-    I_torso: float
-    I_femur: float
-    I_tip: float
-    l_torso: float
-    l_femur: float
-    l_tip: float
-    p_torso: float  # COM distance above the hip
-    p_femur: float  # COM distance below the hip
-    p_tip: float  # COM distance below the knee
-    g: float
+    def inertia(link):
+        M = plant.GetBodyByName(link).default_spatial_inertia()
+        com = M.get_com()
+        I_com = M.Shift(com).CalcRotationalInertia().CopyToFullMatrix3()
+        return M.get_mass(), I_com[1, 1], com[2]
 
-    @classmethod
-    def from_plant(cls, plant: MultibodyPlant | None = None) -> "ModelParameters":
-        """Read Table I from a finalized plant built from the URDF (floating by default)."""
-        if plant is None:
-            plant = make_floating_plant()
+    context = plant.CreateDefaultContext()  # every joint angle zero: links along their z axes
 
-        def inertia(link):
-            M = plant.GetBodyByName(link).default_spatial_inertia()
-            com = M.get_com()
-            I_com = M.Shift(com).CalcRotationalInertia().CopyToFullMatrix3()
-            return M.get_mass(), I_com[1, 1], com[2]
+    def length(parent, child):
+        X = plant.CalcRelativeTransform(context, plant.GetFrameByName(parent), plant.GetFrameByName(child))
+        return float(np.linalg.norm(X.translation()))
 
-        context = plant.CreateDefaultContext()  # every joint angle zero: links along their z axes
-
-        def length(parent, child):
-            X = plant.CalcRelativeTransform(context, plant.GetFrameByName(parent), plant.GetFrameByName(child))
-            return float(np.linalg.norm(X.translation()))
-
-        mT, IT, cT = inertia("torso")
-        mf, If, cf = inertia("femur_a")
-        mt, It, ct = inertia("tip_a")
-        for leg in LEGS[1:]:
-            if (inertia(f"femur_{leg}"), inertia(f"tip_{leg}")) != ((mf, If, cf), (mt, It, ct)):
-                raise ValueError(f"{URDF_PATH}: leg {leg} differs from leg a; the model needs identical legs")
-        g = float(np.linalg.norm(plant.gravity_field().gravity_vector()))
-        return cls(mT, mf, mt, IT, If, It, length("torso", "torso_top"), length("femur_a", "tip_a"),
-                   length("tip_a", "foot_a"), cT, -cf, -ct, g)
-
-    @property
-    def total_mass(self) -> float:
-        return self.m_torso + 2 * (self.m_femur + self.m_tip)
-
-    def as_array(self) -> np.ndarray:
-        return np.array(dataclasses.astuple(self), dtype=float)
-
-    def digest(self) -> str:
-        import hashlib
-        return hashlib.sha256(self.as_array().tobytes()).hexdigest()[:16]
+    mT, IT, cT = inertia("torso")
+    mf, If, cf = inertia("femur_a")
+    mt, It, ct = inertia("tip_a")
+    for leg in LEGS[1:]:
+        if (inertia(f"femur_{leg}"), inertia(f"tip_{leg}")) != ((mf, If, cf), (mt, It, ct)):
+            raise ValueError(f"leg {leg} differs from leg a; the model needs identical legs")
+    g = float(np.linalg.norm(plant.gravity_field().gravity_vector()))
+    return ModelParameters(mT, mf, mt, IT, If, It, length("torso", "torso_top"), length("femur_a", "tip_a"),
+                           length("tip_a", "foot_a"), cT, -cf, -ct, g)

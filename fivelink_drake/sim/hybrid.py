@@ -12,7 +12,12 @@ Ports: input ``torque`` (4, N m); outputs ``state`` (10), ``mode`` ([controller,
 Witness functions (each guarded by the mode, so an inactive guard is a constant 1):
   * ``arm``: swing foot passes the stance foot (x_sw - x_st: - → +); touchdown is armed only
     afterwards, so controller 1's early scuff below the ground is not an impact;
-  * ``phase``: q2 - q1 (- → +) switches q4_ref1 → q4_ref2 (eq. 10), once per step;
+  * ``phase``: q2 - q1 (- → +) switches q4_ref1 → q4_ref2 (eq. 10), once per step; for a
+    controller whose q4_switch is "swing_foot_passes" this witness is inactive and the switch
+    is made by ``arm`` instead (the swing foot passing the stance foot). A step starts in
+    phase 1 when its controller's rule already holds after the impact (`control.law.phase_of`).
+    The rules are read from ``controllers`` ({id: ControllerParams}, default the shipped
+    `CONTROLLERS`; pass the diagram's controller set);
   * ``touchdown``: swing-foot height over the ground (+ → -): records the pre-impact state, then
     either terminates (step target reached) or applies the impact and relabeling (eq. 3), moves
     the stance foot to the impact point, takes the next step's ground and asks the policy for
@@ -30,6 +35,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import (BasicVector, EventStatus, LeafSystem, UnrestrictedUpdateEvent,
                                        WitnessFunctionDirection)
 
+from ..control.law import phase_of
+from ..control.params import CONTROLLERS
 from ..model.coordinates import floating_positions
 from ..model.dynamics import SwingDynamics
 from ..model.impact import ImpactModel, ImpactResult
@@ -80,8 +87,10 @@ class FiveLinkHybrid(LeafSystem):
     def __init__(self, terrain: Terrain, policy: Policy, dynamics: SwingDynamics | None = None,
                  impact: ImpactModel | None = None, max_step_time: float = 3.0,
                  on_event: Callable[[ImpactEvent], None] | None = None,
-                 impact_check: Callable[[ImpactResult, Ground, tuple], str | None] | None = None):
+                 impact_check: Callable[[ImpactResult, Ground, tuple], str | None] | None = None,
+                 controllers=None):
         super().__init__()
+        self.controllers = dict(CONTROLLERS if controllers is None else controllers)
         self.dynamics = dynamics if dynamics is not None else SwingDynamics()
         self.impact = impact if impact is not None else ImpactModel(self.dynamics)
         self.terrain, self.policy, self.max_step_time = terrain, policy, float(max_step_time)
@@ -153,9 +162,14 @@ class FiveLinkHybrid(LeafSystem):
     def _w_arm(self, context):
         return 1.0 if self.mode(context).armed else self._foot_dx(self.x(context)[:5])
 
+    def _foot_switch(self, cid) -> bool:
+        """Whether controller cid latches its q4 phase when the swing foot passes (with ``arm``)."""
+        params = self.controllers.get(int(cid))
+        return params is not None and params.q4_switch == "swing_foot_passes"
+
     def _w_phase(self, context):
-        x = self.x(context)
-        return 1.0 if self.mode(context).phase else float(x[1] - x[0])
+        x, m = self.x(context), self.mode(context)
+        return 1.0 if m.phase or self._foot_switch(m.controller) else float(x[1] - x[0])
 
     def _w_touchdown(self, context):
         m = self.mode(context)
@@ -172,7 +186,9 @@ class FiveLinkHybrid(LeafSystem):
         state.get_mutable_abstract_state(self.mode_index).set_value(mode)
 
     def _on_arm(self, context, event, state):
-        self._set_mode(state, dataclasses.replace(self.mode(context), armed=True))
+        m = self.mode(context)
+        phase = 1 if self._foot_switch(m.controller) else m.phase  # "swing_foot_passes": latched here
+        self._set_mode(state, dataclasses.replace(m, armed=True, phase=phase))
 
     def _on_phase(self, context, event, state):
         self._set_mode(state, dataclasses.replace(self.mode(context), phase=1))
@@ -214,8 +230,12 @@ class FiveLinkHybrid(LeafSystem):
         failure = self.impact_check(result, ground, foot)
         if not np.all(np.isfinite(result.x_plus)):
             failure = "non_finite"
+        phase, armed = int(q[1] >= q[0]), False
+        if failure is None:
+            dx = self._foot_dx(q)
+            phase, armed = phase_of(q, self.controllers.get(controller), dx), dx > 0
         mode = Mode(step=step, t_start=t, foot=foot, stance_leg="b" if m.stance_leg == "a" else "a",
-                    ground=ground, controller=controller, phase=int(q[1] >= q[0]),
-                    armed=bool(failure is None and self._foot_dx(q) > 0), steps_left=m.steps_left - 1,
+                    ground=ground, controller=controller, phase=phase,
+                    armed=bool(armed), steps_left=m.steps_left - 1,
                     failure=failure, done=failure is not None)
         return result.x_plus, mode, result

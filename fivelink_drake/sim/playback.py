@@ -54,15 +54,16 @@ GROUND_DEPTH = 0.04  # m, thickness of the drawn ground strip below the surface
 
 
 def add_visualization(builder, hybrid, meshcat, follow: bool = True,
-                      publish_period: float = PUBLISH_PERIOD) -> MeshcatVisualizer:
+                      publish_period: float = PUBLISH_PERIOD, model=None) -> MeshcatVisualizer:
     """Wire the walker's geometry into `meshcat`; returns the `MeshcatVisualizer`.
 
+    model: the `model.spec.ModelSpec` whose floating plant is drawn (None: models/rabbit.urdf).
     The returned visualizer keeps references to the scene graph, the plant and the follow
     system (``visualizer.fivelink_plant`` etc.) so they live as long as it does.
     """
     scene_graph = builder.AddSystem(SceneGraph())
     scene_graph.set_name("walk_scene_graph")
-    plant = make_floating_plant(scene_graph)
+    plant = make_floating_plant(scene_graph) if model is None else make_floating_plant(scene_graph, model=model)
     to_pose = builder.AddSystem(MultibodyPositionToGeometryPose(plant))
     to_pose.set_name("floating_positions_to_pose")
     builder.Connect(hybrid.GetOutputPort("floating_positions"), to_pose.get_input_port())

@@ -12,6 +12,13 @@ SceneGraph drawn by Drake's `MeshcatVisualizer` (`visualize=True`).
   ``Simulator.AdvanceTo``; a `WalkLog`. The policy may be a `sim.policy.Chooser` (the analysis
   policies are), choosing each step's controller from the state and the step's slope.
 
+``Walker(model=spec)`` runs a model file (`model.spec.ModelSpec`, e.g. ``load_model("literal")``)
+instead of models/rabbit.urdf: the pinned plant of the swing phase and the controller
+(`model.dynamics.SwingDynamics`), the floating plant of the impact (`model.impact.ImpactModel`)
+and of the playback come from its URDF and gravity, the controllers default to its Tables
+II/III (`control.params.controllers_from_model`), and its failure set becomes feasibility
+options (`options_for_model`).
+
 Per-step diagnostics are sampled after every integrator step (peak |u| per joint in N m, the
 largest |Ft/Fn| and the smallest Fn in N of the ground reaction at the stance foot, the deepest
 penetration of the swing foot below the ground before touchdown is armed, in m) or computed at
@@ -28,7 +35,7 @@ from pydrake.systems.analysis import Simulator, ApplySimulatorConfig, SimulatorC
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 
 from ..checks import check_accuracy, is_real
-from ..control.params import CONTROLLERS
+from ..control.params import CONTROLLERS, controllers_from_model
 from ..control.smc import SlidingModeController
 from ..model.dynamics import SwingDynamics
 from ..model.impact import ImpactModel
@@ -47,11 +54,21 @@ class WalkerOptions:
     `checks.ACCURACY_RANGE` (finer takes hours per step, coarser is not a simulation).
     max_step_size: the integrator's largest step (s, > 0); max_step_time: a step longer than
     this (s, > 0) is the ``timeout`` failure.
-    friction_limit: µ; when set, |Ft/Fn| > µ during the swing or at the impact is a failure
-    (``slip``, ``impact_slip``).
+    friction_limit: µ; when set, a stance foot needing |Ft/Fn| > µ during the swing fails
+    (``slip``; Fn ≤ 0 counts as |Ft/Fn| = ∞), and so does an impact impulse with |Ft/Fn| > µ
+    (``impact_slip``) unless impact_friction_limit is set.
+    impact_friction_limit: µ for the impact impulse alone (> 0; ``math.inf``: no impact check;
+    None: friction_limit's).
+    scuff_tolerance: when set (m, ≥ 0), the swing foot deeper than this below the ground before
+    touchdown is armed fails (``scuff``; the diagnostics' scuff_depth).
     check_liftoff: when set, unilateral contact is enforced: a trailing foot that does not
     leave the ground after impact fails (``no_liftoff``), and so does a stance foot that would
-    need a pulling normal force during the swing (``stance_liftoff``; also with friction_limit).
+    need a pulling normal force during the swing (``stance_liftoff``, named so before ``slip``).
+
+    The swing-phase checks run after every integrator step and end the walk at the first
+    failing sample; the impact checks run at the impact that starts a step (``no_liftoff``
+    before ``impact_slip``). The thresholds, strict inequalities and names are those of the
+    compiled pipeline (`fast.failures.apply_failure_set`); see `options_for_model`.
     """
 
     integrator: str = "runge_kutta3"
@@ -61,6 +78,8 @@ class WalkerOptions:
     friction_limit: float | None = None
     check_liftoff: bool = False
     record_trajectory: bool = False
+    impact_friction_limit: float | None = None
+    scuff_tolerance: float | None = None
 
     def __post_init__(self):
         from pydrake.systems.analysis import GetIntegrationSchemes
@@ -75,29 +94,92 @@ class WalkerOptions:
         if self.friction_limit is not None and (not is_real(self.friction_limit) or self.friction_limit <= 0):
             raise ValueError(f"friction_limit must be a positive number (Table I: 0.7) or None, "
                              f"got {self.friction_limit!r}")
+        if self.impact_friction_limit is not None and (not _real_or_inf(self.impact_friction_limit)
+                                                       or self.impact_friction_limit <= 0):
+            raise ValueError(f"impact_friction_limit must be a positive number (Table I: 0.7), inf (no impact "
+                             f"check) or None (friction_limit's), got {self.impact_friction_limit!r}")
+        if self.scuff_tolerance is not None and (not is_real(self.scuff_tolerance) or self.scuff_tolerance < 0):
+            raise ValueError(f"scuff_tolerance must be a number of metres >= 0 or None, got {self.scuff_tolerance!r}")
+
+    @property
+    def impact_limit(self) -> float | None:
+        """µ of the impact check (None: none)."""
+        return self.friction_limit if self.impact_friction_limit is None else self.impact_friction_limit
+
+
+def _real_or_inf(v) -> bool:
+    return is_real(v) or (isinstance(v, (int, float, np.floating)) and not isinstance(v, bool) and v == math.inf)
+
+
+def options_for_model(options: WalkerOptions | None, model) -> WalkerOptions:
+    """`options` (default `WalkerOptions()`) with the failure set of `model` (a
+    `model.spec.ModelSpec`'s ``failures``, µs of its Table I) in the feasibility fields the
+    caller left at their defaults (a field set to anything else is the caller's and wins):
+
+    friction → friction_limit = µs; impact_friction → the impact's µ = µs (impact_friction
+    alone: impact_friction_limit = µs; friction alone: impact_friction_limit = inf); scuff →
+    scuff_tolerance = scuff_tolerance_m; liftoff → check_liftoff; timeout_s → max_step_time.
+    The Drake walker then names the failures as `fast.failures.apply_failure_set` does for the
+    compiled map (``slip``, ``impact_slip``, ``scuff``, ``timeout``, ``stance_liftoff``,
+    ``no_liftoff``), at the same thresholds.
+    """
+    base = options if options is not None else WalkerOptions()
+    if model is None:
+        return base
+    f, mu = model.failures, float(model.mu_s)
+    implied = {"friction_limit": mu if f.friction else None,
+               "impact_friction_limit": None if f.impact_friction == f.friction else (mu if f.impact_friction else math.inf),
+               "scuff_tolerance": float(f.scuff_tolerance_m) if f.scuff else None,
+               "check_liftoff": bool(f.liftoff),
+               "max_step_time": float(f.timeout_s)}
+    default = WalkerOptions()
+    changes = {k: v for k, v in implied.items()
+               if getattr(base, k) == getattr(default, k) and v != getattr(default, k)}
+    return dataclasses.replace(base, **changes) if changes else base
 
 
 class Walker:
-    def __init__(self, controllers=None, options: WalkerOptions | None = None, meshcat=None):
-        self.controllers = dict(CONTROLLERS if controllers is None else controllers)
-        self.options = options or WalkerOptions()
-        self.dynamics = SwingDynamics()
-        self.impact = ImpactModel(self.dynamics)
+    """The Drake diagram (module docstring).
+
+    controllers: {id: ControllerParams} (default: the model's, or the shipped `CONTROLLERS`);
+    options: `WalkerOptions`; meshcat: a `Meshcat` to draw into (playback); model: a model
+    file's name, path or `model.spec.ModelSpec` (None: models/rabbit.urdf and the shipped
+    controllers, no optional failures), its failure set merged into options by
+    `options_for_model`.
+    """
+
+    def __init__(self, controllers=None, options: WalkerOptions | None = None, meshcat=None, model=None):
+        if model is not None:
+            from ..model.spec import load_model
+            model = load_model(model)
+        self.model = model
+        if controllers is None:
+            controllers = CONTROLLERS if model is None else controllers_from_model(model)
+        self.controllers = dict(controllers)
+        self.options = options_for_model(options, model) if model is not None else (options or WalkerOptions())
+        if model is None:
+            self.dynamics = SwingDynamics()
+            self.impact = ImpactModel(self.dynamics)
+        else:
+            self.dynamics = SwingDynamics(model=model)
+            self.impact = ImpactModel(self.dynamics, model=model)
         self._terrain, self._policy = Level(), make_policy(1, self.controllers)
         self._events: list[ImpactEvent] = []
         self._progress = None
         builder = DiagramBuilder()
         self.hybrid = builder.AddSystem(FiveLinkHybrid(
             _Delegate(self, "_terrain"), lambda *a: self._policy(*a), self.dynamics, self.impact,
-            self.options.max_step_time, self._on_event, self._impact_failure))
-        self.controller = builder.AddSystem(SlidingModeController(self.controllers, SwingDynamics()))
+            self.options.max_step_time, self._on_event, self._impact_failure, controllers=self.controllers))
+        self.controller = builder.AddSystem(SlidingModeController(
+            self.controllers, SwingDynamics() if model is None else SwingDynamics(model=model)))
         builder.Connect(self.hybrid.GetOutputPort("state"), self.controller.state_port)
         builder.Connect(self.hybrid.GetOutputPort("mode"), self.controller.mode_port)
         builder.Connect(self.controller.GetOutputPort("torque"), self.hybrid.torque_port)
         self.meshcat, self.visualizer = meshcat, None
         if meshcat is not None:
             from .playback import add_visualization
-            self.visualizer = add_visualization(builder, self.hybrid, meshcat)
+            self.visualizer = (add_visualization(builder, self.hybrid, meshcat) if model is None
+                               else add_visualization(builder, self.hybrid, meshcat, model=model))
         self.diagram = builder.Build()
         self.simulator = Simulator(self.diagram)
         ApplySimulatorConfig(SimulatorConfig(
@@ -144,14 +226,30 @@ class Walker:
             raise ValueError(f"unknown controller {cid!r}: choose one of {sorted(self.controllers)}")
 
     def _impact_failure(self, result, ground, foot_world) -> str | None:
-        """Failure cause of an impact under the feasibility options, or None."""
+        """Failure cause of an impact under the feasibility options, or None: ``no_liftoff``
+        (trailing foot's velocity along the ground normal ≤ 0 m/s), then ``impact_slip``
+        (impulse |Ft/Fn| > µ, Fn ≤ 0 as ∞) — the compiled pipeline's precedence."""
         o = self.options
         t, n = ground.frame(foot_world[0])
-        ratio = _ratio(result.impulse, t, n)
-        if o.friction_limit is not None and ratio > o.friction_limit:
-            return "impact_slip"
-        if o.check_liftoff and float(result.trailing_foot_velocity @ n) <= 0:
+        if o.check_liftoff and not float(result.trailing_foot_velocity @ n) > 0:
             return "no_liftoff"
+        mu = o.impact_limit
+        if mu is not None and _ratio(result.impulse, t, n) > mu:
+            return "impact_slip"
+        return None
+
+    def _swing_failure(self, ft, fn, scuff) -> str | None:
+        """Failure cause of one swing-phase sample (ground reaction ft, fn in N along the ground's
+        tangent and normal; scuff: depth of the swing foot below the ground in m before arming,
+        else None) under the feasibility options, or None. At one sample ``stance_liftoff`` comes
+        before ``slip`` before ``scuff``, as in `fast.failures.apply_failure_set`."""
+        o = self.options
+        if fn <= 0 and (o.check_liftoff or o.friction_limit is not None):
+            return "stance_liftoff" if o.check_liftoff else "slip"  # |Ft/Fn| = ∞ without lift-off checks
+        if o.friction_limit is not None and abs(ft) > o.friction_limit * fn:
+            return "slip"
+        if o.scuff_tolerance is not None and scuff is not None and not scuff <= o.scuff_tolerance:
+            return "scuff"
         return None
 
     def _run(self, x0, steps, policy, terrain, progress=None) -> WalkLog:
@@ -181,6 +279,8 @@ class Walker:
 
     def _advance(self):
         self.simulator.Initialize()
+        if self.hybrid.mode(self.hybrid_context).done:
+            return  # the monitor's first sample (the post-impact state) already failed a check
         horizon = (self.hybrid.mode(self.hybrid_context).steps_left + 1) * self.options.max_step_time
         try:
             self.simulator.AdvanceTo(horizon)
@@ -208,9 +308,8 @@ class Walker:
         if self.options.record_trajectory:
             self._log.add_sample(root_context.get_time(), x, m, u)
         o = self.options
-        if (o.friction_limit is not None or o.check_liftoff) and not m.done:
-            cause = "stance_liftoff" if fn <= 0 else (
-                "slip" if o.friction_limit is not None and abs(ft) > o.friction_limit * fn else None)
+        if (o.friction_limit is not None or o.check_liftoff or o.scuff_tolerance is not None) and not m.done:
+            cause = self._swing_failure(ft, fn, scuff)
             if cause:
                 self._fail_now(cause)
                 return EventStatus.ReachedTermination(self.hybrid, cause)

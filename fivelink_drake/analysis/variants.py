@@ -1,0 +1,47 @@
+"""The model variants of the fidelity study (`analysis.fidelity`), as changes to the literal model.
+
+Each entry: name -> (changes to model-file keys, why the reading is plausible). The readings
+come from what the paper leaves open (NOTES.md of the reproduction; docs/fidelity.md): which
+end of a link Table I's COM distance is measured from, the angle conventions, Table II's column
+order, Table III's set numbering, eq. 10's switch, actuator limits and the failure set. The
+``rabbit_com`` entry takes the COM offsets of the RABBIT robot the paper's model edits (as
+recalled from Chevallereau et al. 2003 / Westervelt et al. 2007: torso 0.20 m above the hip,
+femur 0.163 m below the hip, tibia 0.128 m below the knee; not re-checked against the sources).
+"""
+from __future__ import annotations
+
+SET_1 = {"q2_ref": 267.5, "q3_ref": 0.0, "q4_ref1": -45.0, "q4_ref2": 0.0, "q5_ref": -60.0}
+SET_2 = {"q2_ref": 240.0, "q3_ref": 0.0, "q4_ref1": -45.0, "q4_ref2": 0.0, "q5_ref": -40.0}
+
+VARIANTS = {
+    "literal": ({}, "the shipped reading (COMs from the proximal joint)"),
+    "tip_from_foot": ({"com_from.tip": "foot"}, "tip COM 0.24 m above the foot (0.16 m below the knee)"),
+    "femur_from_knee": ({"com_from.femur": "knee"}, "femur COM 0.11 m above the knee (0.29 m below the hip)"),
+    "both_distal": ({"com_from.tip": "foot", "com_from.femur": "knee"}, "both leg COMs from the distal joint"),
+    "torso_from_top": ({"com_from.torso": "top"}, "torso COM 0.24 m below the head (0.39 m above the hip)"),
+    "rabbit_com": ({"table_i.c_torso": 0.20, "table_i.c_femur": 0.163, "table_i.c_tip": 0.128},
+                   "RABBIT's own COM offsets (the robot the paper edits)"),
+    "sets_swapped": ({"table_iii.1": SET_2, "table_iii.2": SET_1},
+                     "Table III's sets numbered the other way (controller 1 = set 2)"),
+    "gains_reversed": ({"table_ii.columns": ["q5", "q4", "q3", "q2"]},
+                       "Table II's columns in the order q5 q4 q3 q2 (k = 25 on q2)"),
+    "q4_foot_passes": ({"control.q4_switch": "swing_foot_passes"},
+                       "eq. 10's switch when the swing foot passes the stance foot"),
+    "torque_200": ({"control.torque_limit": 200.0}, "actuators saturate at 200 N m (Fig. 3's axis)"),
+    "torso_cw": ({"convention.torso_sign": "cw"}, "q5 measured clockwise (Table III's -60° leans back)"),
+    "knee_cw": ({"convention.knee_sign": "cw"}, "knee angles measured clockwise (q4_ref1 = -45° bends forward)"),
+    "paper_fit": ({"table_i.c_tip": 0.18},
+                  "the tip COM 0.18 m below the knee: the search's best point (all four Table V rows within 2x)"),
+    "friction_fails": ({"failures.friction": True}, "a stance foot needing more than µs = 0.7 slips (fails)"),
+    "scuff_fails": ({"failures.scuff": True}, "the swing foot below the ground before arming fails"),
+}
+
+
+def variant_model(name: str, base=None):
+    """The ModelSpec of study variant `name` (on the literal model, or `base`)."""
+    from ..model.spec import load_model, patched
+    if name not in VARIANTS:
+        raise ValueError(f"unknown variant {name!r}: choose among {', '.join(VARIANTS)}")
+    changes, why = VARIANTS[name]
+    base = base or load_model()
+    return base if not changes else patched(base, changes, name, why)

@@ -1,0 +1,116 @@
+"""``fivelink sensitivity``: the elasticity of the mean life to model parameters (parsing and
+printing only; the work is `analysis.sensitivity`)."""
+from __future__ import annotations
+
+import sys
+
+from .cli_args import CliError, blame, integer, number, output_file
+
+EPILOG = """\
+examples:
+  fivelink sensitivity --controller 1 --mu 0 --sigma 3 --param p_tip --rel 0.05 --lives 2000
+  fivelink sensitivity --controller 2 --mu 4 --sigma 2 --param p_femur,m_torso,q5_ref --json
+  fivelink sensitivity --controller 2 --mu 5 --sigma 1 --all --lives 500 --plot out/tornado.png
+
+NAME is a field of the model file: Table I (m_torso m_femur m_tip I_torso I_femur I_tip l_torso
+l_femur l_tip p_torso p_femur p_tip g; p_* from each link's proximal joint, the others held), mu_s,
+Table II's gains tau_q2..tau_q5, k_q2..k_q5, alpha_q2..alpha_q5 (shared by the controllers),
+Table III's q2_ref q3_ref q4_ref1 q4_ref2 q5_ref (deg, of --controller only) and torque_limit.
+"""
+
+
+def add_sensitivity(sub, question_args, model_option):
+    p = sub.add_parser(
+        "sensitivity", help="elasticity of the mean life to model parameters, by paired simulation",
+        description="For each parameter p, simulate the mean steps before failure at p(1-R) and p(1+R)\n"
+                    "(each variant from its own nominal state, the same slopes for life i in every variant)\n"
+                    "and report the elasticity ln(N+/N-)/ln((1+R)/(1-R)) with a paired-bootstrap 95% interval.",
+        epilog=EPILOG)
+    question_args(p, " (optimal is not available: it needs a mesh per variant)")
+    model_option(p)
+    p.add_argument("--param", metavar="NAME[,NAME...]", help="the parameters to perturb (see below)")
+    p.add_argument("--all", action="store_true", help="every parameter that a relative change can move")
+    p.add_argument("--rel", type=number(1e-4, 0.5), default=0.05, help="the relative change R")
+    p.add_argument("--lives", type=integer(2), default=2000, help="lives per variant, each run to failure or --max-steps")
+    p.add_argument("--max-steps", type=integer(1), default=100_000,
+                   help="censor a life here (then the exponential MLE is used and named)")
+    p.add_argument("--seed", type=integer(0), default=0, help="life i draws from the generator [seed, i] in every variant")
+    p.add_argument("--plot", metavar="PNG", help="write the tornado plot here")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.set_defaults(func=cmd_sensitivity)
+    return p
+
+
+def cmd_sensitivity(args):
+    from .analysis import sensitivity as sens
+    from .cli_args import load_model_option
+    model = load_model_option(args)
+    if args.controller == "optimal":
+        raise CliError("--controller optimal: the optimal policy needs a mesh per variant; use 1, 2, random or simple")
+    names = _names(args, model)
+    plot = output_file("--plot", args.plot, (".png",)) if args.plot else None
+    controller = _controller(args)
+    say = None if args.quiet else (lambda text: print(f"fivelink sensitivity: {text} ({args.lives} lives)",
+                                                      file=sys.stderr, flush=True))
+    with blame("--param", ",".join(names)):
+        result = sens.sensitivity(model, controller, args.mu, args.sigma, names, args.rel, args.lives,
+                                  seed=args.seed, max_steps=args.max_steps, progress=say)
+    if args.all:
+        result["skipped"] = sens.all_parameters(model, args.controller)[1]
+    if plot:
+        from .plots.tornado import tornado
+        tornado(result, plot)
+    if args.json:
+        from .cli import _json_dump
+        _json_dump(result)
+    else:
+        _print(result)
+    if plot:
+        print(f"wrote {plot}", file=sys.stderr)
+    return 0
+
+
+def _names(args, model):
+    from .analysis.sensitivity import all_parameters, perturbable
+    if bool(args.param) == bool(args.all):
+        raise CliError("give --param NAME[,NAME...] or --all (one of the two)")
+    if args.all:
+        return all_parameters(model, args.controller)[0]
+    names = [n.strip() for n in args.param.split(",") if n.strip()]
+    for name in names:
+        with blame("--param", name):
+            why = perturbable(model, name, args.controller if args.controller.isdigit() else None)
+        if why:
+            raise CliError(f"--param {name}: {why}")
+    return names
+
+
+def _controller(args):
+    if args.controller in ("random",) or args.controller.isdigit():
+        return args.controller
+    from .cli import _policy
+    return _policy(args, None)
+
+
+def _print(result):
+    q = result["question"]
+    base = q["base"]
+    print(f"controller {q['controller']}, slopes ~ N({q['mu_deg']:g}, {q['sigma_deg']:g}) deg, model {q['model']['name']} "
+          f"({q['model']['digest']}), {q['lives']} lives per variant, R = {q['rel']:g}")
+    if "error" in base:
+        print(f"base model: {base['error']}")
+    else:
+        print(f"base mean steps before failure {base['mean']:.4g} (95% {base['ci95'][0]:.4g}…{base['ci95'][1]:.4g}"
+              f"{', %d censored' % base['censored'] if base['censored'] else ''})")
+    print(f"{'parameter':<12} {'value':>10} {'mean -R':>10} {'mean +R':>10} {'elasticity':>11}  95% (paired bootstrap)")
+    for name, e in result["parameters"].items():
+        def m(side):
+            entry = e[side]
+            return f"{entry['mean']:10.4g}" if "mean" in entry else f"{'no gait':>10}"
+        el = (f"{e['elasticity']:11.3g}  {e['elasticity_ci95'][0]:.3g} … {e['elasticity_ci95'][1]:.3g}"
+              if e["elasticity"] is not None else f"{'-':>11}  " + "; ".join(
+                  e[s]["error"] for s in ("minus", "plus") if "error" in e[s]))
+        print(f"{name:<12} {e['value']:10.4g} {m('minus')} {m('plus')} {el}")
+    if result.get("skipped"):
+        print("skipped: " + "; ".join(f"{k} ({v})" for k, v in result["skipped"].items()))
