@@ -80,12 +80,10 @@ def _torque_and_reaction(K, s, c, w, w2, pdd, aux):
     aux[5] = fz
 
 
-@njit(cache=True)
-def closed_loop(x, K, cp, phase, xd, aux, want_aux):
-    """ẋ of the closed loop (eqs. 2, 4–10) at x for the q4-reference phase, into xd (10).
-
-    If want_aux: aux[0:4] = u (N m), aux[4:6] = ground reaction (Fx, Fz) on the stance foot (N).
-    """
+@njit(cache=True, inline="always")
+def _decoupled(x, K, cp, phase, xd):
+    """ẋ under the computed torque (q̈c = v, q̈1 from the unactuated row) into xd; returns
+    (s, c, w, w², φ̈) of the links for the torque and the ground reaction."""
     v0 = sliding_acceleration(x, cp, phase, 0)
     v1 = sliding_acceleration(x, cp, phase, 1)
     v2 = sliding_acceleration(x, cp, phase, 2)
@@ -103,8 +101,17 @@ def closed_loop(x, K, cp, phase, xd, aux, want_aux):
     xd[7] = v1
     xd[8] = v2
     xd[9] = v3
+    return s, c, w, w2, (pk[0] + qdd1, pk[1] + qdd1, pk[2], pk[3], pk[4])
+
+
+@njit(cache=True)
+def closed_loop(x, K, cp, phase, xd, aux, want_aux):
+    """ẋ of the closed loop (eqs. 2, 4–10) at x for the q4-reference phase, into xd (10).
+
+    If want_aux: aux[0:4] = u (N m), aux[4:6] = ground reaction (Fx, Fz) on the stance foot (N).
+    """
+    s, c, w, w2, pdd = _decoupled(x, K, cp, phase, xd)
     if want_aux:
-        pdd = (pk[0] + qdd1, pk[1] + qdd1, pk[2], pk[3], pk[4])
         _torque_and_reaction(K, s, c, w, w2, pdd, aux)
 
 
@@ -199,23 +206,7 @@ def closed_loop_sat(x, K, cp, phase, xd, aux, want_aux):
     reaction under it into aux[4:6]. While no torque is clipped, xd is `closed_loop`'s bit for
     bit. A clipped torque moves q̈ by D⁻¹ B Δu, solved in absolute angles: Δφ̈ = M⁻¹ τ_φ with
     Aᵀ τ_φ = B Δu (A = `dynamics.ABS`)."""
-    v0 = sliding_acceleration(x, cp, phase, 0)
-    v1 = sliding_acceleration(x, cp, phase, 1)
-    v2 = sliding_acceleration(x, cp, phase, 2)
-    v3 = sliding_acceleration(x, cp, phase, 3)
-    s, c = link_trig(x)
-    w = link_omega(x)
-    pk = (v1 + v3, v3, v3, v0 + v3, v0 + v2 + v3)
-    w2 = (w[0] * w[0], w[1] * w[1], w[2] * w[2], w[3] * w[3], w[4] * w[4])
-    qdd1 = _unactuated_qdd1(K, s, c, w2, pk)
-    for i in range(5):
-        xd[i] = x[5 + i]
-    xd[5] = qdd1
-    xd[6] = v0
-    xd[7] = v1
-    xd[8] = v2
-    xd[9] = v3
-    pdd = (pk[0] + qdd1, pk[1] + qdd1, pk[2], pk[3], pk[4])
+    s, c, w, w2, pdd = _decoupled(x, K, cp, phase, xd)
     u0, u1, u2, u3 = _torque(K, s, c, w2, pdd)
     lim = torque_limit(cp)
     aux[0], d0 = _clip(u0, lim)

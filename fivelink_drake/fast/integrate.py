@@ -48,37 +48,40 @@ NWORK = 6  # rows (10 each) of the work array `ws` of `advance`
 
 # --- classical RK4 on the full closed loop --------------------------------------------------------
 @njit(cache=True)
+def _rk4(x, h, K, cp, phase, out, k1, k2, k3, k4, tmp, aux, saturated):
+    for i in range(10):
+        tmp[i] = x[i] + 0.5 * h * k1[i]
+    _closed_loop(tmp, K, cp, phase, k2, aux, saturated)
+    for i in range(10):
+        tmp[i] = x[i] + 0.5 * h * k2[i]
+    _closed_loop(tmp, K, cp, phase, k3, aux, saturated)
+    for i in range(10):
+        tmp[i] = x[i] + h * k3[i]
+    _closed_loop(tmp, K, cp, phase, k4, aux, saturated)
+    for i in range(10):
+        out[i] = x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@njit(cache=True, inline="always")
+def _closed_loop(x, K, cp, phase, xd, aux, saturated):
+    if saturated:
+        closed_loop_sat(x, K, cp, phase, xd, aux, False)
+    else:
+        closed_loop(x, K, cp, phase, xd, aux, False)
+
+
+@njit(cache=True)
 def rk4(x, h, K, cp, phase, out, k1, k2, k3, k4, tmp, aux):
     """One classical RK4 step of size h from x into out, k1 = ẋ(x) given (3 evaluations;
     k2..k4, tmp: work arrays)."""
-    for i in range(10):
-        tmp[i] = x[i] + 0.5 * h * k1[i]
-    closed_loop(tmp, K, cp, phase, k2, aux, False)
-    for i in range(10):
-        tmp[i] = x[i] + 0.5 * h * k2[i]
-    closed_loop(tmp, K, cp, phase, k3, aux, False)
-    for i in range(10):
-        tmp[i] = x[i] + h * k3[i]
-    closed_loop(tmp, K, cp, phase, k4, aux, False)
-    for i in range(10):
-        out[i] = x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    _rk4(x, h, K, cp, phase, out, k1, k2, k3, k4, tmp, aux, False)
 
 
 @njit(cache=True)
 def rk4_sat(x, h, K, cp, phase, out, k1, k2, k3, k4, tmp, aux):
     """`rk4` on `closed_loop_sat` (the torque saturated at cp's torque_limit); k1 = ẋ(x) given,
     from `closed_loop_sat` too."""
-    for i in range(10):
-        tmp[i] = x[i] + 0.5 * h * k1[i]
-    closed_loop_sat(tmp, K, cp, phase, k2, aux, False)
-    for i in range(10):
-        tmp[i] = x[i] + 0.5 * h * k2[i]
-    closed_loop_sat(tmp, K, cp, phase, k3, aux, False)
-    for i in range(10):
-        tmp[i] = x[i] + h * k3[i]
-    closed_loop_sat(tmp, K, cp, phase, k4, aux, False)
-    for i in range(10):
-        out[i] = x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    _rk4(x, h, K, cp, phase, out, k1, k2, k3, k4, tmp, aux, True)
 
 
 # --- multirate: the controlled outputs --------------------------------------------------------------
