@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 from fivelink_drake.analysis.fidelity import markdown_table, study
-from fivelink_drake.analysis.variants import VARIANTS
+from fivelink_drake.model.variants import VARIANTS
 
 
 def main():

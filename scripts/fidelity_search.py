@@ -4,7 +4,7 @@ A grid over the leg COM offsets (from each link's proximal joint, m), kept withi
 physically plausible range that the readings span: the femur's from Table I's literal 0.11
 through RABBIT's 0.163 to the distal reading's 0.29, the tip's from RABBIT's 0.128 to the
 literal 0.24 (the inertias, masses and lengths stay Table I's); crossed with the
-discrete choices given by --discrete (variant names of `analysis.variants`, applied on top).
+discrete choices given by --discrete (variant names of `model.variants`, applied on top).
 Each point is screened on the claims that discriminate between variants in the full study
 (Table V's four rows and "controller 1 outlives controller 2 near level ground"), with fewer
 lives; the score is the number of those claims passed, ties broken by the summed |log ratio|
@@ -24,7 +24,7 @@ from pathlib import Path
 
 from fivelink_drake.analysis.artifact import atomic_write_text, json_ready
 from fivelink_drake.analysis.fidelity import TABLE_V, evaluate
-from fivelink_drake.analysis.variants import VARIANTS
+from fivelink_drake.model.variants import VARIANTS
 from fivelink_drake.model.spec import load_model, patched
 
 FEMUR = (0.11, 0.163, 0.2, 0.29)

@@ -237,14 +237,14 @@ CLAIM_TITLES = {"table5_c1_m4": "Table V: C1 N(−4, 1.5) ≈ 871.75 (±2×)", "
 
 
 def study(names, path, lives=200, max_steps=2000, seed=0, progress=None, base=None, refresh=None) -> dict:
-    """`evaluate` each variant of `names` (`analysis.variants`), saving the JSON at `path` after
+    """`evaluate` each variant of `names` (`model.variants`), saving the JSON at `path` after
     each one (a rerun skips the variants already there with the same settings: resumable;
     `refresh`: claims to measure again on those)."""
     import json
     from pathlib import Path
 
     from .artifact import atomic_write_text, json_ready
-    from .variants import variant_model
+    from ..model.variants import variant_model
     path = Path(path)
     done = json.loads(path.read_text()) if path.exists() else {}
     settings = {"lives": lives, "max_steps": max_steps, "seed": seed}
@@ -268,7 +268,13 @@ def markdown_table(results: dict) -> str:
         cells = []
         for n in names:
             row = results[n]["rows"][claim]
-            cells.append(("✓ " if row["pass"] else "✗ ") + row["text"].replace("|", "/"))
+            cells.append(("✓ " if row["pass"] else "✗ ") + _short(row["text"]).replace("|", "/"))
         lines.append(f"| {CLAIM_TITLES[claim]} | " + " | ".join(cells) + " |")
     lines.append("| **claims satisfied** | " + " | ".join(f"**{results[n]['score']}/{len(CLAIMS)}**" for n in names) + " |")
     return "\n".join(lines)
+
+
+def _short(text: str, n: int = 90) -> str:
+    """A cell's text for the table: a missing gait's reason cut to its first clause."""
+    text = text.split(" (states are")[0].replace("not measurable: ", "")
+    return text if len(text) <= n else text[:n - 1] + "…"

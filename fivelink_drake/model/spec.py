@@ -261,13 +261,19 @@ def model_path(name_or_path) -> Path:
 
 
 def available_models() -> list:
-    return sorted(p.stem for p in MODELS_DIR.glob("*.toml"))
+    """The names `load_model` knows: models/*.toml and the fidelity study's variants."""
+    from .variants import VARIANTS
+    return sorted({p.stem for p in MODELS_DIR.glob("*.toml")} | set(VARIANTS))
 
 
 def load_model(name_or_path=DEFAULT_MODEL) -> ModelSpec:
     """The model file NAME (models/NAME.toml) or PATH, read and checked (`ModelFileError`)."""
     if isinstance(name_or_path, ModelSpec):
         return name_or_path
+    from .variants import VARIANTS, variant_model
+    text = str(name_or_path)
+    if text in VARIANTS and not (MODELS_DIR / f"{text}.toml").is_file():
+        return variant_model(text)
     path = model_path(name_or_path)
     try:
         text = path.read_text()

@@ -1,5 +1,8 @@
 """The model variants of the fidelity study (`analysis.fidelity`), as changes to the literal model.
 
+Each is also a `--model NAME` of every command (`model.spec.load_model` falls back to this table
+when models/NAME.toml does not exist).
+
 Each entry: name -> (changes to model-file keys, why the reading is plausible). The readings
 come from what the paper leaves open (NOTES.md of the reproduction; docs/fidelity.md): which
 end of a link Table I's COM distance is measured from, the angle conventions, Table II's column
@@ -39,7 +42,7 @@ VARIANTS = {
 
 def variant_model(name: str, base=None):
     """The ModelSpec of study variant `name` (on the literal model, or `base`)."""
-    from ..model.spec import load_model, patched
+    from .spec import load_model, patched
     if name not in VARIANTS:
         raise ValueError(f"unknown variant {name!r}: choose among {', '.join(VARIANTS)}")
     changes, why = VARIANTS[name]
