@@ -10,19 +10,21 @@ line ``fivelink: error: …`` on stderr and exit status 2.
 """
 from __future__ import annotations
 
+import argparse
 import math
 import os
 import sys
 
 import numpy as np
 
-from .cli_args import (EXIT_BAD_INPUT, EXIT_CODES, CliError, Parser, add_model_option, blame, integer,
-                       load_model_option, number, output_dir, output_file, version)
+from .cli_args import (EXIT_BAD_INPUT, EXIT_CODES, CliError, Parser, add_model_option, blame, finite, integer,
+                       load_model_option, number, output_dir, output_file, show_progress, version)
 
 DEG = 180 / math.pi
 _positive_int = integer(1)
 _nonnegative_int = integer(0)
 _finite_float = number()
+MAX_WALK_STEPS = 1_000_000
 
 DESCRIPTION = """\
 Simulate the five-link planar biped of Saglam & Byl (ICRA 2013) walking on rough terrain with
@@ -52,15 +54,18 @@ def build_parser() -> Parser:
                     "(reference; playback and plots) or the compiled engine (fast; summary and JSON).",
         epilog=_examples("fivelink walk --controller random --steps 8 --terrain sine "
                          "--json out/walk.json --html out/walk.html --plots out/plots",
-                         "fivelink walk --engine fast --steps 1000 --terrain slopes --mu 0 --sigma 3 --seed 1 "
+                         "fivelink walk --engine fast --steps 1000 --terrain slopes --mu 0 --sigma 2 --seed 1 "
                          "--plots out/plots_fast",
-                         "fivelink walk --engine fast --steps 1000 --terrain slopes --mu 4 --sigma 2 --controller simple"))
+                         "fivelink walk --engine fast --steps 1000 --terrain slopes --mu -2 --sigma 2 --controller simple",
+                         "(each walks all its steps; rougher ground, e.g. --sigma 3 or --mu 4, ends in a fall, "
+                         "exit status 1)"))
     walk.add_argument("--controller", default="1", choices=["1", "2", "random", "simple", "optimal"],
                       help="controller of Table II/III; 'random': drawn uniformly each step (--seed); 'simple': "
                            "the paper's switching on a noisy estimate of each step's slope (--sigma-n, --band; "
                            "noise from --seed); 'optimal': policy iteration on --mesh's chain for --terrain slopes "
                            "--mu --sigma")
-    walk.add_argument("--steps", type=_positive_int, default=20, help="number of steps to walk (>= 1)")
+    walk.add_argument("--steps", type=integer(1, MAX_WALK_STEPS), default=20,
+                      help=f"number of steps to walk, at most {MAX_WALK_STEPS:,} (>= 1)")
     walk.add_argument("--terrain", default="sine", choices=["flat", "sine", "slopes"],
                       help="flat ground, the eq. 11 sum of sines, or per-step ramps with slopes ~ N(mu, sigma)")
     walk.add_argument("--mu", type=number(-CLIP_DEG, CLIP_DEG, "deg"), default=None,
@@ -84,7 +89,7 @@ def build_parser() -> Parser:
                            "(default accuracy, about a second) from the fast walk's pre-impact state")
     walk.add_argument("--engine", default="drake", choices=["drake", "fast"],
                       help="drake (reference, playback) or fast (compiled; no --html/--accuracy)")
-    walk.add_argument("--quiet", action="store_true", help="no progress bar")
+    walk.add_argument("--quiet", action="store_true", help="no progress bar (there is none unless stderr is a terminal)")
     walk.set_defaults(func=cmd_walk)
 
     step = sub.add_parser(
@@ -109,9 +114,7 @@ def build_parser() -> Parser:
         epilog=_examples("fivelink mesh --config ci --out out/mesh_ci.npz --executor serial",
                          "fivelink mesh --config paper --out out/mesh_paper.npz --resume"))
     mesh.add_argument("--out", required=True, metavar="FILE", help="the mesh artifact (.npz); checkpoints go to FILE.ckpt/")
-    mesh.add_argument("--config", default="default",
-                      help="a config of configs/ by name (default; c2, the scoped controller-2 mesh; paper, paper_contact, "
-                           "ci) or a TOML file")
+    mesh.add_argument("--config", default="default", help=_config_help())
     mesh.add_argument("--executor", default="process", choices=["serial", "process", "dask"],
                       help="where the steps run: this process, local processes, or a Dask cluster")
     mesh.add_argument("--workers", type=_positive_int, default=None,
@@ -119,12 +122,14 @@ def build_parser() -> Parser:
     mesh.add_argument("--scheduler", default=None, metavar="ADDRESS",
                       help="Dask scheduler address, e.g. tcp://HOST:8786 (--executor dask only)")
     mesh.add_argument("--resume", action="store_true", help="continue from FILE.ckpt")
-    mesh.add_argument("--quiet", action="store_true", help="no progress bar")
+    mesh.add_argument("--quiet", action="store_true", help="no progress bar (there is none unless stderr is a terminal)")
     mesh.set_defaults(func=cmd_mesh)
 
-    info = sub.add_parser("mesh-info", help="size, closure, failures and quasi-2-D structure of a mesh",
-                          epilog=_examples("fivelink mesh-info --mesh out/mesh_ci.npz"))
-    info.add_argument("--mesh", required=True, metavar="FILE", help="a mesh artifact written by fivelink mesh")
+    info = sub.add_parser("mesh-info", help="size, closure, failures, model and quasi-2-D structure of a mesh",
+                          usage="fivelink mesh-info [-h] [--model NAME|FILE] MESH",
+                          epilog=_examples("fivelink mesh-info out/mesh_ci.npz"))
+    info.add_argument("mesh", nargs="?", metavar="MESH", help="a mesh artifact (.npz) from `fivelink mesh`")
+    info.add_argument("--mesh", dest="mesh_option", metavar="FILE", help=argparse.SUPPRESS)  # the former spelling
     info.set_defaults(func=cmd_mesh_info)
 
     ana = sub.add_parser(
@@ -173,7 +178,7 @@ def build_parser() -> Parser:
     mc.add_argument("--workers", type=_positive_int, default=None, help="processes of --executor process/dask")
     mc.add_argument("--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler address (--executor dask)")
     mc.add_argument("--json", action="store_true", help="print one JSON object instead of text")
-    mc.add_argument("--quiet", action="store_true", help="no progress bar")
+    mc.add_argument("--quiet", action="store_true", help="no progress bar (there is none unless stderr is a terminal)")
     mc.set_defaults(func=cmd_montecarlo)
 
     val = sub.add_parser(
@@ -183,26 +188,27 @@ def build_parser() -> Parser:
                     "nominal state, and the residual life after 10 steps), with 95% intervals.",
         epilog=_examples("fivelink validate out/mesh.npz --out out/validate",
                          "fivelink validate out/mesh.npz --out out/v --cases 2:5:1,1:0:3 --budget 50000"))
-    val.add_argument("mesh", metavar="MESH")
+    val.add_argument("mesh", metavar="MESH", help="a mesh artifact (.npz) from `fivelink mesh`")
     val.add_argument("--out", required=True, metavar="DIR", help="writes validation.json, .md and .png here")
     val.add_argument("--budget", type=_positive_int, default=200_000,
                      help="simulated steps per case at most: lives = min(budget / predicted mean, enough for ±5%% on the "
                           "mean and the residual life, 8000)")
     val.add_argument("--cases", default="all", help="all, table5, or a list like 2:5:1,1:0:3 (controller:mu:sigma)")
     val.add_argument("--no-continuous", action="store_true", help="skip the continuous-slope runs of Table V's cases")
-    val.add_argument("--seed", type=_nonnegative_int, default=0)
+    val.add_argument("--seed", type=_nonnegative_int, default=0,
+                     help="seed of the simulations: life i draws from the generator [seed, i] (continuous runs: seed + 1)")
     val.add_argument("--truth", metavar="JSON",
                      help="reuse the simulations of an earlier validation.json for the same slope columns, "
                           "failure set, seed and burn-in (e.g. to validate another resolution)")
     val.add_argument("--convergence", nargs="+", metavar="OTHER_MESH", default=[],
                      help="also answer the cases on these meshes (other resolutions of the same slopes and "
                           "failure set) against the same simulations: convergence.{md,json,png}")
-    val.add_argument("--quiet", action="store_true", help="no progress bar")
+    val.add_argument("--quiet", action="store_true", help="no progress bar (there is none unless stderr is a terminal)")
     val.set_defaults(func=cmd_validate)
     _add_safety(sub)
     from .cli_sensitivity import add_sensitivity
     add_sensitivity(sub, _question_args, add_model_option)
-    for name in ("walk", "step", "mesh", "analyze", "montecarlo", "validate", "safety", "report"):
+    for name in ("walk", "step", "mesh", "mesh-info", "analyze", "montecarlo", "validate", "safety", "report"):
         add_model_option(sub.choices[name])
     return parser
 
@@ -236,7 +242,8 @@ def _add_safety(sub):
                           "unsafe points walked 2 adversarial steps; exit status 1 if a safe point's life fell")
     saf.add_argument("--lives", type=_positive_int, default=20, help="--simulate: start points per check")
     saf.add_argument("--steps", type=_positive_int, default=80, help="--simulate: steps per life from safe points")
-    saf.add_argument("--seed", type=_nonnegative_int, default=0)
+    saf.add_argument("--seed", type=_nonnegative_int, default=0,
+                     help="--simulate: seed of the sampled start points and of the random walks' slopes")
     saf.add_argument("--margin", type=number(0, 100, "metric units"), default=0.0,
                      help="model error allowed after every step: the adversary may also move the state to any point "
                           "within this distance (mesh metric; a cell's radius is 1) of the chain's successor; 0: the "
@@ -263,7 +270,8 @@ def _add_report(sub):
     rep.add_argument("--budget", type=_nonnegative_int, default=3000,
                      help="simulated steps per simulation point (Fig. 9, Table V); 0 skips full simulation")
     rep.add_argument("--validation", metavar="DIR", help="a `fivelink validate` output folder to include")
-    rep.add_argument("--seed", type=_nonnegative_int, default=0)
+    rep.add_argument("--seed", type=_nonnegative_int, default=0,
+                     help="seed of the simulations: Fig. 4's walk, Fig. 9's and Table V's lives")
     rep.add_argument("--fidelity", metavar="JSON",
                      help="a fidelity study (scripts/fidelity.py's fidelity.json) for its section "
                           "(default: the study shipped in docs/fidelity.json)")
@@ -289,6 +297,12 @@ def _policy(args, mesh, meta=None):
         return make_policy(args.controller, mesh, args.mu, args.sigma, args.sigma_n, args.band, meta)
 
 
+def _config_help() -> str:
+    from .analysis.config import names
+    return ("a config of configs/ by name, " + ", ".join(names()) + " (c1, c2: scoped to controller 1 or 2; "
+            "paper: the paper's recipe; ci: a small mesh in seconds), or a TOML file")
+
+
 def _examples(*lines) -> str:
     return "example:\n" + "\n".join(f"  {line}" for line in lines) + f"\n\n{EXIT_CODES}"
 
@@ -305,7 +319,8 @@ def cmd_walk(args):
     walker, meshcat = _walk_engine(args)
     known = walker.controllers if getattr(args, "model", None) else CONTROLLERS
     x0 = reference_guess(known[controller if isinstance(controller, int) else getattr(controller, "start", 1)])
-    bar = tqdm(total=args.steps, unit="step", disable=args.quiet, file=sys.stderr)
+    bar = tqdm(total=args.steps, unit="step", desc=f"walk ({args.engine})", disable=not show_progress(args),
+               file=sys.stderr)
     log = walker.walk(x0, args.steps, controller, terrain, args.seed, progress=lambda ev: bar.update(1))
     bar.close()
     written, notes = _write_walk(args, log, meshcat, x0, terrain)  # before printing: a closed pipe must not lose them
@@ -357,7 +372,7 @@ def _walk_controller(args):
         return "random"
     if args.controller not in ("simple", "optimal"):
         return int(args.controller)
-    mesh, meta = _load_checked_mesh(args.mesh, args) if args.controller == "optimal" else (None, None)
+    mesh, meta = _load_checked_mesh(args.mesh, args, "--mesh") if args.controller == "optimal" else (None, None)
     return _policy(args, mesh, meta)
 
 
@@ -442,7 +457,8 @@ def cmd_step(args):
 
     results = output_file("--out", args.results, (".csv", ".npy"))
     X, controllers, slopes = read_rows(args.rows)
-    bar = tqdm(total=len(X), unit="step", disable=args.engine == "fast", file=sys.stderr)
+    bar = tqdm(total=len(X), unit="row", desc="rows (drake)", disable=args.engine == "fast" or not show_progress(args),
+               file=sys.stderr)
     result = step_rows(args.engine, X, controllers, slopes, progress=bar.update, model=_model_or_none(args))
     bar.close()
     results.parent.mkdir(parents=True, exist_ok=True)
@@ -464,10 +480,14 @@ def cmd_mesh(args):
     if args.workers and args.executor == "serial":
         raise CliError(f"--workers {args.workers}: --executor serial runs in this process; "
                        "use --executor process, or drop --workers")
-    output_file("--out", args.out)
+    if not str(args.out).lower().endswith(".npz"):
+        raise CliError(f"--out {args.out}: the mesh artifact is a .npz file (a numpy archive); "
+                       f"give a name ending in .npz, e.g. {os.path.splitext(args.out)[0]}.npz")
+    output_file("--out", args.out, (".npz",))
+    output_dir("--out", f"{args.out}.ckpt")
     executor = make_executor(args.executor, args.workers, args.scheduler)
     try:
-        result = build_mesh(config, args.out, executor, resume=args.resume, progress=not args.quiet,
+        result = build_mesh(config, args.out, executor, resume=args.resume, progress=show_progress(args),
                             model=_model_or_none(args))
     finally:
         executor.close()
@@ -477,16 +497,28 @@ def cmd_mesh(args):
 
 
 def cmd_mesh_info(args):
-    from .analysis.artifact import load_mesh
+    from .analysis.artifact import load_mesh, mesh_model, question_model
     from .analysis.structure import format_table, quasi_2d_spread
+    from .model.spec import load_model
 
-    arrays, meta = load_mesh(args.mesh)
+    if args.mesh and args.mesh_option and args.mesh != args.mesh_option:
+        raise CliError(f"--mesh {args.mesh_option}: give the mesh once, as MESH (got also {args.mesh})")
+    path = args.mesh or args.mesh_option
+    if not path:
+        raise CliError("mesh-info needs MESH, a mesh artifact (.npz): fivelink mesh-info out/mesh_ci.npz")
+    _check_mesh_file("MESH" if args.mesh else "--mesh", path)
+    arrays, meta = load_mesh(path)
+    built = mesh_model(meta) or load_model()
+    if getattr(args, "model", None):
+        with blame("--model", args.model):
+            question_model(load_model_option(args), meta)
     names = meta["failure_names"]
     cause = arrays["cause"]
     codes, counts = np.unique(cause[cause > 0], return_counts=True)
-    print(f"{args.mesh}: {len(arrays['P'])} points, {arrays['M'].shape[1]} columns, "
+    print(f"{path}: {len(arrays['P'])} points, {arrays['M'].shape[1]} columns, "
           f"{'closed' if meta['closed'] else 'NOT closed'}; points per iteration: "
           + " ".join(str(int(v)) for v in arrays["iter_points"]))
+    print(f"model: {built.name} ({built.digest()})")
     print("failed transitions: " + (", ".join(f"{names[c]} {k}" for c, k in zip(codes, counts)) or "none"))
     if "borrowed_from" in arrays:
         borrowed = int(np.sum(arrays["borrowed_from"] >= 0))
@@ -497,18 +529,39 @@ def cmd_mesh_info(args):
     return 0
 
 
-def _load_checked_mesh(path, args=None):
+def _load_checked_mesh(path, args=None, option="MESH"):
     """The mesh's arrays and meta, checked against the code and its own model (the model file
-    it records); with --model, that model must be the mesh's."""
+    it records); with --model, that model must be the mesh's. `option` names the path in the
+    error when the file is missing."""
     from .analysis.artifact import check_model_hash, load_mesh, mesh_model, question_model
     from .analysis.config import MeshConfig
     from .analysis.mesh import model_hash
+    _check_mesh_file(option, path)
     arrays, meta = load_mesh(path, lazy=True)
     check_model_hash(path, meta, model_hash(MeshConfig(**meta["config"]), mesh_model(meta)))
     if args is not None and getattr(args, "model", None):
         with blame("--model", args.model):
             question_model(load_model_option(args), meta)
     return arrays, meta
+
+
+MAKE_TARGETS = {"mesh": "make mesh", "mesh_c1": "make mesh-c1", "mesh_c2": "make mesh-c2",
+                "mesh_paper": "make mesh-paper", "mesh_ci": "make demo"}
+
+
+def _check_mesh_file(option, path):
+    """A missing mesh file: say how to build it (the Makefile's target for out/mesh*.npz, and
+    `fivelink mesh` with the config its name suggests)."""
+    from pathlib import Path
+    from .analysis.config import names
+    p = Path(path)
+    if p.exists():
+        return
+    stem = p.name[:-4] if p.name.endswith(".npz") else p.name
+    config = stem[5:] if stem.startswith("mesh_") and stem[5:] in names() else "default"
+    target = MAKE_TARGETS.get(stem) if os.path.normpath(p.parent) == "out" else None
+    how = (f"`{target}` or " if target else "") + f"`fivelink mesh --config {config} --out {path}`"
+    raise CliError(f"{option} {path}: does not exist; build it with {how} (see fivelink mesh --help)")
 
 
 def _model_or_none(args):
@@ -536,10 +589,14 @@ def cmd_analyze(args):
           + f"; controller {r['controller']}, slopes ~ N({args.mu:g}, {args.sigma:g}) deg")
     print("slope columns (deg: probability): " + ", ".join(
         f"{c[1]:g}: {p:.3g}" for c, p in zip(r["columns"], r["probabilities"]) if p > 1e-4 and c[0] == r["columns"][0][0]))
-    print(f"lambda2 = {r['lambda2']:.6f}; eq. 15 expected steps 1/(1-lambda2) = {r['steps_eq15']:.4g}")
-    print(f"exact mean steps before failure: from the nominal state {r['steps_exact_nominal']:.4g}, "
-          f"from the quasi-stationary distribution {r['steps_exact_qsd']:.4g} (solved in {r['solve_s']:.2f} s)")
-    print(f"exact mean residual life after {r['burn_in']} steps from the nominal state: {r['steps_residual']:.4g}")
+    print(f"lambda2 = {r['lambda2']:.6f}; eq. 15 expected steps 1/(1-lambda2) = {finite(r['steps_eq15'], '.4g', 'infinite')}")
+    print(f"exact mean steps before failure: from the nominal state {finite(r['steps_exact_nominal'], '.4g', 'infinite')}, "
+          f"from the quasi-stationary distribution {finite(r['steps_exact_qsd'], '.4g', 'infinite')} "
+          f"(solved in {r['solve_s']:.2f} s)")
+    residual = r["steps_residual"]
+    print(f"exact mean residual life after {r['burn_in']} steps from the nominal state: "
+          + (f"none: no life outlives the burn-in (the chain fails within {r['burn_in']} steps from the nominal state)"
+             if math.isnan(residual) else finite(residual, ".4g", "infinite")))
     return 0
 
 
@@ -566,7 +623,8 @@ def cmd_montecarlo(args):
     if args.mesh and args.discrete:
         raise CliError("give either --mesh (walk the chain) or --discrete (simulate on its slopes), not both")
     path = args.mesh or args.discrete
-    arrays, meta = _load_checked_mesh(path, args) if path else (None, None)
+    option = "--mesh" if args.mesh else "--discrete"
+    arrays, meta = _load_checked_mesh(path, args, option) if path else (None, None)
     start, what = _start_states(args, arrays)
     executor = None
     if args.executor != "serial":
@@ -576,7 +634,7 @@ def cmd_montecarlo(args):
         run = mcm.run_question(_policy(args, arrays, meta), args.mu, args.sigma, args.lives, start=start, mesh=arrays,
                                meta=meta, chain=bool(args.mesh), check_liftoff=args.check_liftoff,
                                burn_in=args.burn_in, max_steps=args.max_steps, walkers=args.walkers,
-                               seed=args.seed, progress=not args.quiet, executor=executor,
+                               seed=args.seed, progress=show_progress(args), executor=executor,
                                model=_model_or_none(args))
     finally:
         if executor is not None:
@@ -588,14 +646,38 @@ def cmd_montecarlo(args):
         return 0
     kind = "mesh chain (eq. 14)" if args.mesh else "full simulation" + (" on the mesh's slope columns" if path else "")
     print(f"{kind}: controller {args.controller}, slopes ~ N({args.mu:g}, {args.sigma:g}) deg, from {what}")
+    # a chain life stopped in a state that cannot fail (analysis.montecarlo.chain_lives) makes the mean infinite
+    stopped = bool(args.mesh) and not math.isfinite(run["mean"]) and not (
+        run["failures"] == 0 and run["steps"] == run["lives"] * args.max_steps)
     print(f"{run['lives']} lives, {run['failures']} failed ({run['estimator']}): mean steps before failure "
-          f"{run['mean']:.4g} (95% {run['ci95'][0]:.4g}…{run['ci95'][1]:.4g}), median {run['median']:g}")
-    print(f"mean residual life after {args.burn_in} steps: {run['residual_mean']:.4g} "
-          f"(95% {run['residual_ci95'][0]:.4g}…{run['residual_ci95'][1]:.4g}, {run['residual_lives']} lives)")
-    if run["causes"]:
-        print("causes: " + ", ".join(f"{k} {v}" for k, v in sorted(run["causes"].items())))
-    print(f"{run['steps']} steps in {run['wall_s']:.1f} s ({run['steps_per_s']:.0f} steps/s)")
+          + _mean_text(run["mean"], run["ci95"], stopped, args) + f", median {run['median']:g}")
+    if run["residual_lives"] == 0:
+        print(f"mean residual life after {args.burn_in} steps: none: no life outlived the burn-in "
+              f"(all {run['lives']} ended within {args.burn_in} steps"
+              + (", or were stopped in states that cannot fail)" if stopped else ")"))
+    else:
+        print(f"mean residual life after {args.burn_in} steps: "
+              + _mean_text(run["residual_mean"], run["residual_ci95"], stopped, args) + f", {run['residual_lives']} "
+              + ("life" if run["residual_lives"] == 1 else "lives") + " outlived the burn-in")
+    causes = {k: v for k, v in sorted(run["causes"].items()) if v}
+    if causes:
+        print("causes: " + ", ".join(f"{k} {v}" for k, v in causes.items()))
+    rate = finite(run["steps_per_s"], ".0f", "")
+    print(f"{run['steps']} steps in {run['wall_s']:.1f} s" + (f" ({rate} steps/s)" if rate else ""))
     return 0
+
+
+def _mean_text(mean, ci95, stopped, args) -> str:
+    """A Monte Carlo mean with its 95% interval, in words where it is unbounded or undefined;
+    `stopped`: some chain lives were stopped in states from which failure is unreachable."""
+    if not math.isfinite(mean):
+        if stopped:
+            return "infinite (some lives entered states of the chain from which failure is unreachable)"
+        return f"unbounded (no life failed within --max-steps {args.max_steps:,})"
+    lo, hi = ci95
+    if math.isfinite(lo) and math.isfinite(hi):
+        return f"{mean:.4g} (95% {lo:.4g}…{hi:.4g})"
+    return f"{mean:.4g} (95% interval unbounded: too few lives or failures)"
 
 
 def _cases(text):
@@ -613,18 +695,21 @@ def _cases(text):
 def cmd_validate(args):
     from pathlib import Path
     from .analysis.validation import run_validation
-    arrays, meta = _load_checked_mesh(args.mesh, args)
+    output_dir("--out", args.out)
     cases = _cases(args.cases)
+    arrays, meta = _load_checked_mesh(args.mesh, args)
+    for other in args.convergence:
+        _check_mesh_file("--convergence", other)
     Path(args.out).mkdir(parents=True, exist_ok=True)
     from .analysis.validation import load_truth
     truth = load_truth(args.truth) if args.truth else None
     rows = run_validation(arrays, meta, args.out, cases, budget_steps=args.budget, seed=args.seed,
-                          continuous=not args.no_continuous, progress=not args.quiet, truth=truth)
+                          continuous=not args.no_continuous, progress=show_progress(args), truth=truth)
     print((Path(args.out) / "validation.md").read_text())
     if args.convergence:
         import json
         from .analysis.validation import convergence, convergence_markdown, plot_convergence
-        meshes = {p: _load_checked_mesh(p) for p in [args.mesh, *args.convergence]}
+        meshes = {p: _load_checked_mesh(p, option="--convergence") for p in [args.mesh, *args.convergence]}
         table = sorted(convergence(meshes, rows), key=lambda t: t["points"])
         (Path(args.out) / "convergence.json").write_text(json.dumps(table, indent=1))
         (Path(args.out) / "convergence.md").write_text(convergence_markdown(table))
@@ -655,8 +740,7 @@ def cmd_safety(args):
     for key, r in report["policies"].items():
         print(_safety_line(key, r))
         for mode, sim in r.get("simulation", {}).items():
-            print(f"    simulation, {mode}: {sim['lives']} lives, {sim['steps']} steps, {sim['falls']} fell"
-                  + (f" (at steps {dict(sorted(sim['fell_at_step'].items()))})" if sim["falls"] else ""))
+            print(_simulation_line(mode, sim, UNSAFE_STEPS if mode == "unsafe" else args.steps))
     for path in written:
         print(f"wrote {path}")
     if fell:
@@ -664,8 +748,24 @@ def cmd_safety(args):
     return 1 if fell else 0
 
 
+UNSAFE_STEPS = 2  # analysis.safety.check_policy walks the unsafe points this many adversarial steps
+
+
+def _lives(n: int) -> str:
+    return f"{n} life" if n == 1 else f"{n} lives"
+
+
+def _simulation_line(mode, sim, per_life) -> str:
+    """One --simulate check: how many lives of how many steps, and at which step they fell."""
+    fell = "; ".join(f"at step {k}: {_lives(v)}" for k, v in sorted(sim["fell_at_step"].items()))
+    return (f"    simulation, {mode}: {_lives(sim['lives'])} of up to {per_life} steps ({sim['steps']} steps in all), "
+            f"{sim['falls']} fell" + (f" ({fell})" if sim["falls"] else ""))
+
+
 def _safety_plots(directory, arrays, report) -> list:
+    from pathlib import Path
     from .plots.safety import write_safety_plots
+    Path(directory).mkdir(parents=True, exist_ok=True)
     key = "switching" if "switching" in report["policies"] else next(iter(report["policies"]))
     r = report["policies"][key]
     safe = np.zeros(len(arrays["P"]), bool)
@@ -711,11 +811,38 @@ def main(argv=None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     except KeyboardInterrupt:
-        print("fivelink: interrupted", file=sys.stderr)
+        _interrupted()
         return 130
     except (CliError, ValueError, OSError) as err:
         print(f"fivelink: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
+
+
+def _interrupted():
+    """`fivelink: interrupted` on a line of its own: open progress bars are closed (which ends
+    their line) and, on a terminal, the echoed ^C is followed by a newline."""
+    closed = 0
+    tqdm = sys.modules.get("tqdm")
+    if tqdm is not None:
+        for bar in list(getattr(tqdm.tqdm, "_instances", ())):
+            closed += not bar.disable
+            try:
+                bar.close()
+            except Exception:  # a bar half torn down by the interrupt: its line is ended below
+                closed = 0
+    try:
+        sys.stdout.flush()
+    except (OSError, ValueError):
+        pass
+    fresh = "" if closed or not _isatty(sys.stderr) else "\n"
+    print(f"{fresh}fivelink: interrupted", file=sys.stderr)
+
+
+def _isatty(stream) -> bool:
+    try:
+        return stream.isatty()
+    except (AttributeError, ValueError):
+        return False
 
 
 def _run(argv) -> int:

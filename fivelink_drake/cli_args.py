@@ -10,8 +10,11 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import errno
 import math
 import os
+import sys
+import tempfile
 from importlib import metadata
 from pathlib import Path
 
@@ -44,6 +47,28 @@ class Parser(argparse.ArgumentParser):
     def error(self, message):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
+    def parse_args(self, args=None, namespace=None):
+        """As argparse, but an unknown option is reported by the subcommand it was given to
+        (`fivelink analyze: error: ... (see fivelink analyze --help)`), not by `fivelink`."""
+        namespace, extras = self.parse_known_args(args, namespace)
+        if extras:
+            parser = self._chosen(namespace)
+            hint = ""
+            positional = {a.dest: a.metavar for a in parser._actions if not a.option_strings}
+            if "mesh" in positional and any(e == "--mesh" or e.startswith("--mesh=") for e in extras):
+                hint = f"; the mesh is a positional argument: {parser.prog} MESH"
+            parser.error(f"unrecognized arguments: {' '.join(extras)}{hint}")
+        return namespace
+
+    def _chosen(self, namespace) -> "argparse.ArgumentParser":
+        """The (sub)parser of the subcommand named in `namespace` (self without one)."""
+        for action in self._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                chosen = action.choices.get(getattr(namespace, action.dest, None) or "")
+                if chosen is not None:
+                    return chosen._chosen(namespace) if isinstance(chosen, Parser) else chosen
+        return self
+
 
 def version() -> str:
     """The installed package's version (package metadata), or 'unknown' when not installed."""
@@ -53,17 +78,21 @@ def version() -> str:
         return "unknown"
 
 
-def integer(low: int):
-    """An argparse type: an integer >= low."""
+def integer(low: int, high: int | None = None):
+    """An argparse type: an integer >= low (and <= high when given)."""
+    wanted = f"an integer >= {low}" if high is None else f"an integer in [{low}, {high:,}]"
+
     def parse(text):
         try:
             value = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not an integer: give an integer >= {low}") from None
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer: give {wanted}") from None
         if value < low:
-            raise argparse.ArgumentTypeError(f"{value} is below the allowed minimum: give an integer >= {low}")
+            raise argparse.ArgumentTypeError(f"{value} is below the allowed minimum: give {wanted}")
+        if high is not None and value > high:
+            raise argparse.ArgumentTypeError(f"{value:,} is above the allowed maximum: give {wanted}")
         return value
-    parse.__name__ = f"integer >= {low}"
+    parse.__name__ = wanted
     return parse
 
 
@@ -102,7 +131,9 @@ def output_file(option: str, path, suffixes=()) -> Path:
                        f"use one of {', '.join(suffixes)}")
     if path.is_dir():
         raise CliError(f"{option} {path}: is a directory; give a file name, e.g. {path / 'out'}{''.join(suffixes[:1])}")
-    _writable_ancestor(option, path.parent)
+    _check_folder(option, path, path.parent)
+    if path.exists() and not os.access(path, os.W_OK):
+        raise CliError(f"{option} {path}: the file exists and is not writable; choose another location")
     return path
 
 
@@ -111,25 +142,78 @@ def output_dir(option: str, path) -> Path:
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise CliError(f"{option} {path}: exists and is not a directory; give a directory name")
-    _writable_ancestor(option, path)
+    _check_folder(option, path, path)
     return path
 
 
-def _writable_ancestor(option: str, folder: Path):
+def _check_folder(option: str, path: Path, folder: Path):
+    """Try it: create the missing folders down to `folder` and a file in it, then remove what
+    was created (the writer creates the folders again). Permission bits alone cannot tell
+    (root passes `os.access` everywhere; /proc or a read-only mount refuse anyway)."""
     folder = folder if str(folder) else Path(".")
-    probe = folder
+    missing, probe = [], folder
     while not probe.exists():
+        missing.append(probe)
         probe = probe.parent
     if not probe.is_dir():
-        raise CliError(f"{option}: cannot create folder {folder}: {probe} is a file, not a directory")
-    if not os.access(probe, os.W_OK | os.X_OK):
-        raise CliError(f"{option}: folder {probe} is not writable; choose another location")
+        raise CliError(f"{option} {path}: cannot create folder {folder}: {probe} is a file, not a directory")
+    created = []
+    try:
+        for step in reversed(missing):
+            try:
+                step.mkdir()
+            except FileExistsError:
+                continue
+            except OSError as err:
+                raise CliError(f"{option} {path}: cannot create folder {step} ({_reason(err)}); "
+                               "choose another location") from None
+            created.append(step)
+        try:
+            fd, name = tempfile.mkstemp(dir=folder, prefix=".fivelink-probe-")
+        except OSError as err:
+            raise CliError(f"{option} {path}: cannot write in folder {folder} ({_reason(err)}); "
+                           "choose another location") from None
+        os.close(fd)
+        os.unlink(name)
+    finally:
+        for step in reversed(created):
+            with contextlib.suppress(OSError):
+                step.rmdir()
+
+
+def _reason(err: OSError) -> str:
+    """Why the system refused, in words (ENOENT where the parent exists: /proc and the like)."""
+    if err.errno == errno.ENOENT:
+        return "the file system there does not allow it"
+    return (err.strerror or str(err)).lower()
+
+
+def show_progress(args) -> bool:
+    """Progress bars only on a terminal: not with --quiet, nor when stderr is a file or a pipe
+    (a log would fill with carriage returns)."""
+    if getattr(args, "quiet", False):
+        return False
+    try:
+        return sys.stderr.isatty()
+    except (AttributeError, ValueError):
+        return False
+
+
+def finite(value, spec: str = ".4g", otherwise: str = "n/a") -> str:
+    """`value` formatted with `spec`, or the words `otherwise` when it is nan or infinite (text
+    output never prints nan or inf; each caller says what they mean)."""
+    try:
+        ok = math.isfinite(value)
+    except TypeError:
+        ok = False
+    return format(value, spec) if ok else otherwise
 
 
 def add_model_option(parser):
     """--model NAME|FILE: the model file every simulation of the command uses."""
+    from .model.spec import available_models
     parser.add_argument("--model", default=None, metavar="NAME|FILE",
-                        help="model file: a name in models/ (literal, ...) or a path to a .toml "
+                        help=f"model file: a name ({', '.join(available_models())}) or a path to a .toml "
                              "(default: the mesh's model for a mesh command, else literal)")
 
 

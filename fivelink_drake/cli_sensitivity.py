@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from .cli_args import CliError, blame, integer, number, output_file
+from .cli_args import CliError, blame, finite, integer, number, output_file
 
 EPILOG = """\
 examples:
@@ -60,6 +60,7 @@ def cmd_sensitivity(args):
         result["skipped"] = sens.all_parameters(model, args.controller)[1]
     if plot:
         from .plots.tornado import tornado
+        plot.parent.mkdir(parents=True, exist_ok=True)
         tornado(result, plot)
     if args.json:
         from .cli import _json_dump
@@ -93,6 +94,16 @@ def _controller(args):
     return _policy(args, None)
 
 
+def _mean(value, q) -> str:
+    return finite(value, ".4g", f"unbounded (no life failed within --max-steps {q.get('max_steps', 'N')})")
+
+
+def _interval(ci) -> str:
+    lo, hi = ci
+    ok = finite(lo, "g", "") and finite(hi, "g", "")
+    return f"95% {lo:.4g}…{hi:.4g}" if ok else "95% interval unbounded: too few failures"
+
+
 def _print(result):
     q = result["question"]
     base = q["base"]
@@ -101,16 +112,24 @@ def _print(result):
     if "error" in base:
         print(f"base model: {base['error']}")
     else:
-        print(f"base mean steps before failure {base['mean']:.4g} (95% {base['ci95'][0]:.4g}…{base['ci95'][1]:.4g}"
+        print(f"base mean steps before failure {_mean(base['mean'], q)} ({_interval(base['ci95'])}"
               f"{', %d censored' % base['censored'] if base['censored'] else ''})")
     print(f"{'parameter':<12} {'value':>10} {'mean -R':>10} {'mean +R':>10} {'elasticity':>11}  95% (paired bootstrap)")
     for name, e in result["parameters"].items():
         def m(side):
             entry = e[side]
-            return f"{entry['mean']:10.4g}" if "mean" in entry else f"{'no gait':>10}"
-        el = (f"{e['elasticity']:11.3g}  {e['elasticity_ci95'][0]:.3g} … {e['elasticity_ci95'][1]:.3g}"
-              if e["elasticity"] is not None else f"{'-':>11}  " + "; ".join(
-                  e[s]["error"] for s in ("minus", "plus") if "error" in e[s]))
+            return f"{finite(entry['mean'], '10.4g', 'no fall'):>10}" if "mean" in entry else f"{'no gait':>10}"
+        if e["elasticity"] is not None:
+            lo, hi = e["elasticity_ci95"]
+            el = (f"{finite(e['elasticity'], '11.3g', 'undefined'):>11}  "
+                  + (f"{lo:.3g} … {hi:.3g}" if finite(lo, 'g', '') and finite(hi, 'g', '') else
+                     "no interval (a variant's lives did not fail)"))
+        else:
+            el = f"{'-':>11}  " + "; ".join(e[s]["error"] for s in ("minus", "plus") if "error" in e[s])
         print(f"{name:<12} {e['value']:10.4g} {m('minus')} {m('plus')} {el}")
+    if any(e.get(side, {}).get("mean") == float("inf") for e in result["parameters"].values()
+           for side in ("minus", "plus")):
+        print(f"no fall: no life of that variant failed within --max-steps {q.get('max_steps', 'N')}, so its mean is "
+              "unbounded")
     if result.get("skipped"):
         print("skipped: " + "; ".join(f"{k} ({v})" for k, v in result["skipped"].items()))

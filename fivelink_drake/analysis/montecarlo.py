@@ -131,8 +131,10 @@ class LifeTable:
 
 # --- full simulation ----------------------------------------------------------------------------
 def _progress_bar(total, show, unit="life"):
+    """A tqdm bar on stderr when `show`; a string `show` is its label (default "lives")."""
     from tqdm import tqdm
-    return tqdm(total=total, unit=unit, disable=not show, file=sys.stderr, smoothing=0.05)
+    return tqdm(total=total, unit=unit, disable=not show, file=sys.stderr, smoothing=0.05,
+                desc=show if isinstance(show, str) else "lives")
 
 
 def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, ids=(1, 2),
@@ -325,7 +327,9 @@ def run_question(controller, mu: float, sigma: float, lives: int, *, start="nomi
     else:
         table = simulate_lives(_starts(start, controller, ids, mesh, meta, T, lives, seed, model), lives, slopes, controller,
                                ids=ids, check_liftoff=check_liftoff, max_steps=max_steps, walkers=walkers,
-                               seed=seed, progress=progress, executor=executor, model=model)
+                               seed=seed, executor=executor, model=model,
+                               progress=progress and (f"lives: controller {controller}, N({mu:g}, {sigma:g}) deg, "
+                                                      + ("mesh columns" if mesh is not None else "continuous")))
     out = table.summary(burn_in)
     out.update({"controller": str(controller), "mu_deg": mu, "sigma_deg": sigma, "kind": "chain" if chain else
                 "simulation", "slopes": "mesh columns" if mesh is not None else "continuous",
