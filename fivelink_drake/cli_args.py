@@ -54,7 +54,7 @@ class Parser(argparse.ArgumentParser):
         if extras:
             parser = self._chosen(namespace)
             hint = ""
-            positional = {a.dest: a.metavar for a in parser._actions if not a.option_strings}
+            positional = {a.dest for a in parser._actions if not a.option_strings}
             if "mesh" in positional and any(e == "--mesh" or e.startswith("--mesh=") for e in extras):
                 hint = f"; the mesh is a positional argument: {parser.prog} MESH"
             parser.error(f"unrecognized arguments: {' '.join(extras)}{hint}")
@@ -80,7 +80,7 @@ def version() -> str:
 
 def integer(low: int, high: int | None = None):
     """An argparse type: an integer >= low (and <= high when given)."""
-    wanted = f"an integer >= {low}" if high is None else f"an integer in [{low}, {high:,}]"
+    wanted = f"an integer >= {low}" + ("" if high is None else f" and <= {high:,}")
 
     def parse(text):
         try:
