@@ -15,6 +15,7 @@ versions, failure names, a checksum over every other array and one per array (``
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -242,10 +243,9 @@ def mesh_model(meta: dict | None):
 def question_model(model, meta: dict | None):
     """The model a question on a mesh runs: `model` (a ModelSpec, or None for the mesh's own).
     A model other than the mesh's is refused (its transitions would be another robot's)."""
-    built = mesh_model(meta)
+    built, given = mesh_model(meta), non_literal(model)
     if model is None or meta is None:
-        return built if model is None else (None if model.digest() == _literal_digest() else model)
-    given = None if model.digest() == _literal_digest() else model
+        return built if model is None else given
     if (given and given.digest()) != (built and built.digest()):
         name = (built.name if built else "literal")
         raise ValueError(f"model {model.name} ({model.digest()}) is not the mesh's model {name}: pass --model {name} "
@@ -258,6 +258,8 @@ def non_literal(model):
     return None if model is None or model.digest() == _literal_digest() else model
 
 
+@functools.lru_cache(maxsize=1)
 def _literal_digest() -> str:
+    """The literal model's digest (its file read once per process)."""
     from ..model.spec import load_model
     return load_model().digest()

@@ -30,6 +30,8 @@ RESULT_FIELDS = ("x_next", "codes", "max_friction_ratio", "min_normal_force", "s
 def step_map(model=None):
     """The compiled step map of `model` (a `model.spec.ModelSpec`; None: the literal model),
     built once per process."""
+    from .artifact import non_literal
+    model = non_literal(model)  # the literal model's spec and None share one map
     key = None if model is None else model.digest()
     if key not in _MAPS:
         from ..fast.stepmap import FastStepMap
