@@ -69,7 +69,7 @@ def test_unwritable_output_fails_before_any_work_naming_the_option(args, named, 
 
 
 def test_output_checks_leave_no_trace(tmp_path):
-    from fivelink_drake.cli_args import output_dir, output_file
+    from fivelink_drake.cli.args import output_dir, output_file
     assert output_file("--json", tmp_path / "a" / "b" / "w.json") == tmp_path / "a" / "b" / "w.json"
     assert output_dir("--plots", tmp_path / "c" / "d") == tmp_path / "c" / "d"
     assert list(tmp_path.iterdir()) == []  # the folders made to try are removed again, no probe file left
@@ -121,7 +121,7 @@ def test_analyze_and_the_chain_in_words(ci_mesh):
 
 
 def test_sensitivity_text_has_no_nan(capsys):
-    from fivelink_drake.cli_sensitivity import _print
+    from fivelink_drake.cli.sensitivity import _print
     inf, nan = float("inf"), float("nan")
     result = {"question": {"controller": "1", "mu_deg": 0.0, "sigma_deg": 3.0, "lives": 4, "rel": 0.05,
                            "max_steps": 100, "model": {"name": "literal", "digest": "abc"},

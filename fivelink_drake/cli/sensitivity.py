@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import sys
 
-from .cli_args import CliError, blame, finite, integer, number, output_file
+from .args import CliError, blame, finite, integer, load_model_option, number, output_file
+from .options import add_json, add_question, json_dump, policy
 
 EPILOG = """\
 examples:
@@ -19,15 +20,14 @@ Table III's q2_ref q3_ref q4_ref1 q4_ref2 q5_ref (deg, of --controller only) and
 """
 
 
-def add_sensitivity(sub, question_args, model_option):
+def add(sub):
     p = sub.add_parser(
         "sensitivity", help="elasticity of the mean life to model parameters, by paired simulation",
         description="For each parameter p, simulate the mean steps before failure at p(1-R) and p(1+R)\n"
                     "(each variant from its own nominal state, the same slopes for life i in every variant)\n"
                     "and report the elasticity ln(N+/N-)/ln((1+R)/(1-R)) with a paired-bootstrap 95% interval.",
         epilog=EPILOG)
-    question_args(p, " (optimal is not available: it needs a mesh per variant)")
-    model_option(p)
+    add_question(p, " (optimal is not available: it needs a mesh per variant)")
     p.add_argument("--param", metavar="NAME[,NAME...]", help="the parameters to perturb (see below)")
     p.add_argument("--all", action="store_true", help="every parameter that a relative change can move")
     p.add_argument("--rel", type=number(1e-4, 0.5), default=0.05, help="the relative change R")
@@ -36,15 +36,14 @@ def add_sensitivity(sub, question_args, model_option):
                    help="censor a life here (then the exponential MLE is used and named)")
     p.add_argument("--seed", type=integer(0), default=0, help="life i draws from the generator [seed, i] in every variant")
     p.add_argument("--plot", metavar="PNG", help="write the tornado plot here")
-    p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    add_json(p)
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
-    p.set_defaults(func=cmd_sensitivity)
+    p.set_defaults(func=run)
     return p
 
 
-def cmd_sensitivity(args):
-    from .analysis import sensitivity as sens
-    from .cli_args import load_model_option
+def run(args):
+    from ..analysis import sensitivity as sens
     model = load_model_option(args)
     if args.controller == "optimal":
         raise CliError("--controller optimal: the optimal policy needs a mesh per variant; use 1, 2, random or simple")
@@ -59,12 +58,11 @@ def cmd_sensitivity(args):
     if args.all:
         result["skipped"] = sens.all_parameters(model, args.controller)[1]
     if plot:
-        from .plots.tornado import tornado
+        from ..plots.tornado import tornado
         plot.parent.mkdir(parents=True, exist_ok=True)
         tornado(result, plot)
     if args.json:
-        from .cli import _json_dump
-        _json_dump(result)
+        json_dump(result)
     else:
         _print(result)
     if plot:
@@ -73,7 +71,7 @@ def cmd_sensitivity(args):
 
 
 def _names(args, model):
-    from .analysis.sensitivity import all_parameters, perturbable
+    from ..analysis.sensitivity import all_parameters, perturbable
     if bool(args.param) == bool(args.all):
         raise CliError("give --param NAME[,NAME...] or --all (one of the two)")
     if args.all:
@@ -90,8 +88,7 @@ def _names(args, model):
 def _controller(args):
     if args.controller in ("random",) or args.controller.isdigit():
         return args.controller
-    from .cli import _policy
-    return _policy(args, None)
+    return policy(args, None)
 
 
 def _mean(value, q) -> str:

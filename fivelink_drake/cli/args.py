@@ -211,7 +211,7 @@ def finite(value, spec: str = ".4g", otherwise: str = "n/a") -> str:
 
 def add_model_option(parser):
     """--model NAME|FILE: the model file every simulation of the command uses."""
-    from .model.spec import available_models
+    from ..model.spec import available_models
     parser.add_argument("--model", default=None, metavar="NAME|FILE",
                         help=f"model file: a name ({', '.join(available_models())}) or a path to a .toml "
                              "(default: the mesh's model for a mesh command, else literal)")
@@ -219,7 +219,7 @@ def add_model_option(parser):
 
 def load_model_option(args):
     """The `model.spec.ModelSpec` of --model (literal when not given); CliError naming it."""
-    from .model.spec import DEFAULT_MODEL, ModelFileError, load_model
+    from ..model.spec import DEFAULT_MODEL, ModelFileError, load_model
     try:
         return load_model(getattr(args, "model", None) or DEFAULT_MODEL)
     except ModelFileError as err:

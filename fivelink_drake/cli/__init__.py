@@ -1,0 +1,102 @@
+"""The ``fivelink`` command line: parsing and printing only; the work lives in the package.
+
+One module per subcommand, each with ``add(sub)`` (its parser) and ``run(args)`` (its work):
+``walk`` (simulate and log a walk; playback HTML and plots), ``step`` (the step-to-step map on
+a file of rows), ``mesh`` and ``mesh-info`` (`mesh`), ``analyze`` (a question on a mesh's
+chain), ``montecarlo`` (the same question by full simulation, or on the chain), ``validate``
+(the chain against simulation on many cases), ``safety`` (safe sets for bounded slopes),
+``report`` (the paper's results on one page), ``sensitivity`` (elasticities to the model's
+parameters). Shared options are defined once in `options`; argument types, path checks and
+one-line errors in `args`: bad input ends with one line ``fivelink: error: …`` on stderr and
+exit status 2.
+"""
+from __future__ import annotations
+
+import os
+import sys
+
+from .args import EXIT_BAD_INPUT, EXIT_CODES, CliError, Parser, add_model_option, version
+
+DESCRIPTION = """\
+Simulate the five-link planar biped of Saglam & Byl (ICRA 2013) walking on rough terrain with
+its two sliding-mode controllers, and estimate how many steps it takes before it falls.
+Start with `fivelink walk --help`. Angles are in degrees at the command line and in files
+(radians inside the Python API).
+"""
+EPILOG = f"""\
+examples:
+  fivelink walk --controller 1 --steps 8 --html out/walk.html --plots out/plots
+  fivelink walk --help
+
+{EXIT_CODES}
+"""
+COMMANDS = ("walk", "step", "mesh", "analyze", "montecarlo", "validate", "safety", "report", "sensitivity")
+
+
+def build_parser() -> Parser:
+    """The parser of every subcommand (also read by the docs' CLI reference)."""
+    from importlib import import_module
+    parser = Parser(prog="fivelink", description=DESCRIPTION, epilog=EPILOG)
+    parser.add_argument("--version", action="version", version=f"fivelink-drake {version()}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name in COMMANDS:
+        import_module(f".{name}", __name__).add(sub)
+    for name in sub.choices:
+        add_model_option(sub.choices[name])
+    return parser
+
+
+def main(argv=None) -> int:
+    """Run one subcommand; the exit status (`args.EXIT_CODES`)."""
+    try:
+        return _run(argv)
+    except BrokenPipeError:  # the reader went away (`| head`): end quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+    except KeyboardInterrupt:
+        _interrupted()
+        return 130
+    except (CliError, ValueError, OSError) as err:
+        print(f"fivelink: error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+def _interrupted():
+    """`fivelink: interrupted` on a line of its own: open progress bars are closed (which ends
+    their line) and, on a terminal, the echoed ^C is followed by a newline."""
+    closed = 0
+    tqdm = sys.modules.get("tqdm")
+    if tqdm is not None:
+        for bar in list(getattr(tqdm.tqdm, "_instances", ())):
+            closed += not bar.disable
+            try:
+                bar.close()
+            except Exception:  # a bar half torn down by the interrupt: its line is ended below
+                closed = 0
+    try:
+        sys.stdout.flush()
+    except (OSError, ValueError):
+        pass
+    fresh = "" if closed or not _isatty(sys.stderr) else "\n"
+    print(f"{fresh}fivelink: interrupted", file=sys.stderr)
+
+
+def _isatty(stream) -> bool:
+    try:
+        return stream.isatty()
+    except (AttributeError, ValueError):
+        return False
+
+
+def _run(argv) -> int:
+    """Parse and run; stdout is flushed here so that a closed pipe is seen by `main`."""
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as stop:  # --help, --version or a usage error (already printed)
+        sys.stdout.flush()
+        return stop.code if isinstance(stop.code, int) else EXIT_BAD_INPUT
+    code = args.func(args)
+    sys.stdout.flush()
+    return code
+
+

@@ -1,0 +1,100 @@
+"""``fivelink mesh`` (grow a mesh of the reachable pre-impact states) and ``fivelink
+mesh-info`` (its size, closure, failures, model and quasi-2-D structure)."""
+from __future__ import annotations
+
+import argparse
+import os
+
+import numpy as np
+
+from .args import CliError, blame, load_model_option, output_dir, output_file, show_progress
+from .options import add_executor, add_quiet, check_mesh_file, examples, model_or_none
+
+
+def config_help() -> str:
+    from ..analysis.config import names
+    return ("a config of configs/ by name, " + ", ".join(names()) + " (c1, c2: scoped to controller 1 or 2; "
+            "paper: the paper's recipe; ci: a small mesh in seconds), or a TOML file")
+
+
+def add(sub):
+    mesh = sub.add_parser(
+        "mesh", help="mesh the reachable pre-impact states (Section IV-B)",
+        description="Mesh the reachable pre-impact states into the Markov chain of Section IV-B;\n"
+                    "checkpointed, so an interrupted run continues with --resume.",
+        epilog=examples("fivelink mesh --config ci --out out/mesh_ci.npz --executor serial",
+                         "fivelink mesh --config paper --out out/mesh_paper.npz --resume"))
+    mesh.add_argument("--out", required=True, metavar="FILE", help="the mesh artifact (.npz); checkpoints go to FILE.ckpt/")
+    mesh.add_argument("--config", default="default", help=config_help())
+    add_executor(mesh, "process", "where the steps run: this process, local processes, or a Dask cluster")
+    mesh.add_argument("--resume", action="store_true", help="continue from FILE.ckpt")
+    add_quiet(mesh)
+    mesh.set_defaults(func=run)
+
+    info = sub.add_parser("mesh-info", help="size, closure, failures, model and quasi-2-D structure of a mesh",
+                          usage="fivelink mesh-info [-h] [--model NAME|FILE] MESH",
+                          epilog=examples("fivelink mesh-info out/mesh_ci.npz"))
+    info.add_argument("mesh", nargs="?", metavar="MESH", help="a mesh artifact (.npz) from `fivelink mesh`")
+    info.add_argument("--mesh", dest="mesh_option", metavar="FILE", help=argparse.SUPPRESS)  # the former spelling
+    info.set_defaults(func=run_info)
+
+
+def run(args):
+    from ..analysis.config import MeshConfig
+    from ..analysis.executors import make_executor
+    from ..analysis.mesh import build_mesh
+
+    with blame("--config", args.config):
+        config = MeshConfig.named(args.config)
+    if args.scheduler and args.executor != "dask":
+        raise CliError(f"--scheduler {args.scheduler}: needs --executor dask (got --executor {args.executor})")
+    if args.workers and args.executor == "serial":
+        raise CliError(f"--workers {args.workers}: --executor serial runs in this process; "
+                       "use --executor process, or drop --workers")
+    if not str(args.out).lower().endswith(".npz"):
+        raise CliError(f"--out {args.out}: the mesh artifact is a .npz file (a numpy archive); "
+                       f"give a name ending in .npz, e.g. {os.path.splitext(args.out)[0]}.npz")
+    output_file("--out", args.out, (".npz",))
+    output_dir("--out", f"{args.out}.ckpt")
+    executor = make_executor(args.executor, args.workers, args.scheduler)
+    try:
+        result = build_mesh(config, args.out, executor, resume=args.resume, progress=show_progress(args),
+                            model=model_or_none(args))
+    finally:
+        executor.close()
+    print(result.summary())
+    print(f"wrote {result.path}")
+    return 0
+
+
+def run_info(args):
+    from ..analysis.artifact import load_mesh, mesh_model, question_model
+    from ..analysis.structure import format_table, quasi_2d_spread
+    from ..model.spec import load_model
+
+    if args.mesh and args.mesh_option and args.mesh != args.mesh_option:
+        raise CliError(f"--mesh {args.mesh_option}: give the mesh once, as MESH (got also {args.mesh})")
+    path = args.mesh or args.mesh_option
+    if not path:
+        raise CliError("mesh-info needs MESH, a mesh artifact (.npz): fivelink mesh-info out/mesh_ci.npz")
+    check_mesh_file("MESH" if args.mesh else "--mesh", path)
+    arrays, meta = load_mesh(path)
+    built = mesh_model(meta) or load_model()
+    if getattr(args, "model", None):
+        with blame("--model", args.model):
+            question_model(load_model_option(args), meta)
+    names = meta["failure_names"]
+    cause = arrays["cause"]
+    codes, counts = np.unique(cause[cause > 0], return_counts=True)
+    print(f"{path}: {len(arrays['P'])} points, {arrays['M'].shape[1]} columns, "
+          f"{'closed' if meta['closed'] else 'NOT closed'}; points per iteration: "
+          + " ".join(str(int(v)) for v in arrays["iter_points"]))
+    print(f"model: {built.name} ({built.digest()})")
+    print("failed transitions: " + (", ".join(f"{names[c]} {k}" for c, k in zip(codes, counts)) or "none"))
+    if "borrowed_from" in arrays:
+        borrowed = int(np.sum(arrays["borrowed_from"] >= 0))
+        print(f"borrowed transitions (column selection, never stepped): {borrowed} of {cause.size} "
+              f"({100 * borrowed / cause.size:.1f}%)")
+    print("quasi-2-D structure (deg, deg/s): spread and residual after a quadratic fit over (q1, qd4)")
+    print(format_table(quasi_2d_spread(arrays)))
+    return 0

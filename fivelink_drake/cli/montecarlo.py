@@ -1,0 +1,125 @@
+"""``fivelink montecarlo``: a question answered by full simulation (or by walking a mesh's chain)."""
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+
+from .args import CliError, finite, show_progress
+from .options import (add_executor, add_json, add_question, add_quiet, examples, json_dump, load_mesh, model_or_none,
+                      nonnegative_int, policy, positive_int)
+
+DEG = 180 / math.pi
+
+
+def add(sub):
+    mc = sub.add_parser(
+        "montecarlo", help="steps before failure by full simulation (or on a mesh's chain)",
+        description="Mean steps before failure by full simulation with the compiled step map: every\n"
+                    "life runs to its failure (or --max-steps, then an exponential estimator for the\n"
+                    "censored lives is used and named). --discrete MESH draws the slopes from the mesh's\n"
+                    "columns and uses its failure set (like with like for `analyze`); --mesh MESH walks\n"
+                    "the mesh's chain instead (the mesh Monte Carlo of eq. 14).",
+        epilog=examples("fivelink montecarlo --controller 2 --mu 5 --sigma 1 --lives 2000",
+                         "fivelink montecarlo --discrete out/mesh.npz --controller 2 --mu 5 --sigma 1 --json",
+                         "fivelink montecarlo --mesh out/mesh.npz --controller 1 --mu 0 --sigma 3 --start qsd",
+                         "fivelink montecarlo --discrete out/mesh.npz --controller simple --band -1 0 --mu 4 --sigma 2"))
+    add_question(mc, " (optimal needs --discrete or --mesh)")
+    mc.add_argument("--lives", type=positive_int, default=1000, help="lives, each run to failure")
+    mc.add_argument("--start", default="nominal",
+                    help="nominal, qsd (needs --discrete or --mesh), or a state: 10 comma-separated numbers, "
+                         "q1..q5 (deg), qd1..qd5 (deg/s)")
+    mc.add_argument("--burn-in", type=nonnegative_int, default=10, help="K: also report the mean residual life after K steps")
+    mc.add_argument("--discrete", metavar="MESH", help="draw slopes from this mesh's columns (eq. 14) instead of continuous")
+    mc.add_argument("--mesh", metavar="MESH", help="walk this mesh's chain instead of simulating (mesh Monte Carlo)")
+    mc.add_argument("--check-liftoff", action="store_true",
+                    help="also fail on no trailing-foot lift-off / a pulling stance foot (default: the mesh's setting)")
+    mc.add_argument("--max-steps", type=positive_int, default=1_000_000, help="censor a life at this many steps")
+    mc.add_argument("--walkers", type=positive_int, default=512, help="lives stepped together as one batch")
+    mc.add_argument("--seed", type=nonnegative_int, default=0, help="life i draws from the generator [seed, i]")
+    add_executor(mc, "serial", "serial: one process, all cores through the compiled map's threads; process/dask: "
+                               "chunks of 256 lives as tasks (same result)")
+    add_json(mc)
+    add_quiet(mc)
+    mc.set_defaults(func=run)
+
+
+def _start_states(args, mesh):
+    """(start: "nominal", "qsd" or a state in rad, rad/s; its description)."""
+    if args.start == "nominal":
+        return "nominal", "the nominal state"
+    if args.start == "qsd":
+        if mesh is None:
+            raise CliError("--start qsd needs a mesh: --discrete MESH or --mesh MESH")
+        return "qsd", "the chain's quasi-stationary distribution"
+    try:
+        vals = np.array([float(v) for v in args.start.split(",")])
+    except ValueError:
+        vals = np.zeros(0)
+    if vals.shape != (10,) or not np.all(np.isfinite(vals)):
+        raise CliError(f"--start must be nominal, qsd, or 10 comma-separated numbers (q1..q5 deg, "
+                       f"qd1..qd5 deg/s); got {args.start!r}")
+    return vals / DEG, "the given state"
+
+
+def run(args):
+    from ..analysis import montecarlo as mcm
+    if args.mesh and args.discrete:
+        raise CliError("give either --mesh (walk the chain) or --discrete (simulate on its slopes), not both")
+    path = args.mesh or args.discrete
+    option = "--mesh" if args.mesh else "--discrete"
+    arrays, meta = load_mesh(path, args, option) if path else (None, None)
+    start, what = _start_states(args, arrays)
+    executor = None
+    if args.executor != "serial":
+        from ..analysis.executors import make_executor
+        executor = make_executor(args.executor, args.workers, args.scheduler)
+    try:
+        run = mcm.run_question(policy(args, arrays, meta), args.mu, args.sigma, args.lives, start=start, mesh=arrays,
+                               meta=meta, chain=bool(args.mesh), check_liftoff=args.check_liftoff,
+                               burn_in=args.burn_in, max_steps=args.max_steps, walkers=args.walkers,
+                               seed=args.seed, progress=show_progress(args), executor=executor,
+                               model=model_or_none(args))
+    finally:
+        if executor is not None:
+            executor.close()
+    for w in run["warnings"]:
+        print(f"fivelink: warning: {w}", file=sys.stderr)
+    if args.json:
+        json_dump(run)
+        return 0
+    kind = "mesh chain (eq. 14)" if args.mesh else "full simulation" + (" on the mesh's slope columns" if path else "")
+    print(f"{kind}: controller {args.controller}, slopes ~ N({args.mu:g}, {args.sigma:g}) deg, from {what}")
+    # a chain life stopped in a state that cannot fail (analysis.montecarlo.chain_lives) makes the mean infinite
+    stopped = bool(args.mesh) and not math.isfinite(run["mean"]) and not (
+        run["failures"] == 0 and run["steps"] == run["lives"] * args.max_steps)
+    print(f"{run['lives']} lives, {run['failures']} failed ({run['estimator']}): mean steps before failure "
+          + _mean_text(run["mean"], run["ci95"], stopped, args) + f", median {run['median']:g}")
+    if run["residual_lives"] == 0:
+        print(f"mean residual life after {args.burn_in} steps: none: no life outlived the burn-in "
+              f"(all {run['lives']} ended within {args.burn_in} steps"
+              + (", or were stopped in states that cannot fail)" if stopped else ")"))
+    else:
+        print(f"mean residual life after {args.burn_in} steps: "
+              + _mean_text(run["residual_mean"], run["residual_ci95"], stopped, args) + f", {run['residual_lives']} "
+              + ("life" if run["residual_lives"] == 1 else "lives") + " outlived the burn-in")
+    causes = {k: v for k, v in sorted(run["causes"].items()) if v}
+    if causes:
+        print("causes: " + ", ".join(f"{k} {v}" for k, v in causes.items()))
+    rate = finite(run["steps_per_s"], ".0f", "")
+    print(f"{run['steps']} steps in {run['wall_s']:.1f} s" + (f" ({rate} steps/s)" if rate else ""))
+    return 0
+
+
+def _mean_text(mean, ci95, stopped, args) -> str:
+    """A Monte Carlo mean with its 95% interval, in words where it is unbounded or undefined;
+    `stopped`: some chain lives were stopped in states from which failure is unreachable."""
+    if not math.isfinite(mean):
+        if stopped:
+            return "infinite (some lives entered states of the chain from which failure is unreachable)"
+        return f"unbounded (no life failed within --max-steps {args.max_steps:,})"
+    lo, hi = ci95
+    if math.isfinite(lo) and math.isfinite(hi):
+        return f"{mean:.4g} (95% {lo:.4g}…{hi:.4g})"
+    return f"{mean:.4g} (95% interval unbounded: too few lives or failures)"

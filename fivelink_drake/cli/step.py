@@ -1,0 +1,48 @@
+"""``fivelink step``: one step of the Poincaré map per row of a file (parsing and printing
+only; the rows are stepped by `engines.step_rows`)."""
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+from .args import output_file, show_progress
+from .options import examples, model_or_none
+
+
+
+def add(sub):
+    step = sub.add_parser(
+        "step", help="one step of the Poincare map per row of a file",
+        description="One step of the step-to-step (Poincare) map per row: from a pre-impact state,\n"
+                    "through the impact and one swing phase on a ramp, to the next pre-impact state.",
+        epilog=examples("fivelink step --in rows.csv --out results.csv",
+                         "rows.csv: controller,slope_deg,q1,q2,q3,q4,q5,qd1,qd2,qd3,qd4,qd5 (deg, deg/s)",
+                         "          1,0,212.73,267.5,0,0,-60.1,-130.8,0,0.24,0.05,0.5"))
+    step.add_argument("--engine", default="fast", choices=["fast", "drake"],
+                      help="fast (compiled, batched) or drake (reference, about 1 row a second)")
+    step.add_argument("--in", dest="rows", required=True, metavar="ROWS",
+                      help="CSV or .npy rows: controller, slope_deg, q1..q5 (deg), qd1..qd5 (deg/s)")
+    step.add_argument("--out", dest="results", required=True, metavar="RESULTS",
+                      help="results file, .csv or .npy (columns: README, fast/rows.py)")
+    step.set_defaults(func=run)
+
+
+def run(args):
+    from tqdm import tqdm
+
+    from ..engines import step_rows
+    from ..fast.rows import read_rows, write_results
+    from ..fast.failures import failure_names
+
+    results = output_file("--out", args.results, (".csv", ".npy"))
+    X, controllers, slopes = read_rows(args.rows)
+    bar = tqdm(total=len(X), unit="row", desc="rows (drake)", disable=args.engine == "fast" or not show_progress(args),
+               file=sys.stderr)
+    result = step_rows(args.engine, X, controllers, slopes, progress=bar.update, model=model_or_none(args))
+    bar.close()
+    results.parent.mkdir(parents=True, exist_ok=True)
+    write_results(results, result)
+    names, counts = np.unique([failure_names()[c] for c in result.codes], return_counts=True)
+    print(f"{len(X)} rows: " + ", ".join(f"{n} {k}" for n, k in zip(names, counts)) + f"; wrote {args.results}")
+    return 0
