@@ -21,12 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .analysis.analyze import analyze
-from .analysis.fig9 import MUS, NAMES, SIGMAS, curves, fixed_policies, simulation_points
-from .analysis.montecarlo import chain_lives, run_question
-from .analysis.markov import transition_matrix
-from .analysis.safety import safety_report
-from .analysis.validation import TABLE_V, lives_for
+from .analysis.questions.safety import safety_report
+from .analysis.questions.sweeps import MUS, NAMES, SIGMAS, curves
+from .analysis.truth.montecarlo import run_question
+from .analysis.truth.validation import TABLE_V, check_points, lives_for
 
 FIG9_QUESTIONS = ((4.0, 2.0), (4.0, 3.0), (6.0, 1.0))
 FIG4_STEPS = 1000
@@ -71,21 +69,22 @@ def _img(name) -> str:
     return f'<img src="{name}" alt="{name}">'
 
 
-def mesh_section(mesh, meta) -> str:
+def mesh_section(mesh) -> str:
     n, k = mesh["M"].shape
     fails = int(np.sum(mesh["M"] == n))
+    meta = mesh.meta
     rows = [("points", n), ("columns (controller, slope)", k), ("closed", meta.get("closed")),
             ("frontier-closed", meta.get("frontier_closed")), ("failing transitions", f"{fails} of {n * k}"),
             ("config", json.dumps(meta.get("config", {}), sort_keys=True)), ("paper's mesh", "18,934 points")]
     return _section("Mesh", _table(["", "value"], rows))
 
 
-def fig4_section(mesh, meta, out, seed: int) -> str:
+def fig4_section(mesh, out, seed: int) -> str:
     """Fig. 4 from a fast walk (module docstring); the walk's length and end in the caption."""
     from .fast.walker import FastWalker
     from .model.terrain import SineTerrain
     from .plots.figures import walk_fig4
-    nominal = meta.get("nominal_points", {})
+    nominal = mesh.meta.get("nominal_points", {})
     start = mesh["P"][nominal["1"]] if "1" in nominal else mesh["P"][0]
     walker = FastWalker()
     ids = sorted(walker.controllers)
@@ -124,14 +123,14 @@ def _bounds(ab):
     return "none" if ab is None else f"{ab[0]:g} … {ab[1]:g}"
 
 
-def fig9_section(mesh, meta, out, mus, optimal: bool, budget: int, seed: int) -> str:
+def fig9_section(mesh, out, mus, optimal: bool, budget: int, seed: int) -> str:
     from .plots.fig9 import fig9
-    data = curves(mesh, meta, mus, SIGMAS, optimal=optimal)
+    data = curves(mesh, mus, SIGMAS, optimal=optimal)
     names = [n for n in NAMES if optimal or n != "optimal"]
     points = []
     if budget > 0:
         qs = [(n, mu, sg) for mu, sg in FIG9_QUESTIONS if mu in mus for n in names]
-        points = simulation_points(mesh, meta, qs, {**fixed_policies(), **data["policies"]}, budget, seed)
+        points = check_points(mesh, qs, data["policies"], budget, seed)
     fig9(data, out / "fig9.png", points)
     rows = [(p["policy"], p["mu"], p["sigma"], p["chain_exact_nominal"], p["sim_mean"],
              f"{p['sim_ci95'][0]:.4g} … {p['sim_ci95'][1]:.4g}", f"{100 * p['err']:+.1f}%") for p in points]
@@ -142,23 +141,22 @@ def fig9_section(mesh, meta, out, mus, optimal: bool, budget: int, seed: int) ->
                     share + NOTES["fig9"])
 
 
-def table5_rows(mesh, meta, budget: int, seed: int) -> list:
+def table5_rows(mesh, budget: int, seed: int) -> list:
     rows = []
     for (c, mu, sg), paper in TABLE_V.items():
-        a = analyze(mesh, meta, c, mu, sg)
-        mc = chain_lives(transition_matrix(mesh, c, mu, sg), a["nominal_point"], 1000, seed=seed,
-                         max_steps=MC_MAX_STEPS).summary()
-        affordable = budget > 0 and budget >= MIN_LIVES * a["steps_exact_nominal"]
-        sim = (run_question(c, mu, sg, lives_for(a["steps_exact_nominal"], budget), mesh=mesh, meta=meta, seed=seed)
-               if affordable else {"mean": None})
-        rows.append((c, mu, sg, a["steps_eq15"], a["steps_exact_nominal"], mc["mean"], sim["mean"], *paper))
+        q = mesh.question(c, mu, sg)
+        mc = q.chain_lives(1000, seed=seed, max_steps=MC_MAX_STEPS).summary()
+        exact = q.steps_exact_nominal
+        affordable = budget > 0 and budget >= MIN_LIVES * exact
+        sim = (run_question(c, mu, sg, lives_for(exact, budget), mesh=mesh, seed=seed) if affordable else {"mean": None})
+        rows.append((c, mu, sg, q.steps_eq15, exact, mc["mean"], sim["mean"], *paper))
     return rows
 
 
-def table5_section(mesh, meta, budget, seed) -> str:
+def table5_section(mesh, budget, seed) -> str:
     header = ["controller", "µ", "σ", "eq. 15", "exact from nominal", "mesh MC", "full simulation (mesh slopes)",
               "paper eq. 15", "paper mesh MC", "paper full simulation"]
-    return _section("Table V", _table(header, table5_rows(mesh, meta, budget, seed)), NOTES["table5"])
+    return _section("Table V", _table(header, table5_rows(mesh, budget, seed)), NOTES["table5"])
 
 
 def validation_section(path) -> str:
@@ -179,7 +177,7 @@ def fidelity_section(path=None, mesh_model_name: str = "literal") -> str:
     """The fidelity study's table (`analysis.fidelity`: the paper's claims, measured by full
     simulation on model variants): `path` (a `scripts/fidelity.py` output), else the study
     shipped in docs/fidelity.json."""
-    from .analysis.fidelity import CLAIM_TITLES, CLAIMS
+    from .analysis.truth.fidelity import CLAIM_TITLES, CLAIMS
     path = Path(path) if path else FIDELITY_JSON
     if not path.is_file():
         return _section("Fidelity to the paper", f"<p>no study at {html.escape(str(path))}: run "
@@ -202,15 +200,15 @@ STYLE = ("body{font-family:sans-serif;max-width:1800px;margin:1em auto}table{bor
          ".note{background:#ffd;padding:.4em}")
 
 
-def build_report(mesh, meta, out, mesh_name: str, mus=MUS, optimal: bool = True, budget: int = 3000,
+def build_report(mesh, out, mesh_name: str, mus=MUS, optimal: bool = True, budget: int = 3000,
                  seed: int = 0, validation=None, fidelity=None) -> Path:
     """Write DIR/index.html and its PNGs; the page's path."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     safety_html, _ = safety_section(mesh, out)
-    parts = [mesh_section(mesh, meta), fig4_section(mesh, meta, out, seed), safety_html, fig9_section(mesh, meta, out, tuple(mus), optimal, budget, seed),
-             table5_section(mesh, meta, budget, seed), validation_section(validation),
-             fidelity_section(fidelity, (meta.get("model") or {}).get("name", "literal"))]
+    parts = [mesh_section(mesh), fig4_section(mesh, out, seed), safety_html,
+             fig9_section(mesh, out, tuple(mus), optimal, budget, seed), table5_section(mesh, budget, seed),
+             validation_section(validation), fidelity_section(fidelity, (mesh.meta.get("model") or {}).get("name", "literal"))]
     title = f"fivelink-drake report: {html.escape(mesh_name)}"
     page = (f"<!doctype html><html><head><meta charset=utf-8><title>{title}</title><style>{STYLE}</style></head>"
             f"<body><h1>{title}</h1><p>Saglam &amp; Byl, ICRA 2013: every result beside the paper's.</p>"

@@ -2,7 +2,7 @@
 <!--
   RABBIT-like planar five-link walker of Saglam & Byl (ICRA 2013), Table I: model "literal".
   Written by fivelink_drake.model.urdf_text.render_urdf from the model file; do not edit by
-  hand (edit the model file, then `python -m fivelink_drake.model.urdf_text`).
+  hand (edit the model file, then `python -m fivelink_drake.model.spec`).
 
   Frames: every link frame sits at the link's proximal joint with +z pointing from the
   distal end to the proximal joint for the legs (a leg hangs along -z) and from the hip to

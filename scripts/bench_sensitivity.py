@@ -13,7 +13,7 @@ import argparse
 import os
 import time
 
-from fivelink_drake.analysis.sensitivity import sensitivity
+from fivelink_drake.analysis.truth.sensitivity import sensitivity
 from fivelink_drake.model.spec import load_model
 
 

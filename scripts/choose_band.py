@@ -12,24 +12,24 @@ import sys
 
 import numpy as np
 
-from fivelink_drake.analysis.analyze import steps_eq15
-from fivelink_drake.analysis.artifact import load_mesh
-from fivelink_drake.analysis.policies import SimpleSwitching
+from fivelink_drake.analysis.questions.mesh import Mesh
+from fivelink_drake.analysis.questions.policies import SimpleSwitching
 
 CAP = 1e8
 
 
-def score(mesh, meta, band):
-    vals = [steps_eq15(mesh, meta, SimpleSwitching(band=band), float(mu), sg)
+def score(mesh, band):
+    policy = SimpleSwitching(band=band)
+    vals = [mesh.question(policy, float(mu), sg).steps_eq15
             for sg in (1.0, 1.5, 2.0, 3.0) for mu in range(-10, 11, 4)]
     return float(np.mean(np.log10(np.minimum(vals, CAP))))
 
 
 def main(path):
-    mesh, meta = load_mesh(path)
+    mesh = Mesh.load(path)
     bands = [(lo, hi) for lo in (-4, -2, -1, 0) for hi in (0, 1, 2, 4) if lo <= hi]
     bands += [(20.0, 20.0), (-30.0, 30.0)]  # never controller 1 (-> always 2), always controller 1
-    rows = sorted(((score(mesh, meta, b), b) for b in bands), reverse=True)
+    rows = sorted(((score(mesh, b), b) for b in bands), reverse=True)
     for s, b in rows:
         print(f"band {b[0]:g}..{b[1]:g} deg: mean log10 steps {s:.3f}")
     print(f"best: {rows[0][1]}")

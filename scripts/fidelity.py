@@ -1,4 +1,4 @@
-"""Run the fidelity study (`fivelink_drake.analysis.fidelity`) on model variants and write the table.
+"""Run the fidelity study (`fivelink_drake.analysis.truth.fidelity`) on model variants and write the table.
 
     python scripts/fidelity.py --out out/fidelity [--variants a,b,...] [--lives 200] [--max-steps 2000]
 
@@ -11,7 +11,7 @@ import sys
 import time
 from pathlib import Path
 
-from fivelink_drake.analysis.fidelity import markdown_table, study
+from fivelink_drake.analysis.truth.fidelity import markdown_table, study
 from fivelink_drake.model.variants import VARIANTS
 
 

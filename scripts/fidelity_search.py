@@ -22,8 +22,8 @@ import sys
 import time
 from pathlib import Path
 
-from fivelink_drake.analysis.artifact import atomic_write_text, json_ready
-from fivelink_drake.analysis.fidelity import TABLE_V, evaluate
+from fivelink_drake.analysis.mesh.artifact import atomic_write_text, json_ready
+from fivelink_drake.analysis.truth.fidelity import TABLE_V, evaluate
 from fivelink_drake.model.variants import VARIANTS
 from fivelink_drake.model.spec import load_model, patched
 

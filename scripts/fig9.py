@@ -14,8 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from fivelink_drake.analysis.artifact import load_mesh
-from fivelink_drake.analysis.fig9 import NAMES, curves, fixed_policies, simulation_points
+from fivelink_drake.analysis.questions.mesh import Mesh
+from fivelink_drake.analysis.questions.sweeps import NAMES, curves
+from fivelink_drake.analysis.truth.validation import check_points
 from fivelink_drake.plots.fig9 import fig9
 
 QUESTIONS = ((4.0, 2.0), (4.0, 3.0), (6.0, 1.0))  # moderate lives: thousands of steps suffice
@@ -28,15 +29,14 @@ def main():
     ap.add_argument("--mu-step", type=float, default=2.0, help="deg between mean slopes")
     ap.add_argument("--budget", type=int, default=3000, help="simulated steps per point")
     args = ap.parse_args()
-    mesh, meta = load_mesh(args.mesh)
+    mesh = Mesh.load(args.mesh)
     mus = tuple(float(m) for m in np.arange(-10, 10 + 1e-9, args.mu_step))
-    data = curves(mesh, meta, mus)
+    data = curves(mesh, mus)
     print(f"curves in {data['wall_s']:.1f} s", flush=True)
     out = Path(args.out)
     fig9(data, out / "fig9.png")
-    pols = {**fixed_policies(), **data["policies"]}
     t0 = time.perf_counter()
-    points = simulation_points(mesh, meta, [(n, mu, sg) for mu, sg in QUESTIONS for n in NAMES], pols, args.budget)
+    points = check_points(mesh, [(n, mu, sg) for mu, sg in QUESTIONS for n in NAMES], data["policies"], args.budget)
     for p in points:
         print(f"{p['policy']:>17} mu {p['mu']:g} sigma {p['sigma']:g}: chain {p['chain_exact_nominal']:.4g} "
               f"(eq15 {p['chain_eq15']:.4g}), sim {p['sim_mean']:.4g} [{p['sim_ci95'][0]:.4g}, {p['sim_ci95'][1]:.4g}] "

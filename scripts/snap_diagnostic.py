@@ -24,24 +24,23 @@ import time
 
 import numpy as np
 
-from fivelink_drake.analysis import markov
-from fivelink_drake.analysis.analyze import nominal_point
-from fivelink_drake.analysis.artifact import load_mesh
-from fivelink_drake.analysis.executors import step_rows
-from fivelink_drake.analysis.nearest import NearestPoint
+from fivelink_drake.analysis.chain import markov
+from fivelink_drake.analysis.questions.mesh import Mesh
+from fivelink_drake.analysis.mesh.executors import step_rows
+from fivelink_drake.analysis.chain.nearest import NearestPoint
 
 MAX_STEPS = 400
 SEED = 5
 
 
-def walk(mesh, meta, controller, mu, sigma, lives):
+def walk(mesh, controller, mu, sigma, lives):
     """Per step of every life: (snapping distance, real failed, chain failed, same successor)."""
     P, M, cols = mesh["P"], mesh["M"], mesh["columns"]
     n = len(P)
     near = NearestPoint(mesh)
     rng = np.random.default_rng(SEED)
     w = markov.point_weights(mesh, controller, mu, sigma)[0]
-    X = np.repeat(P[nominal_point(mesh, meta, controller)][None], lives, 0)
+    X = np.repeat(P[mesh.nominal_point(controller)][None], lives, 0)
     alive = np.ones(lives, bool)
     rows = []
     for _ in range(MAX_STEPS):
@@ -50,7 +49,7 @@ def walk(mesh, meta, controller, mu, sigma, lives):
             break
         k = rng.choice(len(cols), size=len(act), p=w)
         i, d = near(X[act])
-        res = step_rows(X[act], cols[k, 0].astype(np.int64), cols[k, 1], bool(meta["config"].get("check_liftoff")))
+        res = step_rows(X[act], cols[k, 0].astype(np.int64), cols[k, 1], mesh.check_liftoff)
         real_fail = res["codes"] != 0
         chain_next = M[i, k]
         same = np.zeros(len(act), bool)
@@ -63,10 +62,10 @@ def walk(mesh, meta, controller, mu, sigma, lives):
 
 
 def main(path, controller, mu, sigma, lives=2000):
-    mesh, meta = load_mesh(path)
+    mesh = Mesh.load(path)
     controller = controller if controller == "random" else int(controller)
     t0 = time.perf_counter()
-    R, censored = walk(mesh, meta, controller, float(mu), float(sigma), int(lives))
+    R, censored = walk(mesh, controller, float(mu), float(sigma), int(lives))
     d, real, chain, same = R[:, 0], R[:, 1] > 0, R[:, 2] > 0, R[:, 3] > 0
     both_ok = ~real & ~chain
     print(f"{controller} N({mu}, {sigma}): {lives} lives, {len(R)} steps ({censored} still alive at {MAX_STEPS}), "

@@ -50,10 +50,10 @@ def ci_mesh(tmp_path_factory):
 
     FIVELINK_CI_MESH=FILE: a copy of that prebuilt mesh instead, if its config digest and model
     hash are the CI config's (else it is built as usual)."""
-    from fivelink_drake.analysis.artifact import load_mesh
-    from fivelink_drake.analysis.config import MeshConfig
-    from fivelink_drake.analysis.executors import make_executor
-    from fivelink_drake.analysis.mesh import build_mesh, model_hash
+    from fivelink_drake.analysis.mesh.artifact import load_mesh
+    from fivelink_drake.analysis.mesh.config import MeshConfig
+    from fivelink_drake.analysis.mesh.executors import make_executor
+    from fivelink_drake.analysis.mesh.build import build_mesh, model_hash
     config = MeshConfig.named("ci")
     out = tmp_path_factory.mktemp("ci") / "mesh.npz"
     given = os.environ.get("FIVELINK_CI_MESH")

@@ -241,7 +241,7 @@ def test_mesh_info_takes_the_mesh_as_positional_and_names_its_model(ci_mesh):
 
 
 def test_every_option_of_every_command_has_help_and_lists_what_it_takes():
-    from fivelink_drake.analysis.config import names
+    from fivelink_drake.analysis.mesh.config import names
     from fivelink_drake.model.spec import available_models
     commands = _commands()
     for name, parser in commands.items():

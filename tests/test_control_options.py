@@ -82,8 +82,8 @@ def test_digests_unchanged_for_default_options(monkeypatch):
     assert controllers_digest() == DIGEST_SHIPPED
     assert controllers_digest({1: CONTROLLERS[1]}) == DIGEST_CONTROLLER_1
     # model_hash: the formula from before the options, on the 17 entries they had
-    from fivelink_drake.analysis.config import MeshConfig
-    from fivelink_drake.analysis.mesh import model_hash
+    from fivelink_drake.analysis.mesh.config import MeshConfig
+    from fivelink_drake.analysis.mesh.build import model_hash
     from fivelink_drake.control import params
     from fivelink_drake.fast import settings
     from fivelink_drake.model.table import table_i

@@ -164,7 +164,7 @@ def _policy_stepping(policy, x0, slopes, seed):
     """The reference: `montecarlo.simulate_lives`' stepping of one life on given slopes — each
     step the policy chooses from (its generator, the state, the slope), then one row of the
     compiled map (`executors.step_rows`); [(controller, code, x_next)] up to the first failure."""
-    from fivelink_drake.analysis.executors import step_rows
+    from fivelink_drake.analysis.mesh.executors import step_rows
     from fivelink_drake.sim.policy import chooser_rng
     x, out = np.asarray(x0, float), []
     for k, s in enumerate(slopes):
@@ -178,7 +178,7 @@ def _policy_stepping(policy, x0, slopes, seed):
 
 
 def _mesh_slopes(mesh, sigma, n, seed):
-    from fivelink_drake.analysis.montecarlo import SlopeSampler
+    from fivelink_drake.analysis.truth.montecarlo import SlopeSampler
     return SlopeSampler(0.0, sigma, tuple(np.unique(mesh["columns"][:, 1]))).draw(np.random.default_rng(seed), n)
 
 
@@ -192,8 +192,8 @@ def _assert_follows(log, ref):
 
 
 def test_walk_with_simple_switching_follows_the_policy_step_by_step(fw, nominal, ci_mesh):
-    from fivelink_drake.analysis.artifact import load_mesh
-    from fivelink_drake.analysis.policies import SimpleSwitching
+    from fivelink_drake.analysis.mesh.artifact import load_mesh
+    from fivelink_drake.analysis.questions.policies import SimpleSwitching
     mesh, _ = load_mesh(ci_mesh)
     slopes = _mesh_slopes(mesh, 4.0, 40, seed=5)  # the CI mesh's columns -8, 0, 8 deg
     policy = SimpleSwitching(1.0, (-1.0, 1.0))
@@ -208,11 +208,11 @@ def test_walk_with_simple_switching_follows_the_policy_step_by_step(fw, nominal,
 
 
 def test_walk_with_the_optimal_policy_of_the_ci_mesh(fw, ci_mesh):
-    from fivelink_drake.analysis.artifact import load_mesh
-    from fivelink_drake.analysis.policies import nominal_starts, optimal_policy
-    mesh, meta = load_mesh(ci_mesh)
-    policy = optimal_policy(mesh, 0.0, 4.0, 1.0, starts=nominal_starts(mesh, meta))
-    x0 = mesh["P"][nominal_starts(mesh, meta)[policy.start]]
+    from fivelink_drake.analysis.questions.mesh import Mesh
+    from fivelink_drake.analysis.questions.policies import optimal_policy
+    mesh = Mesh.load(ci_mesh)
+    policy = optimal_policy(mesh, 0.0, 4.0, 1.0, starts=mesh.nominal_points())
+    x0 = mesh["P"][mesh.nominal_points()[policy.start]]
     slopes = _mesh_slopes(mesh, 4.0, 30, seed=1)
     log = fw.walk(x0, len(slopes), policy, Ramps(list(slopes)), seed=4)
     _assert_follows(log, _policy_stepping(policy, x0, slopes, seed=4))
@@ -220,7 +220,7 @@ def test_walk_with_the_optimal_policy_of_the_ci_mesh(fw, ci_mesh):
 
 
 def test_drake_walker_walks_with_a_policy_object_like_the_fast_one(fw, drake, nominal):
-    from fivelink_drake.analysis.policies import SimpleSwitching
+    from fivelink_drake.analysis.questions.policies import SimpleSwitching
     policy, terrain = SimpleSwitching(1.0, (-1.0, 1.0)), RandomSlopes(0.0, 2.0, seed=3)
     a = fw.walk(nominal[1], 3, policy, terrain, seed=3)
     b = drake.walk(nominal[1], 3, policy, terrain, seed=3)

@@ -5,11 +5,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from fivelink_drake.analysis.artifact import load_mesh
-from fivelink_drake.analysis.config import MeshConfig
-from fivelink_drake.analysis.executors import make_executor
-from fivelink_drake.analysis.guide import guided_selection, probes
-from fivelink_drake.analysis.mesh import build_mesh, observe_seed_states
+from fivelink_drake.analysis.mesh.artifact import load_mesh
+from fivelink_drake.analysis.mesh.config import MeshConfig
+from fivelink_drake.analysis.mesh.executors import make_executor
+from fivelink_drake.analysis.mesh.guide import guided_selection, probes
+from fivelink_drake.analysis.mesh.build import build_mesh, observe_seed_states
 
 COLUMNS = np.array([[1, -1.0], [1, 1.0]])
 
@@ -69,9 +69,10 @@ def test_guided_growth_meets_its_tolerance(tmp_path):
     worst = np.maximum(totals, totals_qsd)[guided_probes].max()
     assert worst <= config.guide_tolerance or n >= config.guide_max_points
     assert worst == pytest.approx(arrays["iter_guide_worst"][-1], rel=1e-6)
-    from fivelink_drake.analysis.analyze import analyze
+    from fivelink_drake.analysis.questions.question import analyze
+    from fivelink_drake.analysis.questions.mesh import Mesh
     for k, (c, mu, sigma) in enumerate(probes([1, 2], [8.0], [1.5])):  # analyze reports the same indicator
-        r = analyze(arrays, meta, c, mu, sigma)
+        r = analyze(Mesh(arrays, meta), c, mu, sigma)
         assert r["frontier_per_life"] == pytest.approx(totals[k], rel=1e-6, abs=1e-9)
         assert r["frontier_qsd_per_life"] == pytest.approx(totals_qsd[k], rel=1e-6, abs=1e-9)
     assert MeshConfig(**meta["config"]).digest() == config.digest() != base.digest()
@@ -107,7 +108,7 @@ def test_walk_states_follow_the_real_map():
     """`guide.walk_states` on a toy map (x₀ += slope, failure beyond |x₀| > 2.5): a walker takes
     the column its weights give (probability 1 here), stops at its failure, and the states come
     in (step, walker) order with their columns."""
-    from fivelink_drake.analysis.guide import walk_states
+    from fivelink_drake.analysis.mesh.guide import walk_states
     columns = np.array([[1, -1.0], [1, 1.0]])
 
     def step(X, c, s):
@@ -190,7 +191,7 @@ def test_guided_config_errors():
 def test_every_shipped_config_loads():
     """configs/*.toml all load and pass the config checks; the scoped controller-2 config has
     one controller, 21 probes (no duplicate "random") and the self-snap rule in its digest."""
-    from fivelink_drake.analysis.config import names
+    from fivelink_drake.analysis.mesh.config import names
     loaded = {name: MeshConfig.named(name) for name in names()}
     assert {"default", "c2", "paper", "ci"} <= set(loaded)
     c2 = loaded["c2"]
@@ -200,7 +201,7 @@ def test_every_shipped_config_loads():
 
 
 def test_requested_columns_unite_the_selecting_probes_masks():
-    from fivelink_drake.analysis.guide import requested_columns
+    from fivelink_drake.analysis.mesh.guide import requested_columns
     takes = (np.array([0, 5]), np.array([5, 7]))
     masks = np.array([[True, False, False], [False, False, True]])
     got = requested_columns(takes, masks, [5, 7, 0, -1, 3])
@@ -242,9 +243,10 @@ def test_guided_points_step_only_the_columns_their_probes_use(tmp_path, capsys):
     _, _, totals, totals_qsd, guided_probes = guided_selection(M, arrays["columns"], {1: 0, 2: 1},
                                                               probes([1, 2], [7.0], [1.0]), dist,
                                                               config.threshold, 0.05, 0.9)[:5]
-    from fivelink_drake.analysis.analyze import analyze
+    from fivelink_drake.analysis.questions.question import analyze
+    from fivelink_drake.analysis.questions.mesh import Mesh
     for k, (c, mu, sigma) in enumerate(probes([1, 2], [7.0], [1.0])):
-        assert analyze(arrays, meta, c, mu, sigma)["frontier_per_life"] == pytest.approx(totals[k], rel=1e-6, abs=1e-9)
+        assert analyze(Mesh(arrays, meta), c, mu, sigma)["frontier_per_life"] == pytest.approx(totals[k], rel=1e-6, abs=1e-9)
     with pytest.raises(ValueError, match="guide_column_weight"):
         dataclasses.replace(config, guide_column_weight=1.5)
     from fivelink_drake.cli import main
@@ -257,7 +259,7 @@ def test_a_column_lazy_build_interrupted_mid_round_resumes_to_the_same_mesh(tmp_
     """The rows a round asks for (borrowed transitions to step, new points' columns) are kept in
     the checkpoint: a build stopped inside a guided round and resumed gives the artifact of an
     uninterrupted build."""
-    from fivelink_drake.analysis.executors import SerialExecutor
+    from fivelink_drake.analysis.mesh.executors import SerialExecutor
 
     class Stops(SerialExecutor):
         def __init__(self, after):
@@ -287,7 +289,7 @@ def test_a_column_lazy_build_interrupted_mid_round_resumes_to_the_same_mesh(tmp_
 
 
 def _selection(totals, totals_qsd, takes_qsd, priority):
-    from fivelink_drake.analysis.guide import Selection
+    from fivelink_drake.analysis.mesh.guide import Selection
     n = len(totals)
     return Selection(np.asarray(priority, float), np.zeros(len(priority)), np.asarray(totals, float),
                      np.asarray(totals_qsd, float), np.ones(n, bool), (), tuple(takes_qsd), tuple(takes_qsd))
@@ -297,7 +299,7 @@ def test_trapped_probes_are_those_whose_qsd_indicator_dwarfs_the_nominal_one():
     """A probe is trapped when its QSD indicator exceeds TRAP_FACTOR times its nominal one (at
     least the tolerance); `trap_rows` are the QSD selections of the trapped probes only, by
     priority."""
-    from fivelink_drake.analysis.guide import TRAP_FACTOR, trap_rows, trapped
+    from fivelink_drake.analysis.mesh.guide import TRAP_FACTOR, trap_rows, trapped
     sel = _selection([0.01, 1.0, 0.02], [5.0, 2.0, 0.1], [np.array([3, 1]), np.array([0]), np.array([2])],
                      [0.0, 0.5, 0.0, 0.9, 0.0])
     assert TRAP_FACTOR == 10 and trapped(sel, 0.05).tolist() == [True, False, False]
@@ -310,7 +312,8 @@ def test_repair_rounds_come_after_the_point_budget_and_are_bounded(tmp_path):
     only REPAIR_ROUNDS rounds of trapped probes' QSD selections up to guide_repair_points more,
     and nothing without a repair budget; nothing at all (refinement included) once no probe
     exceeds the tolerance."""
-    from fivelink_drake.analysis.mesh import REPAIR_ROUNDS, MeshBuilder
+    from fivelink_drake.analysis.mesh.build import MeshBuilder
+    from fivelink_drake.analysis.mesh.guided import REPAIR_ROUNDS
     config = dataclasses.replace(TINY, guide_tolerance=0.05, guide_mu_deg=(7.0,), guide_sigma_deg=(1.0,),
                                  guide_max_points=100, guide_repair_points=10)
     builder = MeshBuilder(config, tmp_path / "m.npz", progress=False)
@@ -338,7 +341,7 @@ def test_cover_and_qsd_uses_equal_their_dense_definitions():
     takes what the stable descending order of all uses cut at coverage takes — with zeros,
     tiny negative solver noise, ties and a coverage of 1 whose cut passes the positives — and
     `qsd_uses` at flat indices is min(eq. 15, cap) · qsd[i] · W[i, k], zero off the kept points."""
-    from fivelink_drake.analysis.guide import _top_cover, qsd_uses
+    from fivelink_drake.analysis.mesh.guide import _top_cover, qsd_uses
 
     def dense(u, target):
         order = np.argsort(-u, kind="stable")

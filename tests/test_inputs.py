@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from fivelink_drake.analysis.config import MeshConfig
+from fivelink_drake.analysis.mesh.config import MeshConfig
 from fivelink_drake.control.params import CONTROLLERS
 from fivelink_drake.model.terrain import RandomSlopes, Ramps, check_slope
 from fivelink_drake.sim.log import check_state

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from fivelink_drake.analysis.markov import (expected_steps, metastable_steps, quasi_stationary,
+from fivelink_drake.analysis.chain.markov import (expected_steps, metastable_steps, quasi_stationary,
                                             slope_probabilities, transition_matrix)
 
 
@@ -70,7 +70,7 @@ def test_unclosed_mesh_and_unknown_controller_refused():
 def test_perron_gives_the_same_digits_every_call():
     """λ2 and the QSD of a chain above the dense-solver size come out bit-identical on every call
     (ARPACK's default start vector is random; a guided mesh's selection depends on these digits)."""
-    from fivelink_drake.analysis.markov import chain_from_weights, perron
+    from fivelink_drake.analysis.chain.markov import chain_from_weights, perron
     rng = np.random.default_rng(0)
     n = 400
     T = chain_from_weights(rng.integers(0, n + 1, size=(n, 5)), np.full((n, 5), 0.2))
@@ -86,7 +86,7 @@ def test_iterative_solve_agrees_with_the_direct_one(monkeypatch):
     import scipy.sparse as sp
     import scipy.sparse.linalg as spla
 
-    from fivelink_drake.analysis.markov import DIRECT_MAX, chain_from_weights, solve, transient
+    from fivelink_drake.analysis.chain.markov import DIRECT_MAX, chain_from_weights, solve, transient
     rng = np.random.default_rng(1)
     n = DIRECT_MAX + 500
     M = rng.integers(0, n, size=(n, 6))
@@ -105,7 +105,7 @@ def test_iterative_solve_agrees_with_the_direct_one(monkeypatch):
 def test_restrict_is_the_submatrix():
     """`restrict` (row selection and relabelled columns) equals T[idx][:, idx], for a closed set
     (the reachable one) and for a set with edges leaving it (dropped)."""
-    from fivelink_drake.analysis.markov import chain_from_weights, reachable_from, restrict
+    from fivelink_drake.analysis.chain.markov import chain_from_weights, reachable_from, restrict
     rng = np.random.default_rng(2)
     n = 300
     M = rng.integers(0, n + 1, size=(n, 4))
@@ -130,7 +130,7 @@ def test_direct_reachable_chain_is_the_restricted_one_entry_for_entry(weights):
     those points, `transient` without the slice — gives bit for bit what the reference path
     (the full chain, `reachable_from`, `restrict`, T[:-1, :-1]) gives, duplicates and zero
     weights included; on a set that is not closed, the same matrix to rounding."""
-    from fivelink_drake.analysis.markov import (chain_from_weights, reachable_from, reachable_points, restrict,
+    from fivelink_drake.analysis.chain.markov import (chain_from_weights, reachable_from, reachable_points, restrict,
                                                 transient)
     rng = np.random.default_rng(5)
     n, k = 400, 6
@@ -156,7 +156,7 @@ def test_expected_steps_certificate_never_hides_an_immortal_set():
     that every point fails (Collatz–Wielandt); a chain with an immortal point — whatever λ2 a
     caller passes — still gets m = inf there, and a chain without one the same digits as the
     search-first path."""
-    from fivelink_drake.analysis.markov import _certifies, chain_from_weights, transient
+    from fivelink_drake.analysis.chain.markov import _certifies, chain_from_weights, transient
     M = np.array([[4, 1], [1, 1], [0, 4], [4, 4]], np.int32)
     T = chain_from_weights(M, np.full(M.shape, 0.5))
     Q = transient(T)
@@ -180,8 +180,8 @@ def test_model_hash_does_not_import_numba():
     import subprocess
     import sys
     subprocess.run([sys.executable, "-c", "import fivelink_drake.fast"], check=True)
-    code = ("import sys; from fivelink_drake.analysis.mesh import model_hash; "
-            "from fivelink_drake.analysis.config import MeshConfig; "
+    code = ("import sys; from fivelink_drake.analysis.mesh.build import model_hash; "
+            "from fivelink_drake.analysis.mesh.config import MeshConfig; "
             "model_hash(MeshConfig(controllers=[1, 2])); print('numba' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
@@ -192,7 +192,7 @@ def test_a_reachable_immortal_set_makes_the_mean_infinite():
     point, as a point snapped onto itself is): from 0 the walker never fails with probability
     p(+1) > 0, so m[0] = inf (not the mean of the lives that fail); 2 -> 0 or fails: inf too,
     3 only fails: 1."""
-    from fivelink_drake.analysis.markov import immortal_reachable
+    from fivelink_drake.analysis.chain.markov import immortal_reachable
     M = np.array([[4, 1], [1, 1], [0, 4], [4, 4]], np.int32)
     mesh = {"M": M, "columns": np.array([[1, -1.0], [1, 1.0]])}
     T = transition_matrix(mesh, 1, 0.0, 1.0)
@@ -205,8 +205,8 @@ def test_a_reachable_immortal_set_makes_the_mean_infinite():
 def test_a_scoped_mesh_refuses_what_it_cannot_answer():
     """A one-controller (scoped) mesh answers that controller only: random switching there
     would silently be that controller every step, and the switching policies need both."""
-    from fivelink_drake.analysis.markov import column_weights
-    from fivelink_drake.analysis.policies import make_policy
+    from fivelink_drake.analysis.chain.markov import column_weights
+    from fivelink_drake.analysis.questions.policies import make_policy
     columns = np.array([[2, -1.0], [2, 0.0], [2, 1.0]])
     assert column_weights(columns, 2, 0.0, 1.0).sum() == pytest.approx(1.0)
     with pytest.raises(ValueError, match="two controllers"):
@@ -222,9 +222,10 @@ def test_analyze_reports_a_near_immortal_chain_without_solving_it():
     """λ2 = 1 to working precision (point 0 stays on slope 0 and fails only on a slope 20 σ
     away): eq. 15 and the exact solves are infinite, with a warning, and no singular system is
     handed to a solver (on a 66,809-point chain that took SuperLU > 10 min and 3 GB)."""
-    from fivelink_drake.analysis.analyze import analyze
-    mesh = {"M": np.array([[0, 1]], np.int32), "columns": np.array([[1, 0.0], [1, 40.0]]), "P": np.zeros((1, 10)),
+    from fivelink_drake.analysis.questions.question import analyze
+    from fivelink_drake.analysis.questions.mesh import Mesh
+    arrays = {"M": np.array([[0, 1]], np.int32), "columns": np.array([[1, 0.0], [1, 40.0]]), "P": np.zeros((1, 10)),
             "dist": np.zeros((1, 2), np.float32), "metric": np.eye(10)}
-    a = analyze(mesh, {"config": {"threshold": 1.0}, "nominal_points": {"1": 0}}, 1, 0.0, 1.0)
+    a = analyze(Mesh(arrays, {"config": {"threshold": 1.0}, "nominal_points": {"1": 0}}), 1, 0.0, 1.0)
     assert a["steps_eq15"] == np.inf and a["steps_exact_nominal"] == np.inf and a["steps_exact_qsd"] == np.inf
     assert any("10^12" in w for w in a["warnings"])

@@ -12,10 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fivelink_drake.analysis.artifact import ArtifactError, load_mesh, save_mesh
-from fivelink_drake.analysis.config import MeshConfig
-from fivelink_drake.analysis.executors import make_executor
-from fivelink_drake.analysis.mesh import build_mesh, model_hash, observe_seed_states
+from fivelink_drake.analysis.mesh.artifact import ArtifactError, load_mesh, save_mesh
+from fivelink_drake.analysis.mesh.config import MeshConfig
+from fivelink_drake.analysis.mesh.executors import make_executor
+from fivelink_drake.analysis.mesh.build import build_mesh, model_hash, observe_seed_states
 
 TINY = """
 [mesh]
@@ -204,7 +204,7 @@ def test_bad_config_is_named(tmp_path):
 
 
 def test_point_guard_marks_the_mesh_not_closed(tiny, seeds, tmp_path):
-    from fivelink_drake.analysis.markov import transition_matrix
+    from fivelink_drake.analysis.chain.markov import transition_matrix
     cfg = dataclasses.replace(tiny[1], max_points=8)
     result = build_mesh(cfg, tmp_path / "g.npz", make_executor("serial"), progress=False, seed_fn=seeds)
     arrays, meta = load_mesh(tmp_path / "g.npz")
@@ -215,7 +215,7 @@ def test_point_guard_marks_the_mesh_not_closed(tiny, seeds, tmp_path):
 
 
 def test_origins_and_structure_report(serial_mesh):
-    from fivelink_drake.analysis.structure import quasi_2d_spread
+    from fivelink_drake.analysis.mesh.structure import quasi_2d_spread
     _, (arrays, _) = serial_mesh
     seeds = arrays["parent_iteration"] == 0
     assert np.all(arrays["origin_parent"][seeds] == -1) and np.all(arrays["origin_parent"][~seeds] >= 0)
@@ -258,7 +258,7 @@ def test_sensitivity_metric_and_frontier_closure(tiny, seeds, tmp_path):
 def test_sensitivity_gram_of_a_linear_map_over_several_steps():
     """For a linear step map x' = A x the forward differences are exact: the t-step Jacobian is
     A^t, so G over `horizon` steps is Σ_t (A^t)ᵀ W A^t, W = diag(1/R²)."""
-    from fivelink_drake.analysis.metric import sensitivity_gram
+    from fivelink_drake.analysis.mesh.metric import sensitivity_gram
     rng = np.random.default_rng(3)
     A = 0.5 * rng.standard_normal((10, 10)) / np.sqrt(10)
     R = np.linspace(1e-3, 5e-2, 10)
@@ -282,7 +282,7 @@ def test_clipped_gram_caps_each_samples_weight():
     Jacobian is A at 19 states and 100 A at one (trace 10⁴ times the others), c = 10 weighs that
     state 10 · median / its trace, so G = (19 + 10) / 20 · AᵀWA instead of (19 + 10⁴) / 20 ·
     AᵀWA; c = 0 is the plain mean. The setting enters the digest only when on; c < 1 is named."""
-    from fivelink_drake.analysis.metric import sensitivity_gram
+    from fivelink_drake.analysis.mesh.metric import sensitivity_gram
     rng = np.random.default_rng(4)
     A = rng.standard_normal((10, 10)) / np.sqrt(10)
     R = np.full(10, 1e-2)

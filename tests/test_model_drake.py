@@ -141,7 +141,7 @@ def test_explicit_options_win_over_the_model(literal):
 
 
 def test_the_failure_rules_live_below_analysis():
-    from fivelink_drake.analysis import executors
+    from fivelink_drake.analysis.mesh import executors
     from fivelink_drake.fast import failures
     assert executors.apply_failure_set is failures.apply_failure_set
     assert executors.failure_names() == failures.failure_names()

@@ -101,9 +101,9 @@ def test_with_value_sets_one_parameter(literal):
 def test_friction_failure_set_fails_the_nominal_gait(literal):
     """The literal gait needs |Ft/Fn| ~ 2.8 at the stance foot: with friction as a failure the
     nominal level step slips; without, it walks."""
-    from fivelink_drake.analysis.executors import failure_names, step_rows
-    from fivelink_drake.analysis.analyze import nominal_state_of
-    x0 = nominal_state_of(1, (1, 2))
+    from fivelink_drake.analysis.mesh.executors import failure_names, step_rows
+    from fivelink_drake.analysis.mesh.executors import settled_nominal
+    x0 = settled_nominal(1)
     strict = patched(literal, {"failures.friction": True}, "friction")
     free = step_rows(x0[None], [1], [0.0], model=literal)
     slip = step_rows(x0[None], [1], [0.0], model=strict)
@@ -114,8 +114,8 @@ def test_friction_failure_set_fails_the_nominal_gait(literal):
 def test_sensitivity_agrees_with_direct_monte_carlo(literal):
     """The sensitivity's perturbed means are those of direct simulations of the perturbed
     models from their own nominal states (same seed: the same lives, exactly)."""
-    from fivelink_drake.analysis.montecarlo import run_question
-    from fivelink_drake.analysis.sensitivity import sensitivity
+    from fivelink_drake.analysis.truth.montecarlo import run_question
+    from fivelink_drake.analysis.truth.sensitivity import sensitivity
     r = sensitivity(literal, "2", 5.0, 1.0, ["p_tip"], 0.05, 40, seed=2)["parameters"]["p_tip"]
     for side, factor in (("mean_minus", 0.95), ("mean_plus", 1.05)):
         v = literal.with_value("p_tip", 0.24 * factor)
@@ -143,10 +143,10 @@ def test_cli_refuses_bad_models_and_parameters(args, words):
 
 
 def test_a_mesh_records_its_model_and_refuses_another(literal, tip_foot, tmp_path):
-    from fivelink_drake.analysis.artifact import load_mesh, mesh_model
-    from fivelink_drake.analysis.config import MeshConfig
-    from fivelink_drake.analysis.executors import make_executor
-    from fivelink_drake.analysis.mesh import build_mesh, model_hash, observe_seed_states
+    from fivelink_drake.analysis.mesh.artifact import load_mesh, mesh_model
+    from fivelink_drake.analysis.mesh.config import MeshConfig
+    from fivelink_drake.analysis.mesh.executors import make_executor
+    from fivelink_drake.analysis.mesh.build import build_mesh, model_hash, observe_seed_states
     cfg = tmp_path / "tiny.toml"
     cfg.write_text("[mesh]\ncontrollers = [2]\nslope_min_deg = 0.0\nslope_max_deg = 2.0\nslope_step_deg = 2.0\n"
                    "radius_scale = 4.0\nseed_states = 4\nseed = 1\nmax_iterations = 2\n")

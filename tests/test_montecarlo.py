@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from fivelink_drake.analysis.markov import expected_steps
-from fivelink_drake.analysis.montecarlo import (LifeTable, SlopeSampler, chain_lives, controller_chooser,
-                                                simulate_lives)
+from fivelink_drake.analysis.chain.markov import expected_steps
+from fivelink_drake.analysis.chain.lives import LifeTable, chain_lives
+from fivelink_drake.analysis.truth.montecarlo import SlopeSampler, controller_chooser, simulate_lives
 
 
 def _random_chain(n=40, seed=3, fail=0.05):
@@ -89,12 +89,12 @@ def run(*args):
 def test_ci_mesh_chain_agrees_with_simulation(ci_mesh):
     """The CI mesh's chain against a seeded simulation of the same question (its slope columns,
     its failure set, from the nominal state); tolerance stated: 25% (the CI mesh is coarse)."""
-    from fivelink_drake.analysis.analyze import analyze
-    from fivelink_drake.analysis.artifact import load_mesh
-    from fivelink_drake.analysis.montecarlo import run_question
-    mesh, meta = load_mesh(ci_mesh)
-    a = analyze(mesh, meta, "2", 5.0, 1.5)
-    sim = run_question("2", 5.0, 1.5, 300, mesh=mesh, meta=meta, seed=0)
+    from fivelink_drake.analysis.questions.question import analyze
+    from fivelink_drake.analysis.questions.mesh import Mesh
+    from fivelink_drake.analysis.truth.montecarlo import run_question
+    mesh = Mesh.load(ci_mesh)
+    a = analyze(mesh, "2", 5.0, 1.5)
+    sim = run_question("2", 5.0, 1.5, 300, mesh=mesh, seed=0)
     assert sim["failures"] == 300
     assert abs(a["steps_exact_nominal"] - sim["mean"]) / sim["mean"] < 0.25, (a, sim)
 
@@ -136,7 +136,7 @@ def test_montecarlo_cli(ci_mesh):
 
 
 def test_process_executor_gives_the_same_lives(nominal2):
-    from fivelink_drake.analysis.executors import make_executor
+    from fivelink_drake.analysis.mesh.executors import make_executor
     serial = simulate_lives(nominal2, 10, SlopeSampler(6.0, 1.5), 2, walkers=10, seed=4)
     ex = make_executor("process", 2)
     try:
@@ -158,11 +158,11 @@ def test_validation_rows_and_truth_reuse(ci_mesh, tmp_path):
     """`make validate`'s machinery on the CI mesh: a fixed controller and a policy, the chain's
     answers beside the simulation, the outputs written, and the simulations reused by --truth
     (the second run simulates nothing new: same lives and step counts)."""
-    from fivelink_drake.analysis.artifact import load_mesh
-    from fivelink_drake.analysis.validation import load_truth, run_validation
-    mesh, meta = load_mesh(ci_mesh)
+    from fivelink_drake.analysis.questions.mesh import Mesh
+    from fivelink_drake.analysis.truth.validation import load_truth, run_validation
+    mesh = Mesh.load(ci_mesh)
     cases = [("2", 5.0, 1.5), ("simple", 5.0, 1.5)]
-    rows = run_validation(mesh, meta, tmp_path / "a", cases, budget_steps=2000, continuous=False, log=lambda *_: None)
+    rows = run_validation(mesh, tmp_path / "a", cases, budget_steps=2000, continuous=False, log=lambda *_: None)
     assert {(r["controller"], r["mu"], r["sigma"]) for r in rows} == set(cases)
     for r in rows:
         assert r["sim_nominal_ci95"][0] <= r["sim_nominal"] <= r["sim_nominal_ci95"][1]
@@ -170,7 +170,7 @@ def test_validation_rows_and_truth_reuse(ci_mesh, tmp_path):
     for name in ("validation.json", "validation.md", "validation.png"):
         assert (tmp_path / "a" / name).stat().st_size > 0
     truth = load_truth(tmp_path / "a" / "validation.json")
-    again = run_validation(mesh, meta, tmp_path / "b", cases, budget_steps=2000, continuous=False,
+    again = run_validation(mesh, tmp_path / "b", cases, budget_steps=2000, continuous=False,
                            log=lambda *_: None, truth=truth)
     assert [(r["sim_nominal"], r["sim_steps"]) for r in again] == [(r["sim_nominal"], r["sim_steps"]) for r in rows]
 
@@ -178,20 +178,21 @@ def test_validation_rows_and_truth_reuse(ci_mesh, tmp_path):
 def test_truth_key_reuse_is_limited_to_mesh_independent_questions():
     """A simulated truth is reused across meshes of the same slope columns and failure set —
     but not for the optimal policy, whose table (and so whose simulation) belongs to its mesh."""
-    from fivelink_drake.analysis.validation import truth_key
-    mesh = {"columns": np.array([[1, -1.0], [1, 0.0], [2, -1.0], [2, 0.0]])}
-    a = {"config": {"check_liftoff": False}, "checksum": "aaa"}
-    b = {"config": {"check_liftoff": False}, "checksum": "bbb"}
-    assert truth_key(mesh, a, ("2", 4.0, 2.0), 0, 10) == truth_key(mesh, b, ("2", 4.0, 2.0), 0, 10)
-    assert truth_key(mesh, a, ("simple", 4.0, 2.0), 0, 10) == truth_key(mesh, b, ("simple", 4.0, 2.0), 0, 10)
-    assert truth_key(mesh, a, ("optimal", 4.0, 2.0), 0, 10) != truth_key(mesh, b, ("optimal", 4.0, 2.0), 0, 10)
-    c = {"config": {"check_liftoff": True}, "checksum": "aaa"}
-    assert truth_key(mesh, a, ("2", 4.0, 2.0), 0, 10) != truth_key(mesh, c, ("2", 4.0, 2.0), 0, 10)
+    from fivelink_drake.analysis.questions.mesh import Mesh
+    from fivelink_drake.analysis.truth.validation import truth_key
+    arrays = {"columns": np.array([[1, -1.0], [1, 0.0], [2, -1.0], [2, 0.0]])}
+    a = Mesh(arrays, {"config": {"check_liftoff": False}, "checksum": "aaa"})
+    b = Mesh(arrays, {"config": {"check_liftoff": False}, "checksum": "bbb"})
+    assert truth_key(a, ("2", 4.0, 2.0), 0, 10) == truth_key(b, ("2", 4.0, 2.0), 0, 10)
+    assert truth_key(a, ("simple", 4.0, 2.0), 0, 10) == truth_key(b, ("simple", 4.0, 2.0), 0, 10)
+    assert truth_key(a, ("optimal", 4.0, 2.0), 0, 10) != truth_key(b, ("optimal", 4.0, 2.0), 0, 10)
+    c = Mesh(arrays, {"config": {"check_liftoff": True}, "checksum": "aaa"})
+    assert truth_key(a, ("2", 4.0, 2.0), 0, 10) != truth_key(c, ("2", 4.0, 2.0), 0, 10)
 
 
 def test_json_ready_turns_every_non_finite_number_into_null():
     import json
-    from fivelink_drake.analysis.artifact import json_ready
+    from fivelink_drake.analysis.mesh.artifact import json_ready
     obj = {"a": -math.inf, "b": [math.inf, np.float64("nan"), np.float32(2.5)], "c": np.array([1.0, -np.inf])}
     assert json.loads(json.dumps(json_ready(obj))) == {"a": None, "b": [None, None, 2.5], "c": [1.0, None]}
 
@@ -200,7 +201,7 @@ def test_truth_with_an_unbounded_interval_reads_back(tmp_path):
     """A validation.json whose interval had no bound (written as null) is reused as an
     unbounded interval, and printed as ± ∞ (it used to fail on None - None)."""
     import json
-    from fivelink_drake.analysis.validation import _fmt, load_truth
+    from fivelink_drake.analysis.truth.validation import _fmt, load_truth
     path = tmp_path / "validation.json"
     path.write_text(json.dumps({"rows": [{"truth_key": "k", "sim_residual": 2.0, "sim_residual_ci95": [None, None],
                                           "sim_nominal": None}]}))

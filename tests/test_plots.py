@@ -74,7 +74,7 @@ def test_controller_pairs_are_previous_then_current():
 
 
 def test_controller_pairs_on_the_ci_mesh(ci_mesh):
-    from fivelink_drake.analysis.artifact import load_mesh
+    from fivelink_drake.analysis.mesh.artifact import load_mesh
     from fivelink_drake.plots.safety import controller_pairs
     mesh, _ = load_mesh(ci_mesh)
     pairs = controller_pairs(mesh)
@@ -86,7 +86,7 @@ def test_controller_pairs_on_the_ci_mesh(ci_mesh):
 
 
 def test_pair_plots_draw_every_point_once_per_panel(monkeypatch, tmp_path, ci_mesh):
-    from fivelink_drake.analysis.artifact import load_mesh
+    from fivelink_drake.analysis.mesh.artifact import load_mesh
     from fivelink_drake.plots import safety
     figs = []
     save = safety._save

@@ -4,8 +4,8 @@ import itertools
 import numpy as np
 import pytest
 
-from fivelink_drake.analysis.markov import chain_from_weights, expected_steps, transition_matrix
-from fivelink_drake.analysis.policies import (DISCOUNT, Fixed, Optimal, Random, SimpleSwitching, optimal_policy,
+from fivelink_drake.analysis.chain.markov import chain_from_weights, expected_steps, transition_matrix
+from fivelink_drake.analysis.questions.policies import (DISCOUNT, Fixed, Optimal, Random, SimpleSwitching, optimal_policy,
                                               slope_grid)
 
 
@@ -61,23 +61,23 @@ def test_simple_policy_chain_agrees_with_simulation_on_the_ci_mesh(ci_mesh):
     """Simple switching on the CI mesh (slopes -8, 0, 8 deg): the chain's exact mean from the
     nominal state against a seeded simulation of the same question (mesh slope columns and
     failure set); tolerance stated: 25% (the CI mesh is coarse), as for the fixed controllers."""
-    from fivelink_drake.analysis.analyze import analyze
-    from fivelink_drake.analysis.artifact import load_mesh
-    from fivelink_drake.analysis.montecarlo import run_question
-    mesh, meta = load_mesh(ci_mesh)
+    from fivelink_drake.analysis.questions.question import analyze
+    from fivelink_drake.analysis.questions.mesh import Mesh
+    from fivelink_drake.analysis.truth.montecarlo import run_question
+    mesh = Mesh.load(ci_mesh)
     policy = SimpleSwitching(1.0, (-3.0, 3.0))
-    a = analyze(mesh, meta, policy, 0.0, 3.0)
-    sim = run_question(policy, 0.0, 3.0, 300, mesh=mesh, meta=meta, seed=0)
+    a = analyze(mesh, policy, 0.0, 3.0)
+    sim = run_question(policy, 0.0, 3.0, 300, mesh=mesh, seed=0)
     assert sim["failures"] == 300
     assert abs(a["steps_exact_nominal"] - sim["mean"]) / sim["mean"] < 0.25, (a["steps_exact_nominal"], sim["mean"])
 
 
 def test_fig9_curves_and_plot_on_the_ci_mesh(ci_mesh, tmp_path):
-    from fivelink_drake.analysis.artifact import load_mesh
-    from fivelink_drake.analysis.fig9 import curves
+    from fivelink_drake.analysis.questions.mesh import Mesh
+    from fivelink_drake.analysis.questions.sweeps import curves
     from fivelink_drake.plots.fig9 import fig9
-    mesh, meta = load_mesh(ci_mesh)
-    data = curves(mesh, meta, mus=(-4.0, 0.0, 4.0), sigmas=(2.0, 3.0), sigma_n=1.0)
+    mesh = Mesh.load(ci_mesh)
+    data = curves(mesh, mus=(-4.0, 0.0, 4.0), sigmas=(2.0, 3.0), sigma_n=1.0)
     for sg in (2.0, 3.0):
         opt = np.asarray(data["steps"]["optimal"][sg])
         for name in ("controller 1", "controller 2", "simple switching"):

@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-from fivelink_drake.analysis.safety import check_bounds, levels, safe_mask, safety_report, widest_bounds
+from fivelink_drake.analysis.questions.safety import check_bounds, levels, safe_mask, safety_report, widest_bounds
 
 F = 4  # the failure state of the hand-made mesh
 # columns (controller, slope): c1 at -1, 0, 1 then c2 at -1, 0, 1
@@ -94,10 +94,10 @@ def test_safety_cli_json_plots_and_bad_input(ci_mesh, tmp_path):
 
 
 def test_safety_simulation_check_runs_on_the_ci_mesh(ci_mesh):
-    from fivelink_drake.analysis.artifact import load_mesh
-    from fivelink_drake.analysis.safety import check_policy
-    mesh, meta = load_mesh(ci_mesh)
+    from fivelink_drake.analysis.questions.mesh import Mesh
+    from fivelink_drake.analysis.truth.safety_check import check_policy
+    mesh = Mesh.load(ci_mesh)
     bounds = widest_bounds(mesh, (1,))["widest"]
-    r = check_policy(mesh, meta, (1,), bounds, lives=3, steps=5, seed=0)
+    r = check_policy(mesh, (1,), bounds, lives=3, steps=5, seed=0)
     for mode in r:
         assert r[mode]["lives"] <= 3 and 0 <= r[mode]["falls"] <= r[mode]["lives"]

@@ -28,9 +28,8 @@ def add(sub):
 
 
 def run(args):
-    from ..analysis.analyze import analyze
-    arrays, meta = load_mesh(args.mesh, args)
-    r = analyze(arrays, meta, policy(args, arrays, meta), args.mu, args.sigma, args.burn_in)
+    mesh = load_mesh(args.mesh, args)
+    r = mesh.question(policy(args, mesh), args.mu, args.sigma).answer(args.burn_in)
     for w in r["warnings"]:
         print(f"fivelink: warning: {w}", file=sys.stderr)
     if args.json:

@@ -12,7 +12,7 @@ from .options import add_executor, add_quiet, check_mesh_file, examples, model_o
 
 
 def config_help() -> str:
-    from ..analysis.config import names
+    from ..analysis.mesh.config import names
     return ("a config of configs/ by name, " + ", ".join(names()) + " (c1, c2: scoped to controller 1 or 2; "
             "paper: the paper's recipe; ci: a small mesh in seconds), or a TOML file")
 
@@ -40,9 +40,9 @@ def add(sub):
 
 
 def run(args):
-    from ..analysis.config import MeshConfig
-    from ..analysis.executors import make_executor
-    from ..analysis.mesh import build_mesh
+    from ..analysis.mesh.config import MeshConfig
+    from ..analysis.mesh.executors import make_executor
+    from ..analysis.mesh.build import build_mesh
 
     with blame("--config", args.config):
         config = MeshConfig.named(args.config)
@@ -68,8 +68,8 @@ def run(args):
 
 
 def run_info(args):
-    from ..analysis.artifact import load_mesh, mesh_model, question_model
-    from ..analysis.structure import format_table, quasi_2d_spread
+    from ..analysis.mesh.artifact import load_mesh, mesh_model, question_model
+    from ..analysis.mesh.structure import format_table, quasi_2d_spread
     from ..model.spec import load_model
 
     if args.mesh and args.mesh_option and args.mesh != args.mesh_option:

@@ -64,20 +64,20 @@ def _start_states(args, mesh):
 
 
 def run(args):
-    from ..analysis import montecarlo as mcm
+    from ..analysis.truth import montecarlo as mcm
     if args.mesh and args.discrete:
         raise CliError("give either --mesh (walk the chain) or --discrete (simulate on its slopes), not both")
     path = args.mesh or args.discrete
     option = "--mesh" if args.mesh else "--discrete"
-    arrays, meta = load_mesh(path, args, option) if path else (None, None)
-    start, what = _start_states(args, arrays)
+    mesh = load_mesh(path, args, option) if path else None
+    start, what = _start_states(args, mesh)
     executor = None
     if args.executor != "serial":
-        from ..analysis.executors import make_executor
+        from ..analysis.mesh.executors import make_executor
         executor = make_executor(args.executor, args.workers, args.scheduler)
     try:
-        run = mcm.run_question(policy(args, arrays, meta), args.mu, args.sigma, args.lives, start=start, mesh=arrays,
-                               meta=meta, chain=bool(args.mesh), check_liftoff=args.check_liftoff,
+        run = mcm.run_question(policy(args, mesh), args.mu, args.sigma, args.lives, start=start, mesh=mesh,
+                               chain=bool(args.mesh), check_liftoff=args.check_liftoff,
                                burn_in=args.burn_in, max_steps=args.max_steps, walkers=args.walkers,
                                seed=args.seed, progress=show_progress(args), executor=executor,
                                model=model_or_none(args))
@@ -91,7 +91,7 @@ def run(args):
         return 0
     kind = "mesh chain (eq. 14)" if args.mesh else "full simulation" + (" on the mesh's slope columns" if path else "")
     print(f"{kind}: controller {args.controller}, slopes ~ N({args.mu:g}, {args.sigma:g}) deg, from {what}")
-    # a chain life stopped in a state that cannot fail (analysis.montecarlo.chain_lives) makes the mean infinite
+    # a chain life stopped in a state that cannot fail (analysis.chain.lives.chain_lives) makes the mean infinite
     stopped = bool(args.mesh) and not math.isfinite(run["mean"]) and not (
         run["failures"] == 0 and run["steps"] == run["lives"] * args.max_steps)
     print(f"{run['lives']} lives, {run['failures']} failed ({run['estimator']}): mean steps before failure "

@@ -51,7 +51,7 @@ def add_question(parser, extra=""):
 
 
 def add_policy_options(p):
-    from ..analysis.policies import BAND, SIGMA_N
+    from ..analysis.questions.policies import BAND, SIGMA_N
     p.add_argument("--sigma-n", type=number(0, 30, "deg"), default=SIGMA_N,
                    help="simple/optimal: std of the noise of the one-step slope estimate (deg)")
     p.add_argument("--band", nargs=2, type=finite_float, default=list(BAND), metavar=("LO", "HI"),
@@ -66,11 +66,14 @@ def add_executor(parser, default: str, help: str):
                         help="Dask scheduler address, e.g. tcp://HOST:8786 (--executor dask only)")
 
 
-def policy(args, mesh, meta=None):
-    """--controller as a controller id, "random" or a policy object (policies.make_policy)."""
-    from ..analysis.policies import make_policy
+def policy(args, mesh=None):
+    """--controller as a controller id, "random" or a policy object (`policies.make_policy`; the
+    mesh's own when a `Mesh` is given)."""
+    from ..analysis.questions.policies import make_policy
     with blame("--controller/--sigma-n/--band", f"{args.controller}/{args.sigma_n:g}/{args.band[0]:g},{args.band[1]:g}"):
-        return make_policy(args.controller, mesh, args.mu, args.sigma, args.sigma_n, args.band, meta)
+        if mesh is None:
+            return make_policy(args.controller, None, args.mu, args.sigma, args.sigma_n, args.band)
+        return mesh.policy(args.controller, args.mu, args.sigma, args.sigma_n, args.band)
 
 
 def model_or_none(args):
@@ -85,25 +88,23 @@ def model_kw(args) -> dict:
 
 
 def load_mesh(path, args=None, option="MESH"):
-    """The mesh's arrays and meta, checked against the code and its own model (the model file
-    it records); with --model, that model must be the mesh's. `option` names the path in the
-    error when the file is missing."""
-    from ..analysis.artifact import check_model_hash, load_mesh as load, mesh_model, question_model
-    from ..analysis.config import MeshConfig
-    from ..analysis.mesh import model_hash
+    """The `Mesh` at `path`, checked against the code and its own model (the model file it
+    records); with --model, that model must be the mesh's. `option` names the path in the error
+    when the file is missing."""
+    from ..analysis.questions.mesh import Mesh
     check_mesh_file(option, path)
-    arrays, meta = load(path, lazy=True)
-    check_model_hash(path, meta, model_hash(MeshConfig(**meta["config"]), mesh_model(meta)))
+    mesh = Mesh.load(path)
     if args is not None and getattr(args, "model", None):
+        from ..analysis.mesh.artifact import question_model
         with blame("--model", args.model):
-            question_model(load_model_option(args), meta)
-    return arrays, meta
+            question_model(load_model_option(args), mesh.meta)
+    return mesh
 
 
 def check_mesh_file(option, path):
     """A missing mesh file: say how to build it (the Makefile's target for out/mesh*.npz, and
     `fivelink mesh` with the config its name suggests)."""
-    from ..analysis.config import names
+    from ..analysis.mesh.config import names
     p = Path(path)
     if p.exists():
         return
@@ -116,6 +117,6 @@ def check_mesh_file(option, path):
 
 def json_dump(obj):
     import json
-    from ..analysis.artifact import json_ready
+    from ..analysis.mesh.artifact import json_ready
     print(json.dumps(json_ready(obj)))
 

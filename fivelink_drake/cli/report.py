@@ -36,12 +36,12 @@ def run(args):
     out = output_dir("--out", args.out)
     if args.validation and not (Path(args.validation) / "validation.json").is_file():
         raise CliError(f"--validation {args.validation}: no validation.json there; run `fivelink validate MESH --out DIR`")
-    arrays, meta = load_mesh(args.mesh, args)
-    s = np.unique(arrays["columns"][:, 1])
+    mesh = load_mesh(args.mesh, args)
+    s = mesh.slopes
     mus = [float(m) for m in np.arange(-10, 10 + 1e-9, args.mu_step) if s[0] <= m <= s[-1]]
     if args.fidelity and not Path(args.fidelity).is_file():
         raise CliError(f"--fidelity {args.fidelity}: no such file; run `python scripts/fidelity.py --out DIR`")
-    path = build_report(arrays, meta, out, Path(args.mesh).name, mus, not args.no_optimal, args.budget, args.seed,
+    path = build_report(mesh, out, Path(args.mesh).name, mus, not args.no_optimal, args.budget, args.seed,
                         args.validation, args.fidelity)
     print(f"wrote {path}")
     return 0

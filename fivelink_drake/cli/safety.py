@@ -42,16 +42,17 @@ def add(sub):
 
 
 def run(args):
-    from ..analysis.safety import check_policy, safety_report
+    from ..analysis.questions.safety import safety_report
+    from ..analysis.truth.safety_check import check_policy
     if args.plots:
         output_dir("--plots", args.plots)
-    arrays, meta = load_mesh(args.mesh, args)
+    mesh = load_mesh(args.mesh, args)
     with blame("--bounds", " ".join(f"{v:g}" for v in args.bounds or ())):
-        report = safety_report(arrays, args.bounds, args.margin)
-    written = _safety_plots(args.plots, arrays, report) if args.plots else []
+        report = safety_report(mesh, args.bounds, args.margin)
+    written = _safety_plots(args.plots, mesh, report) if args.plots else []
     for key, r in report["policies"].items():
         if args.simulate and r["bounds"] is not None:
-            r["simulation"] = check_policy(arrays, meta, r["controllers"], r["bounds"], args.lives, args.steps, args.seed,
+            r["simulation"] = check_policy(mesh, r["controllers"], r["bounds"], args.lives, args.steps, args.seed,
                                            args.margin)
     fell = any(sim["falls"] for r in report["policies"].values()
                for mode, sim in r.get("simulation", {}).items() if mode != "unsafe")
@@ -84,16 +85,16 @@ def _simulation_line(mode, sim, per_life) -> str:
             f"{sim['falls']} fell" + (f" ({fell})" if sim["falls"] else ""))
 
 
-def _safety_plots(directory, arrays, report) -> list:
+def _safety_plots(directory, mesh, report) -> list:
     from pathlib import Path
     from ..plots.safety import write_safety_plots
     Path(directory).mkdir(parents=True, exist_ok=True)
     key = "switching" if "switching" in report["policies"] else next(iter(report["policies"]))
     r = report["policies"][key]
-    safe = np.zeros(len(arrays["P"]), bool)
+    safe = np.zeros(mesh.points, bool)
     safe[r["safe_points"]] = True
     bounds = "no safe set" if r["bounds"] is None else f"slopes {r['bounds'][0]:g}..{r['bounds'][1]:g} deg"
-    return write_safety_plots(arrays["P"], safe, directory, f"{key}, {bounds}, {int(safe.sum())} safe points")
+    return write_safety_plots(mesh.P, safe, directory, f"{key}, {bounds}, {int(safe.sum())} safe points")
 
 
 def _safety_line(key, r) -> str:

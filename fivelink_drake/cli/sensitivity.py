@@ -43,7 +43,7 @@ def add(sub):
 
 
 def run(args):
-    from ..analysis import sensitivity as sens
+    from ..analysis.truth import sensitivity as sens
     model = load_model_option(args)
     if args.controller == "optimal":
         raise CliError("--controller optimal: the optimal policy needs a mesh per variant; use 1, 2, random or simple")
@@ -71,7 +71,7 @@ def run(args):
 
 
 def _names(args, model):
-    from ..analysis.sensitivity import all_parameters, perturbable
+    from ..analysis.truth.sensitivity import all_parameters, perturbable
     if bool(args.param) == bool(args.all):
         raise CliError("give --param NAME[,NAME...] or --all (one of the two)")
     if args.all:

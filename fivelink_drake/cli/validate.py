@@ -34,7 +34,7 @@ def add(sub):
 
 
 def _cases(text):
-    from ..analysis.validation import CASES, TABLE_V
+    from ..analysis.truth.validation import CASES, TABLE_V
     if text == "all":
         return CASES
     if text == "table5":
@@ -47,21 +47,21 @@ def _cases(text):
 
 def run(args):
     from pathlib import Path
-    from ..analysis.validation import run_validation
+    from ..analysis.truth.validation import run_validation
     output_dir("--out", args.out)
     cases = _cases(args.cases)
-    arrays, meta = load_mesh(args.mesh, args)
+    mesh = load_mesh(args.mesh, args)
     for other in args.convergence:
         check_mesh_file("--convergence", other)
     Path(args.out).mkdir(parents=True, exist_ok=True)
-    from ..analysis.validation import load_truth
+    from ..analysis.truth.validation import load_truth
     truth = load_truth(args.truth) if args.truth else None
-    rows = run_validation(arrays, meta, args.out, cases, budget_steps=args.budget, seed=args.seed,
+    rows = run_validation(mesh, args.out, cases, budget_steps=args.budget, seed=args.seed,
                           continuous=not args.no_continuous, progress=show_progress(args), truth=truth)
     print((Path(args.out) / "validation.md").read_text())
     if args.convergence:
         import json
-        from ..analysis.validation import convergence, convergence_markdown, plot_convergence
+        from ..analysis.truth.validation import convergence, convergence_markdown, plot_convergence
         meshes = {p: load_mesh(p, option="--convergence") for p in [args.mesh, *args.convergence]}
         table = sorted(convergence(meshes, rows), key=lambda t: t["points"])
         (Path(args.out) / "convergence.json").write_text(json.dumps(table, indent=1))

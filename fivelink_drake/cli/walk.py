@@ -128,8 +128,7 @@ def _walk_controller(args):
         return "random"
     if args.controller not in ("simple", "optimal"):
         return int(args.controller)
-    mesh, meta = load_mesh(args.mesh, args, "--mesh") if args.controller == "optimal" else (None, None)
-    return policy(args, mesh, meta)
+    return policy(args, load_mesh(args.mesh, args, "--mesh") if args.controller == "optimal" else None)
 
 
 def _walk_terrain(args):

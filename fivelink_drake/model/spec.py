@@ -270,7 +270,7 @@ def load_model(name_or_path=DEFAULT_MODEL) -> ModelSpec:
     """The model file NAME (models/NAME.toml) or PATH, read and checked (`ModelFileError`)."""
     if isinstance(name_or_path, ModelSpec):
         return name_or_path
-    from .variants import VARIANTS, variant_model
+    from .variants import VARIANTS
     text = str(name_or_path)
     if text in VARIANTS and not (MODELS_DIR / f"{text}.toml").is_file():
         return variant_model(text)
@@ -412,3 +412,19 @@ def model_arrays(spec: ModelSpec) -> np.ndarray:
     """Table I as the compiled map reads it: from the plant parsed from the model's URDF."""
     from .table import table_i
     return table_i(spec)
+
+
+def variant_model(name: str, base=None):
+    """The ModelSpec of study variant `name` (on the literal model, or `base`)."""
+    from .variants import VARIANTS
+    if name not in VARIANTS:
+        raise ValueError(f"unknown variant {name!r}: choose among {', '.join(VARIANTS)}")
+    changes, why = VARIANTS[name]
+    base = base or load_model()
+    return base if not changes else patched(base, changes, name, why)
+
+
+if __name__ == "__main__":  # rewrite models/rabbit.urdf from models/literal.toml
+    from .parameters import URDF_PATH
+    URDF_PATH.write_text(load_model("literal").urdf())
+    print(f"wrote {URDF_PATH}")

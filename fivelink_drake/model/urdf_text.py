@@ -20,7 +20,7 @@ HEADER = """<?xml version="1.0"?>
 <!--
   RABBIT-like planar five-link walker of Saglam & Byl (ICRA 2013), Table I: model "{name}".
   Written by fivelink_drake.model.urdf_text.render_urdf from the model file; do not edit by
-  hand (edit the model file, then `python -m fivelink_drake.model.urdf_text`).
+  hand (edit the model file, then `python -m fivelink_drake.model.spec`).
 
   Frames: every link frame sits at the link's proximal joint with +z pointing from the
   distal end to the proximal joint for the legs (a leg hangs along -z) and from the hip to
@@ -121,9 +121,3 @@ def render_urdf(params: ModelParameters, name: str = "literal") -> str:
                   LEG_JOINTS.format(leg=leg, l_femur=repr(p.l_femur), l_tip=repr(p.l_tip))]
     return "".join(parts) + "</robot>\n"
 
-
-if __name__ == "__main__":  # rewrite models/rabbit.urdf from models/literal.toml
-    from .parameters import URDF_PATH
-    from .spec import load_model
-    URDF_PATH.write_text(load_model("literal").urdf())
-    print(f"wrote {URDF_PATH}")

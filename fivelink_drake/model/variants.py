@@ -39,12 +39,3 @@ VARIANTS = {
     "scuff_fails": ({"failures.scuff": True}, "the swing foot below the ground before arming fails"),
 }
 
-
-def variant_model(name: str, base=None):
-    """The ModelSpec of study variant `name` (on the literal model, or `base`)."""
-    from .spec import load_model, patched
-    if name not in VARIANTS:
-        raise ValueError(f"unknown variant {name!r}: choose among {', '.join(VARIANTS)}")
-    changes, why = VARIANTS[name]
-    base = base or load_model()
-    return base if not changes else patched(base, changes, name, why)

@@ -27,8 +27,9 @@ import math
 
 import numpy as np
 
-from ..model.spec import CONTROLLER_PARAMETERS, GAINS, PARAMETERS, REFERENCES, ModelFileError
-from .montecarlo import LifeTable, SlopeSampler, Z95, simulate_lives
+from ...model.spec import CONTROLLER_PARAMETERS, GAINS, PARAMETERS, REFERENCES, ModelFileError
+from ..chain.lives import Z95, LifeTable
+from .montecarlo import SlopeSampler, simulate_lives
 
 BOOT = 2000  # bootstrap resamples
 
@@ -64,10 +65,11 @@ def variant(model, name: str, factor: float, controller):
 
 def _lives(model, controller, mu, sigma, lives, seed, max_steps, walkers, executor, progress):
     """(LifeTable, None) or (None, why this variant has no nominal state)."""
-    from .analyze import nominal_state_of
+    from ..chain.markov import start_controller
+    from ..mesh.executors import settled_nominal
     ids = model.controller_ids
     try:
-        x0 = nominal_state_of(controller, ids, model=model)
+        x0 = settled_nominal(start_controller(controller, ids), model)
     except (RuntimeError, ValueError) as err:  # it falls, or its reference guess is no state at all
         return None, f"no level-ground gait: {err}"
     table = simulate_lives(x0, lives, SlopeSampler(mu, sigma), controller, ids=ids, max_steps=max_steps,

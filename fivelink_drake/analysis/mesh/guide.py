@@ -56,7 +56,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .markov import (chain_from_weights, column_weights, eq15_steps, perron, reachable_from, restrict, shared_row,
+from ..chain.markov import (chain_from_weights, column_weights, eq15_steps, perron, reachable_from, restrict, shared_row,
                      solve, start_controller, transient)
 
 LIFE_CAP = 5000  # steps: the longest lives whose accuracy the guidance is asked to protect

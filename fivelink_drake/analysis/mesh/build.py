@@ -39,18 +39,14 @@ existing point or of a candidate admitted before it), so the mesh depends on nei
 size nor executor. The final map M points every transition at its nearest point of the final
 mesh (``n`` for the absorbing failure state).
 
-Checkpoints (``OUT.ckpt/``): ``meta.json`` (config and model hashes), ``seeds.npy``,
-``state.npz`` (points, per-iteration statistics, the flat rows point · ncol + column stepped so
-far and the rows the current iteration steps, as at its start) and
-one ``itKKK_bBBBBB.npz`` per finished batch, each written atomically (temp file + rename), so
-a run killed at any moment resumes with ``resume=True`` without redoing finished batches.
+Checkpoints (``OUT.ckpt/``, `checkpoint`): a run killed at any moment resumes with
+``resume=True`` without redoing finished batches. The guided rounds are in `guided`.
 """
 from __future__ import annotations
 
 import dataclasses
 import functools
 import hashlib
-import json
 import math
 import shutil
 import sys
@@ -60,13 +56,13 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .artifact import ArtifactError, atomic_savez, atomic_write_text, load_npz, save_mesh
+from .artifact import atomic_savez, load_npz, save_mesh
 from .config import MeshConfig
+from .checkpoint import Checkpoints
 from .executors import RESULT_FIELDS, SerialExecutor, failure_names
+from .guided import GuidedGrowth, origin_of
 
 SEED_WARMUP_STEPS = 5  # steps walked before the seed states are recorded (start-up transient)
-WALK_STREAM = 7  # the guided rounds' random stream: default_rng([seed, WALK_STREAM, round])
-REPAIR_ROUNDS = 3  # guided rounds after the point budget that may undo quasi-stationary traps (`_round_plan`)
 
 
 def model_hash(config: MeshConfig, model=None) -> str:
@@ -74,9 +70,9 @@ def model_hash(config: MeshConfig, model=None) -> str:
     map's integration settings: what a mesh's transitions depend on besides its config.
     model: a `model.spec.ModelSpec` other than the literal one (its digest enters too; the
     literal model, or None, gives the hash meshes have always had)."""
-    from ..control.params import CONTROLLERS, controllers_from_model
-    from ..fast import settings  # not `fast.stepmap`: that imports numba (~0.25 s)
-    from ..model.table import table_i
+    from ...control.params import CONTROLLERS, controllers_from_model
+    from ...fast import settings  # not `fast.stepmap`: that imports numba (~0.25 s)
+    from ...model.table import table_i
     from .artifact import non_literal
     model = non_literal(model)
     controllers = CONTROLLERS if model is None else controllers_from_model(model)
@@ -95,10 +91,10 @@ def observe_seed_states(config: MeshConfig, engine: str = "fast", model=None) ->
     """Pre-impact states of a walk on the eq. 11 terrain, controller random each step (seeded),
     after `SEED_WARMUP_STEPS` steps from the first controller's reference guess (on `model`,
     a `model.spec.ModelSpec`, default the literal one)."""
-    from ..control.params import CONTROLLERS, controllers_from_model
-    from ..engines import make_walker
-    from ..model.terrain import SineTerrain
-    from ..sim.nominal import reference_guess
+    from ...control.params import CONTROLLERS, controllers_from_model
+    from ...engines import make_walker
+    from ...model.terrain import SineTerrain
+    from ...sim.nominal import reference_guess
     known = CONTROLLERS if model is None else controllers_from_model(model)
     controllers = {c: known[c] for c in config.controllers}
     walker = make_walker(engine, controllers=controllers, **({} if model is None else {"model": model}))
@@ -108,7 +104,7 @@ def observe_seed_states(config: MeshConfig, engine: str = "fast", model=None) ->
         raise RuntimeError(f"the seeding walk fell at step {len(log.steps)} ({log.failure})")
     seeds = log.pre_impact_states()[SEED_WARMUP_STEPS:]
     if config.nominal_seeds:
-        from ..sim.nominal import nominal_state
+        from ...sim.nominal import nominal_state
         seeds = np.vstack([[nominal_state(c, walker.step, controllers) for c in config.controllers], seeds])
     return seeds
 
@@ -142,7 +138,9 @@ class MeshResult:
         return "\n".join(lines)
 
 
-class MeshBuilder:
+class MeshBuilder(Checkpoints, GuidedGrowth):
+    """One mesh build (module docstring); `run` grows it, `_finish` writes the artifact."""
+
     def __init__(self, config: MeshConfig, out, executor=None, resume: bool = False,
                  progress: bool = True, seed_fn=observe_seed_states, model=None):
         from .artifact import non_literal
@@ -161,76 +159,8 @@ class MeshBuilder:
         if self.model is not None:
             self.meta["model"] = {**self.model.summary(), "toml": self.model.to_toml()}
 
-    # --- checkpoint -------------------------------------------------------------------------------
-    def _open_checkpoint(self):
-        meta_path = self.ckpt / "meta.json"
-        if self.ckpt.exists() and not self.resume:
-            raise ArtifactError(f"a checkpoint {self.ckpt} exists from an unfinished run: "
-                                "pass --resume to continue it, or delete it to start over")
-        if self.resume and meta_path.exists():
-            try:
-                old = json.loads(meta_path.read_text())
-            except (OSError, json.JSONDecodeError):
-                raise ArtifactError(f"checkpoint {self.ckpt}: meta.json is corrupt") from None
-            for key, what in (("config_digest", "mesh config"), ("model_hash", "model/controllers")):
-                if old.get(key) != self.meta[key]:
-                    raise ArtifactError(f"checkpoint {self.ckpt} was made with another {what} "
-                                        f"({old.get(key)} != {self.meta[key]}); refusing to mix them")
-            return
-        self.ckpt.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(meta_path, json.dumps(self.meta, sort_keys=True))
-
-    def _seeds(self) -> np.ndarray:
-        path = self.ckpt / "seeds.npz"
-        if path.exists():
-            return load_npz(path, "checkpoint seeds")["seeds"]
-        seeds = np.asarray(self.seed_fn(self.config), dtype=float)
-        if seeds.shape != (self.config.seed_count, 10) or not np.all(np.isfinite(seeds)):
-            raise RuntimeError(f"seed states have shape {seeds.shape}, expected ({self.config.seed_count}, 10)")
-        atomic_savez(path, seeds=seeds)
-        return seeds
-
-    def _metric(self) -> np.ndarray:
-        """L / radius_scale of `analysis.metric`, computed once and kept in the checkpoint."""
-        from .executors import step_rows
-        from .metric import metric_map
-        path = self.ckpt / "metric.npz"
-        if path.exists():
-            return load_npz(path, "checkpoint metric")["L"]
-        check = self.config.check_liftoff
-        L = metric_map(self.config, self._seeds(), lambda X, c, s: step_rows(X, c, s, check, self.model))
-        L = L / self.config.radius_scale
-        atomic_savez(path, L=L)
-        return L
-
     def _z(self, X) -> np.ndarray:
         return np.asarray(X) @ self.L.T
-
-    def _state(self):
-        """(P, origin, stats, stepped, pending): the points, their (parent, column) origins, the
-        finished iterations' statistics, the flat (point · ncol + column) rows stepped so far in
-        iteration order, and the rows the next iteration steps."""
-        path = self.ckpt / "state.npz"
-        if path.exists():
-            s = load_npz(path, "checkpoint state")
-            stats = [dict(zip(s["stat_keys"], row)) for row in s["stats"].tolist()]
-            return s["P"], s["origin"], stats, s["stepped"], s["pending"]
-        seeds = self._seeds()
-        none = np.zeros(0, np.int64)
-        return seeds, np.full((len(seeds), 2), -1, np.int64), [], none, self._all_rows(0, len(seeds))
-
-    def _save_state(self, P, origin, stats, stepped, pending):
-        keys = ["iteration", "points", "parents", "rows", "added", "failures", "wall_s", "frontier", "guide_worst"]
-        atomic_savez(self.ckpt / "state.npz", P=P, origin=origin, stat_keys=np.array(keys),
-                     stats=np.array([[s[k] for k in keys] for s in stats], dtype=float).reshape(-1, len(keys)),
-                     stepped=stepped, pending=pending)
-
-    def _all_rows(self, first: int, last: int) -> np.ndarray:
-        """The flat rows of every column of points first..last-1."""
-        return np.arange(first * len(self.columns), last * len(self.columns), dtype=np.int64)
-
-    def _batch_path(self, it, b):
-        return self.ckpt / f"it{it:03d}_b{b:06d}.npz"
 
     # --- the algorithm --------------------------------------------------------------------------------
     def run(self) -> MeshResult:
@@ -253,7 +183,7 @@ class MeshBuilder:
             expand, columns = np.zeros(0, np.int64), None  # columns None: every column of the new points
             if not frontier:
                 rows = self._admit(P, res["x_next"], np.flatnonzero(res["codes"] == 0))
-                new, parent = res["x_next"][rows], _origin(pending[rows], ncol)
+                new, parent = res["x_next"][rows], origin_of(pending[rows], ncol)
             elif self.config.guided:
                 new, parent, stats[-1]["guide_worst"], columns, expand = self._guide(P, stats, stepped)
             else:
@@ -265,151 +195,6 @@ class MeshBuilder:
             origin = np.vstack([origin, parent])
             self._save_state(P, origin, stats, stepped, pending)
         return self._finish(P, origin, stats, stepped, time.perf_counter() - t0)
-
-    def _guide(self, P, stats, stepped):
-        """New points where the probes' chains use frontier transitions, then (with
-        ``guide_walk_lives``) where real walks leave the mesh, then (with ``guide_refine_points``)
-        where the chains' lives snap farthest (`analysis.guide`): their states, (parent, column)
-        origins (parent -2 for a walk's state), the worst guided probe's frontier transitions per
-        life (from its nominal point or its quasi-stationary distribution), and what to step next:
-        with ``guide_column_weight`` the new points' columns (bool (new, ncol), see `_columns`) and
-        the borrowed transitions of existing points the selection asks to step (flat rows); else
-        None (every column of the new points) and no rows."""
-        from .guide import guided_selection, probes
-        c = self.config
-        res = self._results(stats, stepped, len(P), ("x_next", "codes"))  # not the diagnostics
-        X = res["x_next"].reshape(-1, 10)
-        M, d2, source = self._transitions(P, res)
-        questions = probes(c.controllers, c.guide_mu_deg, c.guide_sigma_deg)
-        rng = np.random.default_rng([c.seed, WALK_STREAM, len(stats)])
-        sel = guided_selection(M, self.columns, self._nominal_points(), questions, d2, c.threshold,
-                               c.guide_tolerance, c.guide_coverage,
-                               c.guide_refine_points // len(questions), c.guide_refine_threshold,
-                               qsd_draws=c.guide_walk_lives - c.guide_walk_lives // 2, rng=rng)
-        ncol = len(self.columns)
-        real = source.ravel() < 0  # transitions stepped (not borrowed): their successors are known
-        limit, order, fine = self._round_plan(P, stats, sel)
-        rows = self._admit(P, X, order[real[order]])
-        new, origin = X[rows], _origin(rows, ncol)
-        if c.guide_walk_lives and len(P) < limit:
-            S, k = self._walks(P, questions, sel, rng, len(stats))
-            keep = self._admit(np.vstack([P, new]), S, np.arange(len(S)))
-            new, origin = np.vstack([new, S[keep]]), np.vstack([origin, np.column_stack([np.full(len(keep), -2), k[keep]])])
-            rows = np.r_[rows, np.full(len(keep), -1)]  # a walk's state comes from no transition
-        if len(fine):
-            more = self._admit(np.vstack([P, new]), X, fine[real[fine]], c.guide_refine_threshold)
-            more = more[:c.guide_refine_points]
-            new, origin, rows = np.vstack([new, X[more]]), np.vstack([origin, _origin(more, ncol)]), np.r_[rows, more]
-        room = len(P) < limit
-        cap = max(0, limit - len(P)) if limit < math.inf else len(new)
-        new, origin, rows = new[:cap], origin[:cap], rows[:cap]
-        worst = float(np.maximum(sel.totals, sel.totals_qsd)[sel.guided].max()) if sel.guided.any() else 0.0
-        if not c.guide_column_weight:
-            return new, origin, worst, None, np.zeros(0, np.int64)
-        borrowed = np.r_[order[~real[order]], fine[~real[fine]]] if room else np.zeros(0, np.int64)
-        columns, expand = self._columns(sel, questions, rows, borrowed, source >= 0)
-        return new, origin, worst, columns, expand
-
-    def _round_plan(self, P, stats, sel):
-        """(point limit, frontier transitions, in-mesh transitions) a guided round may admit, by
-        priority. Nothing once no guided probe exceeds ``guide_tolerance`` (the growth has
-        converged; refinement stops with it). Below ``guide_max_points`` every selected
-        transition; from there on, with
-        ``guide_repair_points``, up to REPAIR_ROUNDS *repair rounds* admit only what the
-        `guide.trapped` probes select for their quasi-stationary lives (a trap the last capped
-        round created has nothing else to undo it), up to ``guide_repair_points`` more points."""
-        from .guide import trap_rows
-        c = self.config
-        none = np.zeros(0, np.int64)
-        if not np.any(np.maximum(sel.totals, sel.totals_qsd)[sel.guided] > c.guide_tolerance):
-            return len(P), none, none  # converged: no new point, no refinement either
-        if not c.guide_max_points or len(P) < c.guide_max_points:
-            return c.guide_max_points or math.inf, _by_priority(sel.frontier), _by_priority(sel.refine)
-        repairs = sum(s["points"] >= c.guide_max_points for s in stats)  # this round included
-        if not c.guide_repair_points or repairs > REPAIR_ROUNDS:
-            return c.guide_max_points, none, none
-        return c.guide_max_points + c.guide_repair_points, trap_rows(sel, c.guide_tolerance), none
-
-    def _columns(self, sel, questions, rows, borrowed, unstepped):
-        """With ``guide_column_weight`` w: the columns each new point is stepped on, and the rows
-        of existing points to step. A transition selected by some probes asks for every column
-        those probes weigh at least w (eq. 14; `guide.requested_columns`). A new point gets what
-        the transition it comes from asks for (``rows``; -1, a walk's state: every column); a
-        selected borrowed transition is stepped, with every column it asks for at its point that
-        the point has not stepped."""
-        from .guide import requested_columns
-        from .markov import column_weights
-        ncol = len(self.columns)
-        masks = []
-        for q in questions:  # a probe asks at least for its most likely columns
-            w = column_weights(self.columns, *q)
-            masks.append(w >= min(self.config.guide_column_weight, w.max()))
-        want = requested_columns(sel.takes, masks, np.r_[rows, borrowed])
-        columns = want[:len(rows)]
-        columns[rows < 0] = True
-        ask = want[len(rows):]
-        ask[np.arange(len(borrowed)), borrowed % ncol] = True
-        grid = np.zeros(unstepped.shape, bool)
-        np.logical_or.at(grid, borrowed // ncol, ask)
-        return columns, np.flatnonzero(grid & unstepped)
-
-    def _walks(self, P, questions, sel, rng, round_):
-        """`guide.walk_states` for the guided probes: ``guide_walk_lives`` walkers each, half from
-        its nominal point, half from its quasi-stationary draws, on the real map."""
-        from .executors import step_rows
-        from .guide import walk_states
-        from .markov import column_weights, start_controller
-        c = self.config
-        starts, weights = [], []
-        homes = self._nominal_points()
-        for (ctrl, mu, sigma), guided, draws in zip(questions, sel.guided, sel.qsd_draws):
-            if guided:
-                home = homes[start_controller(ctrl, sorted(homes))]
-                starts.append(np.r_[np.full(c.guide_walk_lives // 2, home), draws])
-                weights.append(np.broadcast_to(column_weights(self.columns, ctrl, mu, sigma),
-                                               (c.guide_walk_lives, len(self.columns))))
-        if not starts:
-            return np.zeros((0, 10)), np.zeros(0, np.int64)
-        from tqdm import tqdm
-        bar = tqdm(total=c.guide_walk_steps, unit="step", disable=not self.progress, file=sys.stderr,
-                   desc=f"round {round_}: walks ({len(starts) * c.guide_walk_lives} walkers)")
-        check = c.check_liftoff
-
-        def step(X, cols, slopes):
-            bar.update(1)
-            return step_rows(X, cols, slopes, check, self.model)
-        out = walk_states(step, P[np.concatenate(starts)], np.concatenate(weights), self.columns, c.guide_walk_steps,
-                          rng)
-        bar.close()
-        return out
-
-    def _results(self, stats, stepped, n: int, fields=RESULT_FIELDS) -> dict:
-        """Every finished iteration's step results (``fields``) as (n, ncol, ...) arrays: the
-        row ``stepped[j]`` = point · ncol + column holds its step; a row never stepped has code
-        -1 and NaN elsewhere."""
-        ncol = len(self.columns)
-        parts = []
-        for st in stats:
-            it, rows = int(st["iteration"]), int(st["rows"])
-            key = (it, rows)
-            if key not in self._cache:
-                nb = math.ceil(rows / self.config.batch_rows)
-                chunks = [load_npz(self._batch_path(it, b), "checkpoint batch") for b in range(nb)]
-                self._cache[key] = {f: np.concatenate([r[f] for r in chunks]) for f in RESULT_FIELDS}
-            parts.append(self._cache[key])
-        in_order = len(stepped) == n * ncol and np.array_equal(stepped, np.arange(n * ncol))
-        out = {}
-        for f in fields:
-            values = [p[f] for p in parts]
-            if in_order:
-                out[f] = np.concatenate(values)  # every row, in order: no scatter
-            else:
-                like = values[0] if values else np.zeros(0)
-                fill = -1 if f == "codes" else np.nan
-                out[f] = np.full((n * ncol, *like.shape[1:]), fill, like.dtype)
-                if values:
-                    out[f][stepped] = np.concatenate(values)
-        return {f: v.reshape(n, ncol, *v.shape[1:]) for f, v in out.items()}
 
     def _transitions(self, P, res):
         """M, d² and the borrowing source (-1: stepped) of every (point, column): `_snap` for the
@@ -423,36 +208,6 @@ class MeshBuilder:
         else:
             M[~stepped] = -1
         return M, d2, source
-
-    def _borrow(self, P, M, d2, source, stepped):
-        """Fill the rows never stepped (in place): (point i, column k) takes the transition of the
-        nearest point j (metric) that stepped column k — M[i, k] = M[j, k] — with d² =
-        (|z_i − z_j| + d_jk)², the distance its successor may lie from the assigned point (the
-        metric measures how far successors differ, `analysis.metric`), so a transition borrowed
-        from far is a frontier transition that guided growth can select (and step)."""
-        z = self._z(P)
-        for k in range(M.shape[1]):
-            have, need = np.flatnonzero(stepped[:, k]), np.flatnonzero(~stepped[:, k])
-            if not len(need) or not len(have):
-                continue
-            d, j = cKDTree(z[have]).query(z[need], workers=-1)
-            j = have[j]
-            source[need, k], M[need, k] = j, M[j, k]
-            d2[need, k] = (d + np.sqrt(np.nan_to_num(d2[j, k], nan=0.0))) ** 2
-
-    def _snap(self, P, X, ok):
-        """M (n, ncol): each successor's nearest point (n for a failed step, and with
-        ``frontier_far`` for a successor farther than that from every point: outside the mesh;
-        with ``frontier_self_fails`` for one snapped back onto its own point from outside its
-        cell), and its distance d²."""
-        n = len(P)
-        d2, j = np.full(ok.shape, np.nan), np.full(ok.shape, n, np.int64)
-        d, j[ok] = cKDTree(self._z(P)).query(self._z(X[ok]))  # only the successful steps' successors
-        d2[ok] = d ** 2
-        inside = ok & ((np.nan_to_num(d2) <= self.config.frontier_far) if self.config.frontier_far else True)
-        if self.config.frontier_self_fails:  # X is (points, columns, 10): row i's parent is point i
-            inside &= ~((j == np.arange(len(j))[:, None]) & (np.nan_to_num(d2) > self.config.threshold))
-        return np.where(inside, j, n), d2
 
     def _nominal_points(self) -> dict:
         """{controller: index of its nominal point} (the first seeds, with ``nominal_seeds``)."""
@@ -485,17 +240,6 @@ class MeshBuilder:
         bar.close()
         parts = [load_npz(self._batch_path(it, b), "checkpoint batch") for b in range(nb)]
         return {f: np.concatenate([p[f] for p in parts]) for f in RESULT_FIELDS}
-
-    def _batch_ok(self, it, b) -> bool:
-        path = self._batch_path(it, b)
-        if not path.exists():
-            return False
-        try:
-            load_npz(path)
-            return True
-        except ArtifactError:
-            path.unlink()
-            return False
 
     def _bar(self, it, total, points, done):
         from tqdm import tqdm
@@ -579,18 +323,6 @@ class MeshBuilder:
         names = self._failure_names()
         codes, counts = np.unique(cause[cause > 0], return_counts=True)
         return {names[int(c)]: int(k) for c, k in zip(codes, counts)}
-
-
-def _origin(rows, ncol: int) -> np.ndarray:
-    """(parent point, column) of flat row indices point · ncol + column."""
-    return np.column_stack([rows // ncol, rows % ncol])
-
-
-def _by_priority(priority) -> np.ndarray:
-    """Flat indices of the selected (priority > 0) transitions, highest priority first."""
-    flat = priority.ravel()
-    chosen = np.flatnonzero(flat)
-    return chosen[np.argsort(-flat[chosen], kind="stable")]
 
 
 def _versions() -> dict:

@@ -29,8 +29,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.special import ndtr  # the standard normal CDF
 
-from ..sim.policy import Chooser
-from .markov import chain_from_weights, column_weights, expected_steps, mesh_controllers, slope_probabilities
+from ...sim.policy import Chooser
+from ..chain.markov import chain_from_weights, column_weights, expected_steps, mesh_controllers, slope_probabilities
 
 SIGMA_N = 1.0       # deg, default std of the one-step slope estimate's noise (the paper gives none)
 # deg, default band of SimpleSwitching, measured on the default mesh (scripts/choose_band.py: mean
@@ -159,7 +159,7 @@ class Optimal(Policy):
     """A table (mesh point, estimate bin) -> controller (from `optimal_policy`)."""
 
     def __init__(self, mesh: dict, table, sigma_n: float, meta_question=None):
-        from .nearest import NearestPoint
+        from ..chain.nearest import NearestPoint
         self.table = np.asarray(table, int)
         self.sigma_n = float(sigma_n)
         s, _ = slope_grid(mesh["columns"])
@@ -224,21 +224,15 @@ def optimal_policy(mesh: dict, mu: float, sigma: float, sigma_n: float = SIGMA_N
     return policy
 
 
-def nominal_starts(mesh: dict, meta: dict) -> dict:
-    """{controller: the mesh point of its nominal state} (`analyze.nominal_point`)."""
-    from .analyze import nominal_point
-    return {c: nominal_point(mesh, meta, c) for c in mesh_controllers(mesh["columns"])}
-
-
 def _values(mesh, policy, mu, sigma) -> np.ndarray:
     return expected_steps(chain_from_weights(mesh["M"], policy.column_weights(mesh, mu, sigma)), DISCOUNT)
 
 
-def make_policy(spec, mesh=None, mu: float = 0.0, sigma: float = 1.0, sigma_n: float = SIGMA_N, band=BAND,
-                meta=None):
+def make_policy(spec, mesh=None, mu: float = 0.0, sigma: float = 1.0, sigma_n: float = SIGMA_N, band=BAND):
     """The controller choice named `spec`: an id or "random" (returned as is), "simple"
     (`SimpleSwitching(sigma_n, band)`) or "optimal" (`optimal_policy` for this question; needs
-    the mesh). Both switch between controllers 1 and 2: a mesh without both is refused."""
+    the mesh, and starts from the better nominal point when the mesh is a `mesh.Mesh`). Both
+    switch between controllers 1 and 2: a mesh without both is refused."""
     if spec in ("simple", "optimal") and mesh is not None and mesh_controllers(mesh["columns"]) != [1, 2]:
         raise ValueError(f"the {spec} switching policy chooses between controllers 1 and 2; this mesh has "
                          f"{mesh_controllers(mesh['columns'])} (a scoped mesh: use the default mesh)")
@@ -247,7 +241,8 @@ def make_policy(spec, mesh=None, mu: float = 0.0, sigma: float = 1.0, sigma_n: f
     if spec == "optimal":
         if mesh is None:
             raise ValueError("the optimal policy is computed on a mesh's chain: give a mesh (--discrete or --mesh)")
-        from .analyze import check_question
+        from .question import check_question
         check_question(mesh["columns"], SimpleSwitching(sigma_n, band), mu, sigma)  # refuse before the work
-        return optimal_policy(mesh, mu, sigma, sigma_n, starts=nominal_starts(mesh, meta) if meta else None)
+        starts = mesh.nominal_points() if hasattr(mesh, "nominal_points") else None
+        return optimal_policy(mesh, mu, sigma, sigma_n, starts=starts)
     return spec

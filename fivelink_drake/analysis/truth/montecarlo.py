@@ -30,7 +30,8 @@ from collections import Counter
 
 import numpy as np
 
-Z95 = 1.959963984540054
+from ..chain.lives import LifeTable
+
 
 
 # --- slope and controller choice ----------------------------------------------------------------
@@ -61,7 +62,7 @@ def controller_chooser(spec, ids):
     generator, the pre-impact state (rad, rad/s) and the coming step's true slope (deg; a policy
     with a look-ahead sees it only through its own noisy estimate). `spec`: a fixed controller
     id, ``"random"`` (uniform each step), or such a callable (checked at each call)."""
-    from ..sim.policy import checked_choice
+    from ...sim.policy import checked_choice
     ids = sorted(int(i) for i in ids)
     if callable(spec):
         return lambda rng, x, slope: checked_choice(spec(rng, x, slope), ids)
@@ -74,59 +75,6 @@ def controller_chooser(spec, ids):
     if cid not in ids:
         raise ValueError(f"unknown controller {spec!r}: choose one of {ids} or 'random'")
     return lambda rng, x, slope: cid
-
-
-# --- the life table -----------------------------------------------------------------------------
-@dataclasses.dataclass
-class LifeTable:
-    """Lengths of N lives (steps, the failing one included) and whether each was censored."""
-
-    lengths: np.ndarray
-    censored: np.ndarray
-    causes: dict
-    wall_s: float = math.nan
-    steps: int = 0
-    immortal: np.ndarray | None = None  # (chain lives) stopped in a state that cannot reach failure
-
-    @property
-    def failures(self) -> int:
-        return int(np.sum(~self.censored))
-
-    @property
-    def estimator(self) -> str:
-        return "sample mean" if not self.censored.any() else "exponential MLE (censored lives)"
-
-    def mean_ci(self, burn_in: int = 0) -> tuple[float, float, int]:
-        """(mean, half-width of the 95% interval, lives counted) of the (residual) life L - K
-        over the lives with L > K."""
-        keep = self.lengths > burn_in
-        L, cens = self.lengths[keep] - burn_in, self.censored[keep]
-        if len(L) == 0:
-            return math.nan, math.nan, 0
-        if self.immortal is not None and self.immortal[keep].any():
-            return math.inf, math.inf, len(L)
-        if not cens.any():
-            sd = float(np.std(L, ddof=1)) if len(L) > 1 else math.inf
-            return float(np.mean(L)), Z95 * sd / math.sqrt(len(L)), len(L)
-        fails = int(np.sum(~cens))
-        mean = float(np.sum(L)) / max(fails, 1) if fails else math.inf
-        return mean, (Z95 * mean / math.sqrt(fails) if fails else math.inf), len(L)
-
-    def survival(self, k: np.ndarray) -> np.ndarray:
-        """P(L > k) for the step counts k (censored lives count as surviving past their end)."""
-        k = np.asarray(k)
-        return np.mean(self.lengths[None, :] > k[:, None], axis=1)
-
-    def summary(self, burn_in: int = 0) -> dict:
-        mean, hw, n = self.mean_ci()
-        rmean, rhw, rn = self.mean_ci(burn_in)
-        return {"mean": mean, "ci95": [mean - hw, mean + hw], "median": float(np.median(self.lengths)),
-                "lives": int(len(self.lengths)), "failures": self.failures,
-                "censored": int(self.censored.sum()), "estimator": self.estimator,
-                "causes": dict(self.causes), "burn_in": int(burn_in), "residual_mean": rmean,
-                "residual_ci95": [rmean - rhw, rmean + rhw], "residual_lives": rn,
-                "steps": int(self.steps), "wall_s": self.wall_s,
-                "steps_per_s": self.steps / self.wall_s if self.wall_s and self.wall_s > 0 else math.nan}
 
 
 # --- full simulation ----------------------------------------------------------------------------
@@ -152,7 +100,7 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
     failure set; default the literal model). The same seed gives life i the same slopes under
     every model (common random numbers, `analysis.sensitivity`).
     """
-    from .executors import failure_names as names_fn, step_rows
+    from ..mesh.executors import failure_names as names_fn, step_rows
     lives, walkers, max_steps = int(lives), int(walkers), int(max_steps)
     if lives < 1 or walkers < 1 or max_steps < 1:
         raise ValueError("lives, walkers and max_steps must be positive integers")
@@ -239,57 +187,8 @@ def _simulate_chunks(executor, starts, slopes, controller, ids, check_liftoff, m
                      time.perf_counter() - t0, int(sum(parts[a]["steps"] for a in firsts)))
 
 
-# --- Monte Carlo on a chain ---------------------------------------------------------------------
-def _row_sampler(T):
-    """(flat keys, column indices) such that the next state of row r for u ~ U(0, 1) is
-    cols[searchsorted(keys, r + u)]: keys = r + the row's normalized cumulative sums."""
-    T = T.tocsr()
-    T.sum_duplicates()
-    counts = np.diff(T.indptr)
-    rows = np.repeat(np.arange(T.shape[0]), counts)
-    total = np.cumsum(T.data)
-    before = np.r_[0.0, total][T.indptr[:-1]]           # mass of the rows above each row
-    row_sum = np.add.reduceat(T.data, T.indptr[:-1][counts > 0]) if len(T.data) else np.zeros(0)
-    sums = np.ones(T.shape[0])
-    sums[counts > 0] = row_sum
-    cum = (total - np.repeat(before, counts)) / np.repeat(sums, counts)   # each row's cumulative sums / its total
-    keys = rows + np.minimum(cum, 1.0) - 1e-15 * (cum >= 1.0)
-    return keys, T.indices
-
-
-def chain_lives(T, start, lives: int, seed: int = 0, max_steps: int = 1_000_000) -> LifeTable:
-    """Lives of the chain T from `start` (a state index or a probability vector over states)
-    to the absorbing failure state n = T.shape[0] - 1. A life that enters a state from which
-    failure is unreachable (a closed class of the chain) never ends: it is stopped there and
-    counted as censored (its mean is then infinite, as the exact solve says)."""
-    from .markov import _reaches_failure
-    n = T.shape[0] - 1
-    mortal = np.r_[_reaches_failure(T), True]
-    rng = np.random.default_rng(seed)
-    keys, cols = _row_sampler(T)
-    if np.ndim(start) == 0:
-        state = np.full(lives, int(start))
-    else:
-        p = np.asarray(start, float)
-        state = rng.choice(len(p), size=lives, p=p / p.sum())
-    lengths = np.zeros(lives, np.int64)
-    alive = (state != n) & mortal[state]
-    t0 = time.perf_counter()
-    steps = 0
-    while alive.any():
-        idx = np.flatnonzero(alive)
-        u = rng.random(len(idx))
-        state[idx] = cols[np.searchsorted(keys, state[idx] + u, side="right")]
-        lengths[idx] += 1
-        steps += len(idx)
-        alive = (state != n) & (lengths < max_steps) & mortal[state]
-    censored = state != n
-    return LifeTable(lengths, censored, {"failure": int((~censored).sum())}, time.perf_counter() - t0, steps,
-                     immortal=~mortal[state])
-
-
 # --- one question, as `fivelink montecarlo` asks it -------------------------------------------------
-def run_question(controller, mu: float, sigma: float, lives: int, *, start="nominal", mesh=None, meta=None,
+def run_question(controller, mu: float, sigma: float, lives: int, *, start="nominal", mesh=None,
                  chain: bool = False, check_liftoff: bool = False, burn_in: int = 10,
                  max_steps: int = 1_000_000, walkers: int = 512, seed: int = 0, progress: bool = False,
                  executor=None, model=None) -> dict:
@@ -297,35 +196,32 @@ def run_question(controller, mu: float, sigma: float, lives: int, *, start="nomi
 
     Without a mesh: full simulation on continuous slopes from `start` ("nominal": the
     controller's level-ground pre-impact state, controller 1's for "random"; or a (10,) state).
-    With a mesh: its slope columns (eq. 14) and failure set (its ``check_liftoff`` or the
-    argument), and ``start="qsd"`` samples the start states from the chain's quasi-stationary
-    distribution; ``chain=True`` walks the mesh's chain itself (mesh Monte Carlo) instead.
-    model: a `model.spec.ModelSpec` (default: the mesh's model, else the literal one; a model
-    other than the mesh's is refused).
+    With a mesh (a `questions.mesh.Mesh`): its slope columns (eq. 14) and failure set (its
+    ``check_liftoff`` or the argument), and ``start="qsd"`` samples the start states from the
+    chain's quasi-stationary distribution; ``chain=True`` walks the mesh's chain itself (mesh
+    Monte Carlo, `Question.chain_lives`) instead. model: a `model.spec.ModelSpec` (default: the
+    mesh's model, else the literal one; a model other than the mesh's is refused).
     """
-    from .artifact import question_model
-    model = question_model(model, meta)
-    from .analyze import check_question, nominal_point
-    from .markov import quasi_stationary, transition_matrix
-    warnings = []
+    from ..mesh.artifact import question_model
+    model = question_model(model, None if mesh is None else mesh.meta)
+    warnings, q = [], None
     slopes = SlopeSampler(mu, sigma)
     ids = (1, 2)
     if mesh is not None:
-        warnings = check_question(mesh["columns"], controller, mu, sigma)
-        ids = tuple(int(c) for c in sorted(set(mesh["columns"][:, 0].astype(int))))
-        slopes = SlopeSampler(mu, sigma, tuple(np.unique(mesh["columns"][:, 1])))
-        check_liftoff = check_liftoff or bool(meta["config"].get("check_liftoff", False))
+        q = mesh.question(controller, mu, sigma)
+        warnings = list(q.checks)
+        ids = tuple(mesh.controllers)
+        slopes = SlopeSampler(mu, sigma, tuple(mesh.slopes))
+        check_liftoff = check_liftoff or mesh.check_liftoff
     controller_chooser(controller, ids)  # refuse an unknown controller before any work
-    T = transition_matrix(mesh, controller, mu, sigma) if mesh is not None and (chain or start == "qsd") else None
     if chain:
         if mesh is None:
             raise ValueError("the chain Monte Carlo needs a mesh")
         if not (isinstance(start, str) and start in ("nominal", "qsd")):
             raise ValueError("on a mesh's chain, --start must be nominal or qsd")
-        s0 = nominal_point(mesh, meta, controller) if start == "nominal" else quasi_stationary(T)
-        table = chain_lives(T, s0, lives, seed=seed, max_steps=max_steps)
+        table = q.chain_lives(lives, seed=seed, max_steps=max_steps, start=start)
     else:
-        table = simulate_lives(_starts(start, controller, ids, mesh, meta, T, lives, seed, model), lives, slopes, controller,
+        table = simulate_lives(_starts(start, controller, ids, mesh, q, lives, seed, model), lives, slopes, controller,
                                ids=ids, check_liftoff=check_liftoff, max_steps=max_steps, walkers=walkers,
                                seed=seed, executor=executor, model=model,
                                progress=progress and (f"lives: controller {controller}, N({mu:g}, {sigma:g}) deg, "
@@ -340,17 +236,22 @@ def run_question(controller, mu: float, sigma: float, lives: int, *, start="nomi
 
 
 def _literal():
-    from ..model.spec import load_model
+    from ...model.spec import load_model
     return load_model()
 
 
-def _starts(start, controller, ids, mesh, meta, T, lives, seed, model=None):
+def _starts(start, controller, ids, mesh, q, lives, seed, model=None):
+    """Start states: drawn from the chain's quasi-stationary distribution ("qsd"), the nominal
+    state (the mesh's own point when it has one), or the given state."""
     if isinstance(start, str) and start == "qsd":
-        from .markov import quasi_stationary
-        p = quasi_stationary(T)
+        from ..chain.markov import quasi_stationary
+        p = quasi_stationary(q.T_mesh)
         idx = np.random.default_rng([seed, 99]).choice(len(p), size=lives, p=p / p.sum())
         return mesh["P"][idx]
     if isinstance(start, str) and start == "nominal":
-        from .analyze import nominal_state_of
-        return nominal_state_of(controller, ids, mesh, meta, model)
+        if mesh is not None:
+            return mesh.nominal_state(controller, model)
+        from ..chain.markov import start_controller
+        from ..mesh.executors import settled_nominal
+        return settled_nominal(start_controller(controller, ids), model)
     return np.asarray(start, float)

@@ -25,9 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .analyze import analyze
-from .artifact import json_ready
-from .montecarlo import chain_lives, run_question
+from ..mesh.artifact import json_ready
+from .montecarlo import run_question
 
 # (controller, mu, sigma); the first four are Table V's (paper: eq. 15, mesh MC, full simulation)
 TABLE_V = {("1", -4.0, 1.5): (740.8, 740.84, 871.75), ("1", 0.0, 3.0): (71.45, 72.041, 87.32),
@@ -74,36 +73,36 @@ SIM_KEYS = ("sim_nominal", "sim_nominal_ci95", "sim_residual", "sim_residual_ci9
             "truth_key")
 
 
-def truth_key(mesh, meta, case, seed: int, burn_in: int) -> str:
+def truth_key(mesh, case, seed: int, burn_in: int) -> str:
     """What a simulated truth depends on: the case, the slope columns, the failure set, seed and
     burn-in (not the mesh's resolution), so a later validation of another mesh can reuse it —
     except for a policy computed on the mesh ("optimal"), whose simulation belongs to that mesh
     (its key carries the mesh's checksum)."""
     cols = sorted(set(np.asarray(mesh["columns"])[:, 1].tolist()))
-    key = [list(case), cols, bool(meta["config"].get("check_liftoff", False)), seed, burn_in]
+    key = [list(case), cols, mesh.check_liftoff, seed, burn_in]
     if case[0] in MESH_POLICIES:
-        key.append(meta.get("checksum", ""))
+        key.append(mesh.meta.get("checksum", ""))
     return json.dumps(key)
 
 
-def question(mesh, meta, case):
-    """(controller or policy object, mu, sigma) for `analyze` and `run_question`: the policies
-    "simple" and "optimal" (`policies.make_policy`, default σn and band) are built for the case."""
-    from .policies import make_policy
+def question(mesh, case):
+    """The `Question` of a case (controller, mu, sigma) on a `Mesh`: the policies "simple" and
+    "optimal" (default σn and band) are the mesh's own (`Mesh.policy`)."""
     controller, mu, sigma = case
-    return make_policy(controller, mesh, mu, sigma, meta=meta), mu, sigma
+    return mesh.question(mesh.policy(controller, mu, sigma), mu, sigma)
 
 
-def validate_case(mesh, meta, case, budget_steps: int, seed: int, burn_in: int = 10, continuous: bool = False,
-                  progress: bool = False, truth: dict | None = None, analysis: dict | None = None) -> dict:
-    controller, mu, sigma = question(mesh, meta, case)
-    a = analysis or analyze(mesh, meta, controller, mu, sigma, burn_in)
-    key = truth_key(mesh, meta, case, seed, burn_in)
+def validate_case(mesh, case, budget_steps: int, seed: int, burn_in: int = 10, continuous: bool = False,
+                  progress: bool = False, truth: dict | None = None) -> dict:
+    q = question(mesh, case)
+    controller, mu, sigma = q.controller, q.mu, q.sigma
+    a = q.answer(burn_in)
+    key = truth_key(mesh, case, seed, burn_in)
     if truth and key in truth:
-        return _chain_row(mesh, meta, case, a, dict(truth[key]), seed, burn_in, controller)
+        return _chain_row(q, case, a, dict(truth[key]), seed, burn_in)
     lives = lives_for(a["steps_exact_nominal"], budget_steps, burn_in=burn_in)
     cap = max_steps_for(a["steps_exact_nominal"])
-    sim = run_question(controller, mu, sigma, lives, mesh=mesh, meta=meta, burn_in=burn_in, seed=seed,
+    sim = run_question(controller, mu, sigma, lives, mesh=mesh, burn_in=burn_in, seed=seed,
                        max_steps=cap, progress=progress)
     truth_row = {"sim_nominal": sim["mean"], "sim_nominal_ci95": sim["ci95"], "sim_residual": sim["residual_mean"],
                  "sim_residual_ci95": sim["residual_ci95"], "lives": sim["lives"], "sim_steps": sim["steps"],
@@ -113,17 +112,15 @@ def validate_case(mesh, meta, case, budget_steps: int, seed: int, burn_in: int =
     if continuous:
         cont = run_question(controller, mu, sigma, lives_for(a["steps_exact_nominal"], budget_steps // 4),
                             burn_in=burn_in, seed=seed + 1, max_steps=cap,
-                            check_liftoff=bool(meta["config"].get("check_liftoff", False)), progress=progress)
+                            check_liftoff=mesh.check_liftoff, progress=progress)
         truth_row["sim_continuous"], truth_row["sim_continuous_ci95"] = cont["mean"], cont["ci95"]
-    return _chain_row(mesh, meta, case, a, truth_row, seed, burn_in, controller)
+    return _chain_row(q, case, a, truth_row, seed, burn_in)
 
 
-def _chain_row(mesh, meta, case, a, truth_row, seed, burn_in, policy) -> dict:
-    """The chain's answers (`analyze` result a, the mesh Monte Carlo) beside a simulated truth."""
-    from .markov import transition_matrix
+def _chain_row(q, case, a, truth_row, seed, burn_in) -> dict:
+    """The chain's answers (`Question.answer` a, the mesh Monte Carlo) beside a simulated truth."""
     controller, mu, sigma = case
-    T = transition_matrix(mesh, policy, mu, sigma)
-    chain = chain_lives(T, a["nominal_point"], LIVES_FOR_5PCT * 4, seed=seed).summary(burn_in)
+    chain = q.chain_lives(LIVES_FOR_5PCT * 4, seed=seed).summary(burn_in)
     row = {"controller": controller, "mu": mu, "sigma": sigma, "eq15": a["steps_eq15"],
            "exact_nominal": a["steps_exact_nominal"], "exact_qsd": a["steps_exact_qsd"],
            "chain_residual": a["steps_residual"], "mesh_mc": chain["mean"], "mesh_mc_ci95": chain["ci95"],
@@ -205,25 +202,24 @@ def plot(rows, path):
     plt.close(fig)
 
 
-def run_validation(mesh, meta, out_dir, cases=None, budget_steps: int = 200_000, seed: int = 0,
+def run_validation(mesh, out_dir, cases=None, budget_steps: int = 200_000, seed: int = 0,
                    continuous: bool = True, progress: bool = False, log=print, truth: dict | None = None) -> list:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rows = []
     cases = cases or CASES
-    answers = {case: analyze(mesh, meta, *question(mesh, meta, case)) for case in cases}
-    for case in sorted(cases, key=lambda c: answers[c]["steps_exact_nominal"]):  # cheap ones first
-        rows.append(validate_case(mesh, meta, case, budget_steps, seed, continuous=continuous and case in TABLE_V,
-                                  progress=progress, truth=truth, analysis=answers[case]))
+    for case in sorted(cases, key=lambda c: question(mesh, c).steps_exact_nominal):  # cheap ones first
+        rows.append(validate_case(mesh, case, budget_steps, seed, continuous=continuous and case in TABLE_V,
+                                  progress=progress, truth=truth))
         log(f"{case}: exact {rows[-1]['exact_nominal']:.4g} vs sim {rows[-1]['sim_nominal']:.4g} "
             f"({_pct(rows[-1]['err_exact'])}); eq15 {rows[-1]['eq15']:.4g} vs residual "
             f"{rows[-1]['sim_residual']:.4g} ({_pct(rows[-1]['err_eq15'])})")
-        _write(rows, meta, mesh, out)
+        _write(rows, mesh, out)
     return rows
 
 
-def _write(rows, meta, mesh, out):
-    desc = (f"{len(mesh['P'])} points, config {json.dumps(meta['config'], sort_keys=True)}")
+def _write(rows, mesh, out):
+    desc = (f"{mesh.points} points, config {json.dumps(mesh.config, sort_keys=True)}")
     clean = json_ready(rows)
     (out / "validation.json").write_text(json.dumps({"mesh": desc, "rows": clean}, indent=1))
     (out / "validation.md").write_text(markdown(rows, desc))
@@ -232,20 +228,20 @@ def _write(rows, meta, mesh, out):
 
 # --- convergence over resolutions ---------------------------------------------------------------
 def convergence(meshes: dict, rows: list) -> list:
-    """For meshes {label: (arrays, meta)} of one family (other radius_scale), the chain's answers
+    """For meshes {label: Mesh} of one family (other radius_scale), the chain's answers
     on the validated cases against the simulations already in `rows` (the truth does not depend
     on the resolution: same slope columns, failure set and start). Returns one dict per mesh:
     points, build time (s, the sum of its iterations), mean / max |error| of the exact solve and
     of eq. 15 over the cases with a finite simulated mean."""
     out = []
-    for label, (mesh, meta) in meshes.items():
+    for label, mesh in meshes.items():
         e_exact, e_eq15 = [], []
         for r in rows:
-            a = analyze(mesh, meta, *question(mesh, meta, (r["controller"], r["mu"], r["sigma"])))
-            e_exact.append(abs(_rel(a["steps_exact_nominal"], r["sim_nominal"])))
-            e_eq15.append(abs(_rel(a["steps_eq15"], r["sim_residual"])))
+            q = question(mesh, (r["controller"], r["mu"], r["sigma"]))
+            e_exact.append(abs(_rel(q.steps_exact_nominal, r["sim_nominal"])))
+            e_eq15.append(abs(_rel(q.steps_eq15, r["sim_residual"])))
         ex, eq = np.array(e_exact, float), np.array(e_eq15, float)
-        out.append({"mesh": label, "points": int(len(mesh["P"])), "radius_scale": meta["config"]["radius_scale"],
+        out.append({"mesh": label, "points": int(len(mesh["P"])), "radius_scale": mesh.config["radius_scale"],
                     "build_s": float(np.sum(mesh["iter_wall_s"])), "steps": int(np.sum(mesh["iter_rows"])),
                     "mean_err_exact": float(np.nanmean(ex)), "max_err_exact": float(np.nanmax(ex)),
                     "mean_err_eq15": float(np.nanmean(eq)), "max_err_eq15": float(np.nanmax(eq))})
@@ -277,3 +273,22 @@ def plot_convergence(table: list, path):
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+# --- points of a sweep, checked by simulation -------------------------------------------------------
+def check_points(mesh, questions, policies: dict, budget_steps: int = 4000, seed: int = 0) -> list:
+    """For each (name, µ, σ) of `questions` on a `Mesh`: the chain's exact mean from the nominal
+    state and a full simulation of it with lives = budget / prediction (at least 30). `policies`
+    maps the names to policies and (µ, σ) to optimal ones (`questions.sweeps.curves`'s; the
+    mesh's own optimal policy when missing)."""
+    out = []
+    for name, mu, sg in questions:
+        pol = policies.get(name) or policies.get((mu, sg)) or mesh.policy("optimal", mu, sg)
+        q = mesh.question(pol, mu, sg)
+        chain = q.steps_exact_nominal
+        sim = run_question(pol, mu, sg, lives_for(chain, budget_steps, floor=30), mesh=mesh, seed=seed)
+        out.append({"policy": name, "mu": mu, "sigma": sg, "chain_exact_nominal": chain,
+                    "chain_eq15": q.steps_eq15, "sim_mean": sim["mean"],
+                    "sim_ci95": sim["ci95"], "lives": sim["lives"], "sim_steps": sim["steps"],
+                    "err": (chain - sim["mean"]) / sim["mean"]})
+    return out

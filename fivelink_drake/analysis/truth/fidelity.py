@@ -66,7 +66,7 @@ class Study:
     """One variant's measurements, each simulated once (`mean`, `gait` memoize)."""
 
     def __init__(self, model, lives: int = 200, max_steps: int = 2000, seed: int = 0):
-        from .executors import step_map
+        from ..mesh.executors import step_map
         self.model, self.lives, self.max_steps, self.seed = model, lives, max_steps, seed
         self.fast = step_map(model)
         self._means, self._nominal = {}, {}
@@ -74,7 +74,7 @@ class Study:
     def nominal(self, cid: int):
         """(state, None) or (None, why): the controller's settled level-ground state."""
         if cid not in self._nominal:
-            from ..sim.nominal import nominal_state
+            from ...sim.nominal import nominal_state
             try:
                 self._nominal[cid] = (nominal_state(cid, self.fast.step, self.fast.controllers), None)
             except (RuntimeError, ValueError) as err:  # it falls, or its reference guess is no state at all
@@ -191,7 +191,7 @@ def _gait_rows(gaits, mu_s) -> dict:
 def _simple_wins(st: Study) -> dict:
     """The largest ratio simple / best fixed controller over Fig. 9's σ = 2 panel's `FIG9_MUS`,
     where both fixed controllers failed at least once (an uncensored comparison)."""
-    from .policies import SimpleSwitching
+    from ..questions.policies import SimpleSwitching
     best, unresolved = None, []
     for mu in FIG9_MUS:
         fixed = [st.mean(c, SlopeSampler(mu, FIG9_SIGMA)) for c in ("1", "2")]
@@ -243,8 +243,8 @@ def study(names, path, lives=200, max_steps=2000, seed=0, progress=None, base=No
     import json
     from pathlib import Path
 
-    from .artifact import atomic_write_text, json_ready
-    from ..model.variants import variant_model
+    from ..mesh.artifact import atomic_write_text, json_ready
+    from ...model.spec import variant_model
     path = Path(path)
     done = json.loads(path.read_text()) if path.exists() else {}
     settings = {"lives": lives, "max_steps": max_steps, "seed": seed}

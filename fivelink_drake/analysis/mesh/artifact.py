@@ -229,7 +229,7 @@ def mesh_model(meta: dict | None):
     entry = (meta or {}).get("model")
     if not entry or entry.get("digest") == _literal_digest():
         return None
-    from ..model.spec import ModelFileError, parse_model
+    from ...model.spec import ModelFileError, parse_model
     try:
         spec = parse_model(entry["toml"], source=f"mesh model {entry.get('name')}")
     except (KeyError, ModelFileError) as err:
@@ -261,5 +261,5 @@ def non_literal(model):
 @functools.lru_cache(maxsize=1)
 def _literal_digest() -> str:
     """The literal model's digest (its file read once per process)."""
-    from ..model.spec import load_model
+    from ...model.spec import load_model
     return load_model().digest()

@@ -20,10 +20,8 @@ inside another such interval, and the *widest* is the maximal one of largest wid
 (ties: more safe points, then nearest to level ground). Paper: controller 1 −7…+4, controller 2
 −10…+3, switching −5…+3 (`PAPER_BOUNDS`).
 
-`simulate_bounded` checks the claims by full simulation: lives started at mesh points' states
-take steps on admissible slopes chosen by a greedy adversary (the column whose predicted next
-point (the nearest mesh point's M entry) is nearest the unsafe set in the mesh's metric, or
-deepest inside it) or at random, with the compiled step map and the mesh's failure set.
+`adversary_scores` ranks the states for the greedy adversary of `truth.safety_check`, which
+checks the claims by full simulation.
 
 Margin (``margin`` R, mesh metric units; `fivelink safety --margin`): the chain moves a cell
 to its point's successor, the true state anywhere in the cell lands near it instead. With R > 0
@@ -38,7 +36,7 @@ from collections import Counter
 
 import numpy as np
 
-from .markov import chain_from_weights, failure_distance, mesh_controllers
+from ..chain.markov import chain_from_weights, failure_distance, mesh_controllers
 
 PAPER_BOUNDS = {"1": (-7.0, 4.0), "2": (-10.0, 3.0), "switching": (-5.0, 3.0)}
 
@@ -111,7 +109,7 @@ def _neighbours(mesh: dict, margin: float):
     k-d tree on the metric coordinates), cached for the last (points, metric, margin)."""
     import scipy.sparse as sp
 
-    from .nearest import NearestPoint
+    from ..chain.nearest import NearestPoint
     P, L = mesh["P"], mesh["metric"]
     if _NEIGHBOURS and _NEIGHBOURS[0][0] is P and _NEIGHBOURS[0][1] is L and _NEIGHBOURS[0][2] == margin:
         return _NEIGHBOURS[0][3]
@@ -150,21 +148,21 @@ def policy_report(mesh: dict, controllers, bounds=None, margin: float = 0.0) -> 
     `bounds` (default: the widest), with the model-error `margin` of `levels`."""
     wide = widest_bounds(mesh, controllers, margin)
     use = bounds if bounds is not None else wide["widest"]
-    out = {"controllers": list(controllers), "widest": _pair(wide["widest"]),
-           "maximal": [_pair(ab) for ab in wide["maximal"]],
+    out = {"controllers": list(controllers), "widest": bounds_pair(wide["widest"]),
+           "maximal": [bounds_pair(ab) for ab in wide["maximal"]],
            "upper_by_lower": {f"{a:g}": b for a, b in wide["upper_by_lower"].items()}}
     if use is None:
         return {**out, "bounds": None, "safe_points": [], "safe_count": 0, "unsafe_levels": {}}
     lev = levels(mesh, controllers, use, margin)
     finite = lev[np.isfinite(lev)].astype(int)
     within = Counter(np.minimum(finite, 3).tolist())
-    return {**out, "bounds": _pair(use), "width": use[1] - use[0],
+    return {**out, "bounds": bounds_pair(use), "width": use[1] - use[0],
             "safe_points": np.flatnonzero(~np.isfinite(lev)).tolist(), "safe_count": int((~np.isfinite(lev)).sum()),
             "unsafe_levels": {"1": within.get(1, 0), "2": within.get(2, 0), "3+": within.get(3, 0),
                               "unsafe": int(len(finite))}}
 
 
-def _pair(ab):
+def bounds_pair(ab):
     return None if ab is None else [float(ab[0]), float(ab[1])]
 
 
@@ -180,16 +178,16 @@ def safety_report(mesh: dict, bounds=None, margin: float = 0.0) -> dict:
     for key, ids in policies(mesh["columns"]).items():
         out[key] = policy_report(mesh, ids, bounds, margin)
         out[key]["paper_bounds"] = list(PAPER_BOUNDS[key]) if key in PAPER_BOUNDS else None
-    return {"policies": out, "requested_bounds": _pair(bounds), "points": int(len(mesh["M"])), "margin": float(margin)}
+    return {"policies": out, "requested_bounds": bounds_pair(bounds), "points": int(len(mesh["M"])), "margin": float(margin)}
 
 
-# --- checks by full simulation ------------------------------------------------------------------
+# --- the adversary of the simulation checks (truth.safety_check) --------------------------------
 def adversary_scores(mesh: dict, controllers, bounds, margin: float = 0.0, lev=None) -> np.ndarray:
     """Score of landing on each state (n + 1 entries; the adversary picks the least): for a safe
     point its distance (mesh metric) to the nearest unsafe point, for an unsafe point -1/level
     (deeper is lower), for the failure state -inf. ``lev``: `levels` for these arguments, if at
     hand."""
-    from .nearest import NearestPoint
+    from ..chain.nearest import NearestPoint
     lev = levels(mesh, controllers, bounds, margin) if lev is None else lev
     safe = ~np.isfinite(lev)
     score = np.empty(len(lev) + 1)
@@ -201,66 +199,3 @@ def adversary_scores(mesh: dict, controllers, bounds, margin: float = 0.0, lev=N
     elif safe.any():
         score[:-1][safe] = np.inf
     return score
-
-
-def simulate_bounded(mesh: dict, meta: dict, controllers, bounds, start_points, steps: int,
-                     mode: str = "adversarial", seed: int = 0, margin: float = 0.0, score=None) -> dict:
-    """Lives from the states of mesh points `start_points`, `steps` steps each on admissible
-    columns picked by the greedy adversary or uniformly at random (module docstring); full
-    simulation with the mesh's failure set. Counts falls (and the step they happened at) and
-    the steps on which the nearest mesh point of the true state was unsafe. ``score``:
-    `adversary_scores` for these arguments, if at hand."""
-    from .executors import failure_names, step_rows
-    from .nearest import NearestPoint
-    if mode not in ("adversarial", "random"):
-        raise ValueError(f"mode must be adversarial or random, got {mode!r}")
-    cols = np.asarray(mesh["columns"], float)
-    adm = admissible(cols, controllers, bounds)
-    score = adversary_scores(mesh, controllers, bounds, margin) if score is None else score
-    near, rng = NearestPoint(mesh), np.random.default_rng(seed)
-    X = np.asarray(mesh["P"], float)[np.asarray(start_points, int)].copy()
-    alive = np.ones(len(X), bool)
-    fell_at, off_safe, taken = np.zeros(len(X), int), 0, 0
-    causes, names = Counter(), failure_names()
-    check = bool(meta["config"].get("check_liftoff", False))
-    from .artifact import mesh_model
-    model = mesh_model(meta)
-    for step in range(1, steps + 1):
-        idx = np.flatnonzero(alive)
-        if not len(idx):
-            break
-        j, _ = near(X[idx])
-        off_safe += int(np.sum(np.isfinite(score[j]) & (score[j] < 0)))
-        pick = (adm[np.argmin(score[mesh["M"][j][:, adm]], axis=1)] if mode == "adversarial"
-                else adm[rng.integers(len(adm), size=len(idx))])
-        res = step_rows(X[idx], cols[pick, 0].astype(int), cols[pick, 1], check, model)
-        taken += len(idx)
-        ok = res["codes"] == 0
-        X[idx[ok]] = res["x_next"][ok]
-        for i, code in zip(idx[~ok], res["codes"][~ok]):
-            alive[i], fell_at[i] = False, step
-            causes[names[int(code)]] += 1
-    return {"mode": mode, "bounds": _pair(bounds), "lives": int(len(X)), "steps": int(taken),
-            "falls": int((~alive).sum()), "fell_at_step": Counter(fell_at[~alive].tolist()),
-            "causes": dict(causes), "off_safe_steps": int(off_safe)}
-
-
-def check_policy(mesh: dict, meta: dict, controllers, bounds, lives: int = 20, steps: int = 100,
-                 seed: int = 0, margin: float = 0.0) -> dict:
-    """Simulation checks of one policy's safe set: `lives` sampled safe points walked `steps`
-    steps by the adversary and at random (no fall is the claim), and `lives` sampled unsafe
-    points walked 2 steps by the adversary (how many fall within one or two steps)."""
-    lev = levels(mesh, controllers, bounds, margin)
-    score = adversary_scores(mesh, controllers, bounds, margin, lev)  # once for the three walks
-    rng = np.random.default_rng(seed)
-    safe, unsafe = np.flatnonzero(~np.isfinite(lev)), np.flatnonzero(np.isfinite(lev))
-    out = {}
-    if len(safe):
-        starts = rng.choice(safe, size=min(lives, len(safe)), replace=False)
-        for mode in ("adversarial", "random"):
-            out[mode] = simulate_bounded(mesh, meta, controllers, bounds, starts, steps, mode, seed, margin, score)
-    if len(unsafe):
-        starts = rng.choice(unsafe, size=min(lives, len(unsafe)), replace=False)
-        out["unsafe"] = simulate_bounded(mesh, meta, controllers, bounds, starts, 2, "adversarial", seed, margin,
-                                         score)
-    return out

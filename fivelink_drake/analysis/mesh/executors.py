@@ -15,7 +15,7 @@ import os
 
 import numpy as np
 
-from ..fast.failures import CONTACT_FAILURES, MODEL_FAILURES, apply_failure_set, failure_names  # noqa: F401
+from ...fast.failures import CONTACT_FAILURES, MODEL_FAILURES, apply_failure_set, failure_names  # noqa: F401
 
 _MAPS = {}  # model digest -> FastStepMap, built once per process and model
 RESULT_FIELDS = ("x_next", "codes", "max_friction_ratio", "min_normal_force", "scuff_depth",
@@ -34,9 +34,17 @@ def step_map(model=None):
     model = non_literal(model)  # the literal model's spec and None share one map
     key = None if model is None else model.digest()
     if key not in _MAPS:
-        from ..fast.stepmap import FastStepMap
+        from ...fast.stepmap import FastStepMap
         _MAPS[key] = FastStepMap(model=model)
     return _MAPS[key]
+
+
+def settled_nominal(controller: int, model=None) -> "np.ndarray":
+    """The level-ground pre-impact state (rad, rad/s) of `controller` under `model`, settled
+    with the compiled map (`sim.nominal.nominal_state`)."""
+    from ...sim.nominal import nominal_state
+    fast = step_map(model)
+    return nominal_state(controller, fast.step, fast.controllers)
 
 
 def step_rows(X, controllers, slopes_deg, check_liftoff: bool = False, model=None) -> dict:

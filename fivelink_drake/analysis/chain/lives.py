@@ -1,0 +1,123 @@
+"""Lives on a chain and the estimators of a table of lives (the mesh Monte Carlo of eq. 14).
+
+* `LifeTable`: the lengths of N lives (steps, the failing one included: the convention of the
+  chain's m = 1 + Q m and of eq. 15) and which were censored (stopped at ``max_steps``). Its mean
+  is the sample mean when no life is censored, else the exponential (constant hazard)
+  maximum-likelihood mean Σ lengths / failures, and `estimator` says which; the residual life
+  after a burn-in K averages L - K over the lives with L > K. Simulation
+  (`truth.montecarlo.simulate_lives`) fills the same table.
+* `chain_lives`: lives of a Markov chain T ((n+1)×(n+1), absorbing failure state n) from a state
+  or a distribution, all stepped together; life draws come from ``default_rng(seed)``.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+
+from .markov import _reaches_failure
+
+Z95 = 1.959963984540054
+
+
+# --- the life table -----------------------------------------------------------------------------
+@dataclasses.dataclass
+class LifeTable:
+    """Lengths of N lives (steps, the failing one included) and whether each was censored."""
+
+    lengths: np.ndarray
+    censored: np.ndarray
+    causes: dict
+    wall_s: float = math.nan
+    steps: int = 0
+    immortal: np.ndarray | None = None  # (chain lives) stopped in a state that cannot reach failure
+
+    @property
+    def failures(self) -> int:
+        return int(np.sum(~self.censored))
+
+    @property
+    def estimator(self) -> str:
+        return "sample mean" if not self.censored.any() else "exponential MLE (censored lives)"
+
+    def mean_ci(self, burn_in: int = 0) -> tuple[float, float, int]:
+        """(mean, half-width of the 95% interval, lives counted) of the (residual) life L - K
+        over the lives with L > K."""
+        keep = self.lengths > burn_in
+        L, cens = self.lengths[keep] - burn_in, self.censored[keep]
+        if len(L) == 0:
+            return math.nan, math.nan, 0
+        if self.immortal is not None and self.immortal[keep].any():
+            return math.inf, math.inf, len(L)
+        if not cens.any():
+            sd = float(np.std(L, ddof=1)) if len(L) > 1 else math.inf
+            return float(np.mean(L)), Z95 * sd / math.sqrt(len(L)), len(L)
+        fails = int(np.sum(~cens))
+        mean = float(np.sum(L)) / max(fails, 1) if fails else math.inf
+        return mean, (Z95 * mean / math.sqrt(fails) if fails else math.inf), len(L)
+
+    def survival(self, k: np.ndarray) -> np.ndarray:
+        """P(L > k) for the step counts k (censored lives count as surviving past their end)."""
+        k = np.asarray(k)
+        return np.mean(self.lengths[None, :] > k[:, None], axis=1)
+
+    def summary(self, burn_in: int = 0) -> dict:
+        mean, hw, n = self.mean_ci()
+        rmean, rhw, rn = self.mean_ci(burn_in)
+        return {"mean": mean, "ci95": [mean - hw, mean + hw], "median": float(np.median(self.lengths)),
+                "lives": int(len(self.lengths)), "failures": self.failures,
+                "censored": int(self.censored.sum()), "estimator": self.estimator,
+                "causes": dict(self.causes), "burn_in": int(burn_in), "residual_mean": rmean,
+                "residual_ci95": [rmean - rhw, rmean + rhw], "residual_lives": rn,
+                "steps": int(self.steps), "wall_s": self.wall_s,
+                "steps_per_s": self.steps / self.wall_s if self.wall_s and self.wall_s > 0 else math.nan}
+
+
+# --- Monte Carlo on a chain ---------------------------------------------------------------------
+def _row_sampler(T):
+    """(flat keys, column indices) such that the next state of row r for u ~ U(0, 1) is
+    cols[searchsorted(keys, r + u)]: keys = r + the row's normalized cumulative sums."""
+    T = T.tocsr()
+    T.sum_duplicates()
+    counts = np.diff(T.indptr)
+    rows = np.repeat(np.arange(T.shape[0]), counts)
+    total = np.cumsum(T.data)
+    before = np.r_[0.0, total][T.indptr[:-1]]           # mass of the rows above each row
+    row_sum = np.add.reduceat(T.data, T.indptr[:-1][counts > 0]) if len(T.data) else np.zeros(0)
+    sums = np.ones(T.shape[0])
+    sums[counts > 0] = row_sum
+    cum = (total - np.repeat(before, counts)) / np.repeat(sums, counts)   # each row's cumulative sums / its total
+    keys = rows + np.minimum(cum, 1.0) - 1e-15 * (cum >= 1.0)
+    return keys, T.indices
+
+
+def chain_lives(T, start, lives: int, seed: int = 0, max_steps: int = 1_000_000) -> LifeTable:
+    """Lives of the chain T from `start` (a state index or a probability vector over states)
+    to the absorbing failure state n = T.shape[0] - 1. A life that enters a state from which
+    failure is unreachable (a closed class of the chain) never ends: it is stopped there and
+    counted as censored (its mean is then infinite, as the exact solve says)."""
+    n = T.shape[0] - 1
+    mortal = np.r_[_reaches_failure(T), True]
+    rng = np.random.default_rng(seed)
+    keys, cols = _row_sampler(T)
+    if np.ndim(start) == 0:
+        state = np.full(lives, int(start))
+    else:
+        p = np.asarray(start, float)
+        state = rng.choice(len(p), size=lives, p=p / p.sum())
+    lengths = np.zeros(lives, np.int64)
+    alive = (state != n) & mortal[state]
+    t0 = time.perf_counter()
+    steps = 0
+    while alive.any():
+        idx = np.flatnonzero(alive)
+        u = rng.random(len(idx))
+        state[idx] = cols[np.searchsorted(keys, state[idx] + u, side="right")]
+        lengths[idx] += 1
+        steps += len(idx)
+        alive = (state != n) & (lengths < max_steps) & mortal[state]
+    censored = state != n
+    return LifeTable(lengths, censored, {"failure": int((~censored).sum())}, time.perf_counter() - t0, steps,
+                     immortal=~mortal[state])

@@ -1,0 +1,50 @@
+"""Expected steps before failure against the mean slope, per σ and policy (Fig. 9's data).
+
+For each σ (deg) and mean slope µ (deg), eq. 15's 1/(1 - λ2) on the chain reachable from the
+nominal point (`Question.steps_eq15`, the paper's quantity) for controller 1, controller 2, the
+simple switching (`policies.SimpleSwitching`) and the optimal policy (`policies.optimal_policy`,
+computed per (µ, σ), warm-started from the previous µ). Their check by full simulation is
+`truth.validation.check_points`; the figure is `plots.fig9`.
+"""
+from __future__ import annotations
+
+import time
+
+from .policies import SIGMA_N, Fixed, SimpleSwitching, optimal_policy
+
+SIGMAS = (1.0, 1.5, 2.0, 3.0)
+MUS = tuple(float(m) for m in range(-10, 11))
+NAMES = ("controller 1", "controller 2", "simple switching", "optimal")
+
+
+def fixed_policies(sigma_n: float = SIGMA_N) -> dict:
+    return {"controller 1": Fixed(1), "controller 2": Fixed(2), "simple switching": SimpleSwitching(sigma_n)}
+
+
+def curves(mesh, mus=MUS, sigmas=SIGMAS, sigma_n: float = SIGMA_N, optimal: bool = True) -> dict:
+    """{"mus", "sigmas", "steps": {name: {σ: [eq. 15 per µ]}}, "policies", "wall_s"} on a
+    `mesh.Mesh`; "policies" holds the policy objects by name and, with `optimal`, the optimal
+    ones by (µ, σ), so that a check of a point asks the mesh the same `Question`."""
+    t0 = time.perf_counter()
+    pols = fixed_policies(sigma_n)
+    steps = {name: {} for name in NAMES if optimal or name != "optimal"}
+    kept, starts = dict(pols), mesh.nominal_points()
+    for sg in sigmas:
+        for name, pol in pols.items():
+            steps[name][sg] = [_eq15(mesh, pol, mu, sg) for mu in mus]
+        if optimal:
+            steps["optimal"][sg], table = [], None
+            for mu in mus:
+                best = optimal_policy(mesh, mu, sg, sigma_n, table=table, starts=starts)
+                table, kept[(mu, sg)] = best.table, best
+                steps["optimal"][sg].append(_eq15(mesh, best, mu, sg))
+    return {"mus": list(mus), "sigmas": list(sigmas), "sigma_n": sigma_n, "steps": steps, "policies": kept,
+            "wall_s": time.perf_counter() - t0}
+
+
+def _eq15(mesh, policy, mu, sigma) -> float:
+    """Eq. 15 of one question, its matrices released (a sweep asks hundreds; each keeps its answers)."""
+    q = mesh.question(policy, mu, sigma)
+    value = q.steps_eq15
+    q.release()
+    return value
