@@ -1,6 +1,8 @@
 """``fivelink report``: one HTML page with the paper's results computed on a mesh (`report`)."""
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 
 from .args import CliError, number, output_dir
@@ -27,6 +29,7 @@ def add(sub):
     rep.add_argument("--fidelity", metavar="JSON",
                      help="a fidelity study (scripts/fidelity.py's fidelity.json) for its section "
                           "(default: the study shipped in docs/fidelity.json)")
+    rep.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     rep.set_defaults(func=run)
 
 
@@ -41,7 +44,9 @@ def run(args):
     mus = [float(m) for m in np.arange(-10, 10 + 1e-9, args.mu_step) if s[0] <= m <= s[-1]]
     if args.fidelity and not Path(args.fidelity).is_file():
         raise CliError(f"--fidelity {args.fidelity}: no such file; run `python scripts/fidelity.py --out DIR`")
+    say = None if args.quiet else (lambda text: print(f"fivelink report: {text}", file=sys.stderr, flush=True))
+    say and say(f"{mesh.points:,} points; writing {out}/index.html")
     path = build_report(mesh, out, Path(args.mesh).name, mus, not args.no_optimal, args.budget, args.seed,
-                        args.validation, args.fidelity)
+                        args.validation, args.fidelity, progress=say)
     print(f"wrote {path}")
     return 0

@@ -21,15 +21,18 @@ def fixed_policies(sigma_n: float = SIGMA_N) -> dict:
     return {"controller 1": Fixed(1), "controller 2": Fixed(2), "simple switching": SimpleSwitching(sigma_n)}
 
 
-def curves(mesh, mus=MUS, sigmas=SIGMAS, sigma_n: float = SIGMA_N, optimal: bool = True) -> dict:
+def curves(mesh, mus=MUS, sigmas=SIGMAS, sigma_n: float = SIGMA_N, optimal: bool = True, progress=None) -> dict:
     """{"mus", "sigmas", "steps": {name: {σ: [eq. 15 per µ]}}, "policies", "wall_s"} on a
     `mesh.Mesh`; "policies" holds the policy objects by name and, with `optimal`, the optimal
-    ones by (µ, σ), so that a check of a point asks the mesh the same `Question`."""
+    ones by (µ, σ), so that a check of a point asks the mesh the same `Question`. ``progress``:
+    called with a line of text before each σ."""
     t0 = time.perf_counter()
     pols = fixed_policies(sigma_n)
     steps = {name: {} for name in NAMES if optimal or name != "optimal"}
     kept, starts = dict(pols), mesh.nominal_points()
-    for sg in sigmas:
+    for k, sg in enumerate(sigmas):
+        if progress:
+            progress(f"Fig. 9: σ = {sg:g} deg ({k + 1} of {len(sigmas)}; {len(mus)} mean slopes, {len(steps)} policies)")
         for name, pol in pols.items():
             steps[name][sg] = [_eq15(mesh, pol, mu, sg) for mu in mus]
         if optimal:

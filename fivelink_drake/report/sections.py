@@ -1,0 +1,215 @@
+"""The report's sections, each computed on the `Mesh` in hand and ending with a note drawn from
+what was computed (never fixed text about another mesh).
+
+Sections: the mesh's statistics; Fig. 4 (the Poincaré section of a `FIG4_STEPS`-step walk of
+the compiled engine on eq. 11's terrain with the controller drawn at random each step, from the
+mesh's nominal state of controller 1); the safe bounds per policy (`questions.safety`) against
+the paper's, with Figs. 7–8 and 5–6; Fig. 9 (`questions.sweeps`, eq. 15 per policy, with
+simulation points `truth.validation.check_points` when ``budget`` > 0); Table V (eq. 15, the
+chain's exact mean from the nominal state, the mesh Monte Carlo of eq. 14 with 1000 lives, and
+full simulation on the mesh's slope columns when the budget buys `MIN_LIVES` lives of the
+predicted length) beside the paper's four rows; a `fivelink validate` folder when given; the
+fidelity study (`truth.fidelity`).
+"""
+from __future__ import annotations
+
+import html
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..analysis.questions.safety import safety_report
+from ..analysis.questions.sweeps import NAMES, SIGMAS, curves
+from ..analysis.truth.montecarlo import run_question
+from ..analysis.truth.validation import TABLE_V, check_points, lives_for
+from .page import fmt, img, kv_table, section, table
+
+FIG9_QUESTIONS = ((4.0, 2.0), (4.0, 3.0), (6.0, 1.0))
+FIG4_STEPS = 1000
+MC_MAX_STEPS = 100_000  # mesh Monte Carlo: a life is censored here (exponential estimator)
+MIN_LIVES = 30          # full simulation of a Table V row only when the budget buys this many lives
+PAPER_POINTS = 18_934   # the paper's mesh (Section IV-B, Table IV's metric)
+METRICS = {"sensitivity": "the sensitivity metric (matched to the step map's Jacobian; docs: meshing)",
+           "table_iv": "Table IV's distance (the paper's)"}
+
+
+def _bounds(ab):
+    return "none" if ab is None else f"{ab[0]:g} … {ab[1]:g}"
+
+
+def mesh_section(mesh) -> str:
+    n, k = mesh.M.shape
+    meta = mesh.meta
+    rows = [("points", n), ("columns (controller, slope)", k), ("closed", bool(meta.get("closed"))),
+            ("frontier-closed", bool(meta.get("frontier_closed"))),
+            ("failing transitions", f"{int(np.sum(mesh.M == n)):,} of {n * k:,}"),
+            ("model", (meta.get("model") or {}).get("name", "literal")), ("paper's mesh", f"{PAPER_POINTS:,} points")]
+    return section("mesh", "Mesh", table(["", "value"], rows) + "<p>Config:</p>" + kv_table(mesh.config))
+
+
+def fig4_section(mesh, out, seed: int) -> str:
+    """Fig. 4 from a fast walk (module docstring); the walk's length, end and spread in the text."""
+    from ..fast.walker import FastWalker
+    from ..model.terrain import SineTerrain
+    from ..plots.figures import walk_fig4
+    nominal = mesh.meta.get("nominal_points", {})
+    start = mesh.P[nominal["1"]] if "1" in nominal else mesh.P[0]
+    walker = FastWalker(**({"model": mesh.model} if mesh.model is not None else {}))
+    ids = sorted(walker.controllers)
+    log = walker.walk(start, FIG4_STEPS, "random" if len(ids) > 1 else ids[0], SineTerrain(), seed=seed)
+    walk_fig4(log, out / "fig4.png")
+    end = f"fell at step {len(log.steps) + 1} ({log.failure})" if log.failure else "no fall"
+    body = (f"<p>{len(log.steps)} pre-impact states of a walk on eq. 11's terrain, controller drawn at random "
+            f"each step, seed {seed}: {html.escape(end)}.</p>" + img("fig4.png"))
+    return section("fig4", "Fig. 4: Poincaré section", body, _fig4_note(log))
+
+
+def _fig4_note(log) -> str | None:
+    if not log.steps:
+        return None
+    q = np.degrees(np.array([r.x_pre[:5] for r in log.records if r.x_pre is not None]))
+    span = {f"q{i + 1}": np.ptp(q[:, i]) for i in range(5)}
+    lo, hi = q[:, 0].min(), q[:, 0].max()
+    return ("Spread of this walk's pre-impact angles (max − min, deg): "
+            + ", ".join(f"{k} {v:.3g}" for k, v in span.items())
+            + f". Its q1 spans {lo:.1f}°…{hi:.1f}° (the paper's Fig. 4: 195°…215°).")
+
+
+def safety_section(mesh, out, validation=None) -> str:
+    from ..plots.safety import write_pair_plots, write_safety_plots
+    rep = safety_report(mesh)
+    rows = []
+    for key, r in rep["policies"].items():
+        lev = r["unsafe_levels"]
+        rows.append((key, _bounds(r["widest"]), _bounds(r["paper_bounds"]), r["safe_count"], lev.get("unsafe"),
+                     lev.get("1"), (lev.get("1", 0) + lev.get("2", 0)) if lev else None))
+    sw = rep["policies"].get("switching") or next(iter(rep["policies"].values()))
+    safe = np.zeros(mesh.points, bool)
+    safe[sw["safe_points"]] = True
+    write_safety_plots(mesh.P, safe, out, f"switching, slopes {_bounds(sw['bounds'])} deg")
+    write_pair_plots(mesh, out)
+    body = (table(["policy", "widest bounds (deg)", "paper", "safe points", "unsafe points",
+                   "fail within 1 step", "within 2 steps"], rows) + img("fig7.png") + img("fig8.png"))
+    return (section("safety", "Safe sets (Figs. 7–8)", body, _safety_note(rep, validation))
+            + section("fig56", "Figs. 5–6: mesh points by controller pair", img("fig5.png") + img("fig6.png")))
+
+
+def _safety_note(rep, validation) -> str:
+    diffs = "; ".join(f"{k}: lower {r['widest'][0] - r['paper_bounds'][0]:+g} deg, upper "
+                      f"{r['widest'][1] - r['paper_bounds'][1]:+g} deg" for k, r in rep["policies"].items()
+                      if r["widest"] is not None and r.get("paper_bounds"))
+    note = f"Widest bounds minus the paper's: {diffs or 'no policy of the paper on this mesh'}. "
+    checked = Path(validation) / "safety.json" if validation else None
+    if checked is None or not checked.is_file():
+        return note + ("These safe sets are the mesh map's; they were not checked by simulation for this report: "
+                       "run `fivelink safety MESH --simulate` (`make validate` writes its result to safety.json).")
+    sims = json.loads(checked.read_text())["policies"]
+    falls = [(k, m, s["falls"], s["lives"]) for k, r in sims.items() for m, s in r.get("simulation", {}).items()
+             if m != "unsafe"]
+    told = "; ".join(f"{k} {m}: {f} of {n} lives fell" for k, m, f, n in falls)
+    return note + f"Checked by simulation ({checked}): {told or 'no simulation recorded'}."
+
+
+def fig9_section(mesh, out, mus, optimal: bool, budget: int, seed: int, say=None) -> str:
+    from ..plots.fig9 import fig9
+    data = curves(mesh, mus, SIGMAS, optimal=optimal, progress=say)
+    names = [n for n in NAMES if optimal or n != "optimal"]
+    points = []
+    if budget > 0:
+        qs = [(n, mu, sg) for mu, sg in FIG9_QUESTIONS if mu in mus for n in names]
+        say and say(f"Fig. 9: {len(qs)} points checked by simulation")
+        points = check_points(mesh, qs, data["policies"], budget, seed)
+    fig9(data, out / "fig9.png", points)
+    rows = [(p["policy"], p["mu"], p["sigma"], p["chain_exact_nominal"], p["sim_mean"],
+             f"{p['sim_ci95'][0]:.4g} … {p['sim_ci95'][1]:.4g}", f"{100 * p['err']:+.1f}%") for p in points]
+    tab = table(["policy", "µ", "σ", "chain (from nominal)", "simulation", "95%", "chain error"], rows) if rows else ""
+    return section("fig9", "Fig. 9", img("fig9.png") + tab + f"<p class=meta>computed in {data['wall_s']:.0f} s</p>",
+                   _fig9_note(data, points))
+
+
+def _fig9_note(data, points) -> str:
+    steps = {n: np.array([data["steps"][n][sg] for sg in data["sigmas"]], float) for n in data["steps"]}
+    c1, c2, simple = steps["controller 1"], steps["controller 2"], steps["simple switching"]
+    note = (f"On this mesh controller 1 outlives controller 2 (eq. 15) on {np.mean(c1 > c2):.0%} of the (µ, σ) drawn "
+            f"(the paper: near level ground); the simple switching beats both fixed controllers on "
+            f"{np.mean(simple > np.maximum(c1, c2) * (1 + 1e-9)):.0%}")
+    if "optimal" in steps:
+        note += f", the optimal policy on {np.mean(steps['optimal'] > np.maximum(c1, c2) * (1 + 1e-9)):.0%}"
+    note += "."
+    if points:
+        worst = max(abs(p["err"]) for p in points if math.isfinite(p["err"]))
+        note += f" Against simulation, the chain's exact mean is within {100 * worst:.0f}% at the {len(points)} points."
+    return note
+
+
+def table5_rows(mesh, budget: int, seed: int) -> list:
+    rows = []
+    for (c, mu, sg), paper in TABLE_V.items():
+        q = mesh.question(c, mu, sg)
+        mc = q.chain_lives(1000, seed=seed, max_steps=MC_MAX_STEPS).summary()
+        exact = q.steps_exact_nominal
+        affordable = budget > 0 and budget >= MIN_LIVES * exact
+        sim = (run_question(c, mu, sg, lives_for(exact, budget), mesh=mesh, seed=seed) if affordable else {"mean": None})
+        rows.append((c, mu, sg, q.steps_eq15, exact, mc["mean"], sim["mean"], *paper))
+    return rows
+
+
+def table5_section(mesh, budget, seed) -> str:
+    header = ["controller", "µ", "σ", "eq. 15", "exact from nominal", "mesh MC", "full simulation (mesh slopes)",
+              "paper eq. 15", "paper mesh MC", "paper full simulation"]
+    rows = table5_rows(mesh, budget, seed)
+    return section("table5", "Table V", table(header, rows), _table5_note(mesh, rows))
+
+
+def _table5_note(mesh, rows) -> str:
+    factors = [max(r[3] / r[7], r[7] / r[3]) if math.isfinite(r[3]) and r[3] > 0 else math.inf for r in rows]
+    within = sum(f <= 2 for f in factors)
+    metric = METRICS.get(mesh.config.get("metric", "table_iv"), mesh.config.get("metric"))
+    skipped = sum(r[6] is None for r in rows)
+    return (f"This mesh: {mesh.points:,} points with {metric}; the paper's: {PAPER_POINTS:,} points with Table IV's. "
+            f"Eq. 15 is within a factor of 2 of the paper's on {within} of {len(rows)} rows (factors "
+            + ", ".join(fmt(f) for f in factors) + ")."
+            + (f" Full simulation skipped (—) on {skipped} rows: the budget does not buy {MIN_LIVES} lives of the "
+               "predicted length." if skipped else ""))
+
+
+def validation_section(path) -> str:
+    if path is None:
+        return section("validation", "Validation", "<p>not given: run <code>fivelink validate MESH --out DIR</code> "
+                       "and pass <code>--validation DIR</code></p>")
+    rows = json.loads((Path(path) / "validation.json").read_text())["rows"]
+    body = table(["controller", "µ", "σ", "exact from nominal", "simulation from nominal", "error"],
+                 [(r["controller"], r["mu"], r["sigma"], r["exact_nominal"], r["sim_nominal"],
+                   None if r["err_exact"] is None else f"{100 * r['err_exact']:+.1f}%") for r in rows])
+    errs = [abs(r["err_exact"]) for r in rows if r["err_exact"] is not None]
+    note = (f"The chain's exact mean from nominal is within {100 * max(errs):.1f}% of simulation on all {len(errs)} "
+            f"cases (mean |error| {100 * np.mean(errs):.1f}%)." if errs else None)
+    return section("validation", "Validation (chain against simulation, like with like)", body, note)
+
+
+FIDELITY_JSON = Path(__file__).resolve().parents[2] / "docs" / "fidelity.json"  # the shipped study
+
+
+def fidelity_section(path=None, mesh_model_name: str = "literal") -> str:
+    """The fidelity study's table (`truth.fidelity`: the paper's claims, measured by full
+    simulation on model variants): `path` (a `scripts/fidelity.py` output), else the study
+    shipped in docs/fidelity.json."""
+    from ..analysis.truth.fidelity import CLAIM_TITLES, CLAIMS
+    path = Path(path) if path else FIDELITY_JSON
+    if not path.is_file():
+        return section("fidelity", "Fidelity to the paper", f"<p>no study at {html.escape(str(path))}: run "
+                       "<code>python scripts/fidelity.py --out DIR</code> and pass <code>--fidelity DIR/fidelity.json</code></p>")
+    results = json.loads(path.read_text())
+    names = list(results)
+    header = ["claim (paper)"] + [n + (" (this mesh)" if n == mesh_model_name else "") for n in names]
+    rows = [[CLAIM_TITLES[c]] + [("✓ " if results[n]["rows"][c]["pass"] else "✗ ") + results[n]["rows"][c]["text"]
+                                 for n in names] for c in CLAIMS]
+    rows.append(["claims satisfied"] + [f"{results[n]['score']} of {len(CLAIMS)}" for n in names])
+    settings = results[names[0]]["settings"]
+    note = (f"Each cell is measured by full simulation on that model variant ({settings['lives']} lives per question, "
+            f"censored at {settings['max_steps']} steps with the exponential estimator; docs/fidelity.md explains "
+            f"each claim and variant). Source: {path}.")
+    return section("fidelity", "Fidelity to the paper: its claims on model variants", table(header, rows), note)
+
