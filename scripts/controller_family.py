@@ -31,11 +31,11 @@ from pathlib import Path
 
 import numpy as np
 
-from fivelink_drake.control.family import lhs_family
+from fivelink_drake.control.family import DEFAULT_RANGES, lhs_family
 from fivelink_drake.control.sets import SETS_DIR, controller_set_from_data, load_controller_set
 from fivelink_drake.gaits import settle_family, step_map
 
-RANGES = {"q2_ref": (235.0, 275.0), "q5_ref": (-65.0, -35.0), "q4_ref1": (-60.0, -30.0)}
+RANGES = DEFAULT_RANGES  # q2_ref 235..275, q5_ref -65..-35, q4_ref1 -60..-30 deg
 BAND_SLOPES = np.arange(-25.0, 13.0)
 BAND_STEPS = 30
 TERRAINS = {"down": (-8.0, 2.0), "up": (4.0, 2.0)}  # (mu, sigma) deg
