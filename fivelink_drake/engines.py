@@ -37,7 +37,7 @@ def step_rows(engine: str, X, controllers, slopes_deg, progress=None, model=None
     """One step per row on the chosen engine: a `BatchResult` (drake rows run one by one).
 
     model: as `make_walker`'s; its failure set is applied on both engines (the compiled map's
-    rows by `fast.failures.apply_failure_set`, as `analysis.executors.step_rows`; the Drake
+    rows by `fast.failures.apply_failure_set`, as `analysis.mesh.executors.step_rows`; the Drake
     walker's by its feasibility options, `sim.walker.options_for_model`)."""
     from .fast.stepmap import FastStepMap
     if engine == "fast":

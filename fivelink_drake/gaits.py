@@ -9,7 +9,7 @@ stance foot to swing foot at touchdown) and time (s). A controller that falls ha
 level-ground gait: `check_level_gaits` refuses the set with one line naming it and how it fell
 (``controller file F: c7: no level-ground gait: falls at step 3 (swing_knee)``), and
 `settle_family` drops it from a generated family, reporting that line. The model's optional
-failure set is not applied while settling (as in `analysis.analyze.nominal_state_of`).
+failure set is not applied while settling (as in `analysis.questions.question.nominal_state_of`).
 
 Sits above `fast` and `sim` (the engines' layer): `control.sets` reads files without a step map.
 """

@@ -2,7 +2,7 @@
 
 One parameter, 2,000 lives per variant, controller 2 on N(4°, 2°) (mean life ≈ 50 steps on the
 literal model): the three variants' simulations and the paired bootstrap, timed as one call of
-`analysis.sensitivity.sensitivity` after a warm-up (numba compiled, URDF plants cached), with
+`analysis.truth.sensitivity.sensitivity` after a warm-up (numba compiled, URDF plants cached), with
 the machine's load average (a shared machine's timings are noisy). Target: ≤ 3 min on 2 cores.
 
     python scripts/bench_sensitivity.py [--lives 2000] [--param p_tip]

@@ -71,7 +71,7 @@ def run(args):
     return 1 if fell else 0
 
 
-UNSAFE_STEPS = 2  # analysis.safety.check_policy walks the unsafe points this many adversarial steps
+UNSAFE_STEPS = 2  # analysis.questions.safety.check_policy walks the unsafe points this many adversarial steps
 
 
 def _lives(n: int) -> str:

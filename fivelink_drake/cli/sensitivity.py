@@ -1,5 +1,5 @@
 """``fivelink sensitivity``: the elasticity of the mean life to model parameters (parsing and
-printing only; the work is `analysis.sensitivity`)."""
+printing only; the work is `analysis.truth.sensitivity`)."""
 from __future__ import annotations
 
 import sys

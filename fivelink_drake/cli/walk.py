@@ -122,7 +122,7 @@ def _check_walk_args(args):
 
 
 def _walk_controller(args):
-    """--controller as an id, "random" or a policy object (simple, optimal: `analysis.policies`,
+    """--controller as an id, "random" or a policy object (simple, optimal: `analysis.questions.policies`,
     which both walkers take as a `sim.policy.Chooser`)."""
     if args.controller == "random":
         return "random"

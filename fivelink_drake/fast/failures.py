@@ -5,7 +5,7 @@ The step map (`fast.step`) ends a step at touchdown or at one of its own failure
 non-finite, invalid input). The optional failures of a model file's ``[failures]``
 (`model.spec.FailureSet`) and the unilateral-contact checks are read off the step's
 diagnostics afterwards, here, so every user of the compiled map names them alike — the mesh and
-Monte Carlo (`analysis.executors.step_rows`), `fast.walker.FastWalker` and
+Monte Carlo (`analysis.mesh.executors.step_rows`), `fast.walker.FastWalker` and
 `engines.step_rows` — and with the Drake walker's names (`sim.walker.WalkerOptions`):
 
 * ``timeout``: the step took longer than ``timeout_s`` (only when timeout_s < 3 s, the map's

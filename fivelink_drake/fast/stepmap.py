@@ -130,7 +130,7 @@ class FastStepMap:
 
     model: a model file's name, path or `model.spec.ModelSpec` (its Table I, read back through
     its URDF's plant, and its controllers; the failure set is applied above the map, by
-    `analysis.executors.step_rows`); controllers: {id: ControllerParams} (default: the model's,
+    `analysis.mesh.executors.step_rows`); controllers: {id: ControllerParams} (default: the model's,
     or the shipped `CONTROLLERS`); plant: a Drake plant to read Table I from (default: the
     URDF's floating plant); method: the integrator,
     "multirate" or "rk4" (`METHODS`, module docstring; default `DEFAULT_METHOD`); h: its step (s),

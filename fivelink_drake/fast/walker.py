@@ -6,7 +6,7 @@ conventions: the walk starts with the impact at x0 with the impacting foot at th
 (the first stance foot is (0, 0)); the stance foot of step k+1 is the swing foot's world position
 at step k's touchdown; step k's ground is ``terrain.ground_for_step(k, stance_foot)`` and its
 controller ``policy(x_pre, ground, k)`` (`sim.policy.make_policy`: an id, ``"random"``, a
-callable, or a `sim.policy.Chooser` such as `analysis.policies.SimpleSwitching` or `Optimal`); `StepRecord.foot` is the stance foot in the world, ``t_end`` the cumulative time of the
+callable, or a `sim.policy.Chooser` such as `analysis.questions.policies.SimpleSwitching` or `Optimal`); `StepRecord.foot` is the stance foot in the world, ``t_end`` the cumulative time of the
 step's end, ``slope_deg`` the ground's nominal slope (for a height field: the local slope at the
 stance foot, as `HeightFunction.ground_for_step` gives it).
 

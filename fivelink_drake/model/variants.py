@@ -1,4 +1,4 @@
-"""The model variants of the fidelity study (`analysis.fidelity`), as changes to the literal model.
+"""The model variants of the fidelity study (`analysis.truth.fidelity`), as changes to the literal model.
 
 Each is also a `--model NAME` of every command (`model.spec.load_model` falls back to this table
 when models/NAME.toml does not exist).

@@ -1,7 +1,7 @@
 """Fig. 9: expected steps before failure (log scale) against the mean slope (deg), one panel per
-σ (deg), one curve per policy (eq. 15 on the mesh's chain, `analysis.fig9.curves`), with full
+σ (deg), one curve per policy (eq. 15 on the mesh's chain, `analysis.questions.sweeps.curves`), with full
 simulation points (mean from the nominal state, 95% interval) where given
-(`analysis.fig9.simulation_points`)."""
+(`analysis.questions.sweeps.simulation_points`)."""
 from __future__ import annotations
 
 from pathlib import Path

@@ -1,7 +1,7 @@
 """Figs. 5–8 of the mesh's pre-impact states, one panel per coordinate.
 
 Figs. 7–8: the mesh's pre-impact states split into safe and unsafe for bounded slopes
-(`analysis.safety`), angles (Fig. 7: q2..q5, deg) and rates (Fig. 8: q̇1, q̇2, q̇3, q̇5, deg/s)
+(`analysis.questions.safety`), angles (Fig. 7: q2..q5, deg) and rates (Fig. 8: q̇1, q̇2, q̇3, q̇5, deg/s)
 against q1 (deg), and q̇4 (deg/s) against q1 in both (the paper's axes are q1 and q̇4: a large
 swing-tip rate q̇4 foretells a fall). Figs. 5–6 (`write_pair_plots`, in `fivelink report`): the
 same panels with every point coloured by its previous → current controller pair: the

@@ -1,5 +1,5 @@
 """Tornado plot of `fivelink sensitivity --all`: one bar per parameter, its elasticity of the
-mean life d ln N / d ln p (`analysis.sensitivity`) with the paired-bootstrap 95% interval,
+mean life d ln N / d ln p (`analysis.truth.sensitivity`) with the paired-bootstrap 95% interval,
 sorted by |elasticity|; parameters whose variants could not walk are listed in the title."""
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 with the pre-impact state, the coming step's `Ground` and the step index; return a controller id.
 
 `make_policy` builds one from an id, ``"random"``, such a callable, or a `Chooser`: the
-interface of the analysis policies (`analysis.policies.Policy` derives from it), so that both
+interface of the analysis policies (`analysis.questions.policies.Policy` derives from it), so that both
 walkers walk with the same policy objects as the chain and the Monte Carlo.
 """
 from __future__ import annotations

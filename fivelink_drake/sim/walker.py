@@ -206,7 +206,7 @@ class Walker:
 
         controller: an id (1, 2), ``"random"`` (uniform each step, seeded), a policy
         ``f(x_pre, ground, step) -> id``, or a `sim.policy.Chooser` such as the analysis
-        policies (`analysis.policies`: Fixed, Random, SimpleSwitching, Optimal), called with
+        policies (`analysis.questions.policies`: Fixed, Random, SimpleSwitching, Optimal), called with
         ``chooser_rng(seed, step)``, the state and the step's slope. terrain: a `Terrain` (default level).
         progress: optional callable, called with each touchdown's `ImpactEvent`.
         """

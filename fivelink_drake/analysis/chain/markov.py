@@ -102,7 +102,7 @@ def start_controller(controller, ids) -> int:
 def point_weights(mesh: dict, controller, mu: float, sigma: float) -> np.ndarray:
     """W (n, ncol): the probability of each column (controller, slope) at a step from each point.
     A fixed id or "random" gives the same row everywhere (`column_weights`); a policy object
-    (`analysis.policies.Policy`) gives its own rows, ``controller.column_weights(mesh, mu, sigma)``."""
+    (`analysis.questions.policies.Policy`) gives its own rows, ``controller.column_weights(mesh, mu, sigma)``."""
     if hasattr(controller, "column_weights"):
         return np.asarray(controller.column_weights(mesh, mu, sigma), float)
     w = column_weights(mesh["columns"], controller, mu, sigma)
@@ -322,7 +322,7 @@ def failure_distance(T, dilate=None) -> np.ndarray:
     """The fewest steps from each point to the failure state along edges of T (backward
     breadth-first search; inf where failure is unreachable). ``dilate(points) -> points``: each
     level's newly reached points are replaced by this superset before the next level is searched
-    from it (the model-error margin of `analysis.safety`); each point enters a search once."""
+    from it (the model-error margin of `analysis.questions.safety`); each point enters a search once."""
     n = T.shape[0] - 1
     R = sp.csr_matrix(T).T.tocsr()
     dist = np.full(n + 1, np.inf)

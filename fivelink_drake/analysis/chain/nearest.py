@@ -1,4 +1,4 @@
-"""The nearest mesh point of a state in the mesh's metric (eq. 13 / `analysis.metric`).
+"""The nearest mesh point of a state in the mesh's metric (eq. 13 / `analysis.mesh.metric`).
 
 The mesh stores L (10 × 10, ``arrays["metric"]``) with distance d(x, p) = |L (x - p)| (x in
 rad and rad/s); the nearest point is found with a k-d tree on the points' coordinates

@@ -8,7 +8,7 @@ d of eq. 13 to the chosen point (NaN on failure); ``friction_ratio``, ``min_norm
 diagnostics; ``columns`` (columns, 2) = (controller id, slope deg); ``parent_iteration`` (n,)
 the iteration that added each point (0 = seed); ``origin_parent``, ``origin_column`` (n,) the
 transition that created each point (-1 for seeds; parent -2 for a guided walk's state,
-`analysis.guide.walk_states`, with the column of its last step); ``iter_points``, ``iter_rows``,
+`analysis.mesh.guide.walk_states`, with the column of its last step); ``iter_points``, ``iter_rows``,
 ``iter_failures`` per iteration; ``iter_wall_s`` (wall time, excluded from the checksum); and
 ``meta`` — a JSON string with the format version, config, seed, model/controller hash, package
 versions, failure names, a checksum over every other array and one per array (``checksums``).

@@ -5,7 +5,7 @@ the eq. 11 terrain with the controller picked at random each step; for every mes
 controller and every slope of the slope set, take one step of the compiled map; a resulting
 state x is a new point when ``d_closest(x) = min_p Σ_i ((x_i - p_i)/R_i)² > threshold`` (eqs.
 12–13, R of Table IV times ``radius_scale``; or, with ``metric = "sensitivity"``, the metric matched
-to the dynamics of `analysis.metric`: d = |L (x - p)|²); repeat on the new points until none is
+to the dynamics of `analysis.mesh.metric`: d = |L (x - p)|²); repeat on the new points until none is
 added (or, as a guard, until ``max_iterations`` iterations or more than ``max_points`` points:
 the artifact is then marked not closed). Nearest neighbours come from a KD-tree (scipy) in the
 metric's coordinates z = L x.
@@ -23,7 +23,7 @@ threshold) goes to the failure state too: the walker moved by more than a cell i
 with no point, and the snap would make it stand still — a point whose every successor does this
 never fails in the chain (measured on a 150,000-point controller-2 mesh: 13 such points,
 reachable from the nominal state, made every mean life infinite). Guided growth (``guide_tolerance`` > 0,
-`analysis.guide`) then expands the frontier where the probe questions' chains use it, until no
+`analysis.mesh.guide`) then expands the frontier where the probe questions' chains use it, until no
 guided probe exceeds the tolerance or the mesh has ``guide_max_points``; with
 ``guide_repair_points``, up to REPAIR_ROUNDS more rounds admit only what probes trapped in a
 quasi-stationary cluster select (`_round_plan`). With ``guide_column_weight`` w a guided point

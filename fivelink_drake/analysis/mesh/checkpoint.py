@@ -51,7 +51,7 @@ class Checkpoints:
         return seeds
 
     def _metric(self) -> np.ndarray:
-        """L / radius_scale of `analysis.metric`, computed once and kept in the checkpoint."""
+        """L / radius_scale of `analysis.mesh.metric`, computed once and kept in the checkpoint."""
         from .executors import step_rows
         from .metric import metric_map
         path = self.ckpt / "metric.npz"

@@ -20,7 +20,7 @@ CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
 
 
 # Bumped when the guided growth selects differently for the same settings (2: the
-# quasi-stationary indicator, `analysis.guide.qsd_uses`), so an older checkpoint is not resumed.
+# quasi-stationary indicator, `analysis.mesh.guide.qsd_uses`), so an older checkpoint is not resumed.
 GUIDE_VERSION = 2
 
 
@@ -67,7 +67,7 @@ class MeshConfig:
                    "radius_scale", "radii_e3", "seed_states", "seed", "max_iterations", "max_points", "check_liftoff",
                    "metric", "metric_regularization", "metric_samples", "metric_walkers", "metric_steps",
                    "metric_columns_per_state", "nominal_seeds", "frontier_closure", "metric_horizon")
-    # Occupation-guided growth (`analysis.guide`) and the far-frontier rule (`analysis.mesh`);
+    # Occupation-guided growth (`analysis.mesh.guide`) and the far-frontier rule (`analysis.mesh.build`);
     # off (0) they do not enter the digest, so meshes built before they existed keep theirs.
     GUIDE_FIELDS = ("frontier_far", "guide_tolerance", "guide_coverage", "guide_mu_deg", "guide_sigma_deg", "guide_max_points")
     REFINE_FIELDS = ("guide_refine_points", "guide_refine_threshold")  # in the digest only when refining

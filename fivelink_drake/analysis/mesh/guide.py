@@ -1,6 +1,6 @@
 """Occupation-guided growth: expand the mesh's frontier where the chain actually goes.
 
-A mesh grown breadth-first up to a point budget and then frontier-closed (`analysis.mesh`)
+A mesh grown breadth-first up to a point budget and then frontier-closed (`analysis.mesh.build`)
 snaps the successors of its last points to their nearest points even when they lie far
 outside every cell (assignment distance d² above the threshold). Such a *frontier transition*
 is harmless where the walker seldom is, and an error wherever it often is: the chain's walker
@@ -9,7 +9,7 @@ is put back inside the mesh, usually somewhere safer (controller 2 on N(0°, 3°
 
 Guided growth ranks frontier transitions by how often a set of *probe questions* uses them. For
 a probe (controller c or "random", slopes N(µ, σ)) with chain T = Σ W ⊙ onehot(M) (eq. 14,
-`analysis.markov`) and Q its transient block, the expected discounted number of visits to each
+`analysis.chain.markov`) and Q its transient block, the expected discounted number of visits to each
 point of a life from the nominal point i₀ is
 
     v = e_{i₀} (I − γ Q)⁻¹,   γ = 1 − 1 / LIFE_CAP,
@@ -240,7 +240,7 @@ def walk_states(step, starts, weights, columns, steps: int, rng) -> tuple[np.nda
     """States the real map reaches: walker w starts at ``starts[w]`` (10,) and takes up to
     ``steps`` steps, each on a column drawn (``rng``) from ``weights[w]`` (its probe's eq. 14
     probabilities over the columns (controller, slope)), until it fails. ``step(X, c, s)`` is
-    the batched step map (`analysis.executors.step_rows`). Returns the successful steps' next
+    the batched step map (`analysis.mesh.executors.step_rows`). Returns the successful steps' next
     states (N, 10) and their columns (N,), in (step, walker) order."""
     X = np.array(starts, float)
     cum = np.cumsum(weights, axis=1)

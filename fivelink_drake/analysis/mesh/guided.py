@@ -27,7 +27,7 @@ class GuidedGrowth:
     def _guide(self, P, stats, stepped):
         """New points where the probes' chains use frontier transitions, then (with
         ``guide_walk_lives``) where real walks leave the mesh, then (with ``guide_refine_points``)
-        where the chains' lives snap farthest (`analysis.guide`): their states, (parent, column)
+        where the chains' lives snap farthest (`analysis.mesh.guide`): their states, (parent, column)
         origins (parent -2 for a walk's state), the worst guided probe's frontier transitions per
         life (from its nominal point or its quasi-stationary distribution), and what to step next:
         with ``guide_column_weight`` the new points' columns (bool (new, ncol), see `_columns`) and
@@ -145,7 +145,7 @@ class GuidedGrowth:
         """Fill the rows never stepped (in place): (point i, column k) takes the transition of the
         nearest point j (metric) that stepped column k — M[i, k] = M[j, k] — with d² =
         (|z_i − z_j| + d_jk)², the distance its successor may lie from the assigned point (the
-        metric measures how far successors differ, `analysis.metric`), so a transition borrowed
+        metric measures how far successors differ, `analysis.mesh.metric`), so a transition borrowed
         from far is a frontier transition that guided growth can select (and step)."""
         z = self._z(P)
         for k in range(M.shape[1]):

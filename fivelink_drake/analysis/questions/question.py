@@ -25,8 +25,8 @@ dict of `fivelink analyze --json`:
 * ``mass_outside``: the probability of slopes beyond the mesh's slope set (clipped to its end
   columns by eq. 14), with a warning in ``warnings`` above 1%;
 * ``frontier_per_life``: the expected number of frontier transitions (successors farther than
-  a cell from every point: never expanded, or borrowed from a far point, see `analysis.mesh`)
-  in a life from the nominal point — the error indicator of `analysis.guide`;
+  a cell from every point: never expanded, or borrowed from a far point, see `analysis.mesh.build`)
+  in a life from the nominal point — the error indicator of `analysis.mesh.guide`;
   a warning above 0.1; ``frontier_qsd_per_life``: the same for a life from the quasi-stationary
   distribution (eq. 15's start, `guide.qsd_uses`), with the same warning;
 * ``immortal_points``: how many of the reachable points never fail (failure unreachable from

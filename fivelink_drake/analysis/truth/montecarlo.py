@@ -3,7 +3,7 @@
 Two kinds, one life-length bookkeeping (`LifeTable`):
 
 * `simulate_lives` — full simulation with the compiled step map (`fast.stepmap.FastStepMap`,
-  the same failure set as the mesh: `analysis.executors.step_rows`, optionally with the
+  the same failure set as the mesh: `analysis.mesh.executors.step_rows`, optionally with the
   unilateral-contact checks). A life starts at a pre-impact state and takes steps on ramps of
   slope s_k, a new s_k per step from `SlopeSampler` (continuous N(µ, σ), or rounded to a mesh's
   slope columns as eq. 14 does), with the controller chosen per step by a policy; its length is
@@ -91,14 +91,14 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
                    executor=None, chunk: int = 256, model=None) -> LifeTable:
     """Run `lives` lives of the compiled step map, each to failure (or `max_steps`).
 
-    With an `executor` (`analysis.executors`: process pool or Dask) the lives run in chunks of
+    With an `executor` (`analysis.mesh.executors`: process pool or Dask) the lives run in chunks of
     `chunk` lives, one task each; life i always draws from ``default_rng([seed, i])``, so the
     result is the same on every executor.
     starts: (10,) pre-impact state for every life, or (lives, 10) one per life (rad, rad/s);
     controller: an id, "random" or a policy callable (see `controller_chooser`); each step the
     slope is drawn first, then the controller. model: a `model.spec.ModelSpec` (its step map and
     failure set; default the literal model). The same seed gives life i the same slopes under
-    every model (common random numbers, `analysis.sensitivity`).
+    every model (common random numbers, `analysis.truth.sensitivity`).
     """
     from ..mesh.executors import failure_names as names_fn, step_rows
     lives, walkers, max_steps = int(lives), int(walkers), int(max_steps)

@@ -3,7 +3,7 @@
 For a question (controller or policy, per-step slopes ~ N(µ, σ), lives from each variant's own
 nominal level-ground state) and a parameter p of the model file (`model.spec.PARAMETERS`), three
 models are simulated: the base, p(1 - R) and p(1 + R). Life i draws the same slope sequence
-under every model (``default_rng([seed, i])``, `analysis.montecarlo.simulate_lives`): common
+under every model (``default_rng([seed, i])``, `analysis.truth.montecarlo.simulate_lives`): common
 random numbers, so the difference between two variants is measured on the same terrain and its
 noise largely cancels. The elasticity of the mean life N is
 
