@@ -12,7 +12,8 @@ of the chain (joints, COMs) is r = Σ_j c_j e(φ_j) with constant coefficients c
 * a point's velocity is Σ_j c_j e'(φ_j) φ̇_j, e'(φ) = (-cos φ, -sin φ), and its acceleration
   adds J̇ q̇ = -Σ_j c_j e(φ_j) φ̇_j².
 
-Layouts (flat float arrays, SI units, radians):
+Layouts (flat float arrays, SI units, radians)::
+
   P (NP = 13): `ModelParameters.as_array()` = [m_torso, m_femur, m_tip, I_torso, I_femur, I_tip,
           l_torso, l_femur, l_tip, p_torso, p_femur, p_tip, g];
   K (NK = 35): `model_constants(P)`: a (25, row-major), b (5), m_tot, g, l_torso, l_femur, l_tip.

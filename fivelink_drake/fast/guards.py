@@ -1,7 +1,9 @@
 """Ground and guards of a swing phase (stance foot at the origin, radians, metres).
 
-Ground of a step (world x, z; stance foot at (x_f, z_f)):
+Ground of a step (world x, z; stance foot at (x_f, z_f))::
+
   h(x) = z_r + tan(s) (x - x_f) + Σ_j a_j sin(w_j x)
+
 (a ramp of slope s through (x_f, z_r) plus eq. 11's kind of sum of sines, shared terms
 ST = [(a_j, w_j)]). Kernels see it relative to the stance foot: a point p (relative to the
 foot) has clearance z_f + p_z - h(x_f + p_x) = p_z - tan(s) p_x + gc0 - Σ_j a_j sin(w_j (gx + p_x))

@@ -9,6 +9,7 @@ step h at fixed phase:
   so RK4 chatters on the sliding surfaces and its error falls erratically, roughly as h².
 * `MULTIRATE` (method 1): the four controlled outputs and the zero dynamics apart, using
   that the computed torque decouples them exactly (`control_law`, `closed_loop`):
+
   - each output's planar (e, σ) ODE, ė = σ - e/τ, σ̇ = -k φ(σ) + ė/τ, by `MR_SUBSTEPS` (2)
     sub-steps of `outputs.outputs_substep`: an L-stable SDIRK4 with every stage solved in closed
     form (no chattering), and steps in √time around each zero of σ, where v = -k φ(σ) has a
@@ -17,6 +18,7 @@ step h at fixed phase:
     the stance pin; q̇1 = (L - Σ m_j φ̇'_j)/(m_0 + m_1), L̇ = g Σ b_j sin φ_j) by classical
     RK4 with the step h, reading qc, q̇c at t, t + h/2 and t + h from the outputs' sub-steps
     (v does not enter it, so it is smooth); q̇1 at the step's end from L.
+
   5 evaluations of the robot's terms per step (L, L̇ at the start, 3 RK4 stages, q̇1 at the
   end), each cheaper than one of `closed_loop`.
 * `RK4_SAT` (method 2, internal: not in `METHODS`): `RK4` on the closed loop with the torque

@@ -261,7 +261,7 @@ def model_path(name_or_path) -> Path:
 
 
 def available_models() -> list:
-    """The names `load_model` knows: models/*.toml and the fidelity study's variants."""
+    """The names `load_model` knows: ``models/*.toml`` and the fidelity study's variants."""
     from .variants import VARIANTS
     return sorted({p.stem for p in MODELS_DIR.glob("*.toml")} | set(VARIANTS))
 

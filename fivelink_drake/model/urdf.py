@@ -1,4 +1,4 @@
-"""Load ``models/rabbit.urdf`` into Drake ``MultibodyPlant``s and read its numbers back.
+"""Load ``models/rabbit.urdf`` into Drake ``MultibodyPlant`` objects and read its numbers back.
 
 The URDF (Table I of Saglam & Byl 2013) is the one source of the model's numbers. Two plants
 are built from it:
