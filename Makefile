@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 OUT ?= out
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test bench parity mesh mesh-c1 mesh-c2 mesh-paper validate validate-c1 validate-c2 fidelity clean
+.PHONY: venv demo test docs bench parity mesh mesh-c1 mesh-c2 mesh-paper validate validate-c1 validate-c2 fidelity clean
 
 venv: $(STAMP)
 
@@ -28,6 +28,13 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest
+
+# the documentation site (docs/conf.py): the Markdown pages, the notebooks executed (small sizes),
+# the CLI and API references generated from the code; offline, warnings as errors; always a fresh
+# build (-E), so that the notebooks' outputs and the API follow the code (~1 min on 2 cores)
+docs: $(STAMP)
+	$(BIN)/python -m sphinx -E -W --keep-going -b html -d $(OUT)/docs.doctrees docs $(OUT)/docs
+	@echo "open $(OUT)/docs/index.html"
 
 bench: $(STAMP)
 	$(BIN)/python scripts/bench.py
