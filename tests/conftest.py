@@ -65,3 +65,30 @@ def ci_mesh(tmp_path_factory):
         out.unlink()
     build_mesh(config, out, make_executor("serial"), progress=False)
     return out
+
+
+@pytest.fixture(scope="session")
+def docs_site(tmp_path_factory):
+    """The documentation site (`make docs`: Sphinx, -W --keep-going, offline), built once into a
+    temporary folder; `.returncode`, `.log`, `.html` (the site), `.nb_out` (FIVELINK_NB_OUT).
+
+    The notebooks are executed as `make docs` does, on small sizes, but in their own folder
+    (``nb_execution_in_temp=0``: the kernel's working directory is ``docs/notebooks``) so that
+    test_notebooks can see that they write nothing where they run; `.notebook_dirs` holds that
+    folder's and ``notebooks/``'s file names before and after the build."""
+    import subprocess
+    import sys
+    from pathlib import Path
+    from types import SimpleNamespace
+    root = Path(__file__).resolve().parents[1]
+    dirs = [root / "docs" / "notebooks", root / "notebooks"]
+    listing = lambda: [sorted(p.name for p in d.iterdir()) for d in dirs]  # noqa: E731
+    tmp = tmp_path_factory.mktemp("docs")
+    site = SimpleNamespace(html=tmp / "html", nb_out=tmp / "nb_out", notebook_dirs_before=listing())
+    env = {**os.environ, "FIVELINK_NB_SMALL": "1", "FIVELINK_NB_OUT": str(site.nb_out)}
+    r = subprocess.run([sys.executable, "-m", "sphinx", "-E", "-W", "--keep-going", "-b", "html",
+                        "-d", str(tmp / "doctrees"), "-D", "nb_execution_in_temp=0", str(root / "docs"), str(site.html)],
+                       capture_output=True, text=True, env=env, timeout=1200)
+    site.returncode, site.log = r.returncode, r.stdout + r.stderr
+    site.notebook_dirs_after = listing()
+    return site
