@@ -60,6 +60,10 @@ def _start_states(args, mesh):
     if vals.shape != (10,) or not np.all(np.isfinite(vals)):
         raise CliError(f"--start must be nominal, qsd, or 10 comma-separated numbers (q1..q5 deg, "
                        f"qd1..qd5 deg/s); got {args.start!r}")
+    from ..sim.plausible import walking_state_problem  # degrees typed as radians, or a typo
+    problem = walking_state_problem(vals / DEG, model_or_none(args))
+    if problem:
+        raise CliError(f"--start {args.start}: {problem}")
     return vals / DEG, "the given state"
 
 

@@ -37,6 +37,10 @@ def run(args):
 
     results = output_file("--out", args.results, (".csv", ".npy"))
     X, controllers, slopes = read_rows(args.rows)
+    from ..sim.plausible import far_rows_warning  # rows far from every walking state (radians for degrees?)
+    far = far_rows_warning(X, model_or_none(args))
+    if far:
+        print(f"fivelink: warning: {far}", file=sys.stderr)
     bar = tqdm(total=len(X), unit="row", desc="rows (drake)", disable=args.engine == "fast" or not show_progress(args),
                file=sys.stderr)
     result = step_rows(args.engine, X, controllers, slopes, progress=bar.update, model=model_or_none(args))
