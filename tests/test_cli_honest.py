@@ -187,9 +187,10 @@ def _pty_run(args, interrupt_after: str | None = None, timeout=300):
 @pytest.mark.skipif(sys.platform == "win32", reason="needs a pseudo-terminal")
 def test_bars_on_a_terminal_are_labelled_and_interrupted_starts_a_line():
     code, text = _pty_run(["montecarlo", "--controller", "2", "--mu", "0", "--sigma", "1", "--lives", "100000"],
-                          interrupt_after="lives: controller 2")
+                          interrupt_after="simulation: controller 2")
     assert code == 130, text
-    assert "lives: controller 2, N(0, 1) deg, continuous:" in text and "life/s" in text
+    assert "simulation: controller 2, N(0, 1) deg, continuous:" in text and "step/s" in text  # steps, not lives
+    assert re.search(r"lives [\d,]+/100,000 ended", text), text[-300:]
     assert re.search(r"\n(\r)?fivelink: interrupted", text.replace("\r\n", "\n")), repr(text[-300:])
 
 

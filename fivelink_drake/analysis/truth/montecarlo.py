@@ -78,11 +78,46 @@ def controller_chooser(spec, ids):
 
 
 # --- full simulation ----------------------------------------------------------------------------
-def _progress_bar(total, show, unit="life"):
-    """A tqdm bar on stderr when `show`; a string `show` is its label (default "lives")."""
-    from tqdm import tqdm
-    return tqdm(total=total, unit=unit, disable=not show, file=sys.stderr, smoothing=0.05,
-                desc=show if isinstance(show, str) else "lives")
+class LifeProgress:
+    """Progress of a Monte Carlo run, counted in steps (a life can take thousands): a tqdm bar on
+    stderr when `show` (a string `show` is its label), the lives ended as a second figure
+    (``lives 3/1000 ended``), and an ETA from an estimate of the total steps.
+
+    The estimate: the steps taken plus the expected steps of the lives not ended, each
+    min(m, max_steps - its age) with m the constant-hazard mean (steps of the ended lives plus
+    the ages of the running ones, over the ended lives: `LifeTable`'s estimator for censored
+    lives, which short lives ending first do not bias low). Until a life has ended there is no
+    total and no ETA, only steps and steps/s."""
+
+    def __init__(self, lives: int, max_steps: int, show):
+        from tqdm import tqdm
+        self.lives, self.cap, self.ended, self.ended_steps, self.steps = int(lives), int(max_steps), 0, 0, 0
+        self.bar = tqdm(total=None, unit=" step", unit_scale=True, disable=not show, file=sys.stderr, smoothing=0.05,
+                        desc=show if isinstance(show, str) else "steps", postfix=self._postfix())
+
+    def _postfix(self) -> str:
+        return f"lives {self.ended:,}/{self.lives:,} ended"
+
+    def update(self, steps: int, ended_lengths=(), ages=()):
+        """`steps` more steps taken, the lives of lengths `ended_lengths` ended, `ages`: the
+        steps taken so far by each running life (empty when unknown: chunks on an executor)."""
+        self.steps += int(steps)
+        ended_lengths = np.asarray(ended_lengths, dtype=float)
+        self.ended += len(ended_lengths)
+        self.ended_steps += float(ended_lengths.sum())
+        if self.bar.disable:
+            return
+        if self.ended:
+            ages = np.asarray(ages, dtype=float)
+            mean = (self.ended_steps + float(ages.sum())) / self.ended
+            unstarted = self.lives - self.ended - len(ages)
+            remaining = unstarted * min(mean, self.cap) + float(np.minimum(mean, self.cap - ages).clip(0).sum())
+            self.bar.total = max(self.steps, int(round(self.steps + remaining)))
+        self.bar.set_postfix_str(self._postfix(), refresh=False)
+        self.bar.update(int(steps))
+
+    def close(self):
+        self.bar.close()
 
 
 def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, ids=(1, 2),
@@ -120,7 +155,7 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
     rngs = [None] * walkers
     X = np.zeros((walkers, 10))
     nxt, steps, t0 = 0, 0, time.perf_counter()
-    bar = _progress_bar(lives, progress)
+    bar = LifeProgress(lives, max_steps, progress)
 
     def launch(slot):
         nonlocal nxt
@@ -139,6 +174,7 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
         res = step_rows(X[act], c, s, check_liftoff, model)
         steps += len(act)
         lengths[slot_life[act]] += 1
+        ended = []
         for j, i in enumerate(act):
             life, code = slot_life[i], int(res["codes"][j])
             if code == 0 and lengths[life] < max_steps:
@@ -148,8 +184,10 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
                 causes[names[code]] += 1
             else:
                 censored[life] = True
-            bar.update(1)
+            ended.append(lengths[life])
             launch(i)
+        running = slot_life[slot_life >= 0]
+        bar.update(len(act), ended, lengths[running])
     bar.close()
     return LifeTable(lengths, censored, dict(causes), time.perf_counter() - t0, steps)
 
@@ -174,10 +212,10 @@ def _simulate_chunks(executor, starts, slopes, controller, ids, check_liftoff, m
     tasks = ((a, (np.array(starts[a:a + chunk]), slopes, controller, tuple(ids), check_liftoff, max_steps,
                   min(walkers, chunk), seed, a, model)) for a in firsts)
     parts, t0 = {}, time.perf_counter()
-    bar = _progress_bar(lives, progress)
+    bar = LifeProgress(lives, max_steps, progress)
     for key, res in executor.run(tasks, fn=_chunk_task):
         parts[key] = res
-        bar.update(len(res["lengths"]))
+        bar.update(res["steps"], res["lengths"])
     bar.close()
     causes = Counter()
     for a in firsts:
@@ -224,7 +262,7 @@ def run_question(controller, mu: float, sigma: float, lives: int, *, start="nomi
         table = simulate_lives(_starts(start, controller, ids, mesh, q, lives, seed, model), lives, slopes, controller,
                                ids=ids, check_liftoff=check_liftoff, max_steps=max_steps, walkers=walkers,
                                seed=seed, executor=executor, model=model,
-                               progress=progress and (f"lives: controller {controller}, N({mu:g}, {sigma:g}) deg, "
+                               progress=progress and (f"simulation: controller {controller}, N({mu:g}, {sigma:g}) deg, "
                                                       + ("mesh columns" if mesh is not None else "continuous")))
     out = table.summary(burn_in)
     out.update({"controller": str(controller), "mu_deg": mu, "sigma_deg": sigma, "kind": "chain" if chain else

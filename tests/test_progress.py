@@ -1,0 +1,60 @@
+"""Monte Carlo progress counts steps (a life can take thousands), with the lives ended as a
+second figure and a total from an estimate of the steps (issue 20, item 3)."""
+import numpy as np
+import pytest
+
+from fivelink_drake.analysis.truth import montecarlo as mcm
+
+
+@pytest.fixture
+def bars(monkeypatch):
+    """Every `LifeProgress` made, with the (steps, estimated total, lives ended) after each update."""
+    made = []
+
+    class Recorded(mcm.LifeProgress):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            self.history = []
+            made.append(self)
+
+        def update(self, *args, **kwargs):
+            super().update(*args, **kwargs)
+            self.history.append((self.bar.n, self.bar.total, self.ended))
+    monkeypatch.setattr(mcm, "LifeProgress", Recorded)
+    return made
+
+
+def _nominal():
+    from fivelink_drake.engines import make_walker
+    from fivelink_drake.sim.nominal import nominal_state
+    return nominal_state(1, make_walker("fast").step)
+
+
+def test_the_bar_counts_steps_and_estimates_the_total(bars, capsys):
+    lives = 60
+    table = mcm.simulate_lives(_nominal(), lives, mcm.SlopeSampler(0.0, 4.0), 1, walkers=16, max_steps=3000,
+                               seed=3, progress="simulation: test")
+    bar, = bars
+    steps = int(table.steps)
+    assert steps > 5 * lives  # lives of many steps: counting lives would crawl
+    n, total, ended = bar.history[-1]
+    assert (n, total, ended) == (steps, steps, lives)  # the bar ends full, in steps
+    assert all(t is None for _, t, e in bar.history if e == 0)  # no total before a life has ended
+    estimates = [t for _, t, e in bar.history if lives // 4 <= e <= lives // 2]
+    assert estimates and all(steps / 3 < t < 3 * steps for t in estimates), (steps, estimates[:3], estimates[-3:])
+    text = capsys.readouterr().err
+    assert "simulation: test" in text and "step/s" in text and f"lives {lives}/{lives} ended" in text
+    assert "life/s" not in text
+
+
+def test_chunks_on_an_executor_count_steps_too(bars):
+    from fivelink_drake.analysis.mesh.executors import make_executor
+    table = mcm.simulate_lives(_nominal(), 20, mcm.SlopeSampler(0.0, 4.0), 1, max_steps=500, seed=1,
+                               progress=True, executor=make_executor("serial"), chunk=5)
+    n, total, ended = bars[0].history[-1]
+    assert (n, total, ended) == (table.steps, table.steps, 20) and len(bars[0].history) == 4
+
+
+def test_no_bar_is_drawn_when_not_asked(bars, capsys):
+    mcm.simulate_lives(_nominal(), 3, mcm.SlopeSampler(0.0, 1.0), 1, max_steps=20, seed=0, progress=False)
+    assert bars[0].bar.disable and capsys.readouterr().err == ""
