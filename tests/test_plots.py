@@ -44,7 +44,8 @@ def test_fig4_has_one_panel_per_coordinate_with_its_own_scale(captured, tmp_path
         assert ax.get_ylabel().startswith(figures.ANGLE_LABELS[col + 1] if row == 0 else figures.RATE_LABELS[col + 1])
         lo, hi = ax.get_ylim()
         assert lo <= Xd[:, j].min() and Xd[:, j].max() <= hi
-        assert hi - lo < 1.5 * np.ptp(Xd[:, j])  # its own scale: the tiny q3 is not squashed
+        span = figures.MIN_SPAN_DEG if row == 0 else figures.MIN_SPAN_DEG_S
+        assert hi - lo < 1.5 * max(np.ptp(Xd[:, j]), span)  # its own scale: the tiny q3 is not squashed
         xlo, xhi = ax.get_xlim()
         assert xlo <= Xd[:, xi].min() and Xd[:, xi].max() <= xhi
         groups = ax.collections
@@ -58,6 +59,69 @@ def test_fig4_takes_one_id_for_all_states_and_refuses_no_states(captured, tmp_pa
     assert [len(g.get_offsets()) for g in captured[0].axes[3].collections] == [5]
     with pytest.raises(ValueError, match="at least one"):
         figures.fig4(np.zeros((0, 10)), 1, tmp_path / "none.png")
+
+
+@pytest.fixture(scope="module")
+def short_walk():
+    """A 2-step walk of the Drake walker on level ground, with its trajectory: a settled gait
+    whose pre-impact states differ by integrator noise (1e-5 deg in q2)."""
+    from fivelink_drake.control.params import CONTROLLERS
+    from fivelink_drake.sim.nominal import reference_guess
+    from fivelink_drake.sim.walker import Walker, WalkerOptions
+    return Walker(options=WalkerOptions(record_trajectory=True)).walk(reference_guess(CONTROLLERS[1]), 2, 1)
+
+
+def _overlaps(boxes, vertical: bool) -> list:
+    """Pairs of neighbouring tick-label boxes that touch or overlap along the axis."""
+    key = (lambda b: b.y0) if vertical else (lambda b: b.x0)
+    boxes = sorted(boxes, key=key)
+    return [(a, b) for a, b in zip(boxes, boxes[1:])
+            if (b.y0 < a.y1 + 1 if vertical else b.x0 < a.x1 + 2)]
+
+
+def _assert_legible(fig):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    canvas = FigureCanvasAgg(fig)  # the figure was closed after saving: draw it again as it was saved
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    for ax in fig.axes:
+        for axis, vertical, (lo, hi) in ((ax.xaxis, False, ax.get_xlim()), (ax.yaxis, True, ax.get_ylim())):
+            assert axis.get_offset_text().get_text() == "", (ax.get_ylabel(), axis.get_offset_text().get_text())
+            shown = [(t, loc) for t, loc in zip(axis.get_ticklabels(), axis.get_ticklocs())
+                     if t.get_visible() and t.get_text() and min(lo, hi) <= loc <= max(lo, hi)]
+            if not shown:
+                continue  # the shared time axis' labels are drawn on the bottom row only
+            assert len(shown) >= 2, (ax.get_ylabel(), [t.get_text() for t, _ in shown])
+            texts = [t.get_text() for t, _ in shown]
+            assert not any("e" in x.lower() for x in texts), texts  # no scientific notation
+            bad = _overlaps([t.get_window_extent(renderer) for t, _ in shown], vertical)
+            assert not bad, (ax.get_ylabel(), texts)
+
+
+def test_walk_figures_of_a_short_walk_are_legible(short_walk, captured, tmp_path):
+    figures.write_walk_plots(short_walk, tmp_path)
+    fig3, fig4 = captured
+    for fig in (fig3, fig4):
+        _assert_legible(fig)
+    for k, ax in enumerate(fig4.axes):  # a near-constant coordinate shows at least the minimum span
+        lo, hi = ax.get_ylim()
+        assert hi - lo >= (figures.MIN_SPAN_DEG if k < 4 else figures.MIN_SPAN_DEG_S) - 1e-9, ax.get_ylabel()
+
+
+def test_fig3_keeps_the_torso_angle_out_of_the_relative_panels(short_walk, captured, tmp_path):
+    figures.fig3(short_walk, tmp_path / "fig3.png")
+    axes = {ax.get_ylabel(): ax for ax in captured[0].axes}
+    relative = [line.get_label() for line in axes["Relative angles (deg)"].get_lines()]
+    assert relative == ["q1", "q2", "q3", "q4"]
+    assert [line.get_label() for line in axes["Relative velocities (deg/s)"].get_lines()] == ["q̇1", "q̇2", "q̇3", "q̇4"]
+    torso = axes["Torso angle (deg)"].get_lines()
+    assert len(torso) == 1 and torso[0].get_label().startswith("q5")
+    assert axes["Torso rate (deg/s)"].get_lines()[0].get_label().startswith("q̇5")
+
+
+def test_fig4_of_many_states_is_legible_too(captured, tmp_path):
+    figures.fig4(_states(400, seed=2), 1, tmp_path / "fig4.png")
+    _assert_legible(captured[0])
 
 
 def _pair_mesh():
