@@ -42,7 +42,7 @@ if not os.environ.get("FIVELINK_NB_OUT"):
 # removed) would fail the build, so the folder starts empty.
 shutil.rmtree(DOCS / "_api", ignore_errors=True)
 
-from fivelink_drake.cli_args import version  # noqa: E402
+from fivelink_drake.cli.args import version  # noqa: E402
 
 project = "fivelink-drake"
 author = "the fivelink-drake authors"
