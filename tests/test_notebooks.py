@@ -1,14 +1,30 @@
 """The notebooks run from top to bottom on small sizes, write nothing into the working
-directory, and are committed without outputs.
+directory, keep their outputs when run as the docs say (scripts/run_notebooks.py), leave no
+temporary folder behind, start their kernel without the unencrypted-TCP warning, and are
+committed without outputs.
 
-They are run once per test session, by the documentation build that shows them executed
-(`docs_site` in conftest.py, shared with test_docs)."""
+Every notebook is run once per test session by the documentation build that shows them executed
+(`docs_site` in conftest.py, shared with test_docs); scripts/run_notebooks.py is checked on one
+notebook (02, the quickest with figures) and its clean-up without FIVELINK_NB_OUT on another (03)."""
+import importlib.util
 from pathlib import Path
 
 import nbformat
 import pytest
 
-NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.ipynb"))
+ROOT = Path(__file__).resolve().parents[1]
+NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
+TCP_WARNING = "without encryption"  # ipykernel >= 7.4: "Kernel is running over TCP without encryption"
+
+
+def _runner():
+    spec = importlib.util.spec_from_file_location("run_notebooks", ROOT / "scripts" / "run_notebooks.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+run_notebooks = _runner()
 
 
 def test_the_notebooks_are_there():
@@ -37,3 +53,40 @@ def test_notebook_runs(path, docs_site):
     assert "Traceback" not in text
     assert docs_site.notebook_dirs_after == docs_site.notebook_dirs_before  # nothing written where they run
     assert any(p.suffix == ".png" for p in docs_site.nb_out.iterdir())
+
+
+def _outputs(nb):
+    return [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
+
+
+def test_run_notebooks_keeps_the_outputs(tmp_path, capfd):
+    """scripts/run_notebooks.py (docs/notebooks.md's command): the executed notebook written with
+    its outputs, its figures in OUT/NAME_files, nothing where it runs, no TCP warning."""
+    path = ROOT / "notebooks" / "02_poincare.ipynb"
+    cwd, out = tmp_path / "cwd", tmp_path / "out"
+    cwd.mkdir()
+    run_notebooks.run_notebook(path, out, small=True, cwd=cwd)
+    kernel_log = capfd.readouterr().err  # the kernel's stderr is this process's
+    assert TCP_WARNING not in kernel_log, kernel_log
+    assert list(cwd.iterdir()) == []  # nothing written where the notebook runs
+    figures = out / f"{path.stem}_files"  # its FIVELINK_NB_OUT
+    assert any(p.suffix == ".png" for p in figures.iterdir())
+    executed = nbformat.read(out / path.name, as_version=4)  # written with its outputs
+    outputs = _outputs(executed)
+    assert outputs and not [o for o in outputs if o.get("output_type") == "error"]
+    printed = "".join(o.get("text", "") for o in outputs if o.get("output_type") == "stream")
+    assert f"go to {figures}" in printed and "temporary" not in printed
+    assert nbformat.read(path, as_version=4).cells[1].outputs == []  # the committed notebook untouched
+
+
+def test_a_notebook_without_fivelink_nb_out_cleans_up(tmp_path, monkeypatch):
+    """The figures' temporary folder (FIVELINK_NB_OUT unset) is removed when the kernel stops."""
+    tmp, cwd = tmp_path / "tmp", tmp_path / "cwd"
+    tmp.mkdir(), cwd.mkdir()
+    monkeypatch.setenv("TMPDIR", str(tmp))  # the kernel's tempfile.gettempdir()
+    monkeypatch.delenv("FIVELINK_NB_OUT", raising=False)
+    nb = run_notebooks.run_notebook(ROOT / "notebooks" / "03_markov.ipynb", None, small=True, cwd=cwd)
+    printed = "".join(o.get("text", "") for o in _outputs(nb) if o.get("output_type") == "stream")
+    assert f"outputs go to {tmp}/fivelink_nb_" in printed and "removed when the kernel stops" in printed
+    assert [p.name for p in tmp.iterdir() if p.name.startswith("fivelink_nb_")] == []
+    assert list(cwd.iterdir()) == []
