@@ -168,7 +168,7 @@ def controller_set_path(name_or_path) -> Path:
 
 
 def available_controller_sets() -> list:
-    """The names `load_controller_set` knows: configs/controllers/*.toml."""
+    """The names `load_controller_set` knows: ``configs/controllers/*.toml``."""
     return sorted(p.stem for p in SETS_DIR.glob("*.toml"))
 
 
