@@ -52,7 +52,8 @@ def test_cli_reference_lists_every_subcommand(site):
 
 
 def test_api_reference_has_every_module(site):
-    modules = ["fivelink_drake"] + [m.name for m in pkgutil.walk_packages(fivelink_drake.__path__, "fivelink_drake.")]
+    modules = ["fivelink_drake"] + [m.name for m in pkgutil.walk_packages(fivelink_drake.__path__, "fivelink_drake.")
+                                    if not any(part.startswith("_") for part in m.name.split("."))]  # autosummary: public only (not cli.__main__)
     missing = [m for m in modules if not (site.html / "_api" / f"{m}.html").is_file()]
     assert not missing
     walker = (site.html / "_api" / "fivelink_drake.sim.walker.html").read_text(encoding="utf-8")
