@@ -318,13 +318,15 @@ def transient(T) -> sp.csr_matrix:
     return sp.csr_matrix((T.data[:end][inside], T.indices[:end][inside], indptr), shape=(n, n))
 
 
-def failure_distance(T, dilate=None) -> np.ndarray:
+def failure_distance(T, dilate=None, reverse=None) -> np.ndarray:
     """The fewest steps from each point to the failure state along edges of T (backward
     breadth-first search; inf where failure is unreachable). ``dilate(points) -> points``: each
     level's newly reached points are replaced by this superset before the next level is searched
-    from it (the model-error margin of `analysis.questions.safety`); each point enters a search once."""
-    n = T.shape[0] - 1
-    R = sp.csr_matrix(T).T.tocsr()
+    from it (the model-error margin of `analysis.questions.safety`); each point enters a search once.
+    ``reverse``: the transpose of T's pattern (CSR, row j: the states with an edge into j) when the
+    caller builds it directly; T is then not read."""
+    R = sp.csr_matrix(T).T.tocsr() if reverse is None else reverse
+    n = R.shape[0] - 1
     dist = np.full(n + 1, np.inf)
     dist[n] = 0
     searched = np.zeros(n + 1, bool)

@@ -26,6 +26,8 @@ policy from the nominal state of the larger value when `optimal_policy` is given
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from scipy.special import ndtr  # the standard normal CDF
 
@@ -104,14 +106,17 @@ def slope_grid(columns) -> tuple[np.ndarray, dict]:
 
 
 def _weights_from_choice(mesh, mu, sigma, choice) -> np.ndarray:
-    """W from P(c | point, true slope): choice(c, s) -> (n or 1, m) probabilities, times eq. 14's
-    slope probabilities p(s)."""
+    """W from P(c | point, true slope): choice(c, s) -> (n, m) or (m,) probabilities, times eq.
+    14's slope probabilities p(s); a choice that ignores the point gives one row, broadcast
+    (`markov.shared_row`: the chain is then built on its fast path, entry for entry the same)."""
     s, idx = slope_grid(mesh["columns"])
     p = slope_probabilities(s, mu, sigma)
-    W = np.zeros(mesh["M"].shape)
+    parts = {c: np.asarray(choice(c, s)) * p for c in idx}
+    shared = all(v.ndim == 1 for v in parts.values())  # the same row at every point: one row, broadcast
+    W = np.zeros(mesh["M"].shape[1] if shared else mesh["M"].shape)
     for c, cols in idx.items():
-        W[:, cols] = choice(c, s) * p
-    return W
+        W[..., cols] = parts[c]
+    return np.broadcast_to(W, mesh["M"].shape) if shared else W
 
 
 class SimpleSwitching(Policy):
@@ -159,15 +164,21 @@ class Optimal(Policy):
     """A table (mesh point, estimate bin) -> controller (from `optimal_policy`)."""
 
     def __init__(self, mesh: dict, table, sigma_n: float, meta_question=None):
-        from ..chain.nearest import NearestPoint
         self.table = np.asarray(table, int)
+        self._points = {"P": mesh["P"], "metric": mesh["metric"]}  # what `locate` needs (not the whole mesh)
         self.sigma_n = float(sigma_n)
         s, _ = slope_grid(mesh["columns"])
         self.edges, self.P_bin = estimate_bins(s, self.sigma_n)
-        self.locate = NearestPoint(mesh)
         self.start = 1
         self.question = meta_question or {}
         self.name = f"optimal(sigma_n {sigma_n:g})"
+
+    @functools.cached_property
+    def locate(self):
+        """The nearest mesh point of a state (`nearest.NearestPoint`), built when first used (in
+        simulation; the chain never needs it)."""
+        from ..chain.nearest import NearestPoint
+        return NearestPoint(self._points)
 
     def column_weights(self, mesh, mu, sigma):
         return _weights_from_choice(mesh, mu, sigma, lambda c, s: (self.table == c).astype(float) @ self.P_bin.T)

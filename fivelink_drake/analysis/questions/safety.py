@@ -31,12 +31,16 @@ bounded model error of R (R = 0: the paper's definition).
 """
 from __future__ import annotations
 
+import functools
 import math
 from collections import Counter
 
 import numpy as np
 
-from ..chain.markov import chain_from_weights, failure_distance, mesh_controllers
+import scipy.sparse as sp
+from scipy.sparse import csgraph
+
+from ..chain.markov import _check_closed, failure_distance, mesh_controllers
 
 PAPER_BOUNDS = {"1": (-7.0, 4.0), "2": (-10.0, 3.0), "switching": (-5.0, 3.0)}
 
@@ -80,10 +84,38 @@ def levels(mesh: dict, controllers, bounds, margin: float = 0.0) -> np.ndarray:
     the module docstring on the graph of admissible edges i → M[i, k], k ∈ K. With ``margin``
     R > 0 (mesh metric units) the adversary may also move the state, after every step, to any
     point within R of the chain's successor (`_ball_dilation`)."""
-    W = np.zeros(mesh["M"].shape)
-    W[:, admissible(mesh["columns"], controllers, bounds)] = 1.0
-    T = chain_from_weights(mesh["M"], W)
-    return failure_distance(T, _ball_dilation(mesh, margin) if margin > 0 else None)
+    R = _reverse_edges(mesh["M"], admissible(mesh["columns"], controllers, bounds))
+    return failure_distance(None, _ball_dilation(mesh, margin) if margin > 0 else None, reverse=R)
+
+
+def _reverse_edges(M, columns) -> sp.csr_matrix:
+    """The admissible edges i → M[i, k], k ∈ `columns`, reversed: row j of the (n+1)-square CSR
+    pattern lists the points with such an edge into j (n: the failure state) — the pattern of
+    ``chain_from_weights(M, W).T`` for W one on those columns. Filtered from every column's
+    reversed edges (`_all_reverse_edges`, sorted once per mesh), so no sort per bound."""
+    dest, src, col = _all_reverse_edges(M)
+    keep = np.zeros(M.shape[1], bool)
+    keep[columns] = True
+    use = keep[col]
+    n = len(M)
+    indptr = np.r_[0, np.cumsum(np.bincount(dest[use], minlength=n + 1))]
+    return sp.csr_matrix((np.ones(int(indptr[-1]), bool), src[use], indptr), shape=(n + 1, n + 1))
+
+
+_REVERSED = []  # [(M, (dest, src, col))]: the last mesh's, held by reference (not by id)
+
+
+def _all_reverse_edges(M):
+    """Every edge i → M[i, k] as (successor, point, column) arrays sorted by successor."""
+    if _REVERSED and _REVERSED[0][0] is M:
+        return _REVERSED[0][1]
+    _check_closed(M, len(M))
+    n, ncol = M.shape
+    succ = np.asarray(M).ravel()
+    order = np.argsort(succ, kind="stable")
+    edges = (succ[order], (order // ncol).astype(np.int64), (order % ncol).astype(np.int64))
+    _REVERSED[:] = [(M, edges)]
+    return edges
 
 
 def _ball_dilation(mesh: dict, margin: float):
@@ -107,8 +139,6 @@ _NEIGHBOURS = []  # [(P, metric, margin, graph)]: the last mesh's, held by refer
 def _neighbours(mesh: dict, margin: float):
     """CSR graph of the point pairs within `margin` of each other (`nearest.NearestPoint`'s
     k-d tree on the metric coordinates), cached for the last (points, metric, margin)."""
-    import scipy.sparse as sp
-
     from ..chain.nearest import NearestPoint
     P, L = mesh["P"], mesh["metric"]
     if _NEIGHBOURS and _NEIGHBOURS[0][0] is P and _NEIGHBOURS[0][1] is L and _NEIGHBOURS[0][2] == margin:
@@ -122,7 +152,16 @@ def _neighbours(mesh: dict, margin: float):
 
 
 def safe_mask(mesh: dict, controllers, bounds, margin: float = 0.0) -> np.ndarray:
-    return ~np.isfinite(levels(mesh, controllers, bounds, margin))
+    """The safe points (``levels`` infinite). Without a margin, the unsafe set is the failure
+    state's backward reach, one compiled breadth-first search (`scipy.sparse.csgraph`); the
+    widest-bounds search asks this for ~40 bounds per policy."""
+    if margin > 0:
+        return ~np.isfinite(levels(mesh, controllers, bounds, margin))
+    R = _reverse_edges(mesh["M"], admissible(mesh["columns"], controllers, bounds))
+    n = R.shape[0] - 1
+    safe = np.ones(n + 1, bool)
+    safe[csgraph.breadth_first_order(R, n, directed=True, return_predecessors=False)] = False
+    return safe[:n]
 
 
 def widest_bounds(mesh: dict, controllers, margin: float = 0.0) -> dict:
@@ -130,13 +169,14 @@ def widest_bounds(mesh: dict, controllers, margin: float = 0.0) -> dict:
     Two pointers: b*(a) does not decrease with a, so each (a, b) is tried at most once."""
     s = mesh_slopes(mesh["columns"])
     best, count, j = {}, {}, 0
+    safe = functools.lru_cache(maxsize=None)(lambda a, b: int(safe_mask(mesh, controllers, (a, b), margin).sum()))
     for i, a in enumerate(s):
         j = max(j, i)
-        while j < len(s) and safe_mask(mesh, controllers, (a, s[j]), margin).any():
+        while j < len(s) and safe(a, s[j]):
             j += 1
         if j > i:  # s[j - 1] is the largest b with a non-empty safe set
             best[float(a)] = float(s[j - 1])
-            count[float(a)] = int(safe_mask(mesh, controllers, (a, s[j - 1]), margin).sum())
+            count[float(a)] = safe(a, s[j - 1])
         j = max(j - 1, i + 1)
     maximal = [(a, b) for a, b in best.items() if not any(a2 < a and b2 >= b for a2, b2 in best.items())]
     widest = max(maximal, key=lambda ab: (ab[1] - ab[0], count[ab[0]], -abs(ab[0] + ab[1]))) if maximal else None
