@@ -21,9 +21,14 @@ ENGINES = ("drake", "fast")
 
 def make_walker(engine: str = "drake", model=None, **kwargs):
     """`sim.walker.Walker` ("drake") or `fast.walker.FastWalker` ("fast") of `model` (None: the
-    literal reading of models/rabbit.urdf); kwargs go to the walker."""
+    literal reading of models/rabbit.urdf); kwargs go to the walker, ``controllers`` as a
+    `control.sets.ControllerSet` too (module docstring)."""
     if model is not None:
         kwargs["model"] = model
+    if "controllers" in kwargs:
+        kwargs["controllers"] = walker_controllers(kwargs["controllers"], model)
+        if kwargs["controllers"] is None:
+            del kwargs["controllers"]
     if engine == "drake":
         from .sim.walker import Walker
         return Walker(**kwargs)
@@ -33,21 +38,37 @@ def make_walker(engine: str = "drake", model=None, **kwargs):
     raise ValueError(f"unknown engine {engine!r}: choose one of {ENGINES}")
 
 
-def step_rows(engine: str, X, controllers, slopes_deg, progress=None, model=None):
+def walker_controllers(controllers, model=None):
+    """{id: ControllerParams} of a `ControllerSet` (None when it is the model's own set) or of a
+    dict as given; None stays None."""
+    from .control.sets import ControllerSet, non_default
+    if not isinstance(controllers, ControllerSet):
+        return controllers
+    if model is not None and not hasattr(model, "digest"):  # a model file's name or path
+        from .model.spec import load_model
+        model = load_model(model)
+    cset = non_default(controllers, model)
+    return None if cset is None else cset.by_id()
+
+
+def step_rows(engine: str, X, controllers, slopes_deg, progress=None, model=None, controller_set=None):
     """One step per row on the chosen engine: a `BatchResult` (drake rows run one by one).
 
     model: as `make_walker`'s; its failure set is applied on both engines (the compiled map's
     rows by `fast.failures.apply_failure_set`, as `analysis.mesh.executors.step_rows`; the Drake
-    walker's by its feasibility options, `sim.walker.options_for_model`)."""
+    walker's by its feasibility options, `sim.walker.options_for_model`). controller_set: the
+    `ControllerSet` whose ids the rows' controllers are (None: the model's own controllers)."""
     from .fast.stepmap import FastStepMap
+    by_id = walker_controllers(controller_set, model)
+    kw = {} if by_id is None else {"controllers": by_id}
     if engine == "fast":
         if model is None:
-            return FastStepMap().step_batch(X, controllers, slopes_deg)
-        fast = FastStepMap(model=model)
+            return FastStepMap(**kw).step_batch(X, controllers, slopes_deg)
+        fast = FastStepMap(model=model, **kw)
         return _with_failure_set(fast.step_batch(X, controllers, slopes_deg), fast.model)
-    fast = FastStepMap() if model is None else FastStepMap(model=model)
+    fast = FastStepMap(**kw) if model is None else FastStepMap(model=model, **kw)
     X, _, s, c = fast.validate(X, controllers, slopes_deg)  # same checks before any work
-    walker = make_walker(engine) if model is None else make_walker(engine, model=fast.model)
+    walker = make_walker(engine, **kw) if model is None else make_walker(engine, model=fast.model, **kw)
     records = []
     for x, cid, slope in zip(X, c, s):
         records.append(walker.step(x, int(cid), float(slope)) if np.all(np.isfinite(x)) else None)

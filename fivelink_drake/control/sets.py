@@ -279,3 +279,29 @@ def _model_defaults(model):
     flip = (("q5_ref",) if model.convention["torso_sign"] == "cw" else ()) + \
            (("q3_ref", "q4_ref1", "q4_ref2") if model.convention["knee_sign"] == "cw" else ())
     return model.gains(), options, flip
+
+
+# --- the default set ------------------------------------------------------------------------------
+_DEFAULT_DIGESTS = {}  # model digest (None: the literal model) -> its own controllers' digest
+
+
+def default_digest(model=None) -> str:
+    """The digest of the model's own controllers (Table III of the model file; None: the
+    shipped `CONTROLLERS`): what a set equal to the default set hashes to."""
+    key = None if model is None else model.digest()
+    if key not in _DEFAULT_DIGESTS:
+        from .params import controllers_from_model
+        _DEFAULT_DIGESTS[key] = controllers_digest() if model is None else controllers_digest(controllers_from_model(model))
+    return _DEFAULT_DIGESTS[key]
+
+
+def non_default(cset, model=None):
+    """`cset`, or None when it is None or holds exactly the model's own controllers (the same
+    ids and numbers, e.g. paper.toml under the literal model): the default set, which every
+    command uses without ``--controllers`` and whose meshes carry no record of it (as
+    `analysis.mesh.artifact.non_literal` does for the literal model)."""
+    if cset is None:
+        return None
+    if not isinstance(cset, ControllerSet):
+        raise TypeError(f"a controller set is a ControllerSet (load_controller_set), got {type(cset).__name__}")
+    return None if cset.digest() == default_digest(model) else cset

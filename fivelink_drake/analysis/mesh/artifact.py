@@ -253,6 +253,45 @@ def question_model(model, meta: dict | None):
     return built
 
 
+def mesh_controller_set(meta: dict | None):
+    """The `control.sets.ControllerSet` a mesh was built with (its file's text is in the meta,
+    ``controller_set``, read under the mesh's own model), or None for the model's own controllers
+    (and for meshes written before controller sets were data)."""
+    entry = (meta or {}).get("controller_set")
+    if not entry:
+        return None
+    from ...control.sets import ControllerSetError, parse_controller_set
+    try:
+        cset = parse_controller_set(entry["toml"], source=f"mesh controller set {entry.get('name')}",
+                                    model=mesh_model(meta))
+    except (KeyError, ControllerSetError) as err:
+        raise ArtifactError(f"the mesh's controller-set record is damaged ({err}); rebuild the mesh") from None
+    if cset.digest() != entry.get("digest"):
+        raise ArtifactError(f"the mesh's controller set {entry.get('name')} no longer has digest {entry.get('digest')} "
+                            "(its file format changed); rebuild the mesh")
+    return cset
+
+
+def question_controllers(controllers, meta: dict | None):
+    """The controller set a question on a mesh uses: `controllers` (a ControllerSet, or None
+    for the mesh's own). A set other than the mesh's is refused (its ids would name other
+    controllers than the mesh's transitions were stepped with)."""
+    from ...control.sets import non_default
+    built = mesh_controller_set(meta)
+    if controllers is None or meta is None:
+        return built if controllers is None else non_default(controllers, mesh_model(meta))
+    given = non_default(controllers, mesh_model(meta))
+    if (given and given.digest()) != (built and built.digest()):
+        if built is None:
+            mine = "the model's own controllers: drop --controllers (or pass --controllers paper)"
+        else:
+            mine = (f"{built.name} ({built.digest()}): drop --controllers, or pass --controllers "
+                    f"{meta['controller_set'].get('source') or built.name}")
+        raise ValueError(f"controller set {controllers.name} ({controllers.digest()}) is not the mesh's set, {mine}; "
+                         "or build a mesh for this set (fivelink mesh --controllers ...)")
+    return built
+
+
 def non_literal(model):
     """`model`, or None when it is None or the literal model (whose meshes carry no record)."""
     return None if model is None or model.digest() == _literal_digest() else model

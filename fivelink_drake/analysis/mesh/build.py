@@ -65,17 +65,26 @@ from .guided import GuidedGrowth, origin_of
 SEED_WARMUP_STEPS = 5  # steps walked before the seed states are recorded (start-up transient)
 
 
-def model_hash(config: MeshConfig, model=None) -> str:
+def model_hash(config: MeshConfig, model=None, controllers=None) -> str:
     """Hash of Table I (from the URDF), the meshed controllers' parameters and the compiled
     map's integration settings: what a mesh's transitions depend on besides its config.
     model: a `model.spec.ModelSpec` other than the literal one (its digest enters too; the
-    literal model, or None, gives the hash meshes have always had)."""
+    literal model, or None, gives the hash meshes have always had). controllers: a
+    `control.sets.ControllerSet` whose ids the config's controllers are; one other than the
+    model's own controllers (`control.sets.non_default`) enters with its digest, the default
+    set (or None) gives the hash meshes have always had."""
     from ...control.params import CONTROLLERS, controllers_from_model
+    from ...control.sets import non_default
     from ...fast import settings  # not `fast.stepmap`: that imports numba (~0.25 s)
     from ...model.table import table_i
     from .artifact import non_literal
     model = non_literal(model)
-    controllers = CONTROLLERS if model is None else controllers_from_model(model)
+    cset = non_default(controllers, model)
+    controllers = (CONTROLLERS if model is None else controllers_from_model(model)) if cset is None else cset.by_id()
+    missing = [c for c in config.controllers if c not in controllers]
+    if missing:
+        raise ValueError(f"mesh config: controllers {list(config.controllers)} name ids {missing} that the controller "
+                         f"set does not have (ids {', '.join(map(str, sorted(controllers)))})")
     parts = [table_i(model)]
     # digest_array: as_array without its option entries when the options are the defaults
     parts += [np.r_[c, controllers[c].digest_array()] for c in config.controllers]
@@ -84,18 +93,23 @@ def model_hash(config: MeshConfig, model=None) -> str:
     h.update(settings.KERNEL_VERSION.encode())
     if model is not None:
         h.update(model.digest().encode())
+    if cset is not None:
+        h.update(f"controller set {cset.digest()}".encode())
     return h.hexdigest()[:16]
 
 
-def observe_seed_states(config: MeshConfig, engine: str = "fast", model=None) -> np.ndarray:
+def observe_seed_states(config: MeshConfig, engine: str = "fast", model=None, controllers=None) -> np.ndarray:
     """Pre-impact states of a walk on the eq. 11 terrain, controller random each step (seeded),
     after `SEED_WARMUP_STEPS` steps from the first controller's reference guess (on `model`,
-    a `model.spec.ModelSpec`, default the literal one)."""
+    a `model.spec.ModelSpec`, default the literal one; the config's controllers are ids of
+    `controllers`, a `ControllerSet`, default the model's own)."""
     from ...control.params import CONTROLLERS, controllers_from_model
+    from ...control.sets import non_default
     from ...engines import make_walker
     from ...model.terrain import SineTerrain
     from ...sim.nominal import reference_guess
-    known = CONTROLLERS if model is None else controllers_from_model(model)
+    cset = non_default(controllers, model)
+    known = (CONTROLLERS if model is None else controllers_from_model(model)) if cset is None else cset.by_id()
     controllers = {c: known[c] for c in config.controllers}
     walker = make_walker(engine, controllers=controllers, **({} if model is None else {"model": model}))
     x0 = reference_guess(controllers[config.controllers[0]])
@@ -142,11 +156,13 @@ class MeshBuilder(Checkpoints, GuidedGrowth):
     """One mesh build (module docstring); `run` grows it, `_finish` writes the artifact."""
 
     def __init__(self, config: MeshConfig, out, executor=None, resume: bool = False,
-                 progress: bool = True, seed_fn=observe_seed_states, model=None):
+                 progress: bool = True, seed_fn=observe_seed_states, model=None, controllers=None):
+        from ...control.sets import non_default
         from .artifact import non_literal
         self.model = non_literal(model)
-        if self.model is not None and seed_fn is observe_seed_states:
-            seed_fn = functools.partial(observe_seed_states, model=self.model)
+        self.cset = non_default(controllers, self.model)  # None: the model's own controllers
+        if (self.model is not None or self.cset is not None) and seed_fn is observe_seed_states:
+            seed_fn = functools.partial(observe_seed_states, model=self.model, controllers=self.cset)
         self.config, self.out = config, Path(out)
         self.executor = executor or SerialExecutor()
         self.ckpt = Path(str(self.out) + ".ckpt")
@@ -155,9 +171,11 @@ class MeshBuilder(Checkpoints, GuidedGrowth):
         self._cache = {}  # (iteration, parents) -> that iteration's step results (`_results`)
         self.L = None  # the metric's map z = L x, fixed once the seeds are known (`_metric`)
         self.meta = {"config": config.mesh_dict(), "config_digest": config.digest(),
-                     "model_hash": model_hash(config, self.model)}
+                     "model_hash": model_hash(config, self.model, self.cset)}
         if self.model is not None:
             self.meta["model"] = {**self.model.summary(), "toml": self.model.to_toml()}
+        if self.cset is not None:  # `artifact.mesh_controller_set` reads it back
+            self.meta["controller_set"] = {**self.cset.summary(), "toml": self.cset.to_toml()}
 
     def _z(self, X) -> np.ndarray:
         return np.asarray(X) @ self.L.T
@@ -231,7 +249,7 @@ class MeshBuilder(Checkpoints, GuidedGrowth):
         tag = self.meta["config_digest"]
         check = self.config.check_liftoff
         tasks = ((f"{tag}-{it}-{b}", (X[b * B:(b + 1) * B], c[b * B:(b + 1) * B], s[b * B:(b + 1) * B], check,
-                                      self.model)) for b in todo)
+                                      self.model) + ((self.cset,) if self.cset is not None else ())) for b in todo)
         bar = self._bar(it, len(X), len(P), (nb - len(todo)) * B)
         for key, res in self.executor.run(tasks):
             b = int(key.rsplit("-", 1)[1])
@@ -337,5 +355,9 @@ def _versions() -> dict:
 
 
 def build_mesh(config: MeshConfig, out, executor=None, resume=False, progress=True, seed_fn=observe_seed_states,
-               model=None):
-    return MeshBuilder(config, out, executor, resume, progress, seed_fn, model).run()
+               model=None, controllers=None):
+    """Grow the mesh of `config` into the artifact `out` (module docstring); `model` a
+    `model.spec.ModelSpec` (default the literal one), `controllers` a `control.sets.ControllerSet`
+    whose ids the config's controllers are (default the model's own; recorded in the artifact's
+    meta, ``controller_set``, when it is another set)."""
+    return MeshBuilder(config, out, executor, resume, progress, seed_fn, model, controllers).run()

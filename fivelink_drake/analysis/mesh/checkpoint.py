@@ -20,7 +20,7 @@ from .executors import RESULT_FIELDS
 
 class Checkpoints:
     """Reading and writing ``self.ckpt`` for `build.MeshBuilder` (which sets ``ckpt``, ``meta``,
-    ``config``, ``columns``, ``resume``, ``seed_fn``, ``model`` and ``_cache``)."""
+    ``config``, ``columns``, ``resume``, ``seed_fn``, ``model``, ``cset`` and ``_cache``)."""
 
     def _open_checkpoint(self):
         meta_path = self.ckpt / "meta.json"
@@ -58,7 +58,7 @@ class Checkpoints:
         if path.exists():
             return load_npz(path, "checkpoint metric")["L"]
         check = self.config.check_liftoff
-        L = metric_map(self.config, self._seeds(), lambda X, c, s: step_rows(X, c, s, check, self.model))
+        L = metric_map(self.config, self._seeds(), lambda X, c, s: step_rows(X, c, s, check, self.model, self.cset))
         L = L / self.config.radius_scale
         atomic_savez(path, L=L)
         return L

@@ -1,7 +1,7 @@
 """Where mesh batches run: in this process, a local process pool, or a Dask cluster.
 
 Every executor runs pure tasks ``(key, args)`` through one function, by default
-`step_rows(X, controllers, slopes)`: the compiled step map on a batch of rows, returning plain
+`step_rows(X, controllers, slopes, check_liftoff, model, controller_set)`: the compiled step map on a batch of rows, returning plain
 arrays (`run(tasks, fn=...)` runs another module-level function, e.g. a chunk of Monte Carlo
 lives). A row's result depends on that row only, so
 any executor, worker count or batch size gives identical meshes. Dask (``dask.distributed``)
@@ -17,7 +17,7 @@ import numpy as np
 
 from ...fast.failures import CONTACT_FAILURES, MODEL_FAILURES, apply_failure_set, failure_names  # noqa: F401
 
-_MAPS = {}  # model digest -> FastStepMap, built once per process and model
+_MAPS = {}  # (model digest, set digest) -> FastStepMap, built once per process, model and set
 RESULT_FIELDS = ("x_next", "codes", "max_friction_ratio", "min_normal_force", "scuff_depth",
                  "liftoff_velocity", "impulse_ratio", "duration")
 # Failure codes the mesh adds to the step map's (`fast.stepmap.FAILURE_NAMES`) for the optional
@@ -27,28 +27,34 @@ RESULT_FIELDS = ("x_next", "codes", "max_friction_ratio", "min_normal_force", "s
 # walker's. Appended only, so a stored code keeps its meaning.
 
 
-def step_map(model=None):
-    """The compiled step map of `model` (a `model.spec.ModelSpec`; None: the literal model),
-    built once per process."""
+def step_map(model=None, controllers=None):
+    """The compiled step map of `model` (a `model.spec.ModelSpec`; None: the literal model) and
+    `controllers` (a `control.sets.ControllerSet`, its ids 1..K; None: the model's own
+    controllers), built once per process and (model, set)."""
+    from ...control.sets import non_default
     from .artifact import non_literal
     model = non_literal(model)  # the literal model's spec and None share one map
-    key = None if model is None else model.digest()
+    cset = non_default(controllers, model)  # and so do the default set and None
+    key = (None if model is None else model.digest(), None if cset is None else cset.digest())
     if key not in _MAPS:
         from ...fast.stepmap import FastStepMap
-        _MAPS[key] = FastStepMap(model=model)
+        kw = {} if cset is None else {"controllers": cset.by_id()}
+        _MAPS[key] = FastStepMap(model=model, **kw)
     return _MAPS[key]
 
 
-def settled_nominal(controller: int, model=None) -> "np.ndarray":
-    """The level-ground pre-impact state (rad, rad/s) of `controller` under `model`, settled
-    with the compiled map (`sim.nominal.nominal_state`)."""
+def settled_nominal(controller: int, model=None, controllers=None) -> "np.ndarray":
+    """The level-ground pre-impact state (rad, rad/s) of `controller` (an id of `controllers`, a
+    `ControllerSet`, default the model's own) under `model`, settled with the compiled map
+    (`sim.nominal.nominal_state`)."""
     from ...sim.nominal import nominal_state
-    fast = step_map(model)
+    fast = step_map(model, controllers)
     return nominal_state(controller, fast.step, fast.controllers)
 
 
-def step_rows(X, controllers, slopes_deg, check_liftoff: bool = False, model=None) -> dict:
-    """The compiled step map of `model` on one batch, with the model's failure set applied.
+def step_rows(X, controllers, slopes_deg, check_liftoff: bool = False, model=None, controller_set=None) -> dict:
+    """The compiled step map of `model` on one batch, with the model's failure set applied;
+    `controllers` are ids of `controller_set` (a `ControllerSet`; None: the model's own).
 
     check_liftoff (or the model's ``failures.liftoff``): a step whose starting impact leaves the
     trailing foot on or into the ground (lift-off velocity ≤ 0) fails as ``no_liftoff``; one
@@ -57,7 +63,7 @@ def step_rows(X, controllers, slopes_deg, check_liftoff: bool = False, model=Non
     `WalkerOptions(check_liftoff=True)` does in the Drake walker. The rest of the model's
     failure set is `apply_failure_set`.
     """
-    r = step_map(model).step_batch(X, controllers, slopes_deg)
+    r = step_map(model, controller_set).step_batch(X, controllers, slopes_deg)
     out = {f: np.asarray(getattr(r, f)) for f in RESULT_FIELDS}
     failures = None if model is None else model.failures
     liftoff = check_liftoff or (failures is not None and failures.liftoff)

@@ -135,7 +135,7 @@ class GuidedGrowth:
 
         def step(X, cols, slopes):
             bar.update(1)
-            return step_rows(X, cols, slopes, check, self.model)
+            return step_rows(X, cols, slopes, check, self.model, self.cset)
         out = walk_states(step, P[np.concatenate(starts)], np.concatenate(weights), self.columns, c.guide_walk_steps,
                           rng)
         bar.close()
