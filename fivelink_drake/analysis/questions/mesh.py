@@ -8,7 +8,8 @@ question needs, each computed once and read from the object:
 * ``P`` (n, 10) points (rad, rad/s), ``M`` (n, ncol) the map (n: the failure state),
   ``columns`` (ncol, 2) (controller id, slope deg), ``controllers`` (ids), ``slopes`` (deg);
 * ``model`` (the `model.spec.ModelSpec` it was built with; None for the literal model),
-  ``check_liftoff`` (its failure set), ``config``;
+  ``controller_set`` (the `control.sets.ControllerSet` whose ids its columns name; None for the
+  model's own controllers), `controller_name`, ``check_liftoff`` (its failure set), ``config``;
 * `nominal_point` / `nominal_state`: the point and state a question starts from (the
   controller's level-ground pre-impact state; controller 1's for "random" and the switching
   policies), `nominal_points` for every controller;
@@ -28,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from ..chain.markov import mesh_controllers, start_controller
-from ..mesh.artifact import check_model_hash, load_mesh, mesh_model, question_model
+from ..mesh.artifact import check_model_hash, load_mesh, mesh_controller_set, mesh_model, question_controllers, question_model
 from ..mesh.executors import settled_nominal
 
 
@@ -41,14 +42,18 @@ class Mesh(Mapping):
         self._questions, self._policies, self._nominal = {}, {}, {}
 
     @classmethod
-    def load(cls, path, model=None, lazy: bool = True) -> "Mesh":
-        """Read and check the artifact at `path`; `model` (a ModelSpec) must be the mesh's own."""
+    def load(cls, path, model=None, lazy: bool = True, controllers=None) -> "Mesh":
+        """Read and check the artifact at `path`; `model` (a ModelSpec) and `controllers` (a
+        ControllerSet) must be the mesh's own."""
         from ..mesh.build import model_hash
         from ..mesh.config import MeshConfig
         arrays, meta = load_mesh(path, lazy=lazy)
-        check_model_hash(path, meta, model_hash(MeshConfig(**meta["config"]), mesh_model(meta)))
+        check_model_hash(path, meta, model_hash(MeshConfig(**meta["config"]), mesh_model(meta),
+                                                mesh_controller_set(meta)))
         if model is not None:
             question_model(model, meta)
+        if controllers is not None:
+            question_controllers(controllers, meta)
         return cls(arrays, meta, path)
 
     # --- the artifact ---------------------------------------------------------------------------
@@ -94,6 +99,15 @@ class Mesh(Mapping):
         """The mesh's `model.spec.ModelSpec`, or None when it is the literal model."""
         return mesh_model(self.meta)
 
+    @functools.cached_property
+    def controller_set(self):
+        """The mesh's `control.sets.ControllerSet`, or None when it is the model's own controllers."""
+        return mesh_controller_set(self.meta)
+
+    def controller_name(self, cid) -> str:
+        """The name of controller id `cid` in the mesh's set (its id as text for the model's own)."""
+        return str(cid) if self.controller_set is None else self.controller_set.name_of(int(cid))
+
     @property
     def check_liftoff(self) -> bool:
         return bool(self.config.get("check_liftoff", False))
@@ -111,7 +125,7 @@ class Mesh(Mapping):
             if str(c) in known:
                 self._nominal[c] = int(known[str(c)])
             else:
-                x = settled_nominal(c, self.model)
+                x = settled_nominal(c, self.model, self.controller_set)
                 L = self.arrays["metric"] if "metric" in self.arrays else np.diag(1.0 / self._radii())
                 self._nominal[c] = int(np.argmin(np.sum(((self.P - x) @ L.T) ** 2, axis=1)))
         return self._nominal[c]
@@ -124,7 +138,7 @@ class Mesh(Mapping):
         known = self.meta.get("nominal_points") or {}
         if str(c) in known:
             return np.array(self.P[int(known[str(c)])])
-        return settled_nominal(c, model if model is not None else self.model)
+        return settled_nominal(c, model if model is not None else self.model, self.controller_set)
 
     def nominal_points(self) -> dict:
         """{controller: the mesh point of its nominal state}."""
@@ -136,11 +150,14 @@ class Mesh(Mapping):
     # --- questions --------------------------------------------------------------------------------
     def policy(self, spec, mu: float = 0.0, sigma: float = 1.0, sigma_n=None, band=None):
         """`policies.make_policy` for this mesh: an id or "random" as is; "simple" and "optimal"
-        built once per (µ, σ, σn, band)."""
+        built once per (µ, σ, σn, band) they depend on (the simple policy over K controllers,
+        `policies.BestFixed`, depends on σ)."""
         from .policies import BAND, SIGMA_N, make_policy
         sigma_n = SIGMA_N if sigma_n is None else float(sigma_n)
         band = tuple(BAND if band is None else band)
         key = (str(spec), float(mu), float(sigma), sigma_n, band) if spec == "optimal" else (str(spec), sigma_n, band)
+        if spec == "simple" and (self.controllers != [1, 2] or self.controller_set is not None):  # BestFixed
+            key += (float(sigma),)
         if key not in self._policies:
             self._policies[key] = make_policy(spec, self, mu, sigma, sigma_n, band)
         return self._policies[key]

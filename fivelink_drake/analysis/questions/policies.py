@@ -18,8 +18,10 @@ Policies: `Fixed` (one controller), `Random` (each controller with probability 1
 `SimpleSwitching` (the paper's: controller 1 when the estimate lies in a band around level
 ground, controller 2 otherwise, so P(c = 1 | s) = Φ((hi - s)/σn) - Φ((lo - s)/σn)), and
 `Optimal`: the table (mesh point, estimate bin) -> controller that maximizes the expected steps
-before failure, found by `optimal_policy` (policy iteration on the chain); in simulation it
-uses the nearest mesh point of the true state in the mesh's metric (`nearest.NearestPoint`).
+before failure, found by `optimal_policy` (policy iteration on the chain, over every controller
+of the mesh); in simulation it uses the nearest mesh point of the true state in the mesh's metric
+(`nearest.NearestPoint`). On a mesh of other controllers than the paper's pair (a controller set
+of K, `control.sets`), "simple" is `BestFixed`: per estimate bin the best fixed controller.
 
 Life starts (``start``): the simple switching from controller 1's nominal state, the optimal
 policy from the nominal state of the larger value when `optimal_policy` is given them.
@@ -135,8 +137,9 @@ class SimpleSwitching(Policy):
         return ndtr((hi - s) / self.sigma_n) - ndtr((lo - s) / self.sigma_n)
 
     def column_weights(self, mesh, mu, sigma):
-        return _weights_from_choice(mesh, mu, sigma,
-                                    lambda c, s: self.p_near(s) if c == self.near else 1.0 - self.p_near(s))
+        def choice(c, s):  # on a mesh of more controllers, the others are never chosen
+            return self.p_near(s) if c == self.near else 1.0 - self.p_near(s) if c == self.far else np.zeros(len(s))
+        return _weights_from_choice(mesh, mu, sigma, choice)
 
     def __call__(self, rng, x, slope_deg):
         e = slope_deg + self.sigma_n * rng.standard_normal()
@@ -228,16 +231,104 @@ def _values(mesh, policy, mu, sigma) -> np.ndarray:
     return expected_steps(chain_from_weights(mesh["M"], policy.column_weights(mesh, mu, sigma)), DISCOUNT)
 
 
+class BestFixed(Policy):
+    """The simple switching over K controllers: the best fixed controller for the estimated slope.
+
+    The estimate e = s + N(0, σn) of the coming step's slope is binned like the optimal policy's
+    (`estimate_bins`: bins centred on the mesh's slopes, the end bins open); in bin b, centred on
+    slope s_b, the policy uses ``table[b]``: the controller with the largest exact mean steps
+    before failure from its own nominal point on the mesh's chain for slopes ~ N(s_b, σ), σ the
+    question's (`best_fixed_table`; ties, e.g. controllers that never fail there, go to the
+    controller that is best in the most bins, so the policy switches less, then to the lowest
+    id). The table depends on the mesh and σ, not on µ or σn. A life starts at the nominal state
+    of the controller of the bin of level ground. Each bin's choice ignores what switching
+    costs (a state left by one controller may be poor for the next): the optimal policy
+    accounts for it, this one does not."""
+
+    def __init__(self, mesh: dict, table, sigma_n: float, sigma: float, lives=None):
+        self.table = np.asarray(table, int)
+        self.sigma_n, self.sigma = float(sigma_n), float(sigma)
+        if not self.sigma_n >= 0:
+            raise ValueError(f"the simple switching needs sigma_n >= 0, got {sigma_n}")
+        self.slopes, _ = slope_grid(mesh["columns"])
+        if self.table.shape != self.slopes.shape:
+            raise ValueError(f"a best-fixed table has one controller per mesh slope ({len(self.slopes)}), "
+                             f"got {self.table.shape}")
+        self.edges, self.P_bin = estimate_bins(self.slopes, self.sigma_n)
+        self.lives = lives  # {controller: (nb,) the exact lives the table was chosen from}
+        self.start = int(self.table[self._bin(0.0)])
+        self.name = f"simple(best fixed controller per estimate for sigma {self.sigma:g}, sigma_n {self.sigma_n:g})"
+
+    def _bin(self, e) -> int:
+        return int(np.searchsorted(self.edges, e, side="right") - 1)
+
+    def column_weights(self, mesh, mu, sigma):
+        return _weights_from_choice(mesh, mu, sigma, lambda c, s: self.P_bin @ (self.table == c).astype(float))
+
+    def __call__(self, rng, x, slope_deg):
+        e = slope_deg + self.sigma_n * rng.standard_normal()
+        return int(self.table[self._bin(e)])
+
+    def runs(self) -> list:
+        """[(controller, lowest slope, highest slope)] of the table's runs of one controller (deg,
+        bin centres; the end bins reach beyond)."""
+        out = []
+        for b, c in enumerate(self.table.tolist()):
+            if out and out[-1][0] == c:
+                out[-1][2] = float(self.slopes[b])
+            else:
+                out.append([c, float(self.slopes[b]), float(self.slopes[b])])
+        return [tuple(r) for r in out]
+
+
+def best_fixed_table(mesh, sigma: float) -> tuple[np.ndarray, dict]:
+    """(table, lives) of `BestFixed` on a `mesh.Mesh`: lives[c][b] the exact mean steps before
+    failure of fixed controller c from its nominal point on slopes ~ N(s_b, σ) (the chain
+    restricted to what that start reaches, `question.Question`), table[b] the controller of the
+    largest; of equal ones (to a relative 1e-9, or both infinite) the one that is best in the
+    most bins, then the lowest id."""
+    from .question import Question
+    s, idx = slope_grid(mesh["columns"])
+    ids = sorted(idx)
+    lives = {}
+    for c in ids:
+        row = []
+        for e in s:
+            q = Question(mesh, c, float(e), float(sigma))
+            row.append(q.steps_exact_nominal)
+            q.release()
+        lives[c] = np.array(row)
+    stack = np.stack([lives[c] for c in ids])
+    best = stack.max(axis=0)
+    with np.errstate(invalid="ignore"):  # inf - inf: two controllers that never fail there tie
+        tied = (stack == best) | (np.abs(stack - best) <= 1e-9 * np.abs(best))
+    wins = tied.sum(axis=1)  # bins where each controller is (one of) the best
+    score = np.where(tied, wins[:, None], -1)
+    return np.asarray(ids)[np.argmax(score, axis=0)], lives  # argmax: the lowest id of equal scores
+
+
 def make_policy(spec, mesh=None, mu: float = 0.0, sigma: float = 1.0, sigma_n: float = SIGMA_N, band=BAND):
-    """The controller choice named `spec`: an id or "random" (returned as is), "simple"
-    (`SimpleSwitching(sigma_n, band)`) or "optimal" (`optimal_policy` for this question; needs
-    the mesh, and starts from the better nominal point when the mesh is a `mesh.Mesh`). Both
-    switch between controllers 1 and 2: a mesh without both is refused."""
-    if spec in ("simple", "optimal") and mesh is not None and mesh_controllers(mesh["columns"]) != [1, 2]:
-        raise ValueError(f"the {spec} switching policy chooses between controllers 1 and 2; this mesh has "
-                         f"{mesh_controllers(mesh['columns'])} (a scoped mesh: use the default mesh)")
+    """The controller choice named `spec`: an id or "random" (returned as is), "simple" or
+    "optimal" (`optimal_policy` for this question over every controller of the mesh; needs the
+    mesh, and starts from the best nominal point when the mesh is a `mesh.Mesh`). "simple" is
+    the paper's `SimpleSwitching(sigma_n, band)` between controllers 1 and 2 without a mesh or on
+    a mesh of exactly the model's own two (no ``controller_set``), and on a mesh of a controller
+    set (K of them, `control.sets`) the best fixed controller for the estimated slope
+    (`BestFixed`, for the question's σ). A mesh of one controller is refused."""
+    ids = None if mesh is None else mesh_controllers(mesh["columns"])
+    if spec in ("simple", "optimal") and ids is not None and len(ids) < 2:
+        raise ValueError(f"the {spec} switching policy chooses among two or more controllers (controllers 1 and 2 "
+                         f"on the paper's meshes); this mesh has only {ids} (a scoped mesh: use the default mesh)")
     if spec == "simple":
-        return SimpleSwitching(sigma_n, band)
+        if ids is None or (ids == [1, 2] and getattr(mesh, "controller_set", None) is None):
+            return SimpleSwitching(sigma_n, band)
+        if not hasattr(mesh, "nominal_point"):
+            raise ValueError("the simple switching over more than two controllers is chosen on a mesh's chain: "
+                             "give a mesh.Mesh")
+        from .question import check_question
+        check_question(mesh["columns"], SimpleSwitching(sigma_n), mu, sigma)  # refuse before the work
+        table, lives = best_fixed_table(mesh, sigma)
+        return BestFixed(mesh, table, sigma_n, sigma, lives)
     if spec == "optimal":
         if mesh is None:
             raise ValueError("the optimal policy is computed on a mesh's chain: give a mesh (--discrete or --mesh)")

@@ -88,7 +88,7 @@ def _progress_bar(total, show, unit="life"):
 def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, ids=(1, 2),
                    check_liftoff: bool = False, max_steps: int = 1_000_000, walkers: int = 512,
                    seed: int = 0, progress: bool = False, failure_names=None, first_life: int = 0,
-                   executor=None, chunk: int = 256, model=None) -> LifeTable:
+                   executor=None, chunk: int = 256, model=None, controller_set=None) -> LifeTable:
     """Run `lives` lives of the compiled step map, each to failure (or `max_steps`).
 
     With an `executor` (`analysis.mesh.executors`: process pool or Dask) the lives run in chunks of
@@ -98,7 +98,9 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
     controller: an id, "random" or a policy callable (see `controller_chooser`); each step the
     slope is drawn first, then the controller. model: a `model.spec.ModelSpec` (its step map and
     failure set; default the literal model). The same seed gives life i the same slopes under
-    every model (common random numbers, `analysis.truth.sensitivity`).
+    every model (common random numbers, `analysis.truth.sensitivity`). controller_set: a
+    `control.sets.ControllerSet` whose ids `ids` and the policy's choices are (default the
+    model's own controllers).
     """
     from ..mesh.executors import failure_names as names_fn, step_rows
     lives, walkers, max_steps = int(lives), int(walkers), int(max_steps)
@@ -111,7 +113,7 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
     choose = controller_chooser(controller, ids)
     if executor is not None:
         return _simulate_chunks(executor, starts, slopes, controller, ids, check_liftoff, max_steps, walkers,
-                                seed, progress, chunk, model)
+                                seed, progress, chunk, model, controller_set)
     names = failure_names or names_fn()
     lengths = np.zeros(lives, np.int64)
     censored = np.zeros(lives, bool)
@@ -136,7 +138,7 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
         act = np.flatnonzero(slot_life >= 0)
         s = np.array([slopes.draw(rngs[i])[0] for i in act])
         c = np.array([choose(rngs[i], X[i], s[j]) for j, i in enumerate(act)])
-        res = step_rows(X[act], c, s, check_liftoff, model)
+        res = step_rows(X[act], c, s, check_liftoff, model, controller_set)
         steps += len(act)
         lengths[slot_life[act]] += 1
         for j, i in enumerate(act):
@@ -154,14 +156,16 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
     return LifeTable(lengths, censored, dict(causes), time.perf_counter() - t0, steps)
 
 
-def _chunk_task(starts, slopes, controller, ids, check_liftoff, max_steps, walkers, seed, first_life, model=None):
+def _chunk_task(starts, slopes, controller, ids, check_liftoff, max_steps, walkers, seed, first_life, model=None,
+                controller_set=None):
     t = simulate_lives(starts, len(starts), slopes, controller, ids=ids, check_liftoff=check_liftoff,
-                       max_steps=max_steps, walkers=walkers, seed=seed, first_life=first_life, model=model)
+                       max_steps=max_steps, walkers=walkers, seed=seed, first_life=first_life, model=model,
+                       controller_set=controller_set)
     return {"lengths": t.lengths, "censored": t.censored, "causes": t.causes, "steps": t.steps}
 
 
 def _simulate_chunks(executor, starts, slopes, controller, ids, check_liftoff, max_steps, walkers, seed,
-                     progress, chunk, model=None) -> LifeTable:
+                     progress, chunk, model=None, controller_set=None) -> LifeTable:
     if callable(controller) and executor.name != "serial":
         import pickle
         try:
@@ -172,7 +176,7 @@ def _simulate_chunks(executor, starts, slopes, controller, ids, check_liftoff, m
     lives = len(starts)
     firsts = list(range(0, lives, chunk))
     tasks = ((a, (np.array(starts[a:a + chunk]), slopes, controller, tuple(ids), check_liftoff, max_steps,
-                  min(walkers, chunk), seed, a, model)) for a in firsts)
+                  min(walkers, chunk), seed, a, model, controller_set)) for a in firsts)
     parts, t0 = {}, time.perf_counter()
     bar = _progress_bar(lives, progress)
     for key, res in executor.run(tasks, fn=_chunk_task):
@@ -191,7 +195,7 @@ def _simulate_chunks(executor, starts, slopes, controller, ids, check_liftoff, m
 def run_question(controller, mu: float, sigma: float, lives: int, *, start="nominal", mesh=None,
                  chain: bool = False, check_liftoff: bool = False, burn_in: int = 10,
                  max_steps: int = 1_000_000, walkers: int = 512, seed: int = 0, progress: bool = False,
-                 executor=None, model=None) -> dict:
+                 executor=None, model=None, controllers=None) -> dict:
     """Mean steps before failure for `controller` on slopes ~ N(mu, sigma), as a summary dict.
 
     Without a mesh: full simulation on continuous slopes from `start` ("nominal": the
@@ -200,13 +204,18 @@ def run_question(controller, mu: float, sigma: float, lives: int, *, start="nomi
     ``check_liftoff`` or the argument), and ``start="qsd"`` samples the start states from the
     chain's quasi-stationary distribution; ``chain=True`` walks the mesh's chain itself (mesh
     Monte Carlo, `Question.chain_lives`) instead. model: a `model.spec.ModelSpec` (default: the
-    mesh's model, else the literal one; a model other than the mesh's is refused).
+    mesh's model, else the literal one; a model other than the mesh's is refused). controllers:
+    a `control.sets.ControllerSet` whose ids `controller` names (default: the mesh's set, else
+    the model's own controllers; a set other than the mesh's is refused); when it is not the
+    model's own, the summary records it (``controller_set``) and the controller's name.
     """
-    from ..mesh.artifact import question_model
+    from ...control.sets import non_default
+    from ..mesh.artifact import question_controllers, question_model
     model = question_model(model, None if mesh is None else mesh.meta)
+    cset = (non_default(controllers, model) if mesh is None else question_controllers(controllers, mesh.meta))
     warnings, q = [], None
     slopes = SlopeSampler(mu, sigma)
-    ids = (1, 2)
+    ids = (1, 2) if cset is None else tuple(mesh.controllers) if mesh is not None else tuple(range(1, len(cset) + 1))
     if mesh is not None:
         q = mesh.question(controller, mu, sigma)
         warnings = list(q.checks)
@@ -221,9 +230,9 @@ def run_question(controller, mu: float, sigma: float, lives: int, *, start="nomi
             raise ValueError("on a mesh's chain, --start must be nominal or qsd")
         table = q.chain_lives(lives, seed=seed, max_steps=max_steps, start=start)
     else:
-        table = simulate_lives(_starts(start, controller, ids, mesh, q, lives, seed, model), lives, slopes, controller,
-                               ids=ids, check_liftoff=check_liftoff, max_steps=max_steps, walkers=walkers,
-                               seed=seed, executor=executor, model=model,
+        table = simulate_lives(_starts(start, controller, ids, mesh, q, lives, seed, model, cset), lives, slopes,
+                               controller, ids=ids, check_liftoff=check_liftoff, max_steps=max_steps, walkers=walkers,
+                               seed=seed, executor=executor, model=model, controller_set=cset,
                                progress=progress and (f"lives: controller {controller}, N({mu:g}, {sigma:g}) deg, "
                                                       + ("mesh columns" if mesh is not None else "continuous")))
     out = table.summary(burn_in)
@@ -232,6 +241,10 @@ def run_question(controller, mu: float, sigma: float, lives: int, *, start="nomi
                 "start": start if isinstance(start, str) else np.rad2deg(start).tolist(),
                 "check_liftoff": bool(check_liftoff), "seed": int(seed), "warnings": warnings,
                 "model": (model or _literal()).summary()})
+    if cset is not None:
+        out["controller_set"] = cset.summary()
+        if isinstance(controller, (int, np.integer)) or (isinstance(controller, str) and controller.isdigit()):
+            out["controller_name"] = cset.name_of(int(controller))
     return out
 
 
@@ -240,7 +253,7 @@ def _literal():
     return load_model()
 
 
-def _starts(start, controller, ids, mesh, q, lives, seed, model=None):
+def _starts(start, controller, ids, mesh, q, lives, seed, model=None, cset=None):
     """Start states: drawn from the chain's quasi-stationary distribution ("qsd"), the nominal
     state (the mesh's own point when it has one), or the given state."""
     if isinstance(start, str) and start == "qsd":
@@ -253,5 +266,5 @@ def _starts(start, controller, ids, mesh, q, lives, seed, model=None):
             return mesh.nominal_state(controller, model)
         from ..chain.markov import start_controller
         from ..mesh.executors import settled_nominal
-        return settled_nominal(start_controller(controller, ids), model)
+        return settled_nominal(start_controller(controller, ids), model, cset)
     return np.asarray(start, float)

@@ -35,7 +35,7 @@ def simulate_bounded(mesh, controllers, bounds, start_points, steps: int,
     alive = np.ones(len(X), bool)
     fell_at, off_safe, taken = np.zeros(len(X), int), 0, 0
     causes, names = Counter(), failure_names()
-    check, model = mesh.check_liftoff, mesh.model
+    check, model, cset = mesh.check_liftoff, mesh.model, getattr(mesh, "controller_set", None)
     for step in range(1, steps + 1):
         idx = np.flatnonzero(alive)
         if not len(idx):
@@ -44,7 +44,7 @@ def simulate_bounded(mesh, controllers, bounds, start_points, steps: int,
         off_safe += int(np.sum(np.isfinite(score[j]) & (score[j] < 0)))
         pick = (adm[np.argmin(score[mesh["M"][j][:, adm]], axis=1)] if mode == "adversarial"
                 else adm[rng.integers(len(adm), size=len(idx))])
-        res = step_rows(X[idx], cols[pick, 0].astype(int), cols[pick, 1], check, model)
+        res = step_rows(X[idx], cols[pick, 0].astype(int), cols[pick, 1], check, model, cset)
         taken += len(idx)
         ok = res["codes"] == 0
         X[idx[ok]] = res["x_next"][ok]

@@ -63,17 +63,29 @@ def variant(model, name: str, factor: float, controller):
     return model.with_value(name, model.value(name, ref) * factor, controller=ref)
 
 
-def _lives(model, controller, mu, sigma, lives, seed, max_steps, walkers, executor, progress):
-    """(LifeTable, None) or (None, why this variant has no nominal state)."""
+def variant_set(cset, model):
+    """The controller set `cset` read again under `model` (a variant: its Table II gains and
+    options apply to the controllers that do not give their own), or None for the model's own."""
+    if cset is None:
+        return None
+    from ...control.sets import non_default, parse_controller_set
+    return non_default(parse_controller_set(cset.to_toml(), source=cset.source or cset.name, model=model), model)
+
+
+def _lives(model, controller, mu, sigma, lives, seed, max_steps, walkers, executor, progress, cset=None):
+    """(LifeTable, None) or (None, why this variant has no nominal state); `cset`: the question's
+    controller set (`variant_set`), None for the model's own controllers."""
     from ..chain.markov import start_controller
     from ..mesh.executors import settled_nominal
-    ids = model.controller_ids
+    cset = variant_set(cset, model)
+    ids = model.controller_ids if cset is None else tuple(range(1, len(cset) + 1))
     try:
-        x0 = settled_nominal(start_controller(controller, ids), model)
+        x0 = settled_nominal(start_controller(controller, ids), model, cset)
     except (RuntimeError, ValueError) as err:  # it falls, or its reference guess is no state at all
         return None, f"no level-ground gait: {err}"
     table = simulate_lives(x0, lives, SlopeSampler(mu, sigma), controller, ids=ids, max_steps=max_steps,
-                           walkers=walkers, seed=seed, executor=executor, progress=progress, model=model)
+                           walkers=walkers, seed=seed, executor=executor, progress=progress, model=model,
+                           controller_set=cset)
     return table, None
 
 
@@ -113,19 +125,24 @@ def _entry(table: LifeTable | None, error: str | None) -> dict:
 
 
 def sensitivity(model, controller, mu: float, sigma: float, names, rel: float, lives: int, *, seed: int = 0,
-                max_steps: int = 100_000, walkers: int = 512, executor=None, progress=None) -> dict:
+                max_steps: int = 100_000, walkers: int = 512, executor=None, progress=None,
+                controller_set=None) -> dict:
     """The elasticities of the mean life to each parameter of `names` (module docstring), as the
     JSON object of `fivelink sensitivity --json`. progress: a callable(text) told of each
-    simulation as it starts (or None)."""
+    simulation as it starts (or None). controller_set: a `control.sets.ControllerSet` whose ids
+    `controller` names (read again under every variant, `variant_set`; its Table III references
+    are the file's, so they are not perturbed); default the model's own controllers."""
     if not 0 < rel < 1:
         raise ValueError(f"the relative change R must lie in (0, 1), got {rel}")
+    controller_set = variant_set(controller_set, model)  # None for the model's own controllers
     for name in names:
-        why = perturbable(model, name, controller)
+        why = ("with --controllers the Table III references are the controller file's: edit the file instead"
+               if controller_set is not None and name in REFERENCES else perturbable(model, name, controller))
         if why:
             raise ModelFileError(f"--param {name}: {why}")
     say = progress or (lambda text: None)
     run = dict(mu=mu, sigma=sigma, lives=lives, seed=seed, max_steps=max_steps, walkers=walkers, executor=executor,
-               progress=False)
+               progress=False, cset=controller_set)
     say("base model")
     base, base_err = _lives(model, controller, **run)
     out = {"question": {"controller": str(controller), "mu_deg": mu, "sigma_deg": sigma, "lives": lives, "rel": rel,
@@ -135,6 +152,8 @@ def sensitivity(model, controller, mu: float, sigma: float, names, rel: float, l
                         "elasticity_ci": f"paired bootstrap, {BOOT} resamples of lives, percentile 95% interval",
                         "estimator": "sample mean; exponential MLE (sum of lengths / failures) if any life is censored"},
            "parameters": {}}
+    if controller_set is not None:
+        out["question"]["controller_set"] = controller_set.summary()
     for name in names:
         ref = _ref_controller(name, controller)
         value = model.value(name, ref)
@@ -157,10 +176,13 @@ def sensitivity(model, controller, mu: float, sigma: float, names, rel: float, l
     return out
 
 
-def all_parameters(model, controller) -> tuple[list, dict]:
+def all_parameters(model, controller, controller_set=None) -> tuple[list, dict]:
     """(the parameters `--all` perturbs, {skipped name: why})."""
     keep, skipped = [], {}
     for name in PARAMETERS:
+        if name in REFERENCES and variant_set(controller_set, model) is not None:
+            skipped[name] = "with --controllers the references are the controller file's"
+            continue
         if name in REFERENCES and not str(controller).isdigit():
             skipped[name] = "a Table III reference belongs to one controller"
             continue

@@ -112,7 +112,8 @@ def validate_case(mesh, case, budget_steps: int, seed: int, burn_in: int = 10, c
     if continuous:
         cont = run_question(controller, mu, sigma, lives_for(a["steps_exact_nominal"], budget_steps // 4),
                             burn_in=burn_in, seed=seed + 1, max_steps=cap,
-                            check_liftoff=mesh.check_liftoff, progress=progress)
+                            check_liftoff=mesh.check_liftoff, progress=progress,
+                            model=mesh.model, controllers=mesh.controller_set)
         truth_row["sim_continuous"], truth_row["sim_continuous_ci95"] = cont["mean"], cont["ci95"]
     return _chain_row(q, case, a, truth_row, seed, burn_in)
 
