@@ -6,7 +6,8 @@ a file of rows), ``mesh`` and ``mesh-info`` (`mesh`), ``analyze`` (a question on
 chain), ``montecarlo`` (the same question by full simulation, or on the chain), ``validate``
 (the chain against simulation on many cases), ``safety`` (safe sets for bounded slopes),
 ``report`` (the paper's results on one page), ``sensitivity`` (elasticities to the model's
-parameters). Shared options are defined once in `options`; argument types, path checks and
+parameters). Shared options (``--model``, ``--controllers``: every subcommand) are defined once in
+`options`; argument types, path checks and
 one-line errors in `args`: bad input ends with one line ``fivelink: error: …`` on stderr and
 exit status 2.
 """
@@ -16,6 +17,7 @@ import os
 import sys
 
 from .args import EXIT_BAD_INPUT, EXIT_CODES, CliError, Parser, add_model_option, version
+from .options import add_controllers_option
 
 DESCRIPTION = """\
 Simulate the five-link planar biped of Saglam & Byl (ICRA 2013) walking on rough terrain with
@@ -43,6 +45,7 @@ def build_parser() -> Parser:
         import_module(f".{name}", __name__).add(sub)
     for name in sub.choices:
         add_model_option(sub.choices[name])
+        add_controllers_option(sub.choices[name])
     return parser
 
 

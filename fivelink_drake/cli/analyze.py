@@ -4,8 +4,11 @@ from __future__ import annotations
 import math
 import sys
 
+import numpy as np
+
 from .args import finite
-from .options import add_json, add_mesh, add_question, examples, json_dump, load_mesh, nonnegative_int, policy
+from .options import (add_json, add_mesh, add_question, controller_name, examples, json_dump, load_mesh,
+                      nonnegative_int, policy)
 
 
 
@@ -29,7 +32,12 @@ def add(sub):
 
 def run(args):
     mesh = load_mesh(args.mesh, args)
-    r = mesh.question(policy(args, mesh), args.mu, args.sigma).answer(args.burn_in)
+    chosen = policy(args, mesh)
+    r = mesh.question(chosen, args.mu, args.sigma).answer(args.burn_in)
+    name = controller_name(args, mesh)
+    if mesh.controller_set is not None:  # names only for a set other than the model's own
+        r.update(controller_set=mesh.controller_set.summary(), **({"controller_name": name} if name else {}),
+                 **set_use(chosen, mesh))
     for w in r["warnings"]:
         print(f"fivelink: warning: {w}", file=sys.stderr)
     if args.json:
@@ -37,7 +45,10 @@ def run(args):
         return 0
     print(f"mesh {args.mesh}: {r['points']} points" + ("" if r["closed"] else
           " (frontier-closed)" if r["frontier_closed"] else " (NOT closed)")
-          + f"; controller {r['controller']}, slopes ~ N({args.mu:g}, {args.sigma:g}) deg")
+          + f"; controller {name or r['controller']}, slopes ~ N({args.mu:g}, {args.sigma:g}) deg")
+    if "policy_uses" in r:
+        print(f"{r['controller'].split('(')[0]} policy over {', '.join(map(mesh.controller_name, mesh.controllers))}: "
+              + r["policy_text"])
     print("slope columns (deg: probability): " + ", ".join(
         f"{c[1]:g}: {p:.3g}" for c, p in zip(r["columns"], r["probabilities"]) if p > 1e-4 and c[0] == r["columns"][0][0]))
     print(f"lambda2 = {r['lambda2']:.6f}; eq. 15 expected steps 1/(1-lambda2) = {finite(r['steps_eq15'], '.4g', 'infinite')}")
@@ -49,3 +60,21 @@ def run(args):
           + (f"none: no life outlives the burn-in (the chain fails within {r['burn_in']} steps from the nominal state)"
              if math.isnan(residual) else finite(residual, ".4g", "infinite")))
     return 0
+
+
+def set_use(chosen, mesh) -> dict:
+    """What a switching policy over a controller set does, by the controllers' names:
+    ``policy_uses`` {name: share} (simple: of the estimate bins; optimal: of the (point,
+    estimate bin) entries) and ``policy_text`` (simple: the estimate ranges of each)."""
+    names = mesh.controller_set.names
+    if hasattr(chosen, "runs"):  # policies.BestFixed
+        t = chosen.table
+        text = ", ".join(f"{names[c - 1]} for estimates {lo:g}…{hi:g}" if lo != hi else f"{names[c - 1]} at {lo:g}"
+                         for c, lo, hi in chosen.runs()) + " deg"
+        return {"policy_uses": {names[c - 1]: float(np.mean(t == c)) for c in np.unique(t)}, "policy_text": text}
+    if hasattr(chosen, "table") and np.ndim(chosen.table) == 2:  # policies.Optimal
+        t = chosen.table
+        uses = {names[c - 1]: float(np.mean(t == c)) for c in np.unique(t)}
+        return {"policy_uses": uses, "policy_text": ", ".join(f"{n} {100 * v:.0f}%" for n, v in uses.items())
+                + " of the (point, estimate) entries"}
+    return {}

@@ -8,7 +8,7 @@ import os
 import numpy as np
 
 from .args import CliError, blame, load_model_option, output_dir, output_file, show_progress
-from .options import add_executor, add_quiet, check_mesh_file, examples, model_or_none
+from .options import add_executor, add_quiet, check_mesh_file, controller_set, examples, model_or_none
 
 
 def config_help() -> str:
@@ -23,7 +23,10 @@ def add(sub):
         description="Mesh the reachable pre-impact states into the Markov chain of Section IV-B;\n"
                     "checkpointed, so an interrupted run continues with --resume.",
         epilog=examples("fivelink mesh --config ci --out out/mesh_ci.npz --executor serial",
-                         "fivelink mesh --config paper --out out/mesh_paper.npz --resume"))
+                         "fivelink mesh --config paper --out out/mesh_paper.npz --resume",
+                         "fivelink mesh --config ci --controllers family4 --out out/mesh_ci4.npz --executor serial",
+                         "(with --controllers, a config naming controllers [1, 2], as the shipped two-controller "
+                         "configs do, meshes every controller of the set; any other list is a subset by id)"))
     mesh.add_argument("--out", required=True, metavar="FILE", help="the mesh artifact (.npz); checkpoints go to FILE.ckpt/")
     mesh.add_argument("--config", default="default", help=config_help())
     add_executor(mesh, "process", "where the steps run: this process, local processes, or a Dask cluster")
@@ -46,6 +49,9 @@ def run(args):
 
     with blame("--config", args.config):
         config = MeshConfig.named(args.config)
+    model = model_or_none(args)
+    cset = controller_set(args, model)
+    config = _set_config(config, cset, args)
     if args.scheduler and args.executor != "dask":
         raise CliError(f"--scheduler {args.scheduler}: needs --executor dask (got --executor {args.executor})")
     if args.workers and args.executor == "serial":
@@ -59,12 +65,29 @@ def run(args):
     executor = make_executor(args.executor, args.workers, args.scheduler)
     try:
         result = build_mesh(config, args.out, executor, resume=args.resume, progress=show_progress(args),
-                            model=model_or_none(args))
+                            model=model, controllers=cset)
     finally:
         executor.close()
     print(result.summary())
     print(f"wrote {result.path}")
     return 0
+
+
+def _set_config(config, cset, args):
+    """The config for --controllers' set: controllers [1, 2] (the paper's pair, as the shipped
+    configs name it) become every controller of the set, 1..K; another list is a subset by id,
+    checked against the set."""
+    import dataclasses
+    if cset is None:
+        return config
+    ids = tuple(range(1, len(cset) + 1))
+    if config.controllers == (1, 2):
+        return dataclasses.replace(config, controllers=ids)
+    missing = [c for c in config.controllers if c not in ids]
+    if missing:
+        raise CliError(f"--config {args.config}: controllers {list(config.controllers)} name ids {missing} that "
+                       f"--controllers {args.controllers} does not have (ids 1..{len(cset)}: {', '.join(cset.names)})")
+    return config
 
 
 def run_info(args):
@@ -90,6 +113,7 @@ def run_info(args):
           f"{'closed' if meta['closed'] else 'NOT closed'}; points per iteration: "
           + " ".join(str(int(v)) for v in arrays["iter_points"]))
     print(f"model: {built.name} ({built.digest()})")
+    _print_set(args, meta)
     print("failed transitions: " + (", ".join(f"{names[c]} {k}" for c, k in zip(codes, counts)) or "none"))
     if "borrowed_from" in arrays:
         borrowed = int(np.sum(arrays["borrowed_from"] >= 0))
@@ -98,3 +122,16 @@ def run_info(args):
     print("quasi-2-D structure (deg, deg/s): spread and residual after a quadratic fit over (q1, qd4)")
     print(format_table(quasi_2d_spread(arrays)))
     return 0
+
+
+def _print_set(args, meta):
+    """The mesh's controller set (when it is not the model's own), checked against --controllers."""
+    from ..analysis.mesh.artifact import mesh_controller_set, mesh_model, question_controllers
+    cset = mesh_controller_set(meta)
+    if cset is not None:
+        print(f"controller set: {cset.name} ({cset.digest()}): " + ", ".join(
+            f"{n} (id {i})" for i, n in enumerate(cset.names, start=1)))
+    if getattr(args, "controllers", None):
+        given = controller_set(args, mesh_model(meta))
+        with blame("--controllers", args.controllers):
+            question_controllers(given, meta)

@@ -7,8 +7,8 @@ import sys
 import numpy as np
 
 from .args import CliError, finite, show_progress
-from .options import (add_executor, add_json, add_question, add_quiet, examples, json_dump, load_mesh, model_or_none,
-                      nonnegative_int, policy, positive_int)
+from .options import (add_executor, add_json, add_question, add_quiet, controller_name, controller_spec, examples,
+                      json_dump, load_mesh, model_or_none, nonnegative_int, policy, positive_int, question_set)
 
 DEG = 180 / math.pi
 
@@ -70,6 +70,7 @@ def run(args):
     path = args.mesh or args.discrete
     option = "--mesh" if args.mesh else "--discrete"
     mesh = load_mesh(path, args, option) if path else None
+    cset = question_set(args) if mesh is None else None  # with a mesh: the mesh's (load_mesh checked --controllers)
     start, what = _start_states(args, mesh)
     executor = None
     if args.executor != "serial":
@@ -80,7 +81,7 @@ def run(args):
                                chain=bool(args.mesh), check_liftoff=args.check_liftoff,
                                burn_in=args.burn_in, max_steps=args.max_steps, walkers=args.walkers,
                                seed=args.seed, progress=show_progress(args), executor=executor,
-                               model=model_or_none(args))
+                               model=model_or_none(args), controllers=cset)
     finally:
         if executor is not None:
             executor.close()
@@ -90,7 +91,9 @@ def run(args):
         json_dump(run)
         return 0
     kind = "mesh chain (eq. 14)" if args.mesh else "full simulation" + (" on the mesh's slope columns" if path else "")
-    print(f"{kind}: controller {args.controller}, slopes ~ N({args.mu:g}, {args.sigma:g}) deg, from {what}")
+    name = controller_name(args, mesh)
+    who = args.controller if name is None else f"{name} (id {controller_spec(args, mesh)})"
+    print(f"{kind}: controller {who}, slopes ~ N({args.mu:g}, {args.sigma:g}) deg, from {what}")
     # a chain life stopped in a state that cannot fail (analysis.chain.lives.chain_lives) makes the mean infinite
     stopped = bool(args.mesh) and not math.isfinite(run["mean"]) and not (
         run["failures"] == 0 and run["steps"] == run["lives"] * args.max_steps)

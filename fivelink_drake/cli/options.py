@@ -2,9 +2,10 @@
 
 One place for each option name and its meaning: MESH (a positional, the mesh artifact),
 ``--controller``/``--mu``/``--sigma`` (the question), the policies' ``--sigma-n``/``--band``,
-``--model``, ``--seed``, ``--quiet``, ``--json``; and the loaders that turn them into objects
-with one-line errors: `load_mesh` (checked against the code and its own model), `policy`,
-`model_or_none`.
+``--model``, ``--controllers`` (every command, `add_controllers_option`), ``--seed``,
+``--quiet``, ``--json``; and the loaders that turn them into objects with one-line errors:
+`load_mesh` (checked against the code, its own model and its controller set), `policy`,
+`controller_spec`, `controller_set`, `model_or_none`.
 """
 from __future__ import annotations
 
@@ -17,8 +18,13 @@ positive_int = integer(1)
 nonnegative_int = integer(0)
 finite_float = number()
 
-POLICY_HELP = ("a controller id of the mesh, random, simple (the paper's switching on a noisy one-step "
-               "slope estimate) or optimal (policy iteration on the mesh's chain)")
+POLICY_HELP = ("a controller of the mesh or of --controllers, by id or name (e.g. 2, c3), random, simple (the "
+               "paper's switching on a noisy one-step slope estimate; over more than two controllers the best "
+               "fixed controller for the estimate) or optimal (policy iteration on the mesh's chain)")
+CONTROLLERS_HELP = ("controller-set file: a name in configs/controllers/ ({names}) or a path to a .toml "
+                    "(docs/controllers.md); every controller must walk on level ground (default: the mesh's "
+                    "set for a mesh command, else the model's own two controllers, = paper)")
+POLICY_NAMES = ("random", "simple", "optimal")
 QUIET_HELP = "no progress bar (there is none unless stderr is a terminal)"
 MAKE_TARGETS = {"mesh": "make mesh", "mesh_c1": "make mesh-c1", "mesh_c2": "make mesh-c2",
                 "mesh_paper": "make mesh-paper", "mesh_ci": "make demo"}
@@ -68,12 +74,100 @@ def add_executor(parser, default: str, help: str):
 
 def policy(args, mesh=None):
     """--controller as a controller id, "random" or a policy object (`policies.make_policy`; the
-    mesh's own when a `Mesh` is given)."""
+    mesh's own when a `Mesh` is given); a name is resolved in the controller set (`controller_spec`)."""
     from ..analysis.questions.policies import make_policy
+    spec = controller_spec(args, mesh)
+    if spec == "simple" and mesh is None:
+        cset = question_set(args)
+        if cset is not None:  # the band policy is the paper's pair's; a set's is `policies.BestFixed`
+            raise CliError(f"--controller simple: over the {len(cset)} controllers of set {cset.name} it is the best "
+                           "fixed controller for the estimated slope, chosen on a mesh's chain: give a mesh "
+                           "(montecarlo --discrete MESH, walk --mesh MESH) or choose a controller")
     with blame("--controller/--sigma-n/--band", f"{args.controller}/{args.sigma_n:g}/{args.band[0]:g},{args.band[1]:g}"):
         if mesh is None:
-            return make_policy(args.controller, None, args.mu, args.sigma, args.sigma_n, args.band)
-        return mesh.policy(args.controller, args.mu, args.sigma, args.sigma_n, args.band)
+            return make_policy(spec, None, args.mu, args.sigma, args.sigma_n, args.band)
+        return mesh.policy(spec, args.mu, args.sigma, args.sigma_n, args.band)
+
+
+def controller_spec(args, mesh=None) -> str:
+    """--controller as "random", "simple", "optimal" or a controller id (digits): a name (or id)
+    is resolved in the mesh's controller set, else in --controllers' set; without a set, ``cN``
+    names the model's own controller N (an id is passed on as given and checked where it is used)."""
+    text = str(args.controller)
+    if text in POLICY_NAMES:
+        return text
+    cset = mesh.controller_set if mesh is not None else question_set(args)
+    if cset is None:
+        return text[1:] if text[:1] == "c" and text[1:].isdigit() else text
+    from ..control.sets import ControllerSetError
+    try:
+        return str(cset.resolve(text))
+    except ControllerSetError as err:
+        raise CliError(f"--controller {text}: {err}; or random, simple, optimal") from None
+
+
+def controller_name(args, mesh=None, cid=None):
+    """The name of controller id `cid` (default: --controller's) in the question's set, or None
+    when there is no set other than the model's own (or the choice is a policy)."""
+    cset = mesh.controller_set if mesh is not None else question_set(args)
+    spec = controller_spec(args, mesh) if cid is None else str(cid)
+    return None if cset is None or not spec.isdigit() else cset.name_of(int(spec))
+
+
+def question_ids(args, mesh=None) -> tuple:
+    """The controller ids a command may name: the mesh's, else those of --controllers' set (1..K),
+    else the model's own (--model's Table III, or controllers 1 and 2)."""
+    if mesh is not None:
+        return tuple(mesh.controllers)
+    cset = question_set(args)
+    if cset is not None:
+        return tuple(range(1, len(cset) + 1))
+    model = model_or_none(args)
+    return (1, 2) if model is None else tuple(model.controller_ids)
+
+
+def add_controllers_option(parser):
+    """--controllers FILE|NAME: the controller set every simulation and mesh of the command uses."""
+    from ..control.sets import available_controller_sets
+    parser.add_argument("--controllers", default=None, metavar="FILE|NAME",
+                        help=CONTROLLERS_HELP.format(names=", ".join(available_controller_sets())))
+
+
+def controller_set(args, model=None):
+    """--controllers' `ControllerSet`, read under `model` (a ModelSpec; None: the literal model)
+    and checked to walk on level ground (`gaits.load_walking_set`), or None when not given. A bad
+    file, or a controller that cannot walk: CliError of one line (the message names the file)."""
+    name = getattr(args, "controllers", None)
+    if not name:
+        return None
+    key = (name, None if model is None else model.digest())
+    cached = getattr(args, "_controller_set", None)
+    if cached is not None and cached[0] == key:
+        return cached[1]
+    from ..control.sets import ControllerSetError
+    from ..gaits import load_walking_set
+    try:
+        cset, _ = load_walking_set(name, model=model)
+    except ControllerSetError as err:
+        raise CliError(str(err)) from None
+    args._controller_set = (key, cset)
+    return cset
+
+
+def question_set(args, model=None):
+    """The controller set of a command without a mesh: --controllers' (under --model), or None
+    when it is not given or is the model's own controllers (`control.sets.non_default`)."""
+    from ..control.sets import non_default
+    model = model_or_none(args) if model is None else model
+    return non_default(controller_set(args, model), model)
+
+
+def walker_kw(args, mesh=None) -> dict:
+    """`model_kw` plus {"controllers": set} when the mesh's set (with a `Mesh`), else --controllers',
+    is another set than the model's own."""
+    kw = model_kw(args)
+    cset = mesh.controller_set if mesh is not None else question_set(args, kw.get("model"))
+    return kw if cset is None else {**kw, "controllers": cset}
 
 
 def model_or_none(args):
@@ -88,9 +182,10 @@ def model_kw(args) -> dict:
 
 
 def load_mesh(path, args=None, option="MESH"):
-    """The `Mesh` at `path`, checked against the code and its own model (the model file it
-    records); with --model, that model must be the mesh's. `option` names the path in the error
-    when the file is missing."""
+    """The `Mesh` at `path`, checked against the code, its own model (the model file it records)
+    and its controller set; with --model, that model must be the mesh's, and with --controllers
+    that set (read under the mesh's model). `option` names the path in the error when the file
+    is missing."""
     from ..analysis.questions.mesh import Mesh
     check_mesh_file(option, path)
     mesh = Mesh.load(path)
@@ -98,6 +193,11 @@ def load_mesh(path, args=None, option="MESH"):
         from ..analysis.mesh.artifact import question_model
         with blame("--model", args.model):
             question_model(load_model_option(args), mesh.meta)
+    if args is not None and getattr(args, "controllers", None):
+        from ..analysis.mesh.artifact import question_controllers
+        cset = controller_set(args, mesh.model)
+        with blame("--controllers", args.controllers):
+            question_controllers(cset, mesh.meta)
     return mesh
 
 

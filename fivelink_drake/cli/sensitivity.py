@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 
 from .args import CliError, blame, finite, integer, load_model_option, number, output_file
-from .options import add_json, add_question, json_dump, policy
+from .options import add_json, add_question, controller_set, controller_spec, json_dump, policy
 
 EPILOG = """\
 examples:
@@ -47,16 +47,18 @@ def run(args):
     model = load_model_option(args)
     if args.controller == "optimal":
         raise CliError("--controller optimal: the optimal policy needs a mesh per variant; use 1, 2, random or simple")
-    names = _names(args, model)
+    cset = controller_set(args, model)
+    spec = controller_spec(args)
+    names = _names(args, model, spec, cset)
     plot = output_file("--plot", args.plot, (".png",)) if args.plot else None
-    controller = _controller(args)
+    controller = _controller(args, spec)
     say = None if args.quiet else (lambda text: print(f"fivelink sensitivity: {text} ({args.lives} lives)",
                                                       file=sys.stderr, flush=True))
     with blame("--param", ",".join(names)):
         result = sens.sensitivity(model, controller, args.mu, args.sigma, names, args.rel, args.lives,
-                                  seed=args.seed, max_steps=args.max_steps, progress=say)
+                                  seed=args.seed, max_steps=args.max_steps, progress=say, controller_set=cset)
     if args.all:
-        result["skipped"] = sens.all_parameters(model, args.controller)[1]
+        result["skipped"] = sens.all_parameters(model, spec, cset)[1]
     if plot:
         from ..plots.tornado import tornado
         plot.parent.mkdir(parents=True, exist_ok=True)
@@ -70,24 +72,26 @@ def run(args):
     return 0
 
 
-def _names(args, model):
-    from ..analysis.truth.sensitivity import all_parameters, perturbable
+def _names(args, model, spec, cset=None):
+    from ..analysis.truth.sensitivity import REFERENCES, all_parameters, perturbable, variant_set
     if bool(args.param) == bool(args.all):
         raise CliError("give --param NAME[,NAME...] or --all (one of the two)")
     if args.all:
-        return all_parameters(model, args.controller)[0]
+        return all_parameters(model, spec, cset)[0]
     names = [n.strip() for n in args.param.split(",") if n.strip()]
     for name in names:
         with blame("--param", name):
-            why = perturbable(model, name, args.controller if args.controller.isdigit() else None)
+            why = ("with --controllers the Table III references are the controller file's: edit the file instead"
+                   if name in REFERENCES and variant_set(cset, model) is not None else
+                   perturbable(model, name, spec if spec.isdigit() else None))
         if why:
             raise CliError(f"--param {name}: {why}")
     return names
 
 
-def _controller(args):
-    if args.controller in ("random",) or args.controller.isdigit():
-        return args.controller
+def _controller(args, spec):
+    if spec in ("random",) or spec.isdigit():
+        return spec
     return policy(args, None)
 
 

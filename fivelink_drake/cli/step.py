@@ -7,7 +7,7 @@ import sys
 import numpy as np
 
 from .args import output_file, show_progress
-from .options import examples, model_or_none
+from .options import examples, model_or_none, question_set
 
 
 
@@ -36,10 +36,12 @@ def run(args):
     from ..fast.failures import failure_names
 
     results = output_file("--out", args.results, (".csv", ".npy"))
+    cset = question_set(args)  # the rows' controller ids are ids of --controllers' set
     X, controllers, slopes = read_rows(args.rows)
     bar = tqdm(total=len(X), unit="row", desc="rows (drake)", disable=args.engine == "fast" or not show_progress(args),
                file=sys.stderr)
-    result = step_rows(args.engine, X, controllers, slopes, progress=bar.update, model=model_or_none(args))
+    result = step_rows(args.engine, X, controllers, slopes, progress=bar.update, model=model_or_none(args),
+                       controller_set=cset)
     bar.close()
     results.parent.mkdir(parents=True, exist_ok=True)
     write_results(results, result)

@@ -19,7 +19,9 @@ def add(sub):
     val.add_argument("--budget", type=positive_int, default=200_000,
                      help="simulated steps per case at most: lives = min(budget / predicted mean, enough for ±5%% on the "
                           "mean and the residual life, 8000)")
-    val.add_argument("--cases", default="all", help="all, table5, or a list like 2:5:1,1:0:3 (controller:mu:sigma)")
+    val.add_argument("--cases", default="all",
+                     help="all, table5, or a list like 2:5:1,1:0:3 (controller:mu:sigma; a controller by id or, "
+                          "on a mesh of a controller set, by name: c3:0:2)")
     val.add_argument("--no-continuous", action="store_true", help="skip the continuous-slope runs of Table V's cases")
     val.add_argument("--seed", type=nonnegative_int, default=0,
                      help="seed of the simulations: life i draws from the generator [seed, i] (continuous runs: seed + 1)")
@@ -45,12 +47,24 @@ def _cases(text):
         raise CliError(f"--cases must be all, table5 or controller:mu:sigma[,...], got {text!r}") from None
 
 
+def _named(controller, mesh):
+    """A case's controller: a name of the mesh's controller set as its id (text)."""
+    from ..control.sets import ControllerSetError
+    if mesh.controller_set is None or controller in ("random", "simple", "optimal"):
+        return controller
+    try:
+        return str(mesh.controller_set.resolve(controller))
+    except ControllerSetError as err:
+        raise CliError(f"--cases: {err}") from None
+
+
 def run(args):
     from pathlib import Path
     from ..analysis.truth.validation import run_validation
     output_dir("--out", args.out)
     cases = _cases(args.cases)
     mesh = load_mesh(args.mesh, args)
+    cases = [(_named(c, mesh), m, sg) for c, m, sg in cases]
     for other in args.convergence:
         check_mesh_file("--convergence", other)
     Path(args.out).mkdir(parents=True, exist_ok=True)

@@ -8,7 +8,8 @@ import sys
 import numpy as np
 
 from .args import CliError, blame, integer, number, output_dir, output_file, show_progress
-from .options import add_policy_options, add_quiet, examples, load_mesh, model_kw, policy
+from .options import (add_policy_options, add_quiet, controller_spec, examples, load_mesh, policy, question_ids,
+                      walker_kw)
 
 DEG = 180 / math.pi
 MAX_WALK_STEPS = 1_000_000
@@ -29,11 +30,12 @@ def add(sub):
                          "fivelink walk --engine fast --steps 1000 --terrain slopes --mu -2 --sigma 2 --controller simple",
                          "(each walks all its steps; rougher ground, e.g. --sigma 3 or --mu 4, ends in a fall, "
                          "exit status 1)"))
-    walk.add_argument("--controller", default="1", choices=["1", "2", "random", "simple", "optimal"],
-                      help="controller of Table II/III; 'random': drawn uniformly each step (--seed); 'simple': "
+    walk.add_argument("--controller", default="1",
+                      help="controller of Table II/III (1, 2), or of --controllers by id or name (e.g. c3); "
+                           "'random': drawn uniformly each step (--seed); 'simple': "
                            "the paper's switching on a noisy estimate of each step's slope (--sigma-n, --band; "
-                           "noise from --seed); 'optimal': policy iteration on --mesh's chain for --terrain slopes "
-                           "--mu --sigma")
+                           "noise from --seed; over more than two controllers it needs --mesh); 'optimal': policy "
+                           "iteration on --mesh's chain for --terrain slopes --mu --sigma")
     walk.add_argument("--steps", type=integer(1, MAX_WALK_STEPS), default=20,
                       help=f"number of steps to walk, at most {MAX_WALK_STEPS:,} (>= 1)")
     walk.add_argument("--terrain", default="sine", choices=["flat", "sine", "slopes"],
@@ -49,7 +51,8 @@ def add(sub):
                       help=f"integrator accuracy of --engine drake, in [{ACCURACY_RANGE[0]:g}, "
                            f"{ACCURACY_RANGE[1]:g}] (default 1e-4)")
     add_policy_options(walk)
-    walk.add_argument("--mesh", metavar="MESH", help="--controller optimal only: the mesh artifact its policy is computed on")
+    walk.add_argument("--mesh", metavar="MESH", help="--controller optimal (or simple over more than two controllers) "
+                                                     "only: the mesh artifact its policy is computed on")
     walk.add_argument("--json", metavar="PATH", help="write the per-step log (degrees; schema fivelink-walk/1) here")
     walk.add_argument("--html", metavar="PATH",
                       help="write a self-contained playback page here (open it in any browser; no server)")
@@ -71,9 +74,10 @@ def run(args):
 
     _check_walk_args(args)
     terrain = _walk_terrain(args)
-    controller = _walk_controller(args)
-    walker, meshcat = _walk_engine(args)
-    known = walker.controllers if getattr(args, "model", None) else CONTROLLERS
+    mesh = load_mesh(args.mesh, args, "--mesh") if args.mesh else None
+    controller = _walk_controller(args, mesh)
+    walker, meshcat = _walk_engine(args, mesh)
+    known = walker.controllers if getattr(args, "model", None) or "controllers" in walker_kw(args, mesh) else CONTROLLERS
     x0 = reference_guess(known[controller if isinstance(controller, int) else getattr(controller, "start", 1)])
     bar = tqdm(total=args.steps, unit="step", desc=f"walk ({args.engine})", disable=not show_progress(args),
                file=sys.stderr)
@@ -104,8 +108,11 @@ def _check_walk_args(args):
         if given:
             raise CliError(f"{' '.join(given)}: only --terrain slopes has a slope distribution "
                            f"(--terrain {args.terrain} is fixed); drop the option or use --terrain slopes")
-    if args.mesh and args.controller != "optimal":
-        raise CliError(f"--mesh {args.mesh}: only --controller optimal uses a mesh; drop --mesh")
+    if args.mesh and args.controller not in ("optimal", "simple"):
+        raise CliError(f"--mesh {args.mesh}: only --controller optimal (or simple) uses a mesh; drop --mesh")
+    if args.mesh and args.controller == "simple" and args.terrain != "slopes":
+        raise CliError("--controller simple --mesh: the policy is chosen for --terrain slopes' --sigma; "
+                       "use --terrain slopes")
     if args.controller == "optimal" and not (args.mesh and args.terrain == "slopes"):
         raise CliError("--controller optimal: needs --mesh MESH (the policy is computed on its chain) and --terrain "
                        "slopes (its --mu and --sigma are the question); or use --controller simple")
@@ -121,14 +128,19 @@ def _check_walk_args(args):
         output_dir("--plots", args.plots)
 
 
-def _walk_controller(args):
+def _walk_controller(args, mesh=None):
     """--controller as an id, "random" or a policy object (simple, optimal: `analysis.questions.policies`,
     which both walkers take as a `sim.policy.Chooser`)."""
     if args.controller == "random":
         return "random"
     if args.controller not in ("simple", "optimal"):
-        return int(args.controller)
-    return policy(args, load_mesh(args.mesh, args, "--mesh") if args.controller == "optimal" else None)
+        spec = controller_spec(args)
+        known = question_ids(args)
+        if not spec.isdigit() or int(spec) not in known:
+            raise CliError(f"--controller {args.controller}: choose one of {', '.join(map(str, known))}, random, "
+                           "simple, optimal (or a controller of --controllers FILE by name or id)")
+        return int(spec)
+    return policy(args, mesh)
 
 
 def _walk_terrain(args):
@@ -139,11 +151,12 @@ def _walk_terrain(args):
         return make_terrain("slopes", mu=args.mu, sigma=args.sigma, seed=args.seed)
 
 
-def _walk_engine(args):
-    """(walker, meshcat or None) for --engine, --accuracy, --html and --plots."""
+def _walk_engine(args, mesh=None):
+    """(walker, meshcat or None) for --engine, --accuracy, --html and --plots; the controllers
+    are --mesh's set, else --controllers'."""
     from ..engines import make_walker
     if args.engine == "fast":
-        return make_walker("fast", **model_kw(args)), None
+        return make_walker("fast", **walker_kw(args, mesh)), None
     from ..sim.walker import WalkerOptions
     accuracy = 1e-4 if args.accuracy is None else args.accuracy
     with blame("--accuracy", accuracy):
@@ -152,7 +165,7 @@ def _walk_engine(args):
     if args.html:
         from ..sim.playback import quiet_meshcat
         meshcat = quiet_meshcat()
-    return make_walker("drake", options=options, meshcat=meshcat, **model_kw(args)), meshcat
+    return make_walker("drake", options=options, meshcat=meshcat, **walker_kw(args, mesh)), meshcat
 
 
 def _write_walk(args, log, meshcat, x0, terrain) -> tuple[list, list]:
