@@ -1,0 +1,184 @@
+"""Controller sets through the engines, meshes, policies and the command line (issue 22): a mesh
+over three controllers of family4, its optimal and simple policies, `--controllers` on the
+command line, one-line errors for bad files, and the default path unchanged."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from fivelink_drake.cli import main
+from fivelink_drake.control.sets import load_controller_set
+
+CI_TINY = """[mesh]
+controllers = [{ids}]
+slope_min_deg = -8.0
+slope_max_deg = 8.0
+slope_step_deg = 8.0
+threshold = 2.89
+radius_scale = {scale}
+radii_e3 = [3.5, 12.6, 2.6, 4.7, 1.4, 36.0, 2.4, 15.4, 66.6, 2.4]
+seed_states = 5
+seed = 0
+max_iterations = {iterations}
+check_liftoff = true
+
+[run]
+batch_rows = 512
+"""
+# A controller in no shipped file (the issue's example of one that walks: a 0.671 m step in 0.673 s).
+MINE = """name = "mine"
+[controllers.wide]
+q2_ref = 255.0
+q3_ref = 0.0
+q4_ref1 = -45.0
+q4_ref2 = 0.0
+q5_ref = -50.0
+"""
+
+
+def cli(capsys, *args):
+    """(exit status, stdout, stderr) of `fivelink ARGS` run in this process."""
+    code = main([str(a) for a in args])
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+@pytest.fixture(scope="module")
+def tiny3(tmp_path_factory):
+    """A CI-sized mesh over c1, c2, c3 of family4 (ids 1..3 of the set; radius 4x Table IV, 5 seed
+    states, slopes -8, 0, 8 deg), built by `fivelink mesh --controllers family4` (~7 s)."""
+    tmp = tmp_path_factory.mktemp("k3")
+    (tmp / "k3.toml").write_text(CI_TINY.format(ids="1, 2, 3", scale=4.0, iterations=0))
+    out = tmp / "mesh_k3.npz"
+    assert main(["mesh", "--config", str(tmp / "k3.toml"), "--controllers", "family4", "--out", str(out),
+                 "--executor", "serial", "--quiet"]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def mesh3(tiny3):
+    from fivelink_drake.analysis.questions.mesh import Mesh
+    return Mesh.load(tiny3)
+
+
+def test_a_three_controller_mesh_closes_and_records_its_set(mesh3):
+    from fivelink_drake.analysis.mesh.build import model_hash
+    from fivelink_drake.analysis.mesh.config import MeshConfig
+    family4 = load_controller_set("family4")
+    assert mesh3.closed and mesh3.controllers == [1, 2, 3] and mesh3.points > 100
+    assert mesh3.controller_set.digest() == family4.digest() and mesh3.controller_set.names == family4.names
+    assert mesh3.meta["controller_set"]["name"] == "family4"
+    config = MeshConfig(**mesh3.config)
+    assert mesh3.meta["model_hash"] == model_hash(config, controllers=family4)
+    with pytest.raises(ValueError, match=r"name ids \[3\] that the controller set does not have"):
+        model_hash(config)  # the model's own set has no controller 3
+    pair = MeshConfig(**{**mesh3.config, "controllers": (1, 2)})  # family4's c1, c2 are the paper's numbers
+    assert model_hash(pair, controllers=family4) != model_hash(pair) == model_hash(pair, controllers=load_controller_set("paper"))
+    assert mesh3.controller_name(3) == "c3"
+    assert set(mesh3.nominal_points()) == {1, 2, 3}
+
+
+@pytest.mark.parametrize("mu, sigma", [(0.0, 2.0), (4.0, 2.0), (2.0, 3.0)])
+def test_the_optimal_policy_over_three_controllers_beats_each_fixed_one(mesh3, mu, sigma):
+    """Eq. 15 of the optimal policy (policy iteration over the mesh's three controllers) is at
+    least each fixed controller's; the simple policy is a best fixed controller per estimate bin."""
+    from fivelink_drake.analysis.questions.policies import BestFixed, Optimal
+    best = mesh3.policy("optimal", mu, sigma)
+    assert isinstance(best, Optimal) and set(np.unique(best.table)) <= {1, 2, 3}
+    opt = mesh3.question(best, mu, sigma).steps_eq15
+    fixed = {c: mesh3.question(str(c), mu, sigma).steps_eq15 for c in (1, 2, 3)}
+    assert all(opt >= v * (1 - 1e-6) for v in fixed.values()), (opt, fixed)
+    simple = mesh3.policy("simple", mu, sigma)
+    assert isinstance(simple, BestFixed) and simple.table.shape == (3,)
+    for b, c in enumerate(simple.table):  # each bin's controller has the longest life on N(s_b, sigma)
+        assert simple.lives[c][b] == max(v[b] for v in simple.lives.values())
+    W = simple.column_weights(mesh3, mu, sigma)
+    np.testing.assert_allclose(W.sum(axis=1), 1.0, atol=1e-12)
+
+
+def test_commands_on_the_mesh_name_its_controllers_and_refuse_another_set(mesh3, tiny3, capsys):
+    code, out, err = cli(capsys, "analyze", tiny3, "--controller", "c3", "--mu", "0", "--sigma", "2", "--json")
+    r = json.loads(out)
+    assert code == 0 and r["controller"] == "3" and r["controller_name"] == "c3"
+    assert r["steps_eq15"] == pytest.approx(mesh3.question("3", 0.0, 2.0).steps_eq15, rel=1e-12)
+    code, out, err = cli(capsys, "analyze", tiny3, "--controller", "optimal", "--mu", "4", "--sigma", "2")
+    assert code == 0 and "optimal policy over c1, c2, c3:" in out
+    for args in (("analyze", tiny3, "--controllers", "family8"), ("analyze", tiny3, "--controllers", "paper"),
+                 ("analyze", tiny3, "--controller", "c4"), ("safety", tiny3, "--controllers", "family8")):
+        code, out, err = cli(capsys, *args)
+        assert code == 2 and err.count("\n") == 1 and err.startswith("fivelink: error: "), (args, err)
+
+
+def test_montecarlo_of_a_controller_from_a_file_is_the_python_api(tmp_path):
+    """`fivelink montecarlo --controllers FILE --controller NAME` for a controller written in a
+    temporary file (in no shipped set) gives the numbers of `run_question(..., controllers=set)`."""
+    from fivelink_drake.analysis.truth.montecarlo import run_question
+    from fivelink_drake.gaits import load_walking_set
+    path = tmp_path / "mine.toml"
+    path.write_text(MINE)
+    cset, gaits = load_walking_set(path)
+    shipped = [p.digest_array() for name in ("paper", "family4", "family8") for p in load_controller_set(name).params]
+    assert not any(np.array_equal(cset["wide"].digest_array(), d) for d in shipped)
+    assert gaits["wide"].step_length == pytest.approx(0.671, abs=0.001)
+    r = subprocess.run([sys.executable, "-m", "fivelink_drake.cli", "montecarlo", "--controllers", str(path),
+                        "--controller", "wide", "--mu", "4", "--sigma", "3", "--lives", "6", "--max-steps", "100",
+                        "--seed", "3", "--json"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    got = json.loads(r.stdout)
+    want = run_question("1", 4.0, 3.0, 6, max_steps=100, seed=3, controllers=cset)
+    for key in ("mean", "median", "lives", "failures", "censored", "steps", "causes", "residual_mean"):
+        assert got[key] == want[key], key
+    assert got["controller_name"] == "wide" and got["controller_set"]["digest"] == cset.digest()
+
+
+BAD = [("q5_ref = -50.0\n", "", "controllers.wide.q5_ref: missing"),
+       ("q5_ref = -50.0\n", "q5_ref = -50.0\nalpha = [0.75, 0.75, 1.2, 0.75]\n", "controllers.wide.alpha"),
+       ("q2_ref = 255.0\nq3_ref = 0.0\nq4_ref1 = -45.0\nq4_ref2 = 0.0\nq5_ref = -50.0\n",
+        "q2_ref = 250.0\nq3_ref = 0.0\nq4_ref1 = -45.0\nq4_ref2 = 0.0\nq5_ref = -55.0\n",
+        "wide: no level-ground gait: falls at step 3 (swing_knee)")]
+
+
+@pytest.mark.parametrize("old, new, needle", BAD, ids=["missing field", "alpha out of range", "cannot walk"])
+def test_a_bad_controller_file_is_one_line_exit_2(tmp_path, capsys, old, new, needle):
+    path = tmp_path / "bad.toml"
+    path.write_text(MINE.replace(old, new))
+    for args in (("montecarlo", "--lives", "1"), ("walk", "--steps", "1"), ("mesh", "--config", "ci", "--out",
+                                                                          tmp_path / "m.npz")):
+        code, out, err = cli(capsys, *args, "--controllers", path)
+        assert code == 2 and err.count("\n") == 1 and out == "", (args, err)
+        assert err.startswith(f"fivelink: error: controller file {path}: ") and needle in err, err
+
+
+def test_the_default_set_is_the_default_path(ci_mesh, tmp_path, capsys):
+    """`--controllers paper` (the model's own two controllers) is no option at all: the CI mesh's
+    hash, a short mesh built both ways (its every array), and `analyze --json` answers agree."""
+    from fivelink_drake.analysis.mesh.artifact import load_mesh
+    from fivelink_drake.analysis.mesh.build import model_hash
+    from fivelink_drake.analysis.mesh.config import MeshConfig
+    from fivelink_drake.analysis.mesh.executors import step_map
+    paper = load_controller_set("paper")
+    config = MeshConfig.named("ci")
+    _, meta = load_mesh(ci_mesh)
+    assert meta["model_hash"] == model_hash(config) == model_hash(config, controllers=paper)
+    assert step_map(None, paper) is step_map() is not step_map(None, load_controller_set("family4"))
+    (tmp_path / "short.toml").write_text(CI_TINY.format(ids="1, 2", scale=3.0, iterations=3))
+    metas = []
+    for extra in ((), ("--controllers", "paper")):
+        out = tmp_path / f"short{len(extra)}.npz"
+        code, _, err = cli(capsys, "mesh", "--config", tmp_path / "short.toml", "--out", out, "--executor", "serial",
+                           "--quiet", *extra)
+        assert code == 0, err
+        metas.append(load_mesh(out)[1])
+    assert metas[0]["checksum"] == metas[1]["checksum"] and metas[0]["model_hash"] == metas[1]["model_hash"]
+    assert "controller_set" not in metas[1]
+    for question in (("1", "0", "2"), ("random", "0", "3"), ("optimal", "4", "2")):
+        answers = []
+        for extra in ((), ("--controllers", "paper")):
+            c, mu, sg = question
+            code, out, err = cli(capsys, "analyze", ci_mesh, "--controller", c, "--mu", mu, "--sigma", sg, "--json",
+                                 *extra)
+            assert code == 0, err
+            answers.append({k: v for k, v in json.loads(out).items() if k != "solve_s"})
+        assert answers[0] == answers[1], question
