@@ -106,6 +106,7 @@ def run_info(args):
     if getattr(args, "model", None):
         with blame("--model", args.model):
             question_model(load_model_option(args), meta)
+    cset = _mesh_set(args, meta)  # checked against --controllers before anything is printed
     names = meta["failure_names"]
     cause = arrays["cause"]
     codes, counts = np.unique(cause[cause > 0], return_counts=True)
@@ -113,7 +114,9 @@ def run_info(args):
           f"{'closed' if meta['closed'] else 'NOT closed'}; points per iteration: "
           + " ".join(str(int(v)) for v in arrays["iter_points"]))
     print(f"model: {built.name} ({built.digest()})")
-    _print_set(args, meta)
+    if cset is not None:
+        print(f"controller set: {cset.name} ({cset.digest()}): " + ", ".join(
+            f"{n} (id {i})" for i, n in enumerate(cset.names, start=1)))
     print("failed transitions: " + (", ".join(f"{names[c]} {k}" for c, k in zip(codes, counts)) or "none"))
     if "borrowed_from" in arrays:
         borrowed = int(np.sum(arrays["borrowed_from"] >= 0))
@@ -124,14 +127,12 @@ def run_info(args):
     return 0
 
 
-def _print_set(args, meta):
-    """The mesh's controller set (when it is not the model's own), checked against --controllers."""
+def _mesh_set(args, meta):
+    """The mesh's controller set (None: the model's own controllers), checked against --controllers."""
     from ..analysis.mesh.artifact import mesh_controller_set, mesh_model, question_controllers
-    cset = mesh_controller_set(meta)
-    if cset is not None:
-        print(f"controller set: {cset.name} ({cset.digest()}): " + ", ".join(
-            f"{n} (id {i})" for i, n in enumerate(cset.names, start=1)))
+    cset = mesh_controller_set(meta)  # ArtifactError (a ValueError: one line) if its record is damaged
     if getattr(args, "controllers", None):
         given = controller_set(args, mesh_model(meta))
         with blame("--controllers", args.controllers):
             question_controllers(given, meta)
+    return cset

@@ -285,8 +285,11 @@ def question_controllers(controllers, meta: dict | None):
         if built is None:
             mine = "the model's own controllers: drop --controllers (or pass --controllers paper)"
         else:
+            from ...control.sets import SETS_DIR
+            source = meta["controller_set"].get("source") or built.name
+            shipped = Path(source).parent == SETS_DIR and Path(source).stem == built.name
             mine = (f"{built.name} ({built.digest()}): drop --controllers, or pass --controllers "
-                    f"{meta['controller_set'].get('source') or built.name}")
+                    f"{built.name if shipped else source}")
         raise ValueError(f"controller set {controllers.name} ({controllers.digest()}) is not the mesh's set, {mine}; "
                          "or build a mesh for this set (fivelink mesh --controllers ...)")
     return built
