@@ -182,3 +182,19 @@ def test_the_default_set_is_the_default_path(ci_mesh, tmp_path, capsys):
             assert code == 0, err
             answers.append({k: v for k, v in json.loads(out).items() if k != "solve_s"})
         assert answers[0] == answers[1], question
+
+
+@pytest.mark.parametrize("args", [("walk", "--engine", "fast", "--steps", "1", "--controllers", "paper", "--controller", "3"),
+                                  ("walk", "--engine", "fast", "--steps", "1", "--controller", "c3"),
+                                  ("walk", "--engine", "fast", "--steps", "1", "--controllers", "family4",
+                                   "--controller", "c5")])
+def test_walk_refuses_a_controller_outside_the_set(capsys, args):
+    code, out, err = cli(capsys, *args)
+    assert code == 2 and out == "" and err.count("\n") == 1 and err.startswith("fivelink: error: --controller"), err
+
+
+def test_mesh_info_refuses_another_set_before_printing(tiny3, capsys):
+    code, out, err = cli(capsys, "mesh-info", tiny3, "--controllers", "paper")
+    assert code == 2 and out == "" and err.count("\n") == 1 and "pass --controllers family4;" in err, err
+    code, out, err = cli(capsys, "mesh-info", tiny3, "--controllers", "family4")
+    assert code == 0 and "controller set: family4 (" in out and "c3 (id 3)" in out

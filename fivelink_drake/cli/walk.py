@@ -137,7 +137,7 @@ def _walk_controller(args, mesh=None):
         spec = controller_spec(args)
         known = question_ids(args)
         if not spec.isdigit() or int(spec) not in known:
-            raise CliError(f"--controller {args.controller}: choose one of {', '.join(map(str, known))}, random, "
+            raise CliError(f"--controller {args.controller!r}: choose one of {', '.join(map(str, known))}, random, "
                            "simple, optimal (or a controller of --controllers FILE by name or id)")
         return int(spec)
     return policy(args, mesh)
