@@ -2,7 +2,6 @@
 before any work with the option named, text output never prints nan or inf, progress bars only
 on a terminal and labelled, one consistent command line, and `walk --help`'s examples walk."""
 import argparse
-import io
 import os
 import re
 import select

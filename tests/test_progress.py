@@ -1,6 +1,5 @@
 """Monte Carlo progress counts steps (a life can take thousands), with the lives ended as a
 second figure and a total from an estimate of the steps (issue 20, item 3)."""
-import numpy as np
 import pytest
 
 from fivelink_drake.analysis.truth import montecarlo as mcm
