@@ -9,6 +9,7 @@ controller LeafSystem.
 import dataclasses
 import hashlib
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,10 +21,14 @@ from fivelink_drake.fast import kernels as kn
 from fivelink_drake.fast.stepmap import FastStepMap, reference_step, walk_rows
 
 DEG = np.pi / 180
-# Recorded from the code before the options existed: walk_rows(200, seed=7) rows 180..199
-# (sha256 of the rows' states and of the default map's x_next), and the controller digests.
-ROWS_X_SHA256 = "69fdf6cc939f33b280cede41d683069523cdb5eef89c7009188bc08e6e73ab83"
-ROWS_X_NEXT_SHA256 = "6bd7e56c0fc676aefd4e4ff37bd327ffc10a4740c28c4bc130cccdcdcedcfb53"
+# Recorded: walk_rows(200, seed=7) rows 180..199 and the default map's x_next of them
+# (tests/data/default_map_rows.npz), and the controller digests. The rows were first recorded as
+# sha256 digests; those held on one machine only (the commit that recorded them fails them on
+# another with numpy 2.4.6, numba 0.68.1), so the recording is compared within REL_TOL (about 5·10^5 ulp of 1),
+# far below any change of the dynamics or the controller, far above the last-bit differences of
+# another machine's libraries. Bit-identity of two code paths is checked within one run below.
+ROWS = np.load(Path(__file__).parent / "data" / "default_map_rows.npz")
+REL_TOL = 1e-10
 DIGEST_SHIPPED = "3accb9f374eb6c14"  # controllers_digest()
 DIGEST_CONTROLLER_1 = "5fe1d1a8669d05fa"  # controllers_digest({1: CONTROLLERS[1]})
 SWING = "swing_foot_passes"
@@ -59,9 +64,9 @@ def _same(a, b):
 def test_default_map_matches_the_recorded_checksum(fast):
     X, C, S = walk_rows(200, fast, seed=7)
     X, C, S = X[180:], C[180:], S[180:]
-    assert hashlib.sha256(X.tobytes()).hexdigest() == ROWS_X_SHA256
+    np.testing.assert_allclose(X, ROWS["X"], rtol=REL_TOL, atol=REL_TOL)
     r = fast.step_batch(X, C, S)
-    assert hashlib.sha256(r.x_next.tobytes()).hexdigest() == ROWS_X_NEXT_SHA256
+    np.testing.assert_allclose(r.x_next, ROWS["x_next"], rtol=REL_TOL, atol=REL_TOL, equal_nan=True)
 
 
 def test_explicit_default_options_are_bit_identical(fast, rows):

@@ -114,7 +114,11 @@ def test_page_loads_without_errors_and_the_caption_follows_the_clock(chromium, p
     status = re.search(rf'id="{STATUS_ID}" data-time="([0-9.]+)">([^<]*)<', r.stdout)
     assert status, r.stdout[-3000:]
     t = float(status.group(1))
-    assert 0.5 < t < 2.5  # the animation clock ran (about the 1.5 s of page time given)
+    # the animation clock ran, within the 1.5 s of page time given (on a loaded machine most of it
+    # goes to loading the page: 0.13 s was seen with the test suite and a mesh build beside it)
+    assert 0.0 < t < 2.5
+    shown = re.match(r"t = (\d+\.\d\d) s", status.group(2))
+    assert shown and abs(float(shown.group(1)) - t) <= 0.0051, (t, status.group(2))  # the caption shows the clock
     assert re.fullmatch(r"t = \d+\.\d\d s\s+step [01]\s+controller 1\s+slope -?\d+\.\d°", status.group(2)), status.group(2)
 
 
