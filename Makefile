@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 OUT ?= out
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test docs bench parity mesh mesh-c1 mesh-c2 mesh-paper validate validate-c1 validate-c2 fidelity clean
+.PHONY: venv demo test docs bench parity mesh mesh-c1 mesh-c2 mesh-paper mesh-family4 mesh-family8 how-many validate validate-c1 validate-c2 fidelity clean
 
 venv: $(STAMP)
 
@@ -52,6 +52,19 @@ mesh: $(STAMP)
 mesh-c1 mesh-c2 mesh-paper: mesh-%: $(STAMP)
 	mkdir -p $(OUT)
 	$(BIN)/fivelink mesh --config $* --out $(OUT)/mesh_$*.npz $(if $(wildcard $(OUT)/mesh_$*.npz.ckpt),--resume,)
+
+# the default method over a controller set (configs/family.toml; configs/controllers/familyN.toml),
+# resuming if interrupted; then "how many controllers are needed" on the family8 mesh
+# (docs/controllers.md: K = 1, 2, 4, 8 nested, chain against simulation)
+mesh-family4 mesh-family8: mesh-family%: $(STAMP)
+	mkdir -p $(OUT)
+	$(BIN)/fivelink mesh --config family --controllers family$* --out $(OUT)/mesh_family$*.npz \
+		$(if $(wildcard $(OUT)/mesh_family$*.npz.ckpt),--resume,)
+
+HOW_MANY_MESH ?= $(OUT)/mesh_family8.npz
+how-many: $(STAMP)
+	test -f $(HOW_MANY_MESH) || $(MAKE) $(patsubst $(OUT)/mesh_%.npz,mesh-%,$(HOW_MANY_MESH))
+	$(BIN)/python scripts/how_many.py $(HOW_MANY_MESH) $(OUT)/how_many --lives 200 --horizon 1000
 
 # ~32 min on 2 cores on the default mesh: ±5% intervals on the cases up to ~2,000 steps
 VALIDATE_BUDGET ?= 2200000

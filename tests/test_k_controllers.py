@@ -198,3 +198,85 @@ def test_mesh_info_refuses_another_set_before_printing(tiny3, capsys):
     assert code == 2 and out == "" and err.count("\n") == 1 and "pass --controllers family4;" in err, err
     code, out, err = cli(capsys, "mesh-info", tiny3, "--controllers", "family4")
     assert code == 0 and "controller set: family4 (" in out and "c3 (id 3)" in out
+
+
+def test_an_optimal_policy_among_a_subset_chooses_only_those_and_beats_each(mesh3):
+    """`among=(1, 3)`: the policy's table holds only 1 and 3, its eq. 15 life is at least each of
+    theirs, and at most the policy over all three (a larger choice cannot do worse)."""
+    from fivelink_drake.analysis.questions.policies import make_policy
+    mu, sigma = 4.0, 2.0
+    sub = mesh3.policy("optimal", mu, sigma, among=(3, 1))
+    assert set(np.unique(sub.table)) <= {1, 3} and sub.start in (1, 3) and "among 1, 3" in str(sub)
+    assert mesh3.policy("optimal", mu, sigma, among=[1, 3]) is sub  # built once per question
+    life = {c: mesh3.question(str(c), mu, sigma).steps_eq15 for c in (1, 3)}
+    sub_life = mesh3.question(sub, mu, sigma).steps_eq15
+    full_life = mesh3.question(mesh3.policy("optimal", mu, sigma), mu, sigma).steps_eq15
+    assert all(sub_life >= v * (1 - 1e-6) for v in life.values()), (sub_life, life)
+    assert full_life >= sub_life * (1 - 1e-6), (full_life, sub_life)
+    simple = mesh3.policy("simple", mu, sigma, among=(2, 3))
+    assert set(simple.table.tolist()) <= {2, 3} and set(simple.lives) == {2, 3}
+    for among, needle in (((1,), "two or more"), ((1, 7), r"\[7\] not on the mesh")):
+        with pytest.raises(ValueError, match=needle):
+            mesh3.policy("optimal", mu, sigma, among=among)
+    with pytest.raises(ValueError, match="for the simple and optimal policies"):
+        make_policy("1", mesh3, mu, sigma, among=(1, 2))
+
+
+@pytest.mark.parametrize("args, needle", [
+    (("--controller", "optimal", "--among", "c1"), "two or more distinct"),
+    (("--controller", "optimal", "--among", "c1,c1"), "two or more distinct"),
+    (("--controller", "optimal", "--among", "c1,c4"), "c4 is not a controller"),
+    (("--controller", "2", "--among", "1,2"), "only for --controller simple or optimal"),
+])
+def test_among_on_the_command_line_is_refused_in_one_line(tiny3, capsys, args, needle):
+    code, out, err = cli(capsys, "analyze", tiny3, "--mu", "0", "--sigma", "2", *args)
+    assert code == 2 and out == "" and err.count("\n") == 1 and err.startswith("fivelink: error: --among"), err
+    assert needle in err, err
+    code, out, err = cli(capsys, "montecarlo", "--controller", "optimal", "--among", "1,2", "--lives", "1")
+    assert code == 2 and "on a mesh" in err and err.count("\n") == 1, err
+
+
+def test_among_on_the_command_line_is_the_python_api(mesh3, tiny3, capsys):
+    code, out, err = cli(capsys, "analyze", tiny3, "--controller", "optimal", "--among", "c1,3", "--mu", "4",
+                         "--sigma", "2", "--json")
+    assert code == 0, err
+    got = json.loads(out)
+    want = mesh3.question(mesh3.policy("optimal", 4.0, 2.0, among=(1, 3)), 4.0, 2.0).steps_exact_nominal
+    assert got["steps_exact_nominal"] == pytest.approx(want, rel=1e-12)
+
+
+def test_the_life_within_a_horizon_is_the_chain_monte_carlo(mesh3):
+    """`Question.steps_within(H)` (Σ_k e₀Qᵏ1) against lives drawn on the same chain and stopped at H,
+    and against the exact mean life as H grows."""
+    q = mesh3.question("3", 4.0, 2.0)
+    horizon = 40
+    within, fail = q.steps_within(horizon)
+    table = q.chain_lives(4000, seed=1, max_steps=horizon)
+    L = np.minimum(table.lengths, horizon)
+    assert within == pytest.approx(L.mean(), abs=4 * L.std() / np.sqrt(len(L)))
+    assert fail == pytest.approx(np.mean(table.lengths < horizon), abs=0.03)
+    assert q.steps_within(1) == (1.0, pytest.approx(1 - q.Q[q.i0].sum()))
+    assert q.steps_within(20000)[0] == pytest.approx(q.steps_exact_nominal, rel=1e-6)
+    with pytest.raises(ValueError, match="positive number of steps"):
+        q.steps_within(0)
+
+
+def test_how_many_controllers_on_a_tiny_mesh(mesh3, tmp_path):
+    """The study's rows: K = 1 the best fixed controller, K = 2, 3 the nested optimal policies
+    (larger K never worse on the chain), each with a simulation of the same question."""
+    from fivelink_drake.analysis.truth.how_many import markdown, study
+    from fivelink_drake.plots.how_many import how_many
+    rows = study(mesh3, terrains=((4.0, 2.0),), sizes=(1, 2, 3, 8), lives=6, horizon=30, seed=2)
+    assert [r["K"] for r in rows] == [1, 2, 3]
+    fixed = {c: mesh3.question(str(c), 4.0, 2.0).steps_exact_nominal for c in (1, 2, 3)}
+    assert rows[0]["chain_exact"] == max(fixed.values()) and rows[0]["policy"].startswith("fixed c")
+    assert rows[1]["among"] == ["c1", "c2"] and rows[2]["among"] == ["c1", "c2", "c3"]
+    assert rows[2]["chain_exact"] >= rows[1]["chain_exact"] * (1 - 1e-6)
+    for r in rows:
+        assert 1 <= r["sim_within"] <= 30 and r["lives"] == 6 and 0 <= r["sim_fail"] <= 1
+        lo, hi = r["sim_fail_ci95"]
+        assert lo <= r["sim_fail"] <= hi and 0 <= r["chain_fail"] <= 1
+    text = markdown(rows)
+    assert text.count("\n| N(4, 2) |") == 3 and "H = 30 steps; 6 simulated lives" in text
+    how_many(rows, tmp_path / "k.png")
+    assert (tmp_path / "k.png").stat().st_size > 10_000

@@ -9,6 +9,7 @@ One place for each option name and its meaning: MESH (a positional, the mesh art
 """
 from __future__ import annotations
 
+import argparse
 import os
 from pathlib import Path
 
@@ -26,8 +27,8 @@ CONTROLLERS_HELP = ("controller-set file: a name in configs/controllers/ ({names
                     "set for a mesh command, else the model's own two controllers, = paper)")
 POLICY_NAMES = ("random", "simple", "optimal")
 QUIET_HELP = "no progress bar (there is none unless stderr is a terminal)"
-MAKE_TARGETS = {"mesh": "make mesh", "mesh_c1": "make mesh-c1", "mesh_c2": "make mesh-c2",
-                "mesh_paper": "make mesh-paper", "mesh_ci": "make demo"}
+MAKE_TARGETS = {"mesh": "make mesh", "mesh_ci": "make demo", **{f"mesh_{n}": f"make mesh-{n}" for n in
+                                                                ("c1", "c2", "paper", "family4", "family8")}}
 
 
 def examples(*lines) -> str:
@@ -62,6 +63,10 @@ def add_policy_options(p):
                    help="simple/optimal: std of the noise of the one-step slope estimate (deg)")
     p.add_argument("--band", nargs=2, type=finite_float, default=list(BAND), metavar=("LO", "HI"),
                    help="simple: controller 1 when the estimate is within [LO, HI] deg, else controller 2")
+    p.add_argument("--among", default=None, metavar="C1,C2,...",
+                   help="simple/optimal on a mesh: choose only among these controllers (ids or names, two or more; "
+                        "default: every controller of the mesh); simple is then the best fixed controller for the "
+                        "estimated slope among them")
 
 
 def add_executor(parser, default: str, help: str):
@@ -83,10 +88,34 @@ def policy(args, mesh=None):
             raise CliError(f"--controller simple: over the {len(cset)} controllers of set {cset.name} it is the best "
                            "fixed controller for the estimated slope, chosen on a mesh's chain: give a mesh "
                            "(montecarlo --discrete MESH, walk --mesh MESH) or choose a controller")
+    among = among_ids(args, mesh, spec)
     with blame("--controller/--sigma-n/--band", f"{args.controller}/{args.sigma_n:g}/{args.band[0]:g},{args.band[1]:g}"):
         if mesh is None:
             return make_policy(spec, None, args.mu, args.sigma, args.sigma_n, args.band)
-        return mesh.policy(spec, args.mu, args.sigma, args.sigma_n, args.band)
+        return mesh.policy(spec, args.mu, args.sigma, args.sigma_n, args.band, among)
+
+
+def among_ids(args, mesh, spec):
+    """--among as two or more distinct controller ids of the mesh (None when not given), each
+    resolved like --controller; only with a mesh and the simple or optimal policy."""
+    text = getattr(args, "among", None)
+    if text is None:
+        return None
+    if spec not in ("simple", "optimal") or mesh is None:
+        raise CliError(f"--among {text}: only for --controller simple or optimal on a mesh (analyze MESH, ...)")
+    ids = set()
+    for name in [t.strip() for t in text.split(",") if t.strip()]:
+        try:
+            cid = controller_spec(argparse.Namespace(controller=name, controllers=None), mesh)
+        except CliError:
+            cid = ""
+        if not cid.isdigit() or int(cid) not in mesh.controllers:
+            known = ", ".join(f"{c} = {mesh.controller_name(c)}" for c in mesh.controllers)
+            raise CliError(f"--among {text}: {name} is not a controller of the mesh ({known})")
+        ids.add(int(cid))
+    if len(ids) < 2:
+        raise CliError(f"--among {text}: a switching policy needs two or more distinct controllers")
+    return tuple(sorted(ids))
 
 
 def controller_spec(args, mesh=None) -> str:
@@ -177,8 +206,7 @@ def model_or_none(args):
 
 def model_kw(args) -> dict:
     """{"model": spec} for the walkers when --model is given (else the literal model's defaults)."""
-    model = model_or_none(args)
-    return {} if model is None else {"model": model}
+    return {"model": model_or_none(args)} if getattr(args, "model", None) else {}
 
 
 def load_mesh(path, args=None, option="MESH"):

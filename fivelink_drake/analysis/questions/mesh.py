@@ -148,18 +148,20 @@ class Mesh(Mapping):
         return np.asarray(self.config["radii_e3"]) * 1e-3 * self.config["radius_scale"]
 
     # --- questions --------------------------------------------------------------------------------
-    def policy(self, spec, mu: float = 0.0, sigma: float = 1.0, sigma_n=None, band=None):
+    def policy(self, spec, mu: float = 0.0, sigma: float = 1.0, sigma_n=None, band=None, among=None):
         """`policies.make_policy` for this mesh: an id or "random" as is; "simple" and "optimal"
-        built once per (µ, σ, σn, band) they depend on (the simple policy over K controllers,
-        `policies.BestFixed`, depends on σ)."""
+        built once per (µ, σ, σn, band, among) they depend on (the simple policy over K
+        controllers, `policies.BestFixed`, depends on σ; `among`: the ids they may choose)."""
         from .policies import BAND, SIGMA_N, make_policy
         sigma_n = SIGMA_N if sigma_n is None else float(sigma_n)
         band = tuple(BAND if band is None else band)
         key = (str(spec), float(mu), float(sigma), sigma_n, band) if spec == "optimal" else (str(spec), sigma_n, band)
-        if spec == "simple" and (self.controllers != [1, 2] or self.controller_set is not None):  # BestFixed
+        among = None if among is None else tuple(sorted({int(c) for c in among}))
+        if spec == "simple" and (self.controllers != [1, 2] or self.controller_set is not None or among):  # BestFixed
             key += (float(sigma),)
+        key += (among,)
         if key not in self._policies:
-            self._policies[key] = make_policy(spec, self, mu, sigma, sigma_n, band)
+            self._policies[key] = make_policy(spec, self, mu, sigma, sigma_n, band, among)
         return self._policies[key]
 
     def question(self, controller, mu: float, sigma: float):

@@ -193,16 +193,18 @@ class Optimal(Policy):
         return int(self.table[i, b])
 
 
-def action_values(mesh: dict, V, joint) -> dict:
+def action_values(mesh: dict, V, joint, idx=None) -> dict:
     """{c: (n, nb)} Σ_s J[s, b] V(M[i, col(c, s)]) (V of the failure state = 0): the expected
-    value after the step of choosing c at point i given estimate bin b (up to the common +1)."""
-    _, idx = slope_grid(mesh["columns"])
+    value after the step of choosing c at point i given estimate bin b (up to the common +1),
+    for the controllers of `idx` ({c: its columns}; default: every controller of the mesh)."""
+    if idx is None:
+        _, idx = slope_grid(mesh["columns"])
     Vext = np.r_[V, 0.0]
     return {c: Vext[mesh["M"][:, cols]] @ joint for c, cols in idx.items()}
 
 
 def optimal_policy(mesh: dict, mu: float, sigma: float, sigma_n: float = SIGMA_N, table=None,
-                   max_sweeps: int = 50, starts=None) -> Optimal:
+                   max_sweeps: int = 50, starts=None, among=None) -> Optimal:
     """The policy maximizing the expected steps before failure from every mesh point, given the
     point and the estimate bin, for slopes ~ N(µ, σ) binned by eq. 14 and e = s + N(0, σn).
 
@@ -213,19 +215,22 @@ def optimal_policy(mesh: dict, mu: float, sigma: float, sigma_n: float = SIGMA_N
     prior and the noise), keeping its controller unless another is better by a relative 1e-9
     (so it ends). Starts from `table` (e.g. a neighbouring question's) or, by default, the
     better fixed controller at each point. `starts` {controller: its nominal point}: a life
-    then starts from the nominal state of the largest value (``policy.start``).
+    then starts from the nominal state of the largest value (``policy.start``). `among`: the
+    controller ids the policy may choose (default: every controller of the mesh), e.g. a nested
+    subset of a K-controller mesh for "how many controllers are needed".
     """
     s, idx = slope_grid(mesh["columns"])
+    ids = np.asarray(choosable(idx, among))
+    idx = {c: idx[c] for c in ids.tolist()}
     _, P_bin = estimate_bins(s, sigma_n)
     joint = slope_probabilities(s, mu, sigma)[:, None] * P_bin
-    ids = np.asarray(sorted(idx))
     if table is None:
         fixed = [_values(mesh, Fixed(c), mu, sigma) for c in ids]
         table = np.repeat(ids[np.argmax(fixed, axis=0)][:, None], len(s), axis=1)
     policy = Optimal(mesh, table, sigma_n, {"mu": mu, "sigma": sigma, "sigma_n": sigma_n})
     for sweep in range(1, max_sweeps + 1):
         V = _values(mesh, policy, mu, sigma)
-        stack = np.stack(list(action_values(mesh, V, joint).values()))
+        stack = np.stack(list(action_values(mesh, V, joint, idx).values()))
         best = stack.max(axis=0)
         current = np.take_along_axis(stack, np.searchsorted(ids, policy.table)[None], axis=0)[0]
         better = current < best - 1e-9 * np.abs(best)
@@ -234,8 +239,24 @@ def optimal_policy(mesh: dict, mu: float, sigma: float, sigma_n: float = SIGMA_N
             break
         policy.table = np.where(better, ids[np.argmax(stack, axis=0)], policy.table)
     if starts:
-        policy.start = int(max(starts, key=lambda c: V[starts[c]]))
+        policy.start = int(max((c for c in starts if c in idx), key=lambda c: V[starts[c]]))
+    if among is not None:
+        policy.name = f"optimal(sigma_n {sigma_n:g}, among {', '.join(map(str, ids))})"
     return policy
+
+
+def choosable(idx, among=None) -> list:
+    """The sorted controller ids a switching policy may choose: those of `idx` (the mesh's,
+    `slope_grid`), or the subset `among` of them (refused unless two or more of the mesh's)."""
+    ids = sorted(idx)
+    if among is None:
+        return ids
+    chosen = sorted({int(c) for c in among})
+    missing = [c for c in chosen if c not in idx]
+    if missing or len(chosen) < 2:
+        raise ValueError(f"a switching policy chooses among two or more of the mesh's controllers {ids}, "
+                         f"got {chosen}" + (f" ({missing} not on the mesh)" if missing else ""))
+    return chosen
 
 
 def _values(mesh, policy, mu, sigma) -> np.ndarray:
@@ -292,15 +313,15 @@ class BestFixed(Policy):
         return [tuple(r) for r in out]
 
 
-def best_fixed_table(mesh, sigma: float) -> tuple[np.ndarray, dict]:
+def best_fixed_table(mesh, sigma: float, among=None) -> tuple[np.ndarray, dict]:
     """(table, lives) of `BestFixed` on a `mesh.Mesh`: lives[c][b] the exact mean steps before
     failure of fixed controller c from its nominal point on slopes ~ N(s_b, σ) (the chain
     restricted to what that start reaches, `question.Question`), table[b] the controller of the
     largest; of equal ones (to a relative 1e-9, or both infinite) the one that is best in the
-    most bins, then the lowest id."""
+    most bins, then the lowest id. `among`: the controllers it may choose (`choosable`)."""
     from .question import Question
     s, idx = slope_grid(mesh["columns"])
-    ids = sorted(idx)
+    ids = choosable(idx, among)
     lives = {}
     for c in ids:
         row = []
@@ -318,27 +339,34 @@ def best_fixed_table(mesh, sigma: float) -> tuple[np.ndarray, dict]:
     return np.asarray(ids)[np.argmax(score, axis=0)], lives  # argmax: the lowest id of equal scores
 
 
-def make_policy(spec, mesh=None, mu: float = 0.0, sigma: float = 1.0, sigma_n: float = SIGMA_N, band=BAND):
+def make_policy(spec, mesh=None, mu: float = 0.0, sigma: float = 1.0, sigma_n: float = SIGMA_N, band=BAND,
+                among=None):
     """The controller choice named `spec`: an id or "random" (returned as is), "simple" or
     "optimal" (`optimal_policy` for this question over every controller of the mesh; needs the
     mesh, and starts from the best nominal point when the mesh is a `mesh.Mesh`). "simple" is
     the paper's `SimpleSwitching(sigma_n, band)` between controllers 1 and 2 without a mesh or on
     a mesh of exactly the model's own two (no ``controller_set``), and on a mesh of a controller
     set (K of them, `control.sets`) the best fixed controller for the estimated slope
-    (`BestFixed`, for the question's σ). A mesh of one controller is refused."""
+    (`BestFixed`, for the question's σ). A mesh of one controller is refused. `among`: the
+    controller ids "simple" (over a set) and "optimal" may choose (`choosable`; default all)."""
     ids = None if mesh is None else mesh_controllers(mesh["columns"])
+    if among is not None and spec not in ("simple", "optimal"):
+        raise ValueError(f"a choice among controllers {sorted(among)} is for the simple and optimal policies, "
+                         f"not {spec}")
+    if among is not None and ids is None:
+        raise ValueError("a choice among controllers is made on a mesh's chain: give a mesh")
     if spec in ("simple", "optimal") and ids is not None and len(ids) < 2:
         raise ValueError(f"the {spec} switching policy chooses among two or more controllers (controllers 1 and 2 "
                          f"on the paper's meshes); this mesh has only {ids} (a scoped mesh: use the default mesh)")
     if spec == "simple":
-        if ids is None or (ids == [1, 2] and getattr(mesh, "controller_set", None) is None):
+        if ids is None or (ids == [1, 2] and getattr(mesh, "controller_set", None) is None and among is None):
             return SimpleSwitching(sigma_n, band)
         if not hasattr(mesh, "nominal_point"):
             raise ValueError("the simple switching over more than two controllers is chosen on a mesh's chain: "
                              "give a mesh.Mesh")
         from .question import check_question
         check_question(mesh["columns"], SimpleSwitching(sigma_n), mu, sigma)  # refuse before the work
-        table, lives = best_fixed_table(mesh, sigma)
+        table, lives = best_fixed_table(mesh, sigma, among)
         return BestFixed(mesh, table, sigma_n, sigma, lives)
     if spec == "optimal":
         if mesh is None:
@@ -346,5 +374,5 @@ def make_policy(spec, mesh=None, mu: float = 0.0, sigma: float = 1.0, sigma_n: f
         from .question import check_question
         check_question(mesh["columns"], SimpleSwitching(sigma_n, band), mu, sigma)  # refuse before the work
         starts = mesh.nominal_points() if hasattr(mesh, "nominal_points") else None
-        return optimal_policy(mesh, mu, sigma, sigma_n, starts=starts)
+        return optimal_policy(mesh, mu, sigma, sigma_n, starts=starts, among=among)
     return spec

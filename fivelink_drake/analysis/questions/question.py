@@ -93,6 +93,20 @@ def frontier_uses(mesh, T, keep, start: int, W, lam: float, qsd, Q=None) -> tupl
     return guide.frontier_per_life(T, start, f, Q=Q), at_qsd
 
 
+def _steps_within(Q, start: int, horizon: int) -> tuple[float, float]:
+    QT = Q.T.tocsr()
+    v = np.zeros(Q.shape[0])
+    v[start] = 1.0
+    total = 0.0
+    for _ in range(horizon):
+        alive = float(v.sum())
+        total += alive
+        if alive < 1e-300:
+            break
+        v = QT @ v
+    return total, 1.0 - float(v.sum())
+
+
 def residual_life(T, m, start: int, burn_in: int, Q=None) -> float:
     """Exact mean residual life after `burn_in` steps from point `start` (module docstring);
     ``Q``: `markov.transient(T)` if at hand."""
@@ -202,6 +216,19 @@ class Question:
         m, qsd = self.m, self.qsd
         with np.errstate(invalid="ignore"):
             return float(qsd @ m) if np.all(np.isfinite(m[qsd > 0])) else math.inf
+
+    def steps_within(self, horizon: int) -> tuple[float, float]:
+        """(E[min(L, H)], P(L <= H)) from the nominal point, H = `horizon` steps: the mean life
+        counted up to the horizon, Σ_{k<H} P(L > k) with P(L > k) = e₀ Q^k 1, and the chance of
+        failing within it — what a simulation whose lives stop at H measures without any
+        censoring estimator (the sample mean of its capped lengths, its fraction of failures)."""
+        horizon = int(horizon)
+        if horizon < 1:
+            raise ValueError(f"a horizon is a positive number of steps, got {horizon}")
+        key = ("within", horizon)
+        if key not in self._residual:
+            self._residual[key] = self._timed(_steps_within, self.Q, self.i0, horizon)
+        return self._residual[key]
 
     def residual(self, burn_in: int) -> float:
         """The exact mean residual life after `burn_in` steps from the nominal point."""

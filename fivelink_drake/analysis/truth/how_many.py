@@ -1,0 +1,126 @@
+"""How many controllers are needed: the optimal policy's life against the number K of
+controllers it may choose from, each point checked by full simulation (issue 22; the question of
+the paper's authors' follow-up, not in the paper).
+
+On one mesh of a controller set of K_max controllers whose files nest (the shipped
+``family8`` ⊇ ``family4`` ⊇ ``paper``: the first K controllers of each are the next smaller
+set), the policy for K is
+
+* K = 1: the best fixed controller for the terrain (the largest exact mean life from its own
+  nominal point; ties, e.g. two that never fail on the chain, to the lower id);
+* K >= 2: the optimal policy (`policies.optimal_policy`, policy iteration on the mesh's chain,
+  the noisy one-step slope estimate e = s + N(0, σn)) choosing among controllers 1..K only.
+
+Choosing among a subset on the larger mesh keeps one discretization for every K, so the
+differences between Ks are not differences between meshes.
+
+Each (terrain, K) is answered twice, like with like (the mesh's slope columns, eq. 14, and its
+failure set): the chain's exact mean life from the nominal point, m = (I − Q)⁻¹ 1, and its mean
+life counted up to a horizon H with the chance of failing within H (`Question.steps_within`);
+simulation (`montecarlo.simulate_lives`, the same policy object: for the optimal one, the
+nearest mesh point of the true state) of ``lives`` lives each stopped at H — no censoring
+estimator: the sample mean of the capped lengths and the fraction that fell, with 95%
+intervals. Lives of millions of steps cannot be simulated here; within H chain and simulation
+answer the same question.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..chain.lives import Z95
+from .montecarlo import SlopeSampler, simulate_lives
+
+TERRAINS = ((0.0, 2.0), (0.0, 3.0), (4.0, 2.0), (-4.0, 2.0))  # (µ, σ) deg: the issue's four i.i.d. terrains
+SIZES = (1, 2, 4, 8)
+
+
+def policy_for(mesh, k: int, mu: float, sigma: float, sigma_n: float | None = None):
+    """(policy, ids) of size `k` on `mesh` for slopes ~ N(µ, σ) (module docstring): a
+    controller id for k = 1, else the mesh's optimal policy among its first k controllers."""
+    ids = sorted(mesh.controllers)
+    if not 1 <= k <= len(ids):
+        raise ValueError(f"K = {k}: the mesh has {len(ids)} controllers")
+    if k == 1:
+        lives = {}
+        for c in ids:
+            q = mesh.question(c, mu, sigma)
+            lives[c] = q.steps_exact_nominal
+            q.release()
+        best = max(ids, key=lambda c: (lives[c], -c))
+        return best, (best,)
+    among = None if k == len(ids) else ids[:k]
+    return mesh.policy("optimal", mu, sigma, sigma_n, among=among), tuple(ids[:k])
+
+
+def simulate_within(mesh, controller, mu: float, sigma: float, lives: int, horizon: int, seed: int = 0,
+                    progress=False) -> dict:
+    """Full simulation of `lives` lives from the question's nominal state on the mesh's slope
+    columns and failure set, each stopped at `horizon` steps: the mean capped length and the
+    fraction failed within the horizon, each with its 95% interval (normal approximation;
+    Wilson's for the fraction)."""
+    q = mesh.question(controller, mu, sigma)
+    table = simulate_lives(mesh.nominal_state(q.controller), lives, SlopeSampler(mu, sigma, tuple(mesh.slopes)),
+                           controller, ids=tuple(mesh.controllers), check_liftoff=mesh.check_liftoff,
+                           max_steps=horizon, seed=seed, model=mesh.model, controller_set=mesh.controller_set,
+                           progress=progress)
+    L = np.minimum(table.lengths, horizon).astype(float)
+    hw = Z95 * float(np.std(L, ddof=1)) / math.sqrt(len(L)) if len(L) > 1 else math.inf
+    fails = table.failures
+    return {"sim_within": float(L.mean()), "sim_within_ci95": [float(L.mean() - hw), float(L.mean() + hw)],
+            "sim_fail": fails / len(L), "sim_fail_ci95": list(wilson(fails, len(L))), "lives": int(len(L)),
+            "sim_steps": int(table.steps), "causes": dict(table.causes), "sim_wall_s": table.wall_s}
+
+
+def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """Wilson's 95% interval of a proportion k / n."""
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def study(mesh, terrains=TERRAINS, sizes=SIZES, lives: int = 200, horizon: int = 1000, seed: int = 0,
+          sigma_n: float | None = None, progress=False, log=None) -> list:
+    """One row per (terrain, K) with K <= the mesh's controllers (module docstring)."""
+    rows = []
+    for mu, sigma in terrains:
+        for k in [k for k in sizes if k <= len(mesh.controllers)]:
+            policy, ids = policy_for(mesh, k, mu, sigma, sigma_n)
+            q = mesh.question(policy, mu, sigma)
+            within, fail = q.steps_within(horizon)
+            row = {"mu": mu, "sigma": sigma, "K": k, "among": [mesh.controller_name(c) for c in ids],
+                   "policy": str(policy) if k > 1 else f"fixed {mesh.controller_name(policy)}",
+                   "chain_exact": q.steps_exact_nominal, "chain_within": within, "chain_fail": fail,
+                   "horizon": int(horizon),
+                   **simulate_within(mesh, policy, mu, sigma, lives, horizon, seed, progress)}
+            row["err_within"] = (row["chain_within"] - row["sim_within"]) / row["sim_within"]
+            q.release()
+            rows.append(row)
+            if log:
+                log(row)
+    return rows
+
+
+def markdown(rows) -> str:
+    """The study's table: per terrain and K, the chain's exact life, then chain against simulation
+    within the horizon."""
+    out = ["| terrain | K | policy | chain: mean life | chain: mean within H | simulation: mean within H (95%) "
+           "| chain: P(fall ≤ H) | simulation: P(fall ≤ H) (95%) |", "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lo, hi = r["sim_within_ci95"]
+        flo, fhi = r["sim_fail_ci95"]
+        out.append(f"| N({r['mu']:g}, {r['sigma']:g}) | {r['K']} | {_short(r)} | {_num(r['chain_exact'])} "
+                   f"| {r['chain_within']:.4g} | {r['sim_within']:.4g} ({lo:.4g}…{hi:.4g}) | {r['chain_fail']:.3f} "
+                   f"| {r['sim_fail']:.3f} ({flo:.3f}…{fhi:.3f}) |")
+    return "\n".join(out) + f"\n\nH = {rows[0]['horizon']} steps; {rows[0]['lives']} simulated lives per row." if rows \
+        else "\n".join(out)
+
+
+def _short(r) -> str:
+    return r["policy"] if r["K"] == 1 else "optimal over " + ", ".join(r["among"])
+
+
+def _num(v) -> str:
+    return "∞" if not math.isfinite(v) else f"{v:.4g}"

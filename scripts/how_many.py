@@ -1,0 +1,58 @@
+"""How many controllers are needed (issue 22): on a mesh of a nested controller set, the mean
+life for K = 1 (the best fixed controller), 2, 4, ... (the optimal policy among the first K) on
+the four i.i.d. terrains, chain against full simulation within a horizon
+(`fivelink_drake.analysis.truth.how_many`).
+
+    .venv/bin/python scripts/how_many.py out/mesh_family4.npz out/how_many [--lives 200] [--horizon 1000]
+
+Writes DIR/how_many.json, DIR/how_many.md and DIR/how_many.png; prints each row as it is done.
+"""
+import argparse
+import json
+import time
+from pathlib import Path
+
+from fivelink_drake.analysis.mesh.artifact import json_ready
+from fivelink_drake.analysis.questions.mesh import Mesh
+from fivelink_drake.analysis.truth.how_many import SIZES, TERRAINS, markdown, study
+from fivelink_drake.plots.how_many import how_many
+
+
+def terrain(text):
+    mu, sigma = (float(v) for v in text.split(","))
+    return mu, sigma
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("mesh")
+    ap.add_argument("out")
+    ap.add_argument("--lives", type=int, default=200, help="simulated lives per (terrain, K)")
+    ap.add_argument("--horizon", type=int, default=1000, help="steps a simulated life is stopped at")
+    ap.add_argument("--sizes", type=int, nargs="+", default=list(SIZES), help="the Ks (those above the mesh's are skipped)")
+    ap.add_argument("--terrains", type=terrain, nargs="+", default=list(TERRAINS), metavar="MU,SIGMA")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    mesh = Mesh.load(args.mesh)
+    t0 = time.perf_counter()
+
+    def log(r):
+        print(f"N({r['mu']:g}, {r['sigma']:g}) K={r['K']} {r['policy']}: chain {r['chain_exact']:.4g}, within "
+              f"{r['horizon']}: chain {r['chain_within']:.4g} vs sim {r['sim_within']:.4g} "
+              f"[{r['sim_within_ci95'][0]:.4g}, {r['sim_within_ci95'][1]:.4g}] ({100 * r['err_within']:+.1f}%), "
+              f"P(fall) chain {r['chain_fail']:.3f} sim {r['sim_fail']:.3f}; {time.perf_counter() - t0:.0f} s",
+              flush=True)
+
+    rows = study(mesh, args.terrains, args.sizes, args.lives, args.horizon, args.seed, log=log)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "how_many.json").write_text(json.dumps(json_ready({"mesh": str(args.mesh), "points": mesh.points,
+                                                              "controllers": [mesh.controller_name(c) for c in mesh.controllers],
+                                                              "rows": rows, "wall_s": time.perf_counter() - t0}), indent=1))
+    (out / "how_many.md").write_text(markdown(rows) + "\n")
+    how_many(rows, out / "how_many.png")
+    print(f"wrote {out}/how_many.json, .md, .png in {time.perf_counter() - t0:.0f} s")
+
+
+if __name__ == "__main__":
+    main()
