@@ -6,7 +6,7 @@ import sys
 import numpy as np
 
 from .args import CliError, number, output_dir
-from .options import add_mesh, examples, load_mesh, nonnegative_int
+from .options import add_mesh, examples, load_mesh, nonnegative_int, positive_int
 
 
 
@@ -30,6 +30,9 @@ def add(sub):
                      help="a fidelity study (scripts/fidelity.py's fidelity.json) for its section "
                           "(default: the study shipped in docs/fidelity.json)")
     rep.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    rep.add_argument("--workers", type=positive_int, default=None,
+                     help="processes for Fig. 9's four σ, forked beside the other sections (default: 2 on "
+                          "two or more cores; 1: all in this process; the page is the same)")
     rep.set_defaults(func=run)
 
 
@@ -47,6 +50,6 @@ def run(args):
     say = None if args.quiet else (lambda text: print(f"fivelink report: {text}", file=sys.stderr, flush=True))
     say and say(f"{mesh.points:,} points; writing {out}/index.html")
     path = build_report(mesh, out, Path(args.mesh).name, mus, not args.no_optimal, args.budget, args.seed,
-                        args.validation, args.fidelity, progress=say)
+                        args.validation, args.fidelity, progress=say, workers=args.workers)
     print(f"wrote {path}")
     return 0

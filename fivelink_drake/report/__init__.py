@@ -4,37 +4,58 @@ are `sections`, the page's HTML and style `page`.
 """
 from __future__ import annotations
 
+import functools
 import html
 import time
 from pathlib import Path
 
-from ..analysis.questions.sweeps import MUS
+from ..analysis.questions.sweeps import MUS, SIGMAS
 from . import sections as sec
+from .forked import Jobs
 from .page import page
 
 
 def build_report(mesh, out, mesh_name: str, mus=MUS, optimal: bool = True, budget: int = 3000,
-                 seed: int = 0, validation=None, fidelity=None, progress=None) -> Path:
+                 seed: int = 0, validation=None, fidelity=None, progress=None, workers=None) -> Path:
     """Write DIR/index.html and its PNGs for a `Mesh`; the page's path. ``progress``: called
-    with a line of text as each section starts (and within Fig. 9)."""
+    with a line of text as each section starts (and as each σ of Fig. 9 is done). Fig. 9's four
+    σ are started first, in `workers` forked processes (default: 2 on a machine of two or more
+    cores; `forked`), and the other sections are computed meanwhile; the page is the same for
+    any number of workers."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     say = (lambda text: progress(f"[{time.perf_counter() - t0:5.0f} s] {text}")) if progress else None
+    mus = tuple(mus)
+    fig9 = Jobs(functools.partial(sec.fig9_sigma, mesh, mus, optimal=optimal, budget=budget, seed=seed), SIGMAS,
+                workers)
     steps = [("mesh statistics", lambda: sec.mesh_section(mesh)),
              (f"Fig. 4: a {sec.FIG4_STEPS}-step walk", lambda: sec.fig4_section(mesh, out, seed)),
              ("safe sets (Figs. 5–8)", lambda: sec.safety_section(mesh, out, validation)),
-             ("Fig. 9", lambda: sec.fig9_section(mesh, out, tuple(mus), optimal, budget, seed, say)),
+             ("Fig. 9" + (f" ({len(SIGMAS)} σ, {fig9.workers} processes, started at 0 s)" if fig9.parallel else ""),
+              lambda: _fig9(fig9, out, mus, say, t0)),
              ("Table V", lambda: sec.table5_section(mesh, budget, seed)),
              ("validation", lambda: sec.validation_section(validation)),
              ("fidelity study", lambda: sec.fidelity_section(fidelity, (mesh.meta.get("model") or {}).get("name", "literal")))]
     parts = []
-    for k, (what, make) in enumerate(steps, 1):
-        say and say(f"{k}/{len(steps)} {what}")
-        parts.append(make())
+    try:
+        for k, (what, make) in enumerate(steps, 1):
+            say and say(f"{k}/{len(steps)} {what}")
+            parts.append(make())
+    finally:
+        fig9.close()
     title = f"fivelink-drake report: {mesh_name}"
     subtitle = (f"Saglam &amp; Byl, ICRA 2013: every result beside the paper's, computed on {html.escape(mesh_name)} "
                 f"({mesh.points:,} points) in {time.perf_counter() - t0:.0f} s.")
     path = out / "index.html"
     path.write_text(page(title, subtitle, parts))
     return path
+
+
+def _fig9(jobs, out, mus, say, t0) -> str:
+    parts = {}
+    for k, (sigma, part) in enumerate(jobs, 1):
+        parts[sigma] = part
+        say and say(f"Fig. 9: σ = {sigma:g} deg done ({k} of {len(jobs.items)}; {len(mus)} mean slopes, "
+                    f"{len(part['steps'])} policies, {len(part['points'])} points simulated; {part['wall_s']:.0f} s)")
+    return sec.fig9_section(out, mus, parts, time.perf_counter() - t0)

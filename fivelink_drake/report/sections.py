@@ -16,12 +16,14 @@ from __future__ import annotations
 import html
 import json
 import math
+import time
 from pathlib import Path
 
 import numpy as np
 
 from ..analysis.questions.safety import safety_report
-from ..analysis.questions.sweeps import NAMES, SIGMAS, curves
+from ..analysis.questions.policies import SIGMA_N
+from ..analysis.questions.sweeps import fixed_policies, names, sigma_curves
 from ..analysis.truth.montecarlo import run_question
 from ..analysis.truth.validation import TABLE_V, check_points, lives_for
 from .page import fmt, img, kv_table, section, table
@@ -112,20 +114,30 @@ def _safety_note(rep, validation) -> str:
     return note + f"Checked by simulation ({checked}): {told or 'no simulation recorded'}."
 
 
-def fig9_section(mesh, out, mus, optimal: bool, budget: int, seed: int, say=None) -> str:
+def fig9_sigma(mesh, mus, sigma: float, optimal: bool, budget: int, seed: int) -> dict:
+    """One σ of Fig. 9 (`sweeps.sigma_curves`) and its simulation points (`FIG9_QUESTIONS` of
+    this σ, `check_points`): {"steps": {name: [eq. 15 per µ]}, "points", "wall_s"}; independent
+    of the other σs (the report runs them in forked processes, `forked.Jobs`)."""
+    t0 = time.perf_counter()
+    steps, kept = sigma_curves(mesh, mus, sigma, optimal=optimal)
+    qs = [(n, mu, sg) for mu, sg in FIG9_QUESTIONS if mu in mus and sg == sigma for n in names(optimal)]
+    points = check_points(mesh, qs, {**fixed_policies(), **kept}, budget, seed) if budget > 0 else []
+    return {"steps": steps, "points": points, "wall_s": time.perf_counter() - t0}
+
+
+def fig9_section(out, mus, parts: dict, wall_s: float) -> str:
+    """Fig. 9 from its σs' `fig9_sigma` parts ({σ: part}), the points in `FIG9_QUESTIONS`' order."""
     from ..plots.fig9 import fig9
-    data = curves(mesh, mus, SIGMAS, optimal=optimal, progress=say)
-    names = [n for n in NAMES if optimal or n != "optimal"]
-    points = []
-    if budget > 0:
-        qs = [(n, mu, sg) for mu, sg in FIG9_QUESTIONS if mu in mus for n in names]
-        say and say(f"Fig. 9: {len(qs)} points checked by simulation")
-        points = check_points(mesh, qs, data["policies"], budget, seed)
+    sigmas = list(parts)
+    data = {"mus": list(mus), "sigmas": sigmas, "sigma_n": SIGMA_N, "wall_s": wall_s,
+            "steps": {n: {sg: parts[sg]["steps"][n] for sg in sigmas} for n in parts[sigmas[0]]["steps"]}}
+    order = {(mu, sg): k for k, (mu, sg) in enumerate(FIG9_QUESTIONS)}
+    points = sorted((p for part in parts.values() for p in part["points"]), key=lambda p: order[(p["mu"], p["sigma"])])
     fig9(data, out / "fig9.png", points)
     rows = [(p["policy"], p["mu"], p["sigma"], p["chain_exact_nominal"], p["sim_mean"],
              f"{p['sim_ci95'][0]:.4g} … {p['sim_ci95'][1]:.4g}", f"{100 * p['err']:+.1f}%") for p in points]
     tab = table(["policy", "µ", "σ", "chain (from nominal)", "simulation", "95%", "chain error"], rows) if rows else ""
-    return section("fig9", "Fig. 9", img("fig9.png") + tab + f"<p class=meta>computed in {data['wall_s']:.0f} s</p>",
+    return section("fig9", "Fig. 9", img("fig9.png") + tab + f"<p class=meta>computed in {wall_s:.0f} s</p>",
                    _fig9_note(data, points))
 
 

@@ -27,22 +27,36 @@ def curves(mesh, mus=MUS, sigmas=SIGMAS, sigma_n: float = SIGMA_N, optimal: bool
     ones by (µ, σ), so that a check of a point asks the mesh the same `Question`. ``progress``:
     called with a line of text before each σ."""
     t0 = time.perf_counter()
-    pols = fixed_policies(sigma_n)
-    steps = {name: {} for name in NAMES if optimal or name != "optimal"}
-    kept, starts = dict(pols), mesh.nominal_points()
+    steps, kept = {}, dict(fixed_policies(sigma_n))
     for k, sg in enumerate(sigmas):
         if progress:
-            progress(f"Fig. 9: σ = {sg:g} deg ({k + 1} of {len(sigmas)}; {len(mus)} mean slopes, {len(steps)} policies)")
-        for name, pol in pols.items():
-            steps[name][sg] = [_eq15(mesh, pol, mu, sg) for mu in mus]
-        if optimal:
-            steps["optimal"][sg], table = [], None
-            for mu in mus:
-                best = optimal_policy(mesh, mu, sg, sigma_n, table=table, starts=starts)
-                table, kept[(mu, sg)] = best.table, best
-                steps["optimal"][sg].append(_eq15(mesh, best, mu, sg))
+            progress(f"Fig. 9: σ = {sg:g} deg ({k + 1} of {len(sigmas)}; {len(mus)} mean slopes, "
+                     f"{len(names(optimal))} policies)")
+        one, best = sigma_curves(mesh, mus, sg, sigma_n, optimal)
+        for name, values in one.items():
+            steps.setdefault(name, {})[sg] = values
+        kept.update(best)
     return {"mus": list(mus), "sigmas": list(sigmas), "sigma_n": sigma_n, "steps": steps, "policies": kept,
             "wall_s": time.perf_counter() - t0}
+
+
+def names(optimal: bool = True) -> list:
+    return [n for n in NAMES if optimal or n != "optimal"]
+
+
+def sigma_curves(mesh, mus, sigma: float, sigma_n: float = SIGMA_N, optimal: bool = True) -> tuple[dict, dict]:
+    """One σ of `curves`: ({name: [eq. 15 per µ]}, {(µ, σ): optimal policy}); the optimal policy
+    of each µ is warm-started from the previous µ's, so a σ is one sequential computation (and
+    the σs are independent of each other: `curves` or a pool of processes gives the same numbers)."""
+    steps = {name: [_eq15(mesh, pol, mu, sigma) for mu in mus] for name, pol in fixed_policies(sigma_n).items()}
+    kept, table, starts = {}, None, mesh.nominal_points()
+    if optimal:
+        steps["optimal"] = []
+        for mu in mus:
+            best = optimal_policy(mesh, mu, sigma, sigma_n, table=table, starts=starts)
+            table, kept[(mu, sigma)] = best.table, best
+            steps["optimal"].append(_eq15(mesh, best, mu, sigma))
+    return steps, kept
 
 
 def _eq15(mesh, policy, mu, sigma) -> float:
