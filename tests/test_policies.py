@@ -122,3 +122,35 @@ def test_report_builds_from_the_ci_mesh_and_opens_in_chromium(ci_mesh, tmp_path)
     dom = subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu", "--dump-dom", (out / "index.html").as_uri()],
                          capture_output=True, text=True, timeout=120).stdout
     assert "Table V" in dom and dom.count("<img") == 6
+
+
+def test_fig9_in_forked_processes_equals_one_process(ci_mesh):
+    """The report's Fig. 9 σs computed in two forked children (`analysis.mesh.forked.Jobs`) give the
+    numbers one process gives, simulation points included; run in a fresh interpreter, where
+    no parallel kernel has run yet and the pool can fork."""
+    import json
+    import subprocess
+    import sys
+    script = f"""
+import functools, json
+from fivelink_drake.analysis.questions.mesh import Mesh
+from fivelink_drake.report import sections as sec
+from fivelink_drake.analysis.mesh.forked import Jobs
+mesh = Mesh.load({str(ci_mesh)!r})
+fn = functools.partial(sec.fig9_sigma, mesh, (-4.0, 4.0), optimal=True, budget=300, seed=3)
+forked = Jobs(fn, workers=2, jobs=2)
+assert forked.parallel, "the pool did not fork"
+two = dict(forked.run((2.0, 3.0)))
+forked.close()
+one_jobs = Jobs(fn, workers=1)
+assert not one_jobs.parallel
+one = dict(one_jobs.run((2.0, 3.0)))
+for sg in (2.0, 3.0):
+    assert one[sg]["steps"] == two[sg]["steps"], (sg, one[sg]["steps"], two[sg]["steps"])
+    assert one[sg]["points"] == two[sg]["points"], sg
+print(json.dumps({{str(sg): len(one[sg]["points"]) for sg in one}}))
+"""
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr[-3000:]
+    counts = json.loads(r.stdout.strip().splitlines()[-1])
+    assert counts == {"2.0": 4, "3.0": 4}, counts  # (4, 2) and (4, 3) of FIG9_QUESTIONS, 4 policies each

@@ -209,6 +209,14 @@ def finite(value, spec: str = ".4g", otherwise: str = "n/a") -> str:
     return format(value, spec) if ok else otherwise
 
 
+def add_workers(parser, what: str):
+    """``--workers N``: `what` in N forked processes (`analysis.mesh.forked`; default 2 on two
+    or more cores, 1: all in this process); the results are the same for any N."""
+    parser.add_argument("--workers", type=integer(1), default=None,
+                        help=f"processes for {what} (default: 2 on two or more cores; 1: all in this process; "
+                             "the results are the same)")
+
+
 def add_model_option(parser):
     """--model NAME|FILE: the model file every simulation of the command uses."""
     from ..model.spec import available_models

@@ -5,8 +5,8 @@ import sys
 
 import numpy as np
 
-from .args import CliError, number, output_dir
-from .options import add_mesh, examples, load_mesh, nonnegative_int, positive_int
+from .args import CliError, add_workers, number, output_dir
+from .options import add_mesh, examples, load_mesh, nonnegative_int
 
 
 
@@ -30,9 +30,7 @@ def add(sub):
                      help="a fidelity study (scripts/fidelity.py's fidelity.json) for its section "
                           "(default: the study shipped in docs/fidelity.json)")
     rep.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
-    rep.add_argument("--workers", type=positive_int, default=None,
-                     help="processes for Fig. 9's four σ, forked beside the other sections (default: 2 on "
-                          "two or more cores; 1: all in this process; the page is the same)")
+    add_workers(rep, "Fig. 9's four σ, forked beside the other sections")
     rep.set_defaults(func=run)
 
 

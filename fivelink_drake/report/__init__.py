@@ -11,7 +11,7 @@ from pathlib import Path
 
 from ..analysis.questions.sweeps import MUS, SIGMAS
 from . import sections as sec
-from .forked import Jobs
+from ..analysis.mesh.forked import Jobs
 from .page import page
 
 
@@ -20,20 +20,21 @@ def build_report(mesh, out, mesh_name: str, mus=MUS, optimal: bool = True, budge
     """Write DIR/index.html and its PNGs for a `Mesh`; the page's path. ``progress``: called
     with a line of text as each section starts (and as each σ of Fig. 9 is done). Fig. 9's four
     σ are started first, in `workers` forked processes (default: 2 on a machine of two or more
-    cores; `forked`), and the other sections are computed meanwhile; the page is the same for
+    cores; `analysis.mesh.forked`), and the other sections are computed meanwhile; the page is the same for
     any number of workers."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     say = (lambda text: progress(f"[{time.perf_counter() - t0:5.0f} s] {text}")) if progress else None
     mus = tuple(mus)
-    fig9 = Jobs(functools.partial(sec.fig9_sigma, mesh, mus, optimal=optimal, budget=budget, seed=seed), SIGMAS,
-                workers)
+    fig9 = Jobs(functools.partial(sec.fig9_sigma, mesh, mus, optimal=optimal, budget=budget, seed=seed), workers,
+                len(SIGMAS))
+    fig9_parts = fig9.run(SIGMAS)  # started now in the children: the other sections are computed meanwhile
     steps = [("mesh statistics", lambda: sec.mesh_section(mesh)),
              (f"Fig. 4: a {sec.FIG4_STEPS}-step walk", lambda: sec.fig4_section(mesh, out, seed)),
              ("safe sets (Figs. 5–8)", lambda: sec.safety_section(mesh, out, validation)),
              ("Fig. 9" + (f" ({len(SIGMAS)} σ, {fig9.workers} processes, started at 0 s)" if fig9.parallel else ""),
-              lambda: _fig9(fig9, out, mus, say, t0)),
+              lambda: _fig9(fig9_parts, out, mus, say, t0)),
              ("Table V", lambda: sec.table5_section(mesh, budget, seed)),
              ("validation", lambda: sec.validation_section(validation)),
              ("fidelity study", lambda: sec.fidelity_section(fidelity, (mesh.meta.get("model") or {}).get("name", "literal")))]
@@ -52,10 +53,10 @@ def build_report(mesh, out, mesh_name: str, mus=MUS, optimal: bool = True, budge
     return path
 
 
-def _fig9(jobs, out, mus, say, t0) -> str:
+def _fig9(parts_done, out, mus, say, t0) -> str:
     parts = {}
-    for k, (sigma, part) in enumerate(jobs, 1):
+    for sigma, part in parts_done:
         parts[sigma] = part
-        say and say(f"Fig. 9: σ = {sigma:g} deg done ({k} of {len(jobs.items)}; {len(mus)} mean slopes, "
+        say and say(f"Fig. 9: σ = {sigma:g} deg done ({len(parts)} of {len(SIGMAS)}; {len(mus)} mean slopes, "
                     f"{len(part['steps'])} policies, {len(part['points'])} points simulated; {part['wall_s']:.0f} s)")
     return sec.fig9_section(out, mus, parts, time.perf_counter() - t0)
