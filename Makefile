@@ -54,7 +54,10 @@ mesh-c1 mesh-c2 mesh-paper: mesh-%: $(STAMP)
 	$(BIN)/fivelink mesh --config $* --out $(OUT)/mesh_$*.npz $(if $(wildcard $(OUT)/mesh_$*.npz.ckpt),--resume,)
 
 # the default method over a controller set (configs/family.toml; configs/controllers/familyN.toml),
-# resuming if interrupted; then "how many controllers are needed" on the family8 mesh
+# resuming if interrupted: not yet within the 20 min aim (family4: the breadth-first phase ends at
+# 32,177 points instead of 5,000, then 2.5 M steps for iteration 3 alone; docs/controllers.md);
+# then "how many controllers are needed" on the family8 mesh (HOW_MANY_MESH= another mesh of a
+# nested set, e.g. a CI-sized one: fivelink mesh --config ci --controllers family4 ...)
 # (docs/controllers.md: K = 1, 2, 4, 8 nested, chain against simulation)
 mesh-family4 mesh-family8: mesh-family%: $(STAMP)
 	mkdir -p $(OUT)
