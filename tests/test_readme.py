@@ -35,7 +35,7 @@ FRAGMENTS = {  # code spans that name a command or an option in prose, not comma
     "fivelink safety --margin R": "R is a placeholder (docs/safety-policies.md has the command)",
 }
 COMMAND = re.compile(r"^(fivelink|make|\.venv/bin/\S+)( |$)")
-FENCED = re.compile(r"^```(\w*)\n(.*?)^```", re.M | re.S)
+FENCED = re.compile(r"^[ \t]*```(\w*)\n(.*?)^[ \t]*```", re.M | re.S)  # also those indented in a list item
 PROSE = FENCED.sub("", README)  # code spans pair up only outside the fenced blocks
 
 
@@ -109,7 +109,8 @@ def test_the_readme_python_example_runs_as_written(workdir):
     r = subprocess.run([sys.executable, "-c", _python_example()], cwd=workdir, capture_output=True, text=True,
                        timeout=600, env=env)
     assert r.returncode == 0, r.stderr[-2000:]
-    printed = re.search(r"prints `([^`]+)`", README)
+    after = README[README.index("```python"):]  # what the example prints is said right after it
+    printed = re.search(r"^```\nprints `([^`]+)`", after, re.M)
     assert printed, "the README says what the example prints"
     shape = re.sub(r"\d+(\.\d+)?", "N", printed.group(1))
     assert re.sub(r"\d+(\.\d+)?", "N", r.stdout.strip()) == shape, (r.stdout, printed.group(1))
