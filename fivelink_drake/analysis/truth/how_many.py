@@ -17,7 +17,7 @@ differences between Ks are not differences between meshes.
 Each (terrain, K) is answered twice, like with like (the mesh's slope columns, eq. 14, and its
 failure set): the chain's exact mean life from the nominal point, m = (I − Q)⁻¹ 1, and its mean
 life counted up to a horizon H with the chance of failing within H (`Question.steps_within`);
-simulation (`montecarlo.simulate_lives`, the same policy object: for the optimal one, the
+simulation (`montecarlo.mesh_lives`, as `run_question` simulates on a mesh; the same policy object: for the optimal one, the
 nearest mesh point of the true state) of ``lives`` lives each stopped at H — no censoring
 estimator: the sample mean of the capped lengths and the fraction that fell, with 95%
 intervals. Lives of millions of steps cannot be simulated here; within H chain and simulation
@@ -30,7 +30,7 @@ import math
 import numpy as np
 
 from ..chain.lives import Z95
-from .montecarlo import SlopeSampler, simulate_lives
+from .montecarlo import mesh_lives
 
 TERRAINS = ((0.0, 2.0), (0.0, 3.0), (4.0, 2.0), (-4.0, 2.0))  # (µ, σ) deg: the issue's four i.i.d. terrains
 SIZES = (1, 2, 4, 8)
@@ -60,11 +60,7 @@ def simulate_within(mesh, controller, mu: float, sigma: float, lives: int, horiz
     columns and failure set, each stopped at `horizon` steps: the mean capped length and the
     fraction failed within the horizon, each with its 95% interval (normal approximation;
     Wilson's for the fraction)."""
-    q = mesh.question(controller, mu, sigma)
-    table = simulate_lives(mesh.nominal_state(q.controller), lives, SlopeSampler(mu, sigma, tuple(mesh.slopes)),
-                           controller, ids=tuple(mesh.controllers), check_liftoff=mesh.check_liftoff,
-                           max_steps=horizon, seed=seed, model=mesh.model, controller_set=mesh.controller_set,
-                           progress=progress)
+    table = mesh_lives(mesh, controller, mu, sigma, lives, horizon, seed, progress)
     L = np.minimum(table.lengths, horizon).astype(float)
     hw = Z95 * float(np.std(L, ddof=1)) / math.sqrt(len(L)) if len(L) > 1 else math.inf
     fails = table.failures

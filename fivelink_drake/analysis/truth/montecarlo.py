@@ -247,20 +247,9 @@ def run_question(controller, mu: float, sigma: float, lives: int, *, start="nomi
     the model's own controllers; a set other than the mesh's is refused); when it is not the
     model's own, the summary records it (``controller_set``) and the controller's name.
     """
-    from ...control.sets import non_default
-    from ..mesh.artifact import question_controllers, question_model
-    model = question_model(model, None if mesh is None else mesh.meta)
-    cset = (non_default(controllers, model) if mesh is None else question_controllers(controllers, mesh.meta))
-    warnings, q = [], None
-    slopes = SlopeSampler(mu, sigma)
-    ids = (1, 2) if cset is None else tuple(mesh.controllers) if mesh is not None else tuple(range(1, len(cset) + 1))
-    if mesh is not None:
-        q = mesh.question(controller, mu, sigma)
-        warnings = list(q.checks)
-        ids = tuple(mesh.controllers)
-        slopes = SlopeSampler(mu, sigma, tuple(mesh.slopes))
-        check_liftoff = check_liftoff or mesh.check_liftoff
-    controller_chooser(controller, ids)  # refuse an unknown controller before any work
+    model, cset, ids, slopes, check_liftoff, q = _question_setup(controller, mu, sigma, mesh, check_liftoff, model,
+                                                                 controllers)
+    warnings = [] if q is None else list(q.checks)
     if chain:
         if mesh is None:
             raise ValueError("the chain Monte Carlo needs a mesh")
@@ -284,6 +273,35 @@ def run_question(controller, mu: float, sigma: float, lives: int, *, start="nomi
         if isinstance(controller, (int, np.integer)) or (isinstance(controller, str) and controller.isdigit()):
             out["controller_name"] = cset.name_of(int(controller))
     return out
+
+
+def _question_setup(controller, mu, sigma, mesh, check_liftoff, model, controllers):
+    """(model, controller set, ids, slope sampler, check_liftoff, mesh question or None) of a
+    `run_question`: the mesh's model, set, slope columns and failure set when a mesh is given;
+    an unknown controller refused before any work."""
+    from ...control.sets import non_default
+    from ..mesh.artifact import question_controllers, question_model
+    model = question_model(model, None if mesh is None else mesh.meta)
+    cset = (non_default(controllers, model) if mesh is None else question_controllers(controllers, mesh.meta))
+    q, slopes = None, SlopeSampler(mu, sigma)
+    ids = (1, 2) if cset is None else tuple(range(1, len(cset) + 1))
+    if mesh is not None:
+        q = mesh.question(controller, mu, sigma)
+        ids = tuple(mesh.controllers)
+        slopes = SlopeSampler(mu, sigma, tuple(mesh.slopes))
+        check_liftoff = check_liftoff or mesh.check_liftoff
+    controller_chooser(controller, ids)
+    return model, cset, ids, slopes, check_liftoff, q
+
+
+def mesh_lives(mesh, controller, mu: float, sigma: float, lives: int, max_steps: int, seed: int = 0,
+               progress=False) -> LifeTable:
+    """The lives of `run_question` on a mesh (its slope columns, failure set, model and set, from
+    the nominal state), each stopped at `max_steps`, as the `LifeTable` itself."""
+    model, cset, ids, slopes, check_liftoff, q = _question_setup(controller, mu, sigma, mesh, False, None, None)
+    return simulate_lives(_starts("nominal", controller, ids, mesh, q, lives, seed, model, cset), lives, slopes,
+                          controller, ids=ids, check_liftoff=check_liftoff, max_steps=max_steps, seed=seed,
+                          model=model, controller_set=cset, progress=progress)
 
 
 def _literal():
