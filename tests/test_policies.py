@@ -154,3 +154,29 @@ print(json.dumps({{str(sg): len(one[sg]["points"]) for sg in one}}))
     assert r.returncode == 0, r.stderr[-3000:]
     counts = json.loads(r.stdout.strip().splitlines()[-1])
     assert counts == {"2.0": 4, "3.0": 4}, counts  # (4, 2) and (4, 3) of FIG9_QUESTIONS, 4 policies each
+
+
+def test_the_compiled_table_chain_equals_the_policy_s_own_chain(ci_mesh):
+    """Policy iteration's Q (`chain.table_chain`, one compiled pass) is the transient block of
+    `chain_from_weights` on the table policy's own column weights, entry for entry to rounding."""
+    from fivelink_drake.analysis.chain.markov import chain_from_weights, slope_probabilities, transient
+    from fivelink_drake.analysis.chain.table_chain import table_transient
+    from fivelink_drake.analysis.questions.mesh import Mesh
+    from fivelink_drake.analysis.questions.policies import Optimal, estimate_bins, slope_grid
+    mesh = Mesh.load(ci_mesh)
+    s, idx = slope_grid(mesh.columns)
+    ids = sorted(idx)
+    table = np.random.default_rng(0).choice(ids, size=(mesh.points, len(s)))
+    table[: mesh.points // 2] = ids[0]  # rows of one run beside rows of many
+    _, P_bin = estimate_bins(s, 1.0)
+    for mu, sigma in ((0.0, 3.0), (4.0, 1.0)):
+        p = slope_probabilities(s, mu, sigma)
+        fast = table_transient(mesh.M, table, np.array([idx[c] for c in ids]), ids, p, P_bin)
+        ref = transient(chain_from_weights(mesh.M, Optimal(mesh, table, 1.0).column_weights(mesh, mu, sigma)))
+        assert fast.shape == ref.shape
+        diff = abs(fast - ref)
+        assert diff.max() <= 1e-14, diff.max()
+        fast.sum_duplicates()
+        assert fast.nnz == ref.nnz  # no entry added or lost (each row's distinct successors)
+    with pytest.raises(ValueError, match="outside"):
+        table_transient(mesh.M, table + 10, np.array([idx[c] for c in ids]), ids, p, P_bin)

@@ -14,6 +14,8 @@ from . import sections as sec
 from ..analysis.mesh.forked import Jobs
 from .page import page
 
+PAGE_ORDER = ("mesh", "fig4", "safety", "fig9", "table5", "validation", "fidelity")  # the sections on the page
+
 
 def build_report(mesh, out, mesh_name: str, mus=MUS, optimal: bool = True, budget: int = 3000,
                  seed: int = 0, validation=None, fidelity=None, progress=None, workers=None) -> Path:
@@ -30,21 +32,23 @@ def build_report(mesh, out, mesh_name: str, mus=MUS, optimal: bool = True, budge
     fig9 = Jobs(functools.partial(sec.fig9_sigma, mesh, mus, optimal=optimal, budget=budget, seed=seed), workers,
                 len(SIGMAS))
     fig9_parts = fig9.run(SIGMAS)  # started now in the children: the other sections are computed meanwhile
-    steps = [("mesh statistics", lambda: sec.mesh_section(mesh)),
-             (f"Fig. 4: a {sec.FIG4_STEPS}-step walk", lambda: sec.fig4_section(mesh, out, seed)),
-             ("safe sets (Figs. 5–8)", lambda: sec.safety_section(mesh, out, validation)),
-             ("Fig. 9" + (f" ({len(SIGMAS)} σ, {fig9.workers} processes, started at 0 s)" if fig9.parallel else ""),
-              lambda: _fig9(fig9_parts, out, mus, say, t0)),
-             ("Table V", lambda: sec.table5_section(mesh, budget, seed)),
-             ("validation", lambda: sec.validation_section(validation)),
-             ("fidelity study", lambda: sec.fidelity_section(fidelity, (mesh.meta.get("model") or {}).get("name", "literal")))]
-    parts = []
-    try:
-        for k, (what, make) in enumerate(steps, 1):
-            say and say(f"{k}/{len(steps)} {what}")
-            parts.append(make())
+    sections = {"mesh": ("mesh statistics", lambda: sec.mesh_section(mesh)),
+                "fig4": (f"Fig. 4: a {sec.FIG4_STEPS}-step walk", lambda: sec.fig4_section(mesh, out, seed)),
+                "safety": ("safe sets (Figs. 5–8)", lambda: sec.safety_section(mesh, out, validation)),
+                "table5": ("Table V", lambda: sec.table5_section(mesh, budget, seed)),
+                "validation": ("validation", lambda: sec.validation_section(validation)),
+                "fidelity": ("fidelity study",
+                             lambda: sec.fidelity_section(fidelity, (mesh.meta.get("model") or {}).get("name", "literal"))),
+                "fig9": ("Fig. 9" + (f" ({len(SIGMAS)} σ, {fig9.workers} processes, started at 0 s)" if fig9.parallel
+                                     else ""), lambda: _fig9(fig9_parts, out, mus, say, t0))}
+    done = {}
+    try:  # Fig. 9 last: the other sections are computed while its children run
+        for k, (key, (what, make)) in enumerate(sections.items(), 1):
+            say and say(f"{k}/{len(sections)} {what}")
+            done[key] = make()
     finally:
         fig9.close()
+    parts = [done[key] for key in PAGE_ORDER]
     title = f"fivelink-drake report: {mesh_name}"
     subtitle = (f"Saglam &amp; Byl, ICRA 2013: every result beside the paper's, computed on {html.escape(mesh_name)} "
                 f"({mesh.points:,} points) in {time.perf_counter() - t0:.0f} s.")

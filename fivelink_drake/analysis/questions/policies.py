@@ -34,7 +34,9 @@ import numpy as np
 from scipy.special import ndtr  # the standard normal CDF
 
 from ...sim.policy import Chooser
-from ..chain.markov import chain_from_weights, column_weights, expected_steps, mesh_controllers, slope_probabilities
+from ..chain.markov import (chain_from_weights, column_weights, expected_steps, mesh_controllers, slope_probabilities,
+                            solve)
+from ..chain.table_chain import table_transient
 
 SIGMA_N = 1.0       # deg, default std of the one-step slope estimate's noise (the paper gives none)
 # deg, default band of SimpleSwitching, measured on the default mesh (scripts/choose_band.py: mean
@@ -209,13 +211,15 @@ def optimal_policy(mesh: dict, mu: float, sigma: float, sigma_n: float = SIGMA_N
     point and the estimate bin, for slopes ~ N(µ, σ) binned by eq. 14 and e = s + N(0, σn).
 
     Policy iteration (Howard): value iteration whose evaluation step is exact — the values of
-    the current table are m = (I - γ Q_π)⁻¹ 1 (`markov.expected_steps`, γ = `DISCOUNT`, so
-    values saturate near 10^7 steps instead of making the solve ill-conditioned), then each
+    the current table are m = (I - γ Q_π)⁻¹ 1 (`markov.solve`, γ = `DISCOUNT`, so values
+    saturate near 10^7 steps instead of making the solve ill-conditioned; Q_π built in one
+    compiled pass, `chain.table_chain`), then each
     (i, b) takes argmax_c Σ_s P(s) P(b | s) m(M[i, col(c, s)]) (P(s | b) ∝ P(s) P(b | s): the
     prior and the noise), keeping its controller unless another is better by a relative 1e-9
     (so it ends). Starts from `table` (e.g. a neighbouring question's) or, by default, the
     better fixed controller at each point. `starts` {controller: its nominal point}: a life
-    then starts from the nominal state of the largest value (``policy.start``). `among`: the
+    then starts from the nominal state of the largest value (``policy.start``; values within a
+    relative 1e-9 of each other, e.g. two saturated near 10^7, go to the lowest id). `among`: the
     controller ids the policy may choose (default: every controller of the mesh), e.g. a nested
     subset of a K-controller mesh for "how many controllers are needed".
     """
@@ -228,8 +232,10 @@ def optimal_policy(mesh: dict, mu: float, sigma: float, sigma_n: float = SIGMA_N
         fixed = [_values(mesh, Fixed(c), mu, sigma) for c in ids]
         table = np.repeat(ids[np.argmax(fixed, axis=0)][:, None], len(s), axis=1)
     policy = Optimal(mesh, table, sigma_n, {"mu": mu, "sigma": sigma, "sigma_n": sigma_n})
+    cols, p = np.array([idx[c] for c in ids]), slope_probabilities(s, mu, sigma)
     for sweep in range(1, max_sweeps + 1):
-        V = _values(mesh, policy, mu, sigma)
+        Q = table_transient(mesh["M"], policy.table, cols, ids, p, P_bin)
+        V = solve(Q, np.ones(Q.shape[0]), DISCOUNT)
         stack = np.stack(list(action_values(mesh, V, joint, idx).values()))
         best = stack.max(axis=0)
         current = np.take_along_axis(stack, np.searchsorted(ids, policy.table)[None], axis=0)[0]
@@ -238,8 +244,10 @@ def optimal_policy(mesh: dict, mu: float, sigma: float, sigma_n: float = SIGMA_N
         if not better.any():
             break
         policy.table = np.where(better, ids[np.argmax(stack, axis=0)], policy.table)
-    if starts:
-        policy.start = int(max((c for c in starts if c in idx), key=lambda c: V[starts[c]]))
+    if starts:  # values within the decisions' margin are a tie (e.g. both near 10^7): the lowest id
+        cand = sorted(c for c in starts if c in idx)
+        top = max(V[starts[c]] for c in cand)
+        policy.start = int(next(c for c in cand if V[starts[c]] >= top - 1e-9 * abs(top)))
     if among is not None:
         policy.name = f"optimal(sigma_n {sigma_n:g}, among {', '.join(map(str, ids))})"
     return policy
