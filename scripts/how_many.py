@@ -1,6 +1,6 @@
 """How many controllers are needed (issue 22): on a mesh of a nested controller set, the mean
 life for K = 1 (the best fixed controller), 2, 4, ... (the optimal policy among the first K) on
-the four i.i.d. terrains, chain against full simulation within a horizon
+the four i.i.d. terrains and an alternating one (±4° every 50 steps), chain against full simulation within a horizon
 (`fivelink_drake.analysis.truth.how_many`).
 
     .venv/bin/python scripts/how_many.py out/mesh_family4.npz out/how_many [--lives 200] [--horizon 1000]
@@ -8,19 +8,27 @@ the four i.i.d. terrains, chain against full simulation within a horizon
 Writes DIR/how_many.json, DIR/how_many.md and DIR/how_many.png; prints each row as it is done.
 """
 import argparse
+import math
 import json
 import time
 from pathlib import Path
 
 from fivelink_drake.analysis.mesh.artifact import json_ready
 from fivelink_drake.analysis.questions.mesh import Mesh
-from fivelink_drake.analysis.truth.how_many import SIZES, TERRAINS, markdown, study
+from fivelink_drake.analysis.truth.how_many import SIZES, TERRAINS, markdown, study, terrain_name
 from fivelink_drake.plots.how_many import how_many
 
 
+def life(v):
+    return "–" if math.isnan(v) else f"{v:.4g}"
+
+
 def terrain(text):
-    mu, sigma = (float(v) for v in text.split(","))
-    return mu, sigma
+    """MU,SIGMA (i.i.d.) or MU,SIGMA,STRETCH (alternating ±MU every STRETCH steps)."""
+    parts = text.split(",")
+    if len(parts) not in (2, 3):
+        raise argparse.ArgumentTypeError(f"a terrain is MU,SIGMA or MU,SIGMA,STRETCH (deg, deg, steps), got {text!r}")
+    return (float(parts[0]), float(parts[1])) + ((int(parts[2]),) if len(parts) == 3 else ())
 
 
 def main():
@@ -30,14 +38,14 @@ def main():
     ap.add_argument("--lives", type=int, default=200, help="simulated lives per (terrain, K)")
     ap.add_argument("--horizon", type=int, default=1000, help="steps a simulated life is stopped at")
     ap.add_argument("--sizes", type=int, nargs="+", default=list(SIZES), help="the Ks (those above the mesh's are skipped)")
-    ap.add_argument("--terrains", type=terrain, nargs="+", default=list(TERRAINS), metavar="MU,SIGMA")
+    ap.add_argument("--terrains", type=terrain, nargs="+", default=list(TERRAINS), metavar="MU,SIGMA[,STRETCH]")
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
     mesh = Mesh.load(args.mesh)
     t0 = time.perf_counter()
 
     def log(r):
-        print(f"N({r['mu']:g}, {r['sigma']:g}) K={r['K']} {r['policy']}: chain {r['chain_exact']:.4g}, within "
+        print(f"{terrain_name(r)} K={r['K']} {r['policy']}: chain {life(r['chain_exact'])}, within "
               f"{r['horizon']}: chain {r['chain_within']:.4g} vs sim {r['sim_within']:.4g} "
               f"[{r['sim_within_ci95'][0]:.4g}, {r['sim_within_ci95'][1]:.4g}] ({100 * r['err_within']:+.1f}%), "
               f"P(fall) chain {r['chain_fail']:.3f} sim {r['sim_fail']:.3f}; {time.perf_counter() - t0:.0f} s",

@@ -280,3 +280,39 @@ def test_how_many_controllers_on_a_tiny_mesh(mesh3, tmp_path):
     assert text.count("\n| N(4, 2) |") == 3 and "H = 30 steps; 6 simulated lives" in text
     how_many(rows, tmp_path / "k.png")
     assert (tmp_path / "k.png").stat().st_size > 10_000
+
+
+def test_the_alternating_terrain_reduces_to_the_iid_one_where_it_must(mesh3):
+    """On the periodic chain (`questions.alternating`): µ = 0 is the i.i.d. N(0, σ) terrain, and a
+    stretch of at least the horizon is the uphill half alone; the simulated terrain likewise
+    (the same lives, draw for draw, when the stretch exceeds every life)."""
+    from fivelink_drake.analysis.questions.alternating import alternating_within, mixture_prior
+    from fivelink_drake.analysis.truth.montecarlo import SlopeSampler, mesh_lives
+    q = mesh3.question("3", 0.0, 2.0)
+    assert alternating_within(mesh3, 3, 0.0, 2.0, 5, 60) == pytest.approx(q.steps_within(60), rel=1e-12)
+    up = mesh3.question("3", 4.0, 2.0)
+    assert alternating_within(mesh3, 3, 4.0, 2.0, 60, 60) == pytest.approx(up.steps_within(60), rel=1e-12)
+    short = alternating_within(mesh3, 3, 4.0, 2.0, 3, 60)
+    assert short[0] != pytest.approx(up.steps_within(60)[0], rel=1e-6)  # the downhill stretches count
+    a = mesh_lives(mesh3, 3, 4.0, 2.0, 30, 60, seed=4, stretch=1000)
+    b = mesh_lives(mesh3, 3, 4.0, 2.0, 30, 60, seed=4)
+    np.testing.assert_array_equal(a.lengths, b.lengths)
+    s = SlopeSampler(3.0, 0.0, stretch=2)
+    rng = np.random.default_rng(0)
+    assert [s.draw(rng, 1, k)[0] for k in range(6)] == [3.0, 3.0, -3.0, -3.0, 3.0, 3.0]
+    with pytest.raises(ValueError, match="stretch"):
+        SlopeSampler(3.0, 1.0, stretch=-1)
+    p = mixture_prior(mesh3, 4.0, 2.0)
+    assert p.sum() == pytest.approx(1.0) and np.allclose(p, p[::-1])  # the two halves mirror each other
+
+
+def test_how_many_on_an_alternating_terrain(mesh3):
+    """The study's alternating rows: within the horizon only (no exact life), the policy for K >= 2
+    optimal for the mixture of the two halves (not for the periodic terrain itself: it cannot see
+    the phase, so nothing orders it against the best fixed controller there)."""
+    from fivelink_drake.analysis.truth.how_many import markdown, study
+    rows = study(mesh3, terrains=((4.0, 2.0, 10),), sizes=(1, 3), lives=6, horizon=40, seed=2)
+    assert [r["K"] for r in rows] == [1, 3] and all(r["stretch"] == 10 for r in rows)
+    assert all(np.isnan(r["chain_exact"]) for r in rows) and "mixture" in rows[1]["policy"]
+    assert all(1 <= r["chain_within"] <= 40 and 1 <= r["sim_within"] <= 40 for r in rows)
+    assert "alternating every 10 steps" in markdown(rows) and "nan" not in markdown(rows)

@@ -214,6 +214,21 @@ def test_point_guard_marks_the_mesh_not_closed(tiny, seeds, tmp_path):
         transition_matrix(arrays, 1, 0, 1)
 
 
+def test_strict_point_budget_stops_the_breadth_first_growth_at_it(serial_mesh, tiny, seeds, tmp_path):
+    """max_points_strict: the breadth-first growth admits its first candidates up to max_points
+    (a prefix of what the uncapped mesh admits, in the same order) and stops there."""
+    full = serial_mesh[1][0]["P"]
+    cap = len(full) - 5
+    cfg = dataclasses.replace(tiny[1], max_points=cap, max_points_strict=True)
+    assert cfg.digest() != dataclasses.replace(tiny[1], max_points=cap).digest()
+    build_mesh(cfg, tmp_path / "s.npz", make_executor("serial"), progress=False, seed_fn=seeds)
+    arrays, meta = load_mesh(tmp_path / "s.npz")
+    assert len(arrays["P"]) == cap and not meta["closed"]
+    np.testing.assert_array_equal(arrays["P"], full[:cap])
+    with pytest.raises(ValueError, match="max_points_strict"):
+        dataclasses.replace(tiny[1], max_points_strict=True)
+
+
 def test_origins_and_structure_report(serial_mesh):
     from fivelink_drake.analysis.mesh.structure import quasi_2d_spread
     _, (arrays, _) = serial_mesh

@@ -18,15 +18,17 @@ CAP = 1e12  # steps drawn at most (the chain's life is infinite where failure is
 
 
 def how_many(rows, path) -> Path:
-    terrains = sorted({(r["mu"], r["sigma"]) for r in rows}, key=lambda t: (t[1], t[0]))
+    key = lambda r: (r["mu"], r["sigma"], r.get("stretch", 0))  # noqa: E731
+    terrains = sorted({key(r) for r in rows}, key=lambda t: (t[2], t[1], t[0]))
     fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.5))
-    for i, (mu, sigma) in enumerate(terrains):
-        mine = sorted((r for r in rows if (r["mu"], r["sigma"]) == (mu, sigma)), key=lambda r: r["K"])
+    for i, (mu, sigma, stretch) in enumerate(terrains):
+        mine = sorted((r for r in rows if key(r) == (mu, sigma, stretch)), key=lambda r: r["K"])
         k = [r["K"] for r in mine]
         colour = f"C{i}"
-        label = f"N({mu:g}, {sigma:g})"
-        left.plot(k, [min(r["chain_exact"], CAP) if math.isfinite(r["chain_exact"]) else CAP for r in mine], "o-",
-                  color=colour, label=label)
+        label = f"±{abs(mu):g} every {stretch} steps, σ {sigma:g}" if stretch else f"N({mu:g}, {sigma:g})"
+        if not stretch:  # the periodic chain has no exact life: within the horizon only (right)
+            left.plot(k, [min(r["chain_exact"], CAP) if math.isfinite(r["chain_exact"]) else CAP for r in mine], "o-",
+                      color=colour, label=label)
         right.plot(k, [r["chain_within"] for r in mine], "-", color=colour, label=label + " chain")
         mid = [r["sim_within"] for r in mine]
         err = [[m - r["sim_within_ci95"][0] for m, r in zip(mid, mine)],
@@ -42,6 +44,7 @@ def how_many(rows, path) -> Path:
         ax.minorticks_off()
         ax.grid(True, which="major", alpha=0.3)
     left.legend(fontsize=8, title="terrain (deg)", title_fontsize=8)
+    right.legend(fontsize=7, ncol=2)
     fig.suptitle("How many controllers: K = 1 best fixed, K ≥ 2 the optimal policy among the first K")
     fig.tight_layout()
     return _save(fig, path)

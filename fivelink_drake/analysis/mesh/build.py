@@ -7,7 +7,9 @@ state x is a new point when ``d_closest(x) = min_p Σ_i ((x_i - p_i)/R_i)² > th
 12–13, R of Table IV times ``radius_scale``; or, with ``metric = "sensitivity"``, the metric matched
 to the dynamics of `analysis.mesh.metric`: d = |L (x - p)|²); repeat on the new points until none is
 added (or, as a guard, until ``max_iterations`` iterations or more than ``max_points`` points:
-the artifact is then marked not closed). Nearest neighbours come from a KD-tree (scipy) in the
+the artifact is then marked not closed; with ``max_points_strict = true`` an iteration admits
+only its first candidates up to ``max_points`` and the guard holds at ``max_points``, so that
+with many columns one iteration cannot overshoot the budget several times over). Nearest neighbours come from a KD-tree (scipy) in the
 metric's coordinates z = L x.
 
 Frontier closure (``frontier_closure = true``): when the guard stops the growth, the points not
@@ -201,6 +203,8 @@ class MeshBuilder(Checkpoints, GuidedGrowth):
             expand, columns = np.zeros(0, np.int64), None  # columns None: every column of the new points
             if not frontier:
                 rows = self._admit(P, res["x_next"], np.flatnonzero(res["codes"] == 0))
+                if self.config.max_points_strict:  # the first candidates, in the admission order
+                    rows = rows[:max(self.config.max_points - len(P), 0)]
                 new, parent = res["x_next"][rows], origin_of(pending[rows], ncol)
             elif self.config.guided:
                 new, parent, stats[-1]["guide_worst"], columns, expand = self._guide(P, stats, stepped)
@@ -233,7 +237,8 @@ class MeshBuilder(Checkpoints, GuidedGrowth):
 
     def _guard_hit(self, P, stats) -> bool:
         c = self.config
-        return bool((c.max_iterations and len(stats) >= c.max_iterations) or (c.max_points and len(P) > c.max_points))
+        full = len(P) >= c.max_points if c.max_points_strict else len(P) > c.max_points
+        return bool((c.max_iterations and len(stats) >= c.max_iterations) or (c.max_points and full))
 
     def _rows(self, P, rows):
         """The step map's inputs (states, controllers, slopes) of flat rows point · ncol + column."""

@@ -37,6 +37,7 @@ class MeshConfig:
     seed: int = 0
     max_iterations: int = 0
     max_points: int = 0
+    max_points_strict: bool = False
     check_liftoff: bool = False
     metric: str = "table_iv"
     metric_regularization: float = 1e-2
@@ -75,6 +76,7 @@ class MeshConfig:
     LAZY_FIELDS = ("guide_column_weight",)  # in the digest only when guided points are stepped on some columns
     CLIP_FIELDS = ("metric_clip",)  # in the digest only when the Gram estimate is clipped
     REPAIR_FIELDS = ("guide_repair_points",)  # in the digest only when repairing traps after the budget
+    STRICT_FIELDS = ("max_points_strict",)  # in the digest only when the breadth-first growth is capped
 
     def __post_init__(self):
         for field in dataclasses.fields(self):
@@ -106,6 +108,9 @@ class MeshConfig:
                           ("metric_columns_per_state", 1), ("metric_horizon", 1)):
             if int(getattr(self, name)) < low:
                 raise ValueError(f"mesh config: {name} must be >= {low}")
+        if self.max_points_strict and not self.max_points:
+            raise ValueError("mesh config: max_points_strict caps the breadth-first growth at max_points, "
+                             "so it needs max_points > 0")
         self._check_guide()
 
     def _check_guide(self):
@@ -170,6 +175,7 @@ class MeshConfig:
         extra += self.WALK_FIELDS if self.guided and self.guide_walk_lives else ()
         extra += self.LAZY_FIELDS if self.guided and self.guide_column_weight else ()
         extra += self.REPAIR_FIELDS if self.guided and self.guide_repair_points else ()
+        extra += self.STRICT_FIELDS if self.max_points_strict else ()
         return {k: getattr(self, k) for k in self.MESH_FIELDS + extra}
 
     def digest(self) -> str:

@@ -206,7 +206,7 @@ def action_values(mesh: dict, V, joint, idx=None) -> dict:
 
 
 def optimal_policy(mesh: dict, mu: float, sigma: float, sigma_n: float = SIGMA_N, table=None,
-                   max_sweeps: int = 50, starts=None, among=None) -> Optimal:
+                   max_sweeps: int = 50, starts=None, among=None, prior=None) -> Optimal:
     """The policy maximizing the expected steps before failure from every mesh point, given the
     point and the estimate bin, for slopes ~ N(µ, σ) binned by eq. 14 and e = s + N(0, σn).
 
@@ -221,18 +221,28 @@ def optimal_policy(mesh: dict, mu: float, sigma: float, sigma_n: float = SIGMA_N
     then starts from the nominal state of the largest value (``policy.start``; values within a
     relative 1e-9 of each other, e.g. two saturated near 10^7, go to the lowest id). `among`: the
     controller ids the policy may choose (default: every controller of the mesh), e.g. a nested
-    subset of a K-controller mesh for "how many controllers are needed".
+    subset of a K-controller mesh for "how many controllers are needed". `prior`: the slope
+    columns' probabilities P(s) in slope order, instead of eq. 14's for N(µ, σ) (e.g. the
+    mixture of an alternating terrain's two means, whose phase the policy does not see).
     """
     s, idx = slope_grid(mesh["columns"])
     ids = np.asarray(choosable(idx, among))
     idx = {c: idx[c] for c in ids.tolist()}
     _, P_bin = estimate_bins(s, sigma_n)
-    joint = slope_probabilities(s, mu, sigma)[:, None] * P_bin
-    if table is None:
+    p = slope_probabilities(s, mu, sigma) if prior is None else np.asarray(prior, float)
+    if p.shape != s.shape or not (np.all(p >= 0) and abs(p.sum() - 1) < 1e-9):
+        raise ValueError(f"a slope prior is {len(s)} probabilities summing to 1, one per mesh slope")
+    joint = p[:, None] * P_bin
+    cols = np.array([idx[c] for c in ids])
+    if table is None and prior is None:
         fixed = [_values(mesh, Fixed(c), mu, sigma) for c in ids]
         table = np.repeat(ids[np.argmax(fixed, axis=0)][:, None], len(s), axis=1)
+    elif table is None:  # the fixed controllers' values under the prior, by the same pass as the sweeps'
+        one = lambda c: np.full((len(mesh["M"]), len(s)), c)  # noqa: E731
+        fixed = [solve(table_transient(mesh["M"], one(c), cols, ids, p, P_bin), np.ones(len(mesh["M"])), DISCOUNT)
+                 for c in ids]
+        table = np.repeat(ids[np.argmax(fixed, axis=0)][:, None], len(s), axis=1)
     policy = Optimal(mesh, table, sigma_n, {"mu": mu, "sigma": sigma, "sigma_n": sigma_n})
-    cols, p = np.array([idx[c] for c in ids]), slope_probabilities(s, mu, sigma)
     for sweep in range(1, max_sweeps + 1):
         Q = table_transient(mesh["M"], policy.table, cols, ids, p, P_bin)
         V = solve(Q, np.ones(Q.shape[0]), DISCOUNT)

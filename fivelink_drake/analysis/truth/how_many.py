@@ -30,37 +30,54 @@ import math
 import numpy as np
 
 from ..chain.lives import Z95
+from ..questions.alternating import alternating_within, mixture_prior
 from .montecarlo import mesh_lives
 
-TERRAINS = ((0.0, 2.0), (0.0, 3.0), (4.0, 2.0), (-4.0, 2.0))  # (µ, σ) deg: the issue's four i.i.d. terrains
+ALTERNATING = (4.0, 2.0, 50)  # (µ, σ, stretch): 50 steps ~ N(+4, 2), 50 ~ N(-4, 2), ... (`questions.alternating`)
+TERRAINS = ((0.0, 2.0), (0.0, 3.0), (4.0, 2.0), (-4.0, 2.0), ALTERNATING)  # (µ, σ[, stretch]) deg: the issue's five
 SIZES = (1, 2, 4, 8)
 
 
-def policy_for(mesh, k: int, mu: float, sigma: float, sigma_n: float | None = None):
+def policy_for(mesh, k: int, mu: float, sigma: float, sigma_n: float | None = None, stretch: int = 0,
+               horizon: int = 1000):
     """(policy, ids) of size `k` on `mesh` for slopes ~ N(µ, σ) (module docstring): a
-    controller id for k = 1, else the mesh's optimal policy among its first k controllers."""
+    controller id for k = 1, else the mesh's optimal policy among its first k controllers. On an
+    alternating terrain (``stretch`` > 0): for k = 1 the controller of the largest chain mean
+    within `horizon` on that terrain, else the optimal policy for the mixture of its two halves
+    (`questions.alternating.mixture_prior`)."""
     ids = sorted(mesh.controllers)
     if not 1 <= k <= len(ids):
         raise ValueError(f"K = {k}: the mesh has {len(ids)} controllers")
     if k == 1:
-        lives = {}
-        for c in ids:
-            q = mesh.question(c, mu, sigma)
-            lives[c] = q.steps_exact_nominal
-            q.release()
+        lives = {c: _fixed_life(mesh, c, mu, sigma, stretch, horizon) for c in ids}
         best = max(ids, key=lambda c: (lives[c], -c))
         return best, (best,)
     among = None if k == len(ids) else ids[:k]
+    if stretch:
+        from ..questions.policies import SIGMA_N, optimal_policy
+        policy = optimal_policy(mesh, mu, sigma, SIGMA_N if sigma_n is None else sigma_n, starts=mesh.nominal_points(),
+                                among=ids[:k], prior=mixture_prior(mesh, mu, sigma))
+        policy.name = f"optimal for the mixture (sigma_n {policy.sigma_n:g}, among {', '.join(map(str, ids[:k]))})"
+        return policy, tuple(ids[:k])
     return mesh.policy("optimal", mu, sigma, sigma_n, among=among), tuple(ids[:k])
 
 
+def _fixed_life(mesh, c, mu, sigma, stretch, horizon) -> float:
+    if stretch:
+        return alternating_within(mesh, c, mu, sigma, stretch, horizon)[0]
+    q = mesh.question(c, mu, sigma)
+    life = q.steps_exact_nominal
+    q.release()
+    return life
+
+
 def simulate_within(mesh, controller, mu: float, sigma: float, lives: int, horizon: int, seed: int = 0,
-                    progress=False) -> dict:
+                    progress=False, stretch: int = 0) -> dict:
     """Full simulation of `lives` lives from the question's nominal state on the mesh's slope
-    columns and failure set, each stopped at `horizon` steps: the mean capped length and the
-    fraction failed within the horizon, each with its 95% interval (normal approximation;
-    Wilson's for the fraction)."""
-    table = mesh_lives(mesh, controller, mu, sigma, lives, horizon, seed, progress)
+    columns and failure set (alternating with ``stretch`` > 0), each stopped at `horizon` steps:
+    the mean capped length and the fraction failed within the horizon, each with its 95%
+    interval (normal approximation; Wilson's for the fraction)."""
+    table = mesh_lives(mesh, controller, mu, sigma, lives, horizon, seed, progress, stretch)
     L = np.minimum(table.lengths, horizon).astype(float)
     hw = Z95 * float(np.std(L, ddof=1)) / math.sqrt(len(L)) if len(L) > 1 else math.inf
     fails = table.failures
@@ -81,18 +98,22 @@ def study(mesh, terrains=TERRAINS, sizes=SIZES, lives: int = 200, horizon: int =
           sigma_n: float | None = None, progress=False, log=None) -> list:
     """One row per (terrain, K) with K <= the mesh's controllers (module docstring)."""
     rows = []
-    for mu, sigma in terrains:
+    for terrain in terrains:
+        mu, sigma, stretch = (tuple(terrain) + (0,))[:3]
         for k in [k for k in sizes if k <= len(mesh.controllers)]:
-            policy, ids = policy_for(mesh, k, mu, sigma, sigma_n)
-            q = mesh.question(policy, mu, sigma)
-            within, fail = q.steps_within(horizon)
-            row = {"mu": mu, "sigma": sigma, "K": k, "among": [mesh.controller_name(c) for c in ids],
+            policy, ids = policy_for(mesh, k, mu, sigma, sigma_n, stretch, horizon)
+            if stretch:  # no exact life on the periodic chain: within the horizon only
+                exact, (within, fail) = math.nan, alternating_within(mesh, policy, mu, sigma, stretch, horizon)
+            else:
+                q = mesh.question(policy, mu, sigma)
+                exact, (within, fail) = q.steps_exact_nominal, q.steps_within(horizon)
+                q.release()
+            row = {"mu": mu, "sigma": sigma, "stretch": int(stretch), "K": k,
+                   "among": [mesh.controller_name(c) for c in ids],
                    "policy": str(policy) if k > 1 else f"fixed {mesh.controller_name(policy)}",
-                   "chain_exact": q.steps_exact_nominal, "chain_within": within, "chain_fail": fail,
-                   "horizon": int(horizon),
-                   **simulate_within(mesh, policy, mu, sigma, lives, horizon, seed, progress)}
+                   "chain_exact": exact, "chain_within": within, "chain_fail": fail, "horizon": int(horizon),
+                   **simulate_within(mesh, policy, mu, sigma, lives, horizon, seed, progress, stretch)}
             row["err_within"] = (row["chain_within"] - row["sim_within"]) / row["sim_within"]
-            q.release()
             rows.append(row)
             if log:
                 log(row)
@@ -107,11 +128,18 @@ def markdown(rows) -> str:
     for r in rows:
         lo, hi = r["sim_within_ci95"]
         flo, fhi = r["sim_fail_ci95"]
-        out.append(f"| N({r['mu']:g}, {r['sigma']:g}) | {r['K']} | {_short(r)} | {_num(r['chain_exact'])} "
+        out.append(f"| {terrain_name(r)} | {r['K']} | {_short(r)} | {_num(r['chain_exact'])} "
                    f"| {r['chain_within']:.4g} | {r['sim_within']:.4g} ({lo:.4g}…{hi:.4g}) | {r['chain_fail']:.3f} "
                    f"| {r['sim_fail']:.3f} ({flo:.3f}…{fhi:.3f}) |")
     return "\n".join(out) + f"\n\nH = {rows[0]['horizon']} steps; {rows[0]['lives']} simulated lives per row." if rows \
         else "\n".join(out)
+
+
+def terrain_name(r) -> str:
+    """N(µ, σ), or ±µ alternating every `stretch` steps."""
+    if r.get("stretch"):
+        return f"N(±{abs(r['mu']):g}, {r['sigma']:g}), ±{abs(r['mu']):g} alternating every {r['stretch']} steps"
+    return f"N({r['mu']:g}, {r['sigma']:g})"
 
 
 def _short(r) -> str:
@@ -119,4 +147,4 @@ def _short(r) -> str:
 
 
 def _num(v) -> str:
-    return "∞" if not math.isfinite(v) else f"{v:.4g}"
+    return "–" if math.isnan(v) else "∞" if not math.isfinite(v) else f"{v:.4g}"

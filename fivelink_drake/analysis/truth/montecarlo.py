@@ -38,19 +38,29 @@ from ..chain.lives import LifeTable
 @dataclasses.dataclass(frozen=True)
 class SlopeSampler:
     """Per-step slopes (deg) ~ N(mu, sigma); with ``columns`` (sorted slopes of a mesh) each draw
-    is rounded to the nearest column slope and clipped to the set (eq. 14)."""
+    is rounded to the nearest column slope and clipped to the set (eq. 14). With ``stretch`` L > 0
+    the terrain alternates: steps 0..L-1 of a life ~ N(+mu, sigma), the next L ~ N(-mu, sigma),
+    and so on (long uphill and downhill stretches for mu > 0)."""
 
     mu: float
     sigma: float
     columns: tuple | None = None
+    stretch: int = 0
 
     def __post_init__(self):
         if not (math.isfinite(self.mu) and math.isfinite(self.sigma)) or self.sigma < 0:
             raise ValueError(f"slope distribution needs finite mu and sigma >= 0 (deg), got "
                              f"mu={self.mu}, sigma={self.sigma}")
+        if int(self.stretch) != self.stretch or self.stretch < 0:
+            raise ValueError(f"an alternating terrain's stretch is a number of steps >= 1 (0: i.i.d.), "
+                             f"got {self.stretch}")
 
-    def draw(self, rng: np.random.Generator, n: int = 1) -> np.ndarray:
-        s = self.mu + self.sigma * rng.standard_normal(n)
+    def mean(self, step: int = 0) -> float:
+        """The mean slope (deg) of a life's step `step` (0-based)."""
+        return self.mu if not self.stretch or (step // self.stretch) % 2 == 0 else -self.mu
+
+    def draw(self, rng: np.random.Generator, n: int = 1, step: int = 0) -> np.ndarray:
+        s = self.mean(step) + self.sigma * rng.standard_normal(n)
         if self.columns is None:
             return s
         c = np.asarray(self.columns, float)
@@ -171,7 +181,7 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
         launch(slot)
     while np.any(slot_life >= 0):
         act = np.flatnonzero(slot_life >= 0)
-        s = np.array([slopes.draw(rngs[i])[0] for i in act])
+        s = np.array([slopes.draw(rngs[i], 1, lengths[slot_life[i]])[0] for i in act])
         c = np.array([choose(rngs[i], X[i], s[j]) for j, i in enumerate(act)])
         res = step_rows(X[act], c, s, check_liftoff, model, controller_set)
         steps += len(act)
@@ -295,10 +305,12 @@ def _question_setup(controller, mu, sigma, mesh, check_liftoff, model, controlle
 
 
 def mesh_lives(mesh, controller, mu: float, sigma: float, lives: int, max_steps: int, seed: int = 0,
-               progress=False) -> LifeTable:
+               progress=False, stretch: int = 0) -> LifeTable:
     """The lives of `run_question` on a mesh (its slope columns, failure set, model and set, from
-    the nominal state), each stopped at `max_steps`, as the `LifeTable` itself."""
+    the nominal state), each stopped at `max_steps`, as the `LifeTable` itself; ``stretch`` > 0:
+    on the alternating terrain of `SlopeSampler`."""
     model, cset, ids, slopes, check_liftoff, q = _question_setup(controller, mu, sigma, mesh, False, None, None)
+    slopes = dataclasses.replace(slopes, stretch=int(stretch))
     return simulate_lives(_starts("nominal", controller, ids, mesh, q, lives, seed, model, cset), lives, slopes,
                           controller, ids=ids, check_liftoff=check_liftoff, max_steps=max_steps, seed=seed,
                           model=model, controller_set=cset, progress=progress)
