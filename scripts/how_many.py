@@ -15,7 +15,7 @@ from pathlib import Path
 
 from fivelink_drake.analysis.mesh.artifact import json_ready
 from fivelink_drake.analysis.questions.mesh import Mesh
-from fivelink_drake.analysis.truth.how_many import SIZES, TERRAINS, markdown, study, terrain_name
+from fivelink_drake.analysis.truth.how_many import SIZES, TERRAINS, gap_study, markdown, study, terrain_name
 from fivelink_drake.plots.how_many import how_many
 
 
@@ -40,6 +40,13 @@ def main():
     ap.add_argument("--sizes", type=int, nargs="+", default=list(SIZES), help="the Ks (those above the mesh's are skipped)")
     ap.add_argument("--terrains", type=terrain, nargs="+", default=list(TERRAINS), metavar="MU,SIGMA[,STRETCH]")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--gap-widths", type=float, nargs="*", default=[], metavar="W",
+                    help="also the footstep task's rows, one per gap width (m) and K")
+    ap.add_argument("--gap-range", type=float, nargs=2, default=[0.3, 0.9], metavar=("LO", "HI"),
+                    help="the gap's near edge ahead of the stance foot, uniform in LO..HI m")
+    ap.add_argument("--sigma-g", type=float, default=0.02, help="std of the gap's one-step estimate (m)")
+    ap.add_argument("--gap-terrain", type=terrain, default=(0.0, 2.0), metavar="MU,SIGMA",
+                    help="the slopes of the footstep task (deg)")
     args = ap.parse_args()
     mesh = Mesh.load(args.mesh)
     t0 = time.perf_counter()
@@ -52,6 +59,9 @@ def main():
               flush=True)
 
     rows = study(mesh, args.terrains, args.sizes, args.lives, args.horizon, args.seed, log=log)
+    if args.gap_widths:
+        rows += gap_study(mesh, args.gap_widths, *args.gap_range, args.sigma_g, *args.gap_terrain[:2], args.sizes,
+                          args.lives, args.horizon, args.seed, log=log)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "how_many.json").write_text(json.dumps(json_ready({"mesh": str(args.mesh), "points": mesh.points,

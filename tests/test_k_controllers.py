@@ -316,3 +316,75 @@ def test_how_many_on_an_alternating_terrain(mesh3):
     assert all(np.isnan(r["chain_exact"]) for r in rows) and "mixture" in rows[1]["policy"]
     assert all(1 <= r["chain_within"] <= 40 and 1 <= r["sim_within"] <= 40 for r in rows)
     assert "alternating every 10 steps" in markdown(rows) and "nan" not in markdown(rows)
+
+
+def test_the_footstep_task_in_its_limits(mesh3):
+    """Gaps beyond every step change nothing in the chain; a gap under every step fails the first
+    step, in the chain and in simulation; `fail` is one more column whose successor is failure."""
+    from fivelink_drake.analysis.chain.markov import chain_from_weights
+    from fivelink_drake.analysis.questions.footstep import Footstep, GapTask, point_lengths
+    from fivelink_drake.analysis.truth.montecarlo import mesh_lives
+    far = GapTask(0.1, 2.5, 2.8, 0.01)
+    assert point_lengths(mesh3).max() < 2.5
+    for c in (1, 3):
+        fixed = mesh3.question(str(c), 0.0, 2.0)
+        gapped = mesh3.question(Footstep(mesh3, far, 0.0, 2.0, [c]), 0.0, 2.0)
+        assert gapped.steps_exact_nominal == pytest.approx(fixed.steps_exact_nominal, rel=1e-9)
+        assert not np.any(gapped.fail)
+    under = Footstep(mesh3, GapTask(2.9, 0.0, 0.0), 0.0, 2.0, None)
+    q = mesh3.question(under, 0.0, 2.0)
+    assert q.steps_exact_nominal == pytest.approx(1.0)
+    table = mesh_lives(mesh3, under, 0.0, 2.0, 12, 50, seed=1)
+    assert np.all(table.lengths == 1) and table.causes == {"gap": 12}
+    M, W = mesh3.M, q.W
+    extra = np.c_[M, np.full(len(M), len(M), M.dtype)], np.c_[W, q.fail]
+    assert (chain_from_weights(M, W, fail=q.fail) != chain_from_weights(*extra)).nnz == 0
+
+
+def test_the_footstep_policy_lands_clear_where_it_can(mesh3):
+    """With an exact look-ahead (σg = 0) the policy never picks a controller whose predicted step
+    lands in the gap when another's does not; its chain is within the simulation's reach."""
+    from fivelink_drake.analysis.questions.footstep import Footstep, GapTask
+    task = GapTask(0.08, 0.4, 0.8, 0.0)
+    pol = Footstep(mesh3, task, 0.0, 2.0)
+    g = np.linspace(0.3, 0.9, 61)
+    i = np.repeat(np.arange(0, mesh3.points, 37), len(g))
+    gg = np.tile(g, len(i) // len(g))
+    chosen = pol.choose(i, gg)
+    risk = np.stack([task.gap_probability(pol.pred[i, k], gg) for k in range(len(pol.ids))])
+    risk = np.where(np.isnan(risk), 1.0, risk)
+    mine = risk[[pol.ids.index(c) for c in chosen], np.arange(len(i))]
+    assert np.all(mine <= risk.min(axis=0) + 1e-12)
+    with pytest.raises(ValueError, match="needs the step's gap"):
+        pol(np.random.default_rng(0), mesh3.P[0], 0.0)
+    for bad in ((0.0, 0.3, 0.9), (0.1, 0.9, 0.3), (0.1, 0.3, 30.0)):
+        with pytest.raises(ValueError, match="gaps"):
+            GapTask(*bad)
+
+
+@pytest.mark.parametrize("args, needle", [
+    (("analyze", "MESH", "--controller", "footstep"), "give the gaps"),
+    (("analyze", "MESH", "--controller", "optimal", "--gaps", "0.1,0.3,0.9"), "choose --controller footstep"),
+    (("analyze", "MESH", "--controller", "c1", "--gaps", "0.1,0.3"), "W,LO,HI"),
+    (("analyze", "MESH", "--controller", "c1", "--gaps", "0.1,0.9,0.3"), "lo <= hi"),
+    (("analyze", "MESH", "--controller", "c1", "--sigma-g", "0.1"), "only with --gaps"),
+    (("montecarlo", "--controller", "footstep", "--gaps", "0.1,0.3,0.9", "--lives", "3"), "asked on a mesh"),
+])
+def test_gaps_on_the_command_line_are_refused_in_one_line(tiny3, capsys, args, needle):
+    code, out, err = cli(capsys, *[str(tiny3) if a == "MESH" else a for a in args])
+    assert code == 2 and needle in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_gaps_on_the_command_line_are_the_python_api(mesh3, tiny3, capsys):
+    import json
+    from fivelink_drake.analysis.questions.footstep import Footstep, GapTask
+    code, out, _ = cli(capsys, "analyze", str(tiny3), "--controller", "footstep", "--gaps", "0.1,0.3,0.9",
+                       "--sigma-g", "0.02", "--mu", "0", "--sigma", "2", "--json")
+    assert code == 0
+    pol = Footstep(mesh3, GapTask(0.1, 0.3, 0.9, 0.02), 0.0, 2.0)
+    assert json.loads(out)["steps_exact_nominal"] == pytest.approx(mesh3.question(pol, 0.0, 2.0).steps_exact_nominal,
+                                                                   rel=1e-12)
+    code, out, _ = cli(capsys, "montecarlo", "--discrete", str(tiny3), "--controller", "c2", "--gaps", "0.1,0.3,0.9",
+                       "--lives", "20", "--json", "--quiet")
+    r = json.loads(out)
+    assert code == 0 and r["gaps"]["width"] == 0.1 and r["failures"] == 20

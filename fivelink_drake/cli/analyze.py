@@ -7,6 +7,7 @@ import sys
 import numpy as np
 
 from .args import finite
+from .gaps import add_gap_options
 from .options import (add_json, add_mesh, add_question, controller_name, examples, json_dump, load_mesh,
                       nonnegative_int, policy)
 
@@ -24,6 +25,7 @@ def add(sub):
                          "fivelink analyze out/mesh.npz --controller optimal --mu 4 --sigma 2 --sigma-n 1"))
     add_mesh(ana)
     add_question(ana)
+    add_gap_options(ana)
     ana.add_argument("--burn-in", type=nonnegative_int, default=10,
                      help="K for the exact mean residual life after K steps (compare: montecarlo --burn-in)")
     add_json(ana)

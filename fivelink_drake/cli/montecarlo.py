@@ -7,6 +7,7 @@ import sys
 import numpy as np
 
 from .args import CliError, finite, show_progress
+from .gaps import add_gap_options
 from .options import (add_executor, add_json, add_question, add_quiet, controller_name, controller_spec, examples,
                       json_dump, load_mesh, model_or_none, nonnegative_int, policy, positive_int, question_set)
 
@@ -26,6 +27,7 @@ def add(sub):
                          "fivelink montecarlo --mesh out/mesh.npz --controller 1 --mu 0 --sigma 3 --start qsd",
                          "fivelink montecarlo --discrete out/mesh.npz --controller simple --band -1 0 --mu 4 --sigma 2"))
     add_question(mc, " (optimal needs --discrete or --mesh)")
+    add_gap_options(mc)
     mc.add_argument("--lives", type=positive_int, default=1000, help="lives, each run to failure")
     mc.add_argument("--start", default="nominal",
                     help="nominal, qsd (needs --discrete or --mesh), or a state: 10 comma-separated numbers, "

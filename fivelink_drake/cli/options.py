@@ -21,11 +21,11 @@ finite_float = number()
 
 POLICY_HELP = ("a controller of the mesh or of --controllers, by id or name (e.g. 2, c3), random, simple (the "
                "paper's switching on a noisy one-step slope estimate; over more than two controllers the best "
-               "fixed controller for the estimate) or optimal (policy iteration on the mesh's chain)")
+               "fixed controller for the estimate), optimal (policy iteration on the mesh's chain) or footstep (--gaps)")
 CONTROLLERS_HELP = ("controller-set file: a name in configs/controllers/ ({names}) or a path to a .toml "
                     "(docs/controllers.md); every controller must walk on level ground (default: the mesh's "
                     "set for a mesh command, else the model's own two controllers, = paper)")
-POLICY_NAMES = ("random", "simple", "optimal")
+POLICY_NAMES = ("random", "simple", "optimal", "footstep")  # footstep: with --gaps (`gaps`)
 QUIET_HELP = "no progress bar (there is none unless stderr is a terminal)"
 MAKE_TARGETS = {"mesh": "make mesh", "mesh_ci": "make demo", **{f"mesh_{n}": f"make mesh-{n}" for n in
                                                                 ("c1", "c2", "paper", "family4", "family8")}}
@@ -81,6 +81,10 @@ def policy(args, mesh=None):
     """--controller as a controller id, "random" or a policy object (`policies.make_policy`; the
     mesh's own when a `Mesh` is given); a name is resolved in the controller set (`controller_spec`)."""
     from ..analysis.questions.policies import make_policy
+    from .gaps import footstep_policy
+    gaps = footstep_policy(args, mesh, controller_spec, among_ids)
+    if gaps is not None:
+        return gaps
     spec = controller_spec(args, mesh)
     if spec == "simple" and mesh is None:
         cset = question_set(args)
@@ -144,8 +148,7 @@ def controller_name(args, mesh=None, cid=None):
 
 
 def question_ids(args, mesh=None) -> tuple:
-    """The controller ids a command may name: the mesh's, else those of --controllers' set (1..K),
-    else the model's own (--model's Table III, or controllers 1 and 2)."""
+    """The ids a command may name: the mesh's, --controllers' (1..K), or the model's own (--model's, or 1, 2)."""
     if mesh is not None:
         return tuple(mesh.controllers)
     cset = question_set(args)
@@ -184,16 +187,14 @@ def controller_set(args, model=None):
 
 
 def question_set(args, model=None):
-    """The controller set of a command without a mesh: --controllers' (under --model), or None
-    when it is not given or is the model's own controllers (`control.sets.non_default`)."""
+    """A mesh-less command's set: --controllers' (under --model), None if absent or the model's own (`non_default`)."""
     from ..control.sets import non_default
     model = model_or_none(args) if model is None else model
     return non_default(controller_set(args, model), model)
 
 
 def walker_kw(args, mesh=None) -> dict:
-    """`model_kw` plus {"controllers": set} when the mesh's set (with a `Mesh`), else --controllers',
-    is another set than the model's own."""
+    """`model_kw` plus {"controllers": set} when the mesh's (else --controllers') set is not the model's own."""
     kw = model_kw(args)
     cset = mesh.controller_set if mesh is not None else question_set(args, kw.get("model"))
     return kw if cset is None else {**kw, "controllers": cset}
@@ -230,8 +231,7 @@ def load_mesh(path, args=None, option="MESH"):
 
 
 def check_mesh_file(option, path):
-    """A missing mesh file: say how to build it (the Makefile's target for out/mesh*.npz, and
-    `fivelink mesh` with the config its name suggests)."""
+    """A missing mesh file: say how to build it (out/mesh*.npz's make target; `fivelink mesh`, the config named)."""
     from ..analysis.mesh.config import names
     p = Path(path)
     if p.exists():

@@ -102,3 +102,12 @@ def swing_foot_x(x, K):
     return (lt * math.sin(q5 + q1 + q3) + lf * math.sin(q5 + q1) - lf * math.sin(q5 + q2)
             - lt * math.sin(q5 + q2 + q4))
 
+
+
+@njit(cache=True)
+def swing_foot_x_rows(X, K):
+    """`swing_foot_x` of each row of X (n, 10): at a pre-impact state, the step's length (m)."""
+    out = np.empty(X.shape[0])
+    for i in range(X.shape[0]):
+        out[i] = swing_foot_x(X[i], K)
+    return out

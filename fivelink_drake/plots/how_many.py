@@ -18,14 +18,15 @@ CAP = 1e12  # steps drawn at most (the chain's life is infinite where failure is
 
 
 def how_many(rows, path) -> Path:
-    key = lambda r: (r["mu"], r["sigma"], r.get("stretch", 0))  # noqa: E731
-    terrains = sorted({key(r) for r in rows}, key=lambda t: (t[2], t[1], t[0]))
+    key = lambda r: (r["mu"], r["sigma"], r.get("stretch", 0), (r.get("gaps") or {}).get("width", 0))  # noqa: E731
+    terrains = sorted({key(r) for r in rows}, key=lambda t: (t[3], t[2], t[1], t[0]))
     fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.5))
-    for i, (mu, sigma, stretch) in enumerate(terrains):
-        mine = sorted((r for r in rows if key(r) == (mu, sigma, stretch)), key=lambda r: r["K"])
+    for i, (mu, sigma, stretch, gap) in enumerate(terrains):
+        mine = sorted((r for r in rows if key(r) == (mu, sigma, stretch, gap)), key=lambda r: r["K"])
         k = [r["K"] for r in mine]
-        colour = f"C{i}"
-        label = f"±{abs(mu):g} every {stretch} steps, σ {sigma:g}" if stretch else f"N({mu:g}, {sigma:g})"
+        colour = f"C{i % 10}"
+        label = (f"±{abs(mu):g} every {stretch} steps, σ {sigma:g}" if stretch else f"N({mu:g}, {sigma:g})"
+                 + (f", gaps {gap:g} m" if gap else ""))
         if not stretch:  # the periodic chain has no exact life: within the horizon only (right)
             left.plot(k, [min(r["chain_exact"], CAP) if math.isfinite(r["chain_exact"]) else CAP for r in mine], "o-",
                       color=colour, label=label)
@@ -45,6 +46,6 @@ def how_many(rows, path) -> Path:
         ax.grid(True, which="major", alpha=0.3)
     left.legend(fontsize=8, title="terrain (deg)", title_fontsize=8)
     right.legend(fontsize=7, ncol=2)
-    fig.suptitle("How many controllers: K = 1 best fixed, K ≥ 2 the optimal policy among the first K")
+    fig.suptitle("How many controllers: K = 1 best fixed, K ≥ 2 the optimal (on gaps: footstep) policy among the first K")
     fig.tight_layout()
     return _save(fig, path)

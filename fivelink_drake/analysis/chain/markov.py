@@ -116,14 +116,19 @@ def shared_row(W) -> bool:
     return W.ndim == 2 and W.strides[0] == 0
 
 
-def chain_from_weights(M, W, keep=None) -> sp.csr_matrix:
+def chain_from_weights(M, W, keep=None, fail=None) -> sp.csr_matrix:
     """T = Σ_k diag(W[:, k]) onehot(M[:, k]) plus the absorbing failure state n (T[n, n] = 1).
+    ``fail`` (n,): a further probability of failing on the step from each point, outside the
+    columns (a gap stepped into, `questions.footstep`), as one more column whose successor is
+    failure.
     ``keep`` (sorted point indices, closed under T as `reachable_points` gives them): T on those
     points plus failure, built directly — entry for entry ``restrict(chain_from_weights(M, W), keep)``
     without the full chain's arrays (a 4.3 M-entry chain: ~0.3 s of copies less); for a ``keep``
     that is not closed, the same matrix to rounding (duplicates summed in another order)."""
     _check_closed(M, len(M))
     W = np.asarray(W)
+    if fail is not None:
+        M, W = np.c_[M, np.full(len(M), len(M), M.dtype)], np.c_[W, np.asarray(fail, float)]
     broadcast = shared_row(W)
     inside = True  # every successor a point of the chain or failure (M was checked closed)
     if keep is not None:

@@ -64,7 +64,7 @@ def step_rows(X, controllers, slopes_deg, check_liftoff: bool = False, model=Non
     failure set is `apply_failure_set`.
     """
     r = step_map(model, controller_set).step_batch(X, controllers, slopes_deg)
-    out = {f: np.asarray(getattr(r, f)) for f in RESULT_FIELDS}
+    out = {f: np.asarray(getattr(r, f)) for f in RESULT_FIELDS + ("length",)}  # length: the footstep task's
     failures = None if model is None else model.failures
     liftoff = check_liftoff or (failures is not None and failures.liftoff)
     if liftoff or (failures is not None and not failures.is_default_but_liftoff):

@@ -152,6 +152,13 @@ class Question:
         return self._timed(point_weights, self.mesh, self.controller, self.mu, self.sigma)
 
     @functools.cached_property
+    def fail(self):
+        """(n,) failures outside the columns (a policy's ``step_failure``: the footstep task's
+        gaps), or None."""
+        extra = getattr(self.controller, "step_failure", None)
+        return None if extra is None else self._timed(extra, self.mesh, self.mu, self.sigma)
+
+    @functools.cached_property
     def keep(self) -> np.ndarray:
         """The points reachable from the nominal point (sorted mesh indices)."""
         return self._timed(reachable_points, self.mesh.M, self.W, self.start)
@@ -164,7 +171,7 @@ class Question:
     @functools.cached_property
     def T(self):
         """The chain on the reachable points plus failure (CSR)."""
-        return self._timed(chain_from_weights, self.mesh.M, self.W, self.keep)
+        return self._timed(chain_from_weights, self.mesh.M, self.W, self.keep, self.fail)
 
     @functools.cached_property
     def Q(self):
@@ -173,7 +180,7 @@ class Question:
     @functools.cached_property
     def T_mesh(self):
         """The chain on every mesh point plus failure (`markov.chain_from_weights`)."""
-        return self._timed(chain_from_weights, self.mesh.M, self.W)
+        return self._timed(chain_from_weights, self.mesh.M, self.W, None, self.fail)
 
     @functools.cached_property
     def _perron(self):

@@ -120,6 +120,43 @@ def study(mesh, terrains=TERRAINS, sizes=SIZES, lives: int = 200, horizon: int =
     return rows
 
 
+def gap_study(mesh, widths, lo: float, hi: float, sigma_g: float, mu: float = 0.0, sigma: float = 2.0,
+              sizes=SIZES, lives: int = 200, horizon: int = 1000, seed: int = 0, log=None) -> list:
+    """The footstep task (`questions.footstep`): one row per (gap width, K), the gap's near edge
+    U(lo, hi) m ahead, seen with noise σg, on slopes ~ N(µ, σ): K = 1 the fixed controller of the
+    largest chain mean within the horizon under the gaps, K >= 2 `Footstep` among the first K;
+    chain against simulation within `horizon`, like the i.i.d. rows."""
+    from ..questions.footstep import Footstep, GapTask
+    ids, rows = sorted(mesh.controllers), []
+    for w in widths:
+        task = GapTask(float(w), lo, hi, sigma_g)
+        for k in [k for k in sizes if k <= len(ids)]:
+            if k == 1:
+                fixed = [Footstep(mesh, task, mu, sigma, [c]) for c in ids]
+                policy = fixed[int(np.argmax([_within(mesh, f, mu, sigma, horizon) for f in fixed]))]
+            else:
+                policy = Footstep(mesh, task, mu, sigma, ids[:k])
+            q = mesh.question(policy, mu, sigma)
+            (chain_within, fail), exact = q.steps_within(horizon), q.steps_exact_nominal
+            q.release()
+            row = {"mu": mu, "sigma": sigma, "stretch": 0, "gaps": task.summary(), "K": k,
+                   "among": [mesh.controller_name(c) for c in policy.ids], "policy": policy.name,
+                   "chain_exact": exact, "chain_within": chain_within, "chain_fail": fail, "horizon": int(horizon),
+                   **simulate_within(mesh, policy, mu, sigma, lives, horizon, seed)}
+            row["err_within"] = (row["chain_within"] - row["sim_within"]) / row["sim_within"]
+            rows.append(row)
+            if log:
+                log(row)
+    return rows
+
+
+def _within(mesh, policy, mu, sigma, horizon) -> float:
+    q = mesh.question(policy, mu, sigma)
+    value = q.steps_within(horizon)[0]
+    q.release()
+    return value
+
+
 def markdown(rows) -> str:
     """The study's table: per terrain and K, the chain's exact life, then chain against simulation
     within the horizon."""
@@ -137,12 +174,18 @@ def markdown(rows) -> str:
 
 def terrain_name(r) -> str:
     """N(µ, σ), or ±µ alternating every `stretch` steps."""
+    if r.get("gaps"):
+        g = r["gaps"]
+        return (f"N({r['mu']:g}, {r['sigma']:g}), gaps {g['width']:g} m at {g['lo']:g}…{g['hi']:g} m "
+                f"(σg {g['sigma_g']:g} m)")
     if r.get("stretch"):
         return f"N(±{abs(r['mu']):g}, {r['sigma']:g}), ±{abs(r['mu']):g} alternating every {r['stretch']} steps"
     return f"N({r['mu']:g}, {r['sigma']:g})"
 
 
 def _short(r) -> str:
+    if r.get("gaps"):
+        return f"fixed {r['among'][0]}" if r["K"] == 1 else "footstep over " + ", ".join(r["among"])
     return r["policy"] if r["K"] == 1 else "optimal over " + ", ".join(r["among"])
 
 

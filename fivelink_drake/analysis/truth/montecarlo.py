@@ -68,23 +68,26 @@ class SlopeSampler:
 
 
 def controller_chooser(spec, ids):
-    """``f(rng, x, slope_deg) -> id``: the controller for the coming step, given the life's
-    generator, the pre-impact state (rad, rad/s) and the coming step's true slope (deg; a policy
-    with a look-ahead sees it only through its own noisy estimate). `spec`: a fixed controller
+    """``f(rng, x, slope_deg, gap=None) -> id``: the controller for the coming step, given the
+    life's generator, the pre-impact state (rad, rad/s), the coming step's true slope (deg; a
+    policy with a look-ahead sees it only through its own noisy estimate) and, on the footstep
+    task, its gap's near edge (m; only a policy with ``sees_gap`` is given it). `spec`: a fixed controller
     id, ``"random"`` (uniform each step), or such a callable (checked at each call)."""
     from ...sim.policy import checked_choice
     ids = sorted(int(i) for i in ids)
+    if callable(spec) and getattr(spec, "sees_gap", False):  # the footstep task's policies see the gap too
+        return lambda rng, x, slope, gap=None: checked_choice(spec(rng, x, slope, gap), ids)
     if callable(spec):
-        return lambda rng, x, slope: checked_choice(spec(rng, x, slope), ids)
+        return lambda rng, x, slope, gap=None: checked_choice(spec(rng, x, slope), ids)
     if isinstance(spec, str) and spec == "random":
-        return lambda rng, x, slope: ids[int(rng.integers(len(ids)))]
+        return lambda rng, x, slope, gap=None: ids[int(rng.integers(len(ids)))]
     try:
         cid = int(spec)
     except (TypeError, ValueError):
         raise ValueError(f"unknown controller {spec!r}: choose one of {ids} or 'random'") from None
     if cid not in ids:
         raise ValueError(f"unknown controller {spec!r}: choose one of {ids} or 'random'")
-    return lambda rng, x, slope: cid
+    return lambda rng, x, slope, gap=None: cid
 
 
 # --- full simulation ----------------------------------------------------------------------------
@@ -133,7 +136,7 @@ class LifeProgress:
 def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, ids=(1, 2),
                    check_liftoff: bool = False, max_steps: int = 1_000_000, walkers: int = 512,
                    seed: int = 0, progress: bool = False, failure_names=None, first_life: int = 0,
-                   executor=None, chunk: int = 256, model=None, controller_set=None) -> LifeTable:
+                   executor=None, chunk: int = 256, model=None, controller_set=None, gaps=None) -> LifeTable:
     """Run `lives` lives of the compiled step map, each to failure (or `max_steps`).
 
     With an `executor` (`analysis.mesh.executors`: process pool or Dask) the lives run in chunks of
@@ -145,7 +148,8 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
     failure set; default the literal model). The same seed gives life i the same slopes under
     every model (common random numbers, `analysis.truth.sensitivity`). controller_set: a
     `control.sets.ControllerSet` whose ids `ids` and the policy's choices are (default the
-    model's own controllers).
+    model's own controllers). gaps: a `questions.footstep.GapTask`: each step also draws its gap
+    (after the slope, before the choice), and a step whose length lands in it fails as ``gap``.
     """
     from ..mesh.executors import failure_names as names_fn, step_rows
     lives, walkers, max_steps = int(lives), int(walkers), int(max_steps)
@@ -158,7 +162,7 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
     choose = controller_chooser(controller, ids)
     if executor is not None:
         return _simulate_chunks(executor, starts, slopes, controller, ids, check_liftoff, max_steps, walkers,
-                                seed, progress, chunk, model, controller_set)
+                                seed, progress, chunk, model, controller_set, gaps)
     names = failure_names or names_fn()
     lengths = np.zeros(lives, np.int64)
     censored = np.zeros(lives, bool)
@@ -182,8 +186,11 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
     while np.any(slot_life >= 0):
         act = np.flatnonzero(slot_life >= 0)
         s = np.array([slopes.draw(rngs[i], 1, lengths[slot_life[i]])[0] for i in act])
-        c = np.array([choose(rngs[i], X[i], s[j]) for j, i in enumerate(act)])
+        d = np.array([gaps.draw(rngs[i]) for i in act]) if gaps is not None else np.full(len(act), np.nan)
+        c = np.array([choose(rngs[i], X[i], s[j], d[j]) for j, i in enumerate(act)])
         res = step_rows(X[act], c, s, check_liftoff, model, controller_set)
+        if gaps is not None:  # a step that lands in its gap fails (code -1)
+            res["codes"] = np.where((res["codes"] == 0) & gaps.in_gap(res["length"], d), -1, res["codes"])
         steps += len(act)
         lengths[slot_life[act]] += 1
         ended = []
@@ -193,7 +200,7 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
                 X[i] = res["x_next"][j]
                 continue
             if code:
-                causes[names[code]] += 1
+                causes["gap" if code < 0 else names[code]] += 1
             else:
                 censored[life] = True
             ended.append(lengths[life])
@@ -205,15 +212,15 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
 
 
 def _chunk_task(starts, slopes, controller, ids, check_liftoff, max_steps, walkers, seed, first_life, model=None,
-                controller_set=None):
+                controller_set=None, gaps=None):
     t = simulate_lives(starts, len(starts), slopes, controller, ids=ids, check_liftoff=check_liftoff,
                        max_steps=max_steps, walkers=walkers, seed=seed, first_life=first_life, model=model,
-                       controller_set=controller_set)
+                       controller_set=controller_set, gaps=gaps)
     return {"lengths": t.lengths, "censored": t.censored, "causes": t.causes, "steps": t.steps}
 
 
 def _simulate_chunks(executor, starts, slopes, controller, ids, check_liftoff, max_steps, walkers, seed,
-                     progress, chunk, model=None, controller_set=None) -> LifeTable:
+                     progress, chunk, model=None, controller_set=None, gaps=None) -> LifeTable:
     if callable(controller) and executor.name != "serial":
         import pickle
         try:
@@ -224,7 +231,7 @@ def _simulate_chunks(executor, starts, slopes, controller, ids, check_liftoff, m
     lives = len(starts)
     firsts = list(range(0, lives, chunk))
     tasks = ((a, (np.array(starts[a:a + chunk]), slopes, controller, tuple(ids), check_liftoff, max_steps,
-                  min(walkers, chunk), seed, a, model, controller_set)) for a in firsts)
+                  min(walkers, chunk), seed, a, model, controller_set, gaps)) for a in firsts)
     parts, t0 = {}, time.perf_counter()
     bar = LifeProgress(lives, max_steps, progress)
     for key, res in executor.run(tasks, fn=_chunk_task):
@@ -269,10 +276,12 @@ def run_question(controller, mu: float, sigma: float, lives: int, *, start="nomi
     else:
         table = simulate_lives(_starts(start, controller, ids, mesh, q, lives, seed, model, cset), lives, slopes,
                                controller, ids=ids, check_liftoff=check_liftoff, max_steps=max_steps, walkers=walkers,
-                               seed=seed, executor=executor, model=model, controller_set=cset,
+                               seed=seed, executor=executor, model=model, controller_set=cset, gaps=gap_task(controller),
                                progress=progress and (f"simulation: controller {controller}, N({mu:g}, {sigma:g}) deg, "
                                                       + ("mesh columns" if mesh is not None else "continuous")))
     out = table.summary(burn_in)
+    if gap_task(controller) is not None:
+        out["gaps"] = gap_task(controller).summary()
     out.update({"controller": str(controller), "mu_deg": mu, "sigma_deg": sigma, "kind": "chain" if chain else
                 "simulation", "slopes": "mesh columns" if mesh is not None else "continuous",
                 "start": start if isinstance(start, str) else np.rad2deg(start).tolist(),
@@ -313,7 +322,13 @@ def mesh_lives(mesh, controller, mu: float, sigma: float, lives: int, max_steps:
     slopes = dataclasses.replace(slopes, stretch=int(stretch))
     return simulate_lives(_starts("nominal", controller, ids, mesh, q, lives, seed, model, cset), lives, slopes,
                           controller, ids=ids, check_liftoff=check_liftoff, max_steps=max_steps, seed=seed,
-                          model=model, controller_set=cset, progress=progress)
+                          model=model, controller_set=cset, progress=progress, gaps=gap_task(controller))
+
+
+def gap_task(controller):
+    """The footstep task a policy was built for (`questions.footstep.Footstep`), else None: its
+    lives are simulated on that task's gaps."""
+    return getattr(controller, "task", None) if getattr(controller, "sees_gap", False) else None
 
 
 def _literal():
