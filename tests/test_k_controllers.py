@@ -341,9 +341,9 @@ def test_the_footstep_task_in_its_limits(mesh3):
     assert (chain_from_weights(M, W, fail=q.fail) != chain_from_weights(*extra)).nnz == 0
 
 
-def test_the_footstep_policy_lands_clear_where_it_can(mesh3):
-    """With an exact look-ahead (σg = 0) the policy never picks a controller whose predicted step
-    lands in the gap when another's does not; its chain is within the simulation's reach."""
+def test_the_footstep_policy_takes_the_best_look_ahead_score(mesh3):
+    """The choice maximizes (1 - P(gap | c, estimate)) (1 + E V(successor)) over the controllers;
+    where every controller walks on alike it is the one least likely to land in the gap."""
     from fivelink_drake.analysis.questions.footstep import Footstep, GapTask
     task = GapTask(0.08, 0.4, 0.8, 0.0)
     pol = Footstep(mesh3, task, 0.0, 2.0)
@@ -351,10 +351,14 @@ def test_the_footstep_policy_lands_clear_where_it_can(mesh3):
     i = np.repeat(np.arange(0, mesh3.points, 37), len(g))
     gg = np.tile(g, len(i) // len(g))
     chosen = pol.choose(i, gg)
+    score = pol.scores(i, gg)
+    mine = score[[pol.ids.index(c) for c in chosen], np.arange(len(i))]
+    assert np.all(mine >= score.max(axis=0) * (1 - 1e-12))
+    alike = np.ptp(pol.walk_on[i], axis=1) == 0
     risk = np.stack([task.gap_probability(pol.pred[i, k], gg) for k in range(len(pol.ids))])
     risk = np.where(np.isnan(risk), 1.0, risk)
-    mine = risk[[pol.ids.index(c) for c in chosen], np.arange(len(i))]
-    assert np.all(mine <= risk.min(axis=0) + 1e-12)
+    least = risk[[pol.ids.index(c) for c in chosen], np.arange(len(i))] <= risk.min(axis=0) + 1e-12
+    assert np.all(least[alike])
     with pytest.raises(ValueError, match="needs the step's gap"):
         pol(np.random.default_rng(0), mesh3.P[0], 0.0)
     for bad in ((0.0, 0.3, 0.9), (0.1, 0.9, 0.3), (0.1, 0.3, 30.0)):

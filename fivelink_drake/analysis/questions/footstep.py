@@ -7,15 +7,18 @@ d < ℓ < d + w, fails as ``gap``. Before the step the walker sees the gap one s
 noise: ĝ = d + N(0, σg). Slopes ~ N(µ, σ) (deg) as in every question, binned to the mesh's
 columns (eq. 14).
 
-`Footstep` chooses, at mesh point i and estimate ĝ, the controller whose step is least likely
-to land in the gap: controller c's step length is predicted as ℓ̄_ic, the mean over the
-question's slopes of the lengths of its non-failing transitions from i, and
+`Footstep` chooses, at mesh point i and estimate ĝ, by a one-step look-ahead: the controller
+of the largest
 
+    (1 − P(gap | c, ĝ)) · (1 + E_s V(M[i, (c, s)])),
     P(gap | c, ĝ) = P(ℓ̄_ic − w < d < ℓ̄_ic | ĝ),   d | ĝ ~ N(ĝ, σg²) truncated to [lo, hi]
 
-(the uniform prior times the estimate's likelihood); ties (e.g. the gap far from every step)
-go to the controller of the longest fixed life on the terrain without gaps (`base`), then to
-the lower id. With one controller (``among=[c]``) it is that fixed controller under the gaps.
+(the uniform prior times the estimate's likelihood), where ℓ̄_ic is controller c's predicted
+step length, the mean over the question's slopes of the lengths of its non-failing transitions
+from i, and V(j) the longest discounted life of a fixed controller from point j on the terrain
+without gaps (`policies.DISCOUNT`; V = 0 at failure): land clear, and where the walker can walk
+on. Ties go to the controller of the longest fixed life from its nominal point (`base`), then
+to the lower id. With one controller (``among=[c]``) it is that fixed controller under the gaps.
 
 The chain (`column_weights`, `step_failure`): a transition's length is that of its successor
 point, ℓ(i, c, s) = swing_foot_x(P[M[i, (c, s)]]) (within a cell of the true one); over the gap
@@ -39,7 +42,7 @@ from .policies import Policy, choosable, slope_grid
 
 D_NODES = 96   # midpoints of [lo, hi] for the gap distance in the chain's weights
 G_CELLS = 256  # cells of the estimate ĝ over [lo - 5 σg, hi + 5 σg] (the end ones open)
-TIE = 1e-12   # gap probabilities closer than this are a tie
+TIE = 1e-12   # scores within this (relative) are a tie
 
 
 @dataclasses.dataclass(frozen=True)
@@ -107,18 +110,27 @@ class Footstep(Policy):
             self.ids = choosable(idx, among)
         self.task, self.mu, self.sigma = task, float(mu), float(sigma)
         self._points = {"P": mesh.P, "metric": mesh["metric"]}
-        n = mesh.points
+        n = self.n = mesh.points
+        self.ncol = len(mesh.columns)
         p = slope_probabilities(s, mu, sigma)
         lengths = np.r_[point_lengths(mesh), np.nan]
         self.L = {c: lengths[mesh.M[:, idx[c]]] for c in self.ids}  # (n, m): NaN where the step fails
         self.p = p
         self.pred = np.stack([_mean_length(self.L[c], p) for c in self.ids], axis=1)  # (n, K)
         self.cols = {c: idx[c] for c in self.ids}
+        self.walk_on = self._walk_on(mesh, mu, sigma)  # (n, K): 1 + E_s V(successor)
         self.base = self._base(mesh, mu, sigma)
         self.start = self.base[0]
         self.name = (f"fixed {self.ids[0]} under gaps" if len(self.ids) == 1 else
                      f"footstep(among {', '.join(map(str, self.ids))})") + _task_text(task)
-        self.n, self.ncol = n, len(mesh.columns)
+
+    def _walk_on(self, mesh, mu, sigma) -> np.ndarray:
+        """(n, K) 1 + Σ_s p_s V(M[i, (c, s)]) (module docstring); ones for a single controller."""
+        if len(self.ids) == 1:
+            return np.ones((self.n, 1))
+        from .policies import Fixed, _values
+        V = np.r_[np.max([_values(mesh, Fixed(c), mu, sigma) for c in self.ids], axis=0), 0.0]
+        return np.stack([1.0 + V[mesh.M[:, self.cols[c]]] @ self.p for c in self.ids], axis=1)
 
     def _base(self, mesh, mu, sigma) -> list:
         """The ids by fixed life on the terrain without gaps (longest first; ties to the lower id)."""
@@ -134,12 +146,15 @@ class Footstep(Policy):
     def choose(self, i, g) -> np.ndarray:
         """Controller ids for points `i` and estimates `g` (arrays of one shape)."""
         i, g = np.broadcast_arrays(np.asarray(i), np.asarray(g, float))
-        order = [self.ids.index(c) for c in self.base]
-        risk = np.stack([self.task.gap_probability(self.pred[i, k], g) for k in order])  # (K, ...)
-        risk = np.where(np.isnan(risk), 1.0, risk)
-        best = risk.min(axis=0)
-        first = np.argmax(risk <= best + TIE, axis=0)  # the first in `base` order within the tie
+        score = self.scores(i, g)[[self.ids.index(c) for c in self.base]]
+        best = score.max(axis=0)
+        first = np.argmax(score >= best - TIE * np.abs(best), axis=0)  # the first in `base` order within the tie
         return np.asarray(self.base)[first]
+
+    def scores(self, i, g) -> np.ndarray:
+        """(K, ...) the look-ahead score of each controller of `ids` (module docstring)."""
+        risk = np.stack([self.task.gap_probability(self.pred[i, k], g) for k in range(len(self.ids))])
+        return (1.0 - np.where(np.isnan(risk), 1.0, risk)) * self.walk_on[i].T.reshape((len(self.ids),) + np.shape(i))
 
     @functools.cached_property
     def _chain(self):
