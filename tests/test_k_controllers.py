@@ -280,6 +280,14 @@ def test_how_many_controllers_on_a_tiny_mesh(mesh3, tmp_path):
     assert text.count("\n| N(4, 2) |") == 3 and "H = 30 steps; 6 simulated lives" in text
     how_many(rows, tmp_path / "k.png")
     assert (tmp_path / "k.png").stat().st_size > 10_000
+    import json
+    from fivelink_drake.analysis.mesh.artifact import json_ready
+    from fivelink_drake.report.sections import how_many_section
+    doc = {"mesh": "k3", "points": mesh3.points, "controllers": ["c1", "c2", "c3"], "rows": rows}
+    (tmp_path / "how_many.json").write_text(json.dumps(json_ready(doc)))
+    page = how_many_section(tmp_path, tmp_path / "how_many.json")
+    assert page.count("<tr>") == 1 + len(rows) and "how_many.png" in page and "nan" not in page
+    assert (tmp_path / "how_many.png").is_file()
 
 
 def test_the_alternating_terrain_reduces_to_the_iid_one_where_it_must(mesh3):

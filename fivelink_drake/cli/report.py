@@ -29,6 +29,9 @@ def add(sub):
     rep.add_argument("--fidelity", metavar="JSON",
                      help="a fidelity study (scripts/fidelity.py's fidelity.json) for its section "
                           "(default: the study shipped in docs/fidelity.json)")
+    rep.add_argument("--how-many", metavar="JSON",
+                     help="a how-many-controllers study (scripts/how_many.py's how_many.json) for its section "
+                          "(default: the study shipped in docs/how_many.json)")
     rep.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     add_workers(rep, "Fig. 9's four σ, forked beside the other sections")
     rep.set_defaults(func=run)
@@ -45,9 +48,11 @@ def run(args):
     mus = [float(m) for m in np.arange(-10, 10 + 1e-9, args.mu_step) if s[0] <= m <= s[-1]]
     if args.fidelity and not Path(args.fidelity).is_file():
         raise CliError(f"--fidelity {args.fidelity}: no such file; run `python scripts/fidelity.py --out DIR`")
+    if args.how_many and not Path(args.how_many).is_file():
+        raise CliError(f"--how-many {args.how_many}: no such file; run `make how-many` (scripts/how_many.py)")
     say = None if args.quiet else (lambda text: print(f"fivelink report: {text}", file=sys.stderr, flush=True))
     say and say(f"{mesh.points:,} points; writing {out}/index.html")
     path = build_report(mesh, out, Path(args.mesh).name, mus, not args.no_optimal, args.budget, args.seed,
-                        args.validation, args.fidelity, progress=say, workers=args.workers)
+                        args.validation, args.fidelity, progress=say, workers=args.workers, how_many=args.how_many)
     print(f"wrote {path}")
     return 0

@@ -14,16 +14,17 @@ from . import sections as sec
 from ..analysis.mesh.forked import Jobs
 from .page import page
 
-PAGE_ORDER = ("mesh", "fig4", "safety", "fig9", "table5", "validation", "fidelity")  # the sections on the page
+PAGE_ORDER = ("mesh", "fig4", "safety", "fig9", "table5", "validation", "fidelity", "how_many")  # the sections on the page
 
 
 def build_report(mesh, out, mesh_name: str, mus=MUS, optimal: bool = True, budget: int = 3000,
-                 seed: int = 0, validation=None, fidelity=None, progress=None, workers=None) -> Path:
+                 seed: int = 0, validation=None, fidelity=None, progress=None, workers=None, how_many=None) -> Path:
     """Write DIR/index.html and its PNGs for a `Mesh`; the page's path. ``progress``: called
     with a line of text as each section starts (and as each σ of Fig. 9 is done). Fig. 9's four
     σ are started first, in `workers` forked processes (default: 2 on a machine of two or more
     cores; `analysis.mesh.forked`), and the other sections are computed meanwhile; the page is the same for
-    any number of workers."""
+    any number of workers. ``how_many``: a `scripts/how_many.py` how_many.json (default: the
+    study shipped in docs/how_many.json)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -39,6 +40,7 @@ def build_report(mesh, out, mesh_name: str, mus=MUS, optimal: bool = True, budge
                 "validation": ("validation", lambda: sec.validation_section(validation)),
                 "fidelity": ("fidelity study",
                              lambda: sec.fidelity_section(fidelity, (mesh.meta.get("model") or {}).get("name", "literal"))),
+                "how_many": ("how many controllers", lambda: sec.how_many_section(out, how_many)),
                 "fig9": ("Fig. 9" + (f" ({len(SIGMAS)} σ, {fig9.workers} processes, started at 0 s)" if fig9.parallel
                                      else ""), lambda: _fig9(fig9_parts, out, mus, say, t0))}
     done = {}

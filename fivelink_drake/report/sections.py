@@ -225,3 +225,32 @@ def fidelity_section(path=None, mesh_model_name: str = "literal") -> str:
             f"each claim and variant). Source: {path}.")
     return section("fidelity", "Fidelity to the paper: its claims on model variants", table(header, rows), note)
 
+
+
+HOW_MANY_JSON = Path(__file__).resolve().parents[2] / "docs" / "how_many.json"  # the shipped study
+
+
+def how_many_section(out, path=None) -> str:
+    """How many controllers are needed (`truth.how_many`: the optimal policy among the first K of
+    a nested set, and the footstep task): `path` (a `scripts/how_many.py` output), else the study
+    shipped in docs/how_many.json; its figure redrawn here, its table, chain against simulation."""
+    from ..analysis.truth.how_many import terrain_name
+    from ..plots.how_many import how_many
+    path = Path(path) if path else HOW_MANY_JSON
+    if not path.is_file():
+        return section("how-many", "How many controllers", f"<p>no study at {html.escape(str(path))}: run "
+                       "<code>make how-many</code> and pass <code>--how-many DIR/how_many.json</code></p>")
+    study = json.loads(path.read_text())
+    rows = study["rows"]
+    how_many(rows, out / "how_many.png")
+    body = table(["terrain", "K", "policy", "chain: mean life", "chain: within H", "simulation: within H", "95%",
+                  "chain error"],
+                 [(terrain_name(r), r["K"], r["policy"].split(" [")[0], fmt(r["chain_exact"]), fmt(r["chain_within"]),
+                   fmt(r["sim_within"]), f"{r['sim_within_ci95'][0]:.4g} … {r['sim_within_ci95'][1]:.4g}",
+                   f"{100 * r['err_within']:+.1f}%") for r in rows])
+    note = (f"On {html.escape(str(study['mesh']))} ({study['points']:,} points; controllers "
+            f"{', '.join(study['controllers'])}): K = 1 the best fixed controller, K ≥ 2 the optimal policy among the "
+            f"first K (on the footstep task the look-ahead policy of docs/controllers.md). Every row is simulated: "
+            f"{rows[0]['lives']} lives each stopped at H = {rows[0]['horizon']} steps, all counted (no censoring "
+            f"estimator). Source: {html.escape(str(path))}.") if rows else "the study has no rows"
+    return section("how-many", "How many controllers are needed", img("how_many.png") + body, note)
