@@ -104,6 +104,8 @@ def _safety_line(key, r) -> str:
     lev = r["unsafe_levels"]
     unsafe = (f"; unsafe {lev['unsafe']}: fail within 1 step {lev['1']}, within 2 {lev['1'] + lev['2']}"
               if lev else "")
+    if r["widest"] is None and r["bounds"] is None:
+        return f"{name}: no slope bounds with a safe point{paper}"
     return (f"{name}: widest bounds {fmt(r['widest'])} deg{paper}; maximal "
             + ", ".join(fmt(ab) for ab in r["maximal"])
             + f"\n    for {fmt(r['bounds'])} deg: {r['safe_count']} safe points{unsafe}")

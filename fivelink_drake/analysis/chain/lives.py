@@ -121,3 +121,20 @@ def chain_lives(T, start, lives: int, seed: int = 0, max_steps: int = 1_000_000)
     censored = state != n
     return LifeTable(lengths, censored, {"failure": int((~censored).sum())}, time.perf_counter() - t0, steps,
                      immortal=~mortal[state])
+
+
+def capped_life(steps, start: int, horizon: int, stretch: int = 1) -> tuple[float, float]:
+    """(E[min(L, H)], P(L ≤ H)) of a life from point `start`, H = `horizon`, where step t moves
+    the distribution over the transient points by ``steps[(t // stretch) % len(steps)]`` (Qᵀ of
+    the step's chain, CSR): one chain for i.i.d. slopes, two alternating every `stretch` steps
+    for the alternating terrain. E[min(L, H)] = Σ_{t<H} P(L > t), P(L > t) the mass left."""
+    v = np.zeros(steps[0].shape[0])
+    v[start] = 1.0
+    total = 0.0
+    for t in range(horizon):
+        alive = float(v.sum())
+        total += alive
+        if alive < 1e-300:
+            break
+        v = steps[(t // stretch) % len(steps)] @ v
+    return total, 1.0 - float(v.sum())

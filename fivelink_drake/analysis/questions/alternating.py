@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..chain.lives import capped_life
 from ..chain.markov import slope_probabilities, transient
 
 
@@ -39,13 +40,4 @@ def alternating_within(mesh, policy, mu: float, sigma: float, stretch: int, hori
     steps = [transient(q.T_mesh).T.tocsr() for q in halves]  # p ↦ p Q as Qᵀ p
     for q in halves:
         q.release()
-    v = np.zeros(mesh.points)
-    v[start] = 1.0
-    total = 0.0
-    for t in range(horizon):
-        alive = float(v.sum())
-        total += alive
-        if alive < 1e-300:
-            break
-        v = steps[(t // stretch) % 2] @ v
-    return total, 1.0 - float(v.sum())
+    return capped_life(steps, start, horizon, stretch)

@@ -47,7 +47,7 @@ import time
 
 import numpy as np
 
-from ..chain.lives import LifeTable, chain_lives
+from ..chain.lives import LifeTable, capped_life, chain_lives
 from ..chain.markov import (chain_from_weights, column_weights, eq15_steps, expected_steps, immortal_reachable,
                             mass_outside, perron, point_weights, quasi_stationary, reachable_points, transient)
 
@@ -91,20 +91,6 @@ def frontier_uses(mesh, T, keep, start: int, W, lam: float, qsd, Q=None) -> tupl
     f = guide.frontier_chance(W, far, keep)
     at_qsd = min(eq15_steps(lam)[1], guide.LIFE_CAP) * float(np.dot(qsd, f))
     return guide.frontier_per_life(T, start, f, Q=Q), at_qsd
-
-
-def _steps_within(Q, start: int, horizon: int) -> tuple[float, float]:
-    QT = Q.T.tocsr()
-    v = np.zeros(Q.shape[0])
-    v[start] = 1.0
-    total = 0.0
-    for _ in range(horizon):
-        alive = float(v.sum())
-        total += alive
-        if alive < 1e-300:
-            break
-        v = QT @ v
-    return total, 1.0 - float(v.sum())
 
 
 def residual_life(T, m, start: int, burn_in: int, Q=None) -> float:
@@ -234,7 +220,7 @@ class Question:
             raise ValueError(f"a horizon is a positive number of steps, got {horizon}")
         key = ("within", horizon)
         if key not in self._residual:
-            self._residual[key] = self._timed(_steps_within, self.Q, self.i0, horizon)
+            self._residual[key] = self._timed(lambda: capped_life([self.Q.T.tocsr()], self.i0, horizon))
         return self._residual[key]
 
     def residual(self, burn_in: int) -> float:
