@@ -400,3 +400,16 @@ def test_gaps_on_the_command_line_are_the_python_api(mesh3, tiny3, capsys):
                        "--lives", "20", "--json", "--quiet")
     r = json.loads(out)
     assert code == 0 and r["gaps"]["width"] == 0.1 and r["failures"] == 20
+
+
+def test_an_explicit_slope_prior_is_the_question_s_own(mesh3):
+    """optimal_policy(prior=p) with p eq. 14's probabilities of N(µ, σ) answers as the default;
+    a prior that is not a distribution over the mesh's slopes is refused."""
+    from fivelink_drake.analysis.chain.markov import slope_probabilities
+    from fivelink_drake.analysis.questions.policies import optimal_policy
+    p = slope_probabilities(mesh3.slopes, 4.0, 2.0)
+    a, b = optimal_policy(mesh3, 4.0, 2.0), optimal_policy(mesh3, 4.0, 2.0, prior=p)
+    qa, qb = mesh3.question(a, 4.0, 2.0), mesh3.question(b, 4.0, 2.0)
+    assert qb.steps_exact_nominal == pytest.approx(qa.steps_exact_nominal, rel=1e-9)
+    with pytest.raises(ValueError, match="slope prior"):
+        optimal_policy(mesh3, 4.0, 2.0, prior=p[:-1])
