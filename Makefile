@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 OUT ?= out
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test docs bench parity mesh mesh-c1 mesh-c2 mesh-paper mesh-family4 mesh-family8 how-many validate validate-c1 validate-c2 fidelity clean
+.PHONY: venv demo test docs bench parity mesh mesh-c1 mesh-c2 mesh-paper mesh-family4 mesh-family8 validate-family4 how-many validate validate-c1 validate-c2 fidelity clean
 
 venv: $(STAMP)
 
@@ -54,20 +54,29 @@ mesh-c1 mesh-c2 mesh-paper: mesh-%: $(STAMP)
 	$(BIN)/fivelink mesh --config $* --out $(OUT)/mesh_$*.npz $(if $(wildcard $(OUT)/mesh_$*.npz.ckpt),--resume,)
 
 # the default method over a controller set (configs/family.toml; configs/controllers/familyN.toml),
-# resuming if interrupted: not yet within the 20 min aim (family4: the breadth-first phase ends at
-# 32,177 points instead of 5,000, then 2.5 M steps for iteration 3 alone; docs/controllers.md);
-# then "how many controllers are needed" on the family8 mesh (HOW_MANY_MESH= another mesh of a
-# nested set, e.g. a CI-sized one: fivelink mesh --config ci --controllers family4 ...)
-# (docs/controllers.md: K = 1, 2, 4, 8 nested, chain against simulation)
+# resuming if interrupted: family4 30 min 26 s on 2 cores, 6.3 GB peak, 200,000 points (the
+# guided budget); family8 not built yet (docs/controllers.md). Then "how many controllers are
+# needed" on the family4 mesh (HOW_MANY_MESH= another mesh of a nested set, e.g. a CI-sized one:
+# fivelink mesh --config ci --controllers family4 ...): K = 1, 2, 4, five terrains and the
+# footstep task, chain against simulation
 mesh-family4 mesh-family8: mesh-family%: $(STAMP)
 	mkdir -p $(OUT)
 	$(BIN)/fivelink mesh --config family --controllers family$* --out $(OUT)/mesh_family$*.npz \
 		$(if $(wildcard $(OUT)/mesh_family$*.npz.ckpt),--resume,)
 
-HOW_MANY_MESH ?= $(OUT)/mesh_family8.npz
+# the chain against simulation on the family4 mesh: fixed controllers and the optimal policy over
+# four (~7 min on 2 cores; docs/controllers.md)
+FAMILY4_CASES ?= c1:4:2,c2:4:2,c3:4:2,c1:0:3,c2:2:3,c3:2:3,c4:6:1.5,c2:5:1,optimal:6:1.5,optimal:6:2,optimal:7:1
+validate-family4: $(STAMP)
+	test -f $(OUT)/mesh_family4.npz || $(MAKE) mesh-family4
+	$(BIN)/fivelink validate $(OUT)/mesh_family4.npz --out $(OUT)/validate_family4 --cases $(FAMILY4_CASES) \
+		--budget 300000 --no-continuous
+
+HOW_MANY_MESH ?= $(OUT)/mesh_family4.npz
 how-many: $(STAMP)
 	test -f $(HOW_MANY_MESH) || $(MAKE) $(patsubst $(OUT)/mesh_%.npz,mesh-%,$(HOW_MANY_MESH))
-	$(BIN)/python scripts/how_many.py $(HOW_MANY_MESH) $(OUT)/how_many --lives 200 --horizon 1000
+	$(BIN)/python scripts/how_many.py $(HOW_MANY_MESH) $(OUT)/how_many --lives 150 --horizon 1000 \
+		--gap-widths 0.05 0.1 0.2
 
 # ~32 min on 2 cores on the default mesh: ±5% intervals on the cases up to ~2,000 steps
 VALIDATE_BUDGET ?= 2200000
