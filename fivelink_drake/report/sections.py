@@ -234,14 +234,14 @@ def how_many_section(out, path=None) -> str:
     """How many controllers are needed (`truth.how_many`: the optimal policy among the first K of
     a nested set, and the footstep task): `path` (a `scripts/how_many.py` output), else the study
     shipped in docs/how_many.json; its figure redrawn here, its table, chain against simulation."""
-    from ..analysis.truth.how_many import terrain_name
+    from ..analysis.truth.how_many import rows_from_json, terrain_name
     from ..plots.how_many import how_many
     path = Path(path) if path else HOW_MANY_JSON
     if not path.is_file():
         return section("how-many", "How many controllers", f"<p>no study at {html.escape(str(path))}: run "
                        "<code>make how-many</code> and pass <code>--how-many DIR/how_many.json</code></p>")
     study = json.loads(path.read_text())
-    rows = study["rows"]
+    rows = rows_from_json(study["rows"])
     how_many(rows, out / "how_many.png")
     body = table(["terrain", "K", "policy", "chain: mean life", "chain: within H", "simulation: within H", "95%",
                   "chain error"],

@@ -157,6 +157,19 @@ def _within(mesh, policy, mu, sigma, horizon) -> float:
     return value
 
 
+def rows_from_json(rows) -> list:
+    """The study's rows as read back from its JSON, where every non-finite number was written as
+    null: a missing exact life is ∞ (failure unreachable), except on the alternating terrain,
+    which has none (NaN)."""
+    out = []
+    for r in rows:
+        r = dict(r)
+        if r.get("chain_exact") is None:
+            r["chain_exact"] = math.nan if r.get("stretch") else math.inf
+        out.append(r)
+    return out
+
+
 def markdown(rows) -> str:
     """The study's table: per terrain and K, the chain's exact life, then chain against simulation
     within the horizon."""
