@@ -121,7 +121,8 @@ def test_report_builds_from_the_ci_mesh_and_opens_in_chromium(ci_mesh, tmp_path)
         pytest.skip("no chromium on this machine")
     dom = subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu", "--dump-dom", (out / "index.html").as_uri()],
                          capture_output=True, text=True, timeout=120).stdout
-    assert "Table V" in dom and dom.count("<img") == 6
+    assert "Table V" in dom and dom.count("<img") == 7  # Figs. 4-9 and the how-many study's figure
+    assert "How many controllers are needed" in dom
 
 
 def test_fig9_in_forked_processes_equals_one_process(ci_mesh):
