@@ -22,7 +22,8 @@ def add(sub):
                     "Check any answer against simulation with `fivelink montecarlo --discrete MESH`.",
         epilog=examples("fivelink analyze out/mesh.npz --controller 2 --mu 5 --sigma 1",
                          "fivelink analyze out/mesh.npz --controller random --mu 0 --sigma 3 --json",
-                         "fivelink analyze out/mesh.npz --controller optimal --mu 4 --sigma 2 --sigma-n 1"))
+                         "fivelink analyze out/mesh.npz --controller optimal --mu 4 --sigma 2 --sigma-n 1",
+                         "fivelink analyze out/mesh_family4.npz --controller footstep --gaps 0.1,0.3,0.9 --sigma-g 0.02"))
     add_mesh(ana)
     add_question(ana)
     add_gap_options(ana)

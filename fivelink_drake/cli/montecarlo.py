@@ -25,7 +25,8 @@ def add(sub):
         epilog=examples("fivelink montecarlo --controller 2 --mu 5 --sigma 1 --lives 2000",
                          "fivelink montecarlo --discrete out/mesh.npz --controller 2 --mu 5 --sigma 1 --json",
                          "fivelink montecarlo --mesh out/mesh.npz --controller 1 --mu 0 --sigma 3 --start qsd",
-                         "fivelink montecarlo --discrete out/mesh.npz --controller simple --band -1 0 --mu 4 --sigma 2"))
+                         "fivelink montecarlo --discrete out/mesh.npz --controller simple --band -1 0 --mu 4 --sigma 2",
+                         "fivelink montecarlo --discrete out/mesh.npz --controller 2 --gaps 0.1,0.3,0.9 --mu 0 --sigma 2"))
     add_question(mc, " (optimal needs --discrete or --mesh)")
     add_gap_options(mc)
     mc.add_argument("--lives", type=positive_int, default=1000, help="lives, each run to failure")
