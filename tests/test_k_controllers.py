@@ -413,3 +413,21 @@ def test_an_explicit_slope_prior_is_the_question_s_own(mesh3):
     assert qb.steps_exact_nominal == pytest.approx(qa.steps_exact_nominal, rel=1e-9)
     with pytest.raises(ValueError, match="slope prior"):
         optimal_policy(mesh3, 4.0, 2.0, prior=p[:-1])
+
+
+def test_a_seeding_walk_that_falls_is_followed_by_another(monkeypatch):
+    """family8's random-controller walk falls at step 61 on the eq. 11 terrain: the seeds are
+    gathered from further walks (the default meshes' single walk, which does not fall, is
+    unchanged); with no walk left the refusal is one line."""
+    import dataclasses
+    from fivelink_drake.analysis.mesh import build
+    from fivelink_drake.analysis.mesh.config import MeshConfig
+    from fivelink_drake.gaits import load_walking_set
+    cset, _ = load_walking_set("family8")
+    cfg = dataclasses.replace(MeshConfig.named("family"), controllers=tuple(range(1, 9)))
+    seeds = build.observe_seed_states(cfg, controllers=cset)
+    assert seeds.shape == (100 + 8, 10) and np.all(np.isfinite(seeds))
+    monkeypatch.setattr(build, "SEED_WALKS", 1)
+    with pytest.raises(ValueError, match="mesh seeding: 1 walks .* fell") as err:
+        build.observe_seed_states(cfg, controllers=cset)
+    assert "\n" not in str(err.value)

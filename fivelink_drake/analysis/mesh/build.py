@@ -65,6 +65,8 @@ from .executors import RESULT_FIELDS, SerialExecutor, failure_names
 from .guided import GuidedGrowth, origin_of
 
 SEED_WARMUP_STEPS = 5  # steps walked before the seed states are recorded (start-up transient)
+SEED_WALKS = 20  # seeding walks that may fall before the seeds are refused (each a new seed, SEED_STRIDE apart)
+SEED_STRIDE = 1_000_003
 
 
 def model_hash(config: MeshConfig, model=None, controllers=None) -> str:
@@ -102,7 +104,9 @@ def model_hash(config: MeshConfig, model=None, controllers=None) -> str:
 
 def observe_seed_states(config: MeshConfig, engine: str = "fast", model=None, controllers=None) -> np.ndarray:
     """Pre-impact states of a walk on the eq. 11 terrain, controller random each step (seeded),
-    after `SEED_WARMUP_STEPS` steps from the first controller's reference guess (on `model`,
+    after `SEED_WARMUP_STEPS` steps from the first controller's reference guess; a walk that
+    falls (a set of controllers that do not all walk on each other's states) keeps its states
+    and is followed by another from the same guess, seed + `SEED_STRIDE` (on `model`,
     a `model.spec.ModelSpec`, default the literal one; the config's controllers are ids of
     `controllers`, a `ControllerSet`, default the model's own)."""
     from ...control.params import CONTROLLERS, controllers_from_model
@@ -115,10 +119,19 @@ def observe_seed_states(config: MeshConfig, engine: str = "fast", model=None, co
     controllers = {c: known[c] for c in config.controllers}
     walker = make_walker(engine, controllers=controllers, **({} if model is None else {"model": model}))
     x0 = reference_guess(controllers[config.controllers[0]])
-    log = walker.walk(x0, config.seed_states + SEED_WARMUP_STEPS, "random", SineTerrain(), seed=config.seed)
-    if log.failure:
-        raise RuntimeError(f"the seeding walk fell at step {len(log.steps)} ({log.failure})")
-    seeds = log.pre_impact_states()[SEED_WARMUP_STEPS:]
+    found, falls = [], []
+    while sum(map(len, found)) < config.seed_states:  # a walk that falls is followed by another
+        if len(falls) == SEED_WALKS:
+            raise ValueError(f"mesh seeding: {SEED_WALKS} walks on the eq. 11 terrain with the controller drawn at "
+                             f"random each step fell ({', '.join(falls[:3])}, ...) before {config.seed_states} "
+                             "pre-impact states were seen: the set's controllers do not walk on each other's states; "
+                             "lower seed_states or leave the controller that falls out of the set")
+        log = walker.walk(x0, config.seed_states - sum(map(len, found)) + SEED_WARMUP_STEPS, "random", SineTerrain(),
+                          seed=config.seed + SEED_STRIDE * len(falls))
+        found.append(log.pre_impact_states()[SEED_WARMUP_STEPS:])
+        if log.failure:
+            falls.append(f"{log.failure} at step {len(log.steps)}")
+    seeds = np.vstack(found)[:config.seed_states]
     if config.nominal_seeds:
         from ...sim.nominal import nominal_state
         seeds = np.vstack([[nominal_state(c, walker.step, controllers) for c in config.controllers], seeds])
