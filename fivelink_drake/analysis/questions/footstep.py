@@ -110,13 +110,11 @@ class Footstep(Policy):
             self.ids = choosable(idx, among)
         self.task, self.mu, self.sigma = task, float(mu), float(sigma)
         self._points = {"P": mesh.P, "metric": mesh["metric"]}
-        n = self.n = mesh.points
-        self.ncol = len(mesh.columns)
-        p = slope_probabilities(s, mu, sigma)
+        self.n, self.ncol = mesh.points, len(mesh.columns)
+        self.p = slope_probabilities(s, mu, sigma)
         lengths = np.r_[point_lengths(mesh), np.nan]
         self.L = {c: lengths[mesh.M[:, idx[c]]] for c in self.ids}  # (n, m): NaN where the step fails
-        self.p = p
-        self.pred = np.stack([_mean_length(self.L[c], p) for c in self.ids], axis=1)  # (n, K)
+        self.pred = np.stack([_mean_length(self.L[c], self.p) for c in self.ids], axis=1)  # (n, K)
         self.cols = {c: idx[c] for c in self.ids}
         self.walk_on = self._walk_on(mesh, mu, sigma)  # (n, K): 1 + E_s V(successor)
         self.base = self._base(mesh, mu, sigma)
