@@ -134,11 +134,7 @@ class Footstep(Policy):
         """The ids by fixed life on the terrain without gaps (longest first; ties to the lower id)."""
         if len(self.ids) == 1:
             return list(self.ids)
-        life = {}
-        for c in self.ids:
-            q = mesh.question(c, mu, sigma)
-            life[c] = q.steps_exact_nominal
-            q.release()
+        life = {c: mesh.answer(c, mu, sigma) for c in self.ids}
         return sorted(self.ids, key=lambda c: (-life[c], c))
 
     def choose(self, i, g) -> np.ndarray:

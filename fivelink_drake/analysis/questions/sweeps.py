@@ -60,8 +60,5 @@ def sigma_curves(mesh, mus, sigma: float, sigma_n: float = SIGMA_N, optimal: boo
 
 
 def _eq15(mesh, policy, mu, sigma) -> float:
-    """Eq. 15 of one question, its matrices released (a sweep asks hundreds; each keeps its answers)."""
-    q = mesh.question(policy, mu, sigma)
-    value = q.steps_eq15
-    q.release()
-    return value
+    """Eq. 15 of one question, its matrices released (`Mesh.answer`)."""
+    return mesh.answer(policy, mu, sigma, "steps_eq15")

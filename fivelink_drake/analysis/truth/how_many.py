@@ -65,10 +65,7 @@ def policy_for(mesh, k: int, mu: float, sigma: float, sigma_n: float | None = No
 def _fixed_life(mesh, c, mu, sigma, stretch, horizon) -> float:
     if stretch:
         return alternating_within(mesh, c, mu, sigma, stretch, horizon)[0]
-    q = mesh.question(c, mu, sigma)
-    life = q.steps_exact_nominal
-    q.release()
-    return life
+    return mesh.answer(c, mu, sigma)
 
 
 def simulate_within(mesh, controller, mu: float, sigma: float, lives: int, horizon: int, seed: int = 0,
@@ -103,20 +100,13 @@ def study(mesh, terrains=TERRAINS, sizes=SIZES, lives: int = 200, horizon: int =
         for k in [k for k in sizes if k <= len(mesh.controllers)]:
             policy, ids = policy_for(mesh, k, mu, sigma, sigma_n, stretch, horizon)
             if stretch:  # no exact life on the periodic chain: within the horizon only
-                exact, (within, fail) = math.nan, alternating_within(mesh, policy, mu, sigma, stretch, horizon)
+                chain = (math.nan, *alternating_within(mesh, policy, mu, sigma, stretch, horizon))
             else:
-                q = mesh.question(policy, mu, sigma)
-                exact, (within, fail) = q.steps_exact_nominal, q.steps_within(horizon)
-                q.release()
-            row = {"mu": mu, "sigma": sigma, "stretch": int(stretch), "K": k,
-                   "among": [mesh.controller_name(c) for c in ids],
-                   "policy": str(policy) if k > 1 else f"fixed {mesh.controller_name(policy)}",
-                   "chain_exact": exact, "chain_within": within, "chain_fail": fail, "horizon": int(horizon),
-                   **simulate_within(mesh, policy, mu, sigma, lives, horizon, seed, progress, stretch)}
-            row["err_within"] = (row["chain_within"] - row["sim_within"]) / row["sim_within"]
-            rows.append(row)
+                chain = _chain(mesh, policy, mu, sigma, horizon)
+            name = str(policy) if k > 1 else f"fixed {mesh.controller_name(policy)}"
+            rows.append(_row(mesh, policy, name, ids, mu, sigma, chain, lives, horizon, seed, progress, stretch))
             if log:
-                log(row)
+                log(rows[-1])
     return rows
 
 
@@ -133,28 +123,33 @@ def gap_study(mesh, widths, lo: float, hi: float, sigma_g: float, mu: float = 0.
         for k in [k for k in sizes if k <= len(ids)]:
             if k == 1:
                 fixed = [Footstep(mesh, task, mu, sigma, [c]) for c in ids]
-                policy = fixed[int(np.argmax([_within(mesh, f, mu, sigma, horizon) for f in fixed]))]
+                policy = fixed[int(np.argmax([_chain(mesh, f, mu, sigma, horizon)[1] for f in fixed]))]
             else:
                 policy = Footstep(mesh, task, mu, sigma, ids[:k])
-            q = mesh.question(policy, mu, sigma)
-            (chain_within, fail), exact = q.steps_within(horizon), q.steps_exact_nominal
-            q.release()
-            row = {"mu": mu, "sigma": sigma, "stretch": 0, "gaps": task.summary(), "K": k,
-                   "among": [mesh.controller_name(c) for c in policy.ids], "policy": policy.name,
-                   "chain_exact": exact, "chain_within": chain_within, "chain_fail": fail, "horizon": int(horizon),
-                   **simulate_within(mesh, policy, mu, sigma, lives, horizon, seed)}
-            row["err_within"] = (row["chain_within"] - row["sim_within"]) / row["sim_within"]
-            rows.append(row)
+            rows.append(_row(mesh, policy, policy.name, policy.ids, mu, sigma, _chain(mesh, policy, mu, sigma, horizon),
+                             lives, horizon, seed, gaps=task.summary()))
             if log:
-                log(row)
+                log(rows[-1])
     return rows
 
 
-def _within(mesh, policy, mu, sigma, horizon) -> float:
+def _chain(mesh, policy, mu, sigma, horizon) -> tuple:
+    """(exact mean life, E[min(L, H)], P(L ≤ H)) from the nominal point, the matrices released."""
     q = mesh.question(policy, mu, sigma)
-    value = q.steps_within(horizon)[0]
+    out = (q.steps_exact_nominal, *q.steps_within(horizon))
     q.release()
-    return value
+    return out
+
+
+def _row(mesh, policy, name, ids, mu, sigma, chain, lives, horizon, seed, progress=False, stretch=0, **extra) -> dict:
+    """A study row: the chain's (exact, within, fail) beside the simulation of the same policy."""
+    exact, within, fail = chain
+    row = {"mu": mu, "sigma": sigma, "stretch": int(stretch), **extra, "K": len(ids),
+           "among": [mesh.controller_name(c) for c in ids], "policy": name,
+           "chain_exact": exact, "chain_within": within, "chain_fail": fail, "horizon": int(horizon),
+           **simulate_within(mesh, policy, mu, sigma, lives, horizon, seed, progress, stretch)}
+    row["err_within"] = (row["chain_within"] - row["sim_within"]) / row["sim_within"]
+    return row
 
 
 def rows_from_json(rows) -> list:
