@@ -88,7 +88,7 @@ def closed_loop(x, K, cp, phase, xd, aux, want_aux):
     closed_loop_trig(x, s, c, K, cp, phase, xd, aux, want_aux)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def closed_loop_trig(x, s, c, K, cp, phase, xd, aux, want_aux):
     """`closed_loop` given (s, c) = `link_trig(x)` (a swing phase's cached terms, `state_trig`)."""
     w, w2, pdd = _decoupled(x, s, c, K, cp, phase, xd)

@@ -64,7 +64,7 @@ def guards_h(x, K, tan_s, gx, gc0, ST, phase, armed, gv):
     return guards_trig(x, s, c, K, tan_s, gx, gc0, ST, phase, armed, gv)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def guards_trig(x, s, c, K, tan_s, gx, gc0, ST, phase, armed, gv):
     """`guards_h` given (s, c) = `link_trig(x)` (a swing phase's cached terms, `state_trig`)."""
     lT, lf, lt = K[K_LT], K[K_LF], K[K_LTIP]

@@ -24,12 +24,7 @@ step h at fixed phase:
   the step's end are recorded (`multirate_terms`, `advance_terms`) and read by the swing
   phase's next evaluations at that state (the guards, the diagnostics' sample, the next step's
   L): 14 sine-cosine pairs a step instead of 35, the same numbers (`fast.step`), about 8% less
-  time a step on this machine. The calls made every step (`multirate_terms`, `advance_outputs`,
-  the outputs' `outputs_substep` and `sdirk_step4`, `closed_loop_trig`, `guards_trig`,
-  `fast.step._sample`) are inlined (numba ``inline="always"``): every non-inlined call
-  increments and decrements the reference count of each array argument atomically, and the
-  shared K and cp are counted by both threads; inlined, a step takes about 10% less CPU again,
-  with the same bits. The price is the first compilation: ~2.4 min instead of ~1.5 (cached).
+  time a step on this machine.
 * `RK4_SAT` (method 2, internal: not in `METHODS`): `RK4` on the closed loop with the torque
   saturated at the controller's torque_limit (`closed_loop.closed_loop_sat`), for the steps
   whose torque exceeds the limit (`fast.step`), where the decoupling MULTIRATE relies on fails.
@@ -98,7 +93,7 @@ def rk4_sat(x, h, K, cp, phase, out, k1, k2, k3, k4, tmp, aux):
 
 
 # --- multirate: the controlled outputs --------------------------------------------------------------
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def advance_outputs(x, h, cp, phase, mid, out):
     """qc, q̇c of the four outputs after h/2 (into mid[1:5], mid[6:10]) and h (into out) from x,
     in `MR_SUBSTEPS` sub-steps of `outputs.outputs_substep`."""
@@ -126,7 +121,7 @@ def multirate(x, h, K, cp, phase, out, mid):
     multirate_terms(x, h, K, cp, phase, out, mid, tci, np.empty(NTERMS))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def multirate_terms(x, h, K, cp, phase, out, mid, tci, tco):
     """`multirate`, reading x's terms from tci when it holds them and recording out's in tco
     (`closed_loop.store_terms`). The sines and cosines of a stage whose q2..q5 are the previous

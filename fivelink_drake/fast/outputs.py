@@ -192,7 +192,7 @@ def output_substep(e, s, en, sn, h, k, tau, p):
     return en, sn
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def outputs_substep(e, s, h, k, tau, p, W):
     """All four outputs (arrays (4): e, σ, k, τ, p) over a sub-step of size h, in place: the plain
     SDIRK4 steps together (`sdirk_step4` when every p = 1/2), then `output_substep`."""
@@ -215,7 +215,7 @@ def _root_half(rho, beta):
     return math.copysign(w * w, rho)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def sdirk_step4(e, s, dl, k, tau, E, S, W):
     """`sdirk_step` in t for the four outputs at once, all with p = 1/2 and branch-free, so the
     four independent stage chains overlap: e, s, k, tau (4) in, E, S (4) out; W (NW4, 4) work

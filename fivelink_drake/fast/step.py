@@ -80,7 +80,7 @@ def _all_finite(x):
     return True
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _sample(x, K, cp, phase, armed, clr, tn, nn, diag, xd, aux, method, tc):
     """ẋ into xd and the diagnostics' sample at x (tn, nn: the ground's tangent and normal; tc:
     x's terms, `advance_terms`); for RK4_SAT of the saturated closed loop (the applied, clipped
