@@ -78,7 +78,7 @@ how-many: $(STAMP)
 	$(BIN)/python scripts/how_many.py $(HOW_MANY_MESH) $(OUT)/how_many --lives 150 --horizon 1000 \
 		--gap-widths 0.05 0.1 0.2
 
-# 25 min on 2 cores on the default mesh (7.2 M steps): ±5% intervals on the cases up to ~2,000 steps
+# 25-30 min on 2 cores on the default mesh (7.2 M steps): ±5% intervals on the cases up to ~2,000 steps
 VALIDATE_BUDGET ?= 2200000
 validate: $(STAMP)
 	test -f $(OUT)/mesh.npz || $(MAKE) mesh
@@ -88,7 +88,7 @@ validate: $(STAMP)
 	$(BIN)/fivelink safety $(OUT)/mesh.npz --simulate --lives 20 --steps 80 --margin 2 --json > $(OUT)/validate/safety_margin2.json
 
 # a scoped mesh on validate's cases of its controller, against the simulations validate ran
-# (reused: same cases, slope columns, failure set, seed and burn-in; seconds, not 25 minutes)
+# (reused: same cases, slope columns, failure set, seed and burn-in; seconds, not half an hour)
 C1_CASES ?= 1:3:2,1:0:3,1:1:2,1:-4:1.5
 C2_CASES ?= 2:6:1.5,2:5:1,2:4:2,2:2:3,2:0:3
 validate-c1 validate-c2: validate-c%: $(STAMP)
