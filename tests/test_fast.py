@@ -340,3 +340,34 @@ def test_method_choice(nominal):
     rec = r4.step(nominal[1], 1, 0.0)  # nominal[1] is the default map's fixed point, near RK4's
     d = (rec.x_pre - nominal[1]) / DEG
     assert rec.failure is None and np.abs(d[:5]).max() < 2e-3 and np.abs(d[5:]).max() < 2e-2, d
+
+
+def test_carried_terms_are_the_recomputed_ones(fast, nominal):
+    """A swing phase carries each state's sines, cosines and momentum terms from the advance that
+    made it to the evaluations at it (`closed_loop.store_terms`); along 150 multirate steps
+    the carried path equals the one that recomputes them at every call, bit for bit (the state,
+    the guards and the closed loop's ẋ and torques)."""
+    from fivelink_drake.fast.closed_loop import NTERMS, closed_loop_trig, forget_terms, state_trig
+    from fivelink_drake.fast.guards import NG, guards_h, guards_trig
+    from fivelink_drake.fast.integrate import MULTIRATE, NWORK, advance, advance_terms
+    K, h = fast.K, float(fast.h[0])
+    cp = fast.CP[fast.ids.index(2)]
+    x0, _, _ = kn.impact_alloc(K, fast.step(nominal[2], 1, 3.0).x_pre)
+    xa, xb, out, ws, aux = x0.copy(), x0.copy(), np.empty(10), np.empty((NWORK, 10)), np.empty(6)
+    tci, tco = np.empty(NTERMS), np.empty(NTERMS)
+    forget_terms(tci)
+    ga, gb, xda, xdb, auxb = np.empty(NG), np.empty(NG), np.empty(10), np.empty(10), np.empty(6)
+    for _ in range(150):
+        advance(MULTIRATE, xa, h, K, cp, 0, out, ws, aux)
+        xa[:] = out
+        advance_terms(MULTIRATE, xb, h, K, cp, 0, out, ws, aux, tci, tco)
+        xb[:] = out
+        tci[:] = tco
+        assert np.array_equal(xa, xb)
+        kn.closed_loop(xa, K, cp, 0, xda, aux, True)
+        s, c = state_trig(xb, tci)
+        closed_loop_trig(xb, s, c, K, cp, 0, xdb, auxb, True)
+        assert np.array_equal(xda, xdb) and np.array_equal(aux, auxb)
+        assert guards_h(xa, K, 0.05, 0.0, 0.0, np.zeros((0, 2)), 0, True, ga) == \
+            guards_trig(xb, s, c, K, 0.05, 0.0, 0.0, np.zeros((0, 2)), 0, True, gb)
+        assert np.array_equal(ga, gb)

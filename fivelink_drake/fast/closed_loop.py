@@ -54,41 +54,15 @@ def _unactuated_qdd1(K, s, c, w2, pk):
     return -rest / wsum0
 
 
-@njit(cache=True)
-def _torque_and_reaction(K, s, c, w, w2, pdd, aux):
-    """aux[0:4] = u = (D q̈ + H)[:4] (N m) via τ_φ = M φ̈ + h + G, aux[4:6] = the stance foot's
-    ground reaction (Fx, Fz) = m_tot (g e_z + r̈_com) (N), at φ̈ = pdd."""
-    g = K[K_G]
-    tau = np.empty(5)
-    for i in range(5):
-        acc = -g * K[K_B + i] * s[i]
-        for j in range(5):
-            a = K[K_A + 5 * i + j]
-            acc += a * ((c[i] * c[j] + s[i] * s[j]) * pdd[j] + (s[i] * c[j] - c[i] * s[j]) * w2[j])
-        tau[i] = acc
-    aux[0] = tau[0] + tau[1]
-    aux[1] = tau[3] + tau[4]
-    aux[2] = tau[0]
-    aux[3] = tau[4]
-    fx = 0.0
-    fz = K[K_MTOT] * g
-    for j in range(5):
-        b = K[K_B + j]
-        fx += b * (-c[j] * pdd[j] + s[j] * w[j] * w[j])
-        fz += b * (-s[j] * pdd[j] - c[j] * w[j] * w[j])
-    aux[4] = fx
-    aux[5] = fz
-
-
 @njit(cache=True, inline="always")
-def _decoupled(x, K, cp, phase, xd):
-    """ẋ under the computed torque (q̈c = v, q̈1 from the unactuated row) into xd; returns
-    (s, c, w, w², φ̈) of the links for the torque and the ground reaction."""
+def _decoupled(x, s, c, K, cp, phase, xd):
+    """ẋ under the computed torque (q̈c = v, q̈1 from the unactuated row) into xd, (s, c) the
+    links' `link_trig(x)`; returns (w, w², φ̈) of the links for the torque and the ground
+    reaction."""
     v0 = sliding_acceleration(x, cp, phase, 0)
     v1 = sliding_acceleration(x, cp, phase, 1)
     v2 = sliding_acceleration(x, cp, phase, 2)
     v3 = sliding_acceleration(x, cp, phase, 3)
-    s, c = link_trig(x)
     w = link_omega(x)
     # known part of φ̈ (with q̈1 = 0) and its q̈1 direction [1, 1, 0, 0, 0]
     pk = (v1 + v3, v3, v3, v0 + v3, v0 + v2 + v3)
@@ -101,7 +75,7 @@ def _decoupled(x, K, cp, phase, xd):
     xd[7] = v1
     xd[8] = v2
     xd[9] = v3
-    return s, c, w, w2, (pk[0] + qdd1, pk[1] + qdd1, pk[2], pk[3], pk[4])
+    return w, w2, (pk[0] + qdd1, pk[1] + qdd1, pk[2], pk[3], pk[4])
 
 
 @njit(cache=True)
@@ -110,7 +84,14 @@ def closed_loop(x, K, cp, phase, xd, aux, want_aux):
 
     If want_aux: aux[0:4] = u (N m), aux[4:6] = ground reaction (Fx, Fz) on the stance foot (N).
     """
-    s, c, w, w2, pdd = _decoupled(x, K, cp, phase, xd)
+    s, c = link_trig(x)
+    closed_loop_trig(x, s, c, K, cp, phase, xd, aux, want_aux)
+
+
+@njit(cache=True)
+def closed_loop_trig(x, s, c, K, cp, phase, xd, aux, want_aux):
+    """`closed_loop` given (s, c) = `link_trig(x)` (a swing phase's cached terms, `state_trig`)."""
+    w, w2, pdd = _decoupled(x, s, c, K, cp, phase, xd)
     if want_aux:
         _torque_and_reaction(K, s, c, w, w2, pdd, aux)
 
@@ -155,8 +136,7 @@ def _phi_mass_solve(K, s, c, b0, b1, b2, b3, b4):
 
 @njit(cache=True)
 def _reaction(K, s, c, w, pdd):
-    """The stance foot's ground reaction (Fx, Fz) = m_tot (g e_z + r̈_com) (N) at φ̈ = pdd (as in
-    `_torque_and_reaction`)."""
+    """The stance foot's ground reaction (Fx, Fz) = m_tot (g e_z + r̈_com) (N) at φ̈ = pdd."""
     g = K[K_G]
     fx = 0.0
     fz = K[K_MTOT] * g
@@ -169,8 +149,7 @@ def _reaction(K, s, c, w, pdd):
 
 @njit(cache=True, inline="always")
 def _torque(K, s, c, w2, pdd):
-    """u = (D q̈ + H)[:4] (N m, a 4-tuple) at φ̈ = pdd, as `_torque_and_reaction` computes it (same
-    arithmetic, no allocation)."""
+    """u = (D q̈ + H)[:4] (N m, a 4-tuple) at φ̈ = pdd (rows 0, 1, 3, 4 of τ_φ; no allocation)."""
     g = K[K_G]
     t0 = t1 = t3 = t4 = 0.0
     for i in (0, 1, 3, 4):
@@ -187,6 +166,14 @@ def _torque(K, s, c, w2, pdd):
         else:
             t4 = acc
     return t0 + t1, t3 + t4, t0, t4
+
+
+@njit(cache=True)
+def _torque_and_reaction(K, s, c, w, w2, pdd, aux):
+    """aux[0:4] = u = (D q̈ + H)[:4] (N m) via τ_φ = M φ̈ + h + G (`_torque`), aux[4:6] = the
+    stance foot's ground reaction (Fx, Fz) = m_tot (g e_z + r̈_com) (N, `_reaction`), at φ̈ = pdd."""
+    aux[0], aux[1], aux[2], aux[3] = _torque(K, s, c, w2, pdd)
+    aux[4], aux[5] = _reaction(K, s, c, w, pdd)
 
 
 @njit(cache=True, inline="always")
@@ -206,7 +193,8 @@ def closed_loop_sat(x, K, cp, phase, xd, aux, want_aux):
     reaction under it into aux[4:6]. While no torque is clipped, xd is `closed_loop`'s bit for
     bit. A clipped torque moves q̈ by D⁻¹ B Δu, solved in absolute angles: Δφ̈ = M⁻¹ τ_φ with
     Aᵀ τ_φ = B Δu (A = `dynamics.ABS`)."""
-    s, c, w, w2, pdd = _decoupled(x, K, cp, phase, xd)
+    s, c = link_trig(x)
+    w, w2, pdd = _decoupled(x, s, c, K, cp, phase, xd)
     u0, u1, u2, u3 = _torque(K, s, c, w2, pdd)
     lim = torque_limit(cp)
     aux[0], d0 = _clip(u0, lim)
@@ -307,5 +295,52 @@ def zero_dynamics(x, L, K):
     """(q̇1 rad/s, L̇ N m) of the zero dynamics at q = x[:5], q̇c = x[6:10] and momentum L
     (x[5] is not read)."""
     s, c = link_trig(x)
+    qd1, grav, _, _ = zero_dynamics_terms(x, L, K, s, c)
+    return qd1, grav
+
+
+@njit(cache=True, inline="always")
+def zero_dynamics_terms(x, L, K, s, c):
+    """`zero_dynamics` given (s, c) = `link_trig(x)`: (q̇1, L̇, Σ_j m_j φ̇'_j, m_0 + m_1), the last
+    two those of `pin_momentum` at a state with these q, q̇c."""
     known, d1 = _momentum_split(x, K, s, c)
-    return (L - known) / d1, _gravity_torque(K, s)
+    return (L - known) / d1, _gravity_torque(K, s), known, d1
+
+
+# --- a state's terms, carried from one call to the next within a swing phase (`fast.step`) ---------
+NTERMS = 14  # [sin φ (5), cos φ (5), Σ_j m_j φ̇'_j, m_0 + m_1, L̇, valid (1.0) or not (0.0)]
+_T_KNOWN, _T_D1, _T_GRAV, _T_VALID = 10, 11, 12, 13
+
+
+@njit(cache=True, inline="always")
+def store_terms(tc, s, c, known, d1, grav):
+    """Record a state's `link_trig` and `pin_momentum` terms in tc (NTERMS), marked valid."""
+    for j in range(5):
+        tc[j] = s[j]
+        tc[5 + j] = c[j]
+    tc[_T_KNOWN] = known
+    tc[_T_D1] = d1
+    tc[_T_GRAV] = grav
+    tc[_T_VALID] = 1.0
+
+
+@njit(cache=True, inline="always")
+def forget_terms(tc):
+    """Mark tc as holding no state's terms."""
+    tc[_T_VALID] = 0.0
+
+
+@njit(cache=True, inline="always")
+def state_trig(x, tc):
+    """`link_trig(x)`, read from tc when it holds x's terms (the same numbers, not computed again)."""
+    if tc[_T_VALID] == 1.0:
+        return (tc[0], tc[1], tc[2], tc[3], tc[4]), (tc[5], tc[6], tc[7], tc[8], tc[9])
+    return link_trig(x)
+
+
+@njit(cache=True, inline="always")
+def pin_momentum_terms(x, K, tc):
+    """`pin_momentum(x, K)`, from tc's terms when it holds x's (`store_terms`)."""
+    if tc[_T_VALID] == 1.0:
+        return tc[_T_KNOWN] + tc[_T_D1] * x[5], tc[_T_GRAV]
+    return pin_momentum(x, K)

@@ -92,6 +92,16 @@ def link_trig(x):
 
 
 @njit(cache=True, inline="always")
+def link_trig_q1(x, s, c):
+    """`link_trig(x)` given the (s, c) of a state with the same q2..q5: only φ0 = q5 + q1 + q3
+    and φ1 = q5 + q1 recomputed (the same arithmetic as `link_trig`, so the same bits)."""
+    ph0 = x[4] + x[0] + x[2]
+    ph1 = x[4] + x[0]
+    return ((math.sin(ph0), math.sin(ph1), s[2], s[3], s[4]),
+            (math.cos(ph0), math.cos(ph1), c[2], c[3], c[4]))
+
+
+@njit(cache=True, inline="always")
 def link_sincos(x, s, c):
     """sin φ_j and cos φ_j of the absolute link angles φ = ABS q at state x, into s, c (5)."""
     st, ct = link_trig(x)

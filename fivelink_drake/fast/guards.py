@@ -60,8 +60,14 @@ def guards_h(x, K, tan_s, gx, gc0, ST, phase, armed, gv):
     p_z - tan_s p_x + ground_offset(p_x, gx, gc0, ST); the offset is skipped when it is
     identically zero (ramp rows: gc0 = 0 and no sine terms), so ramp rows are bit-identical
     to the ramp-only kernel."""
-    lT, lf, lt = K[K_LT], K[K_LF], K[K_LTIP]
     s, c = link_trig(x)
+    return guards_trig(x, s, c, K, tan_s, gx, gc0, ST, phase, armed, gv)
+
+
+@njit(cache=True)
+def guards_trig(x, s, c, K, tan_s, gx, gc0, ST, phase, armed, gv):
+    """`guards_h` given (s, c) = `link_trig(x)` (a swing phase's cached terms, `state_trig`)."""
+    lT, lf, lt = K[K_LT], K[K_LF], K[K_LTIP]
     # e(φ) = (-sin, cos); knee = -lt e0, hip = knee - lf e1, ...
     kx = lt * s[0]; kz = -lt * c[0]
     hx = kx + lf * s[1]; hz = kz - lf * c[1]

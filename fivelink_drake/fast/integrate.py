@@ -20,7 +20,11 @@ step h at fixed phase:
     (v does not enter it, so it is smooth); q̇1 at the step's end from L.
 
   5 evaluations of the robot's terms per step (L, L̇ at the start, 3 RK4 stages, q̇1 at the
-  end), each cheaper than one of `closed_loop`.
+  end), each cheaper than one of `closed_loop`. The sines and cosines and the momentum terms of
+  the step's end are recorded (`multirate_terms`, `advance_terms`) and read by the swing
+  phase's next evaluations at that state (the guards, the diagnostics' sample, the next step's
+  L): 14 sine-cosine pairs a step instead of 35, the same numbers (`fast.step`), about 8% less
+  time a step on this machine.
 * `RK4_SAT` (method 2, internal: not in `METHODS`): `RK4` on the closed loop with the torque
   saturated at the controller's torque_limit (`closed_loop.closed_loop_sat`), for the steps
   whose torque exceeds the limit (`fast.step`), where the decoupling MULTIRATE relies on fails.
@@ -36,9 +40,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .closed_loop import closed_loop, closed_loop_sat, pin_momentum, zero_dynamics
+from .closed_loop import (NTERMS, closed_loop, closed_loop_sat, forget_terms, pin_momentum_terms, state_trig,
+                          store_terms, zero_dynamics_terms)
 from .control_law import CP_K, CP_TAU, law_exponent, reference
-from .guards import guards_h
+from .dynamics import link_trig, link_trig_q1
+from .guards import guards_h, guards_trig
 from .outputs import NW4, outputs_substep
 
 RK4, MULTIRATE, RK4_SAT = 0, 1, 2
@@ -111,19 +117,34 @@ def advance_outputs(x, h, cp, phase, mid, out):
 @njit(cache=True)
 def multirate(x, h, K, cp, phase, out, mid):
     """One MULTIRATE step of size h from x into out (module docstring); mid: work (10)."""
+    tci = np.zeros(NTERMS)
+    multirate_terms(x, h, K, cp, phase, out, mid, tci, np.empty(NTERMS))
+
+
+@njit(cache=True)
+def multirate_terms(x, h, K, cp, phase, out, mid, tci, tco):
+    """`multirate`, reading x's terms from tci when it holds them and recording out's in tco
+    (`closed_loop.store_terms`). The sines and cosines of a stage whose q2..q5 are the previous
+    stage's (the second stage at h/2, the end) are recomputed for φ0, φ1 only
+    (`link_trig_q1`): the same numbers as `link_trig`'s, fewer evaluations."""
     advance_outputs(x, h, cp, phase, mid, out)
     q0 = x[0]
-    L0, b1 = pin_momentum(x, K)
+    L0, b1 = pin_momentum_terms(x, K, tci)
     a1 = x[5]
     mid[0] = q0 + 0.5 * h * a1
-    a2, b2 = zero_dynamics(mid, L0 + 0.5 * h * b1, K)
+    s, c = link_trig(mid)
+    a2, b2, _, _ = zero_dynamics_terms(mid, L0 + 0.5 * h * b1, K, s, c)
     mid[0] = q0 + 0.5 * h * a2
-    a3, b3 = zero_dynamics(mid, L0 + 0.5 * h * b2, K)
+    s, c = link_trig_q1(mid, s, c)
+    a3, b3, _, _ = zero_dynamics_terms(mid, L0 + 0.5 * h * b2, K, s, c)
     out[0] = q0 + h * a3
-    a4, b4 = zero_dynamics(out, L0 + h * b3, K)
+    s, c = link_trig(out)
+    a4, b4, _, _ = zero_dynamics_terms(out, L0 + h * b3, K, s, c)
     out[0] = q0 + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
     L1 = L0 + h / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-    out[5] = zero_dynamics(out, L1, K)[0]
+    s, c = link_trig_q1(out, s, c)
+    out[5], grav, known, d1 = zero_dynamics_terms(out, L1, K, s, c)
+    store_terms(tco, s, c, known, d1, grav)
 
 
 # --- dispatch ---------------------------------------------------------------------------------------
@@ -131,13 +152,22 @@ def multirate(x, h, K, cp, phase, out, mid):
 def advance(method, x, h, K, cp, phase, out, ws, aux):
     """One step of `method` of size h from x into out; ws (NWORK, 10) work rows, ws[0] = ẋ(x)
     given (RK4's k1). Returns the evaluations of the robot's terms it made."""
+    return advance_terms(method, x, h, K, cp, phase, out, ws, aux, np.zeros(NTERMS), np.empty(NTERMS))
+
+
+@njit(cache=True)
+def advance_terms(method, x, h, K, cp, phase, out, ws, aux, tci, tco):
+    """`advance`, with x's terms in tci when valid and out's written to tco (MULTIRATE; the other
+    methods mark tco invalid): see `closed_loop.store_terms`."""
     if method == RK4:
         rk4(x, h, K, cp, phase, out, ws[0], ws[1], ws[2], ws[3], ws[4], aux)
+        forget_terms(tco)
         return 3
     if method == RK4_SAT:
         rk4_sat(x, h, K, cp, phase, out, ws[0], ws[1], ws[2], ws[3], ws[4], aux)
+        forget_terms(tco)
         return 3
-    multirate(x, h, K, cp, phase, out, ws[5])
+    multirate_terms(x, h, K, cp, phase, out, ws[5], tci, tco)
     return 5
 
 
@@ -214,10 +244,11 @@ def interpolated_root(gi, x0, x1, h, g0, g1, K, tan_s, gx, gc0, ST, phase, armed
 
 
 @njit(cache=True)
-def locate(gi, method, x, xn, hs, g0, g1, best, K, cp, tan_s, gx, gc0, ST, phase, armed, xs, gs, ws, aux):
+def locate(gi, method, x, xn, hs, g0, g1, best, K, cp, tan_s, gx, gc0, ST, phase, armed, xs, gs, ws, aux, tcx, tcs):
     """(θ, evaluations): guard gi's crossing in the step x → xn of size hs on the discrete solution
     (module docstring), θ the bracket's end with g <= 0; θ ≥ best is not refined (a later
-    root than one found already). xs (10), gs (NG): work.
+    root than one found already). xs (10), gs (NG), tcs (NTERMS): work; tcx: x's terms
+    (`advance_terms`).
 
     MULTIRATE's first trials: the interpolant's root θi, then θn ∓ 0.4 `EVENT_TOL`/hs around the
     Newton point θn = θi - g(θi)/g'_interpolant, which close the bracket when the interpolant's
@@ -250,8 +281,9 @@ def locate(gi, method, x, xn, hs, g0, g1, best, K, cp, tan_s, gx, gc0, ST, phase
             th = _regula_falsi(lo, hi, glo, ghi, minw)
         if lo >= best:  # this root is later than one already found
             break
-        nrhs += advance(method, x, th * hs, K, cp, phase, xs, ws, aux)
-        guards_h(xs, K, tan_s, gx, gc0, ST, phase, armed, gs)
+        nrhs += advance_terms(method, x, th * hs, K, cp, phase, xs, ws, aux, tcx, tcs)
+        s, c = state_trig(xs, tcs)
+        guards_trig(xs, s, c, K, tan_s, gx, gc0, ST, phase, armed, gs)
         if trials == 1:
             newton = th - gs[gi] / slope if slope < 0.0 else th
         if hinted:  # no Illinois halving after the hint's trials

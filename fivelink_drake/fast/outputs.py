@@ -110,7 +110,8 @@ def sdirk_step(e, s, dl, u0, k, tau, p):
     dt/du = ±2u, used as 2|u| |dl|). Stage slopes are read back from the stage equations,
     Δ g(Y_i) = (Y_i - r_i)/γ; the last stage is the step's result."""
     A = _A
-    sc = stage_constants(_GAMMA * dl, k, tau)
+    # in u (u0 ≥ 0) every stage has its own constants (`_stage`)
+    sc = stage_constants(_GAMMA * dl, k, tau) if u0 < 0.0 else (0.0, 1.0, 0.0, 0.0)
     _, _, a1, b1 = _stage(e, s, 0, dl, u0, sc, k, tau, p)
     _, _, a2, b2 = _stage(e + A[1, 0] * a1, s + A[1, 0] * b1, 1, dl, u0, sc, k, tau, p)
     _, _, a3, b3 = _stage(e + A[2, 0] * a1 + A[2, 1] * a2, s + A[2, 0] * b1 + A[2, 1] * b2, 2, dl, u0, sc, k,

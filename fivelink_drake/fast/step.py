@@ -50,11 +50,11 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .closed_loop import closed_loop, closed_loop_sat
+from .closed_loop import NTERMS, closed_loop_sat, closed_loop_trig, forget_terms, state_trig
 from .control_law import SWITCH_FOOT_PASSES, q4_switch, torque_limit
-from .guards import G_ARM, G_PHASE, NG, ground_slope, guards_h, swing_foot_x
+from .guards import G_ARM, G_PHASE, NG, ground_slope, guards_trig, swing_foot_x
 from .impact import impact
-from .integrate import MULTIRATE, NWORK, RK4_SAT, advance, locate
+from .integrate import MULTIRATE, NWORK, RK4_SAT, advance_terms, locate
 from .settings import DEFAULT_STEPS
 
 # failure codes (0 = ok); names match the Drake walker's causes
@@ -81,13 +81,15 @@ def _all_finite(x):
 
 
 @njit(cache=True)
-def _sample(x, K, cp, phase, armed, clr, tn, nn, diag, xd, aux, method):
-    """ẋ into xd and the diagnostics' sample at x (tn, nn: the ground's tangent and normal); for
-    RK4_SAT of the saturated closed loop (the applied, clipped torque)."""
+def _sample(x, K, cp, phase, armed, clr, tn, nn, diag, xd, aux, method, tc):
+    """ẋ into xd and the diagnostics' sample at x (tn, nn: the ground's tangent and normal; tc:
+    x's terms, `advance_terms`); for RK4_SAT of the saturated closed loop (the applied, clipped
+    torque)."""
     if method == RK4_SAT:
         closed_loop_sat(x, K, cp, phase, xd, aux, True)
     else:
-        closed_loop(x, K, cp, phase, xd, aux, True)
+        s, c = state_trig(x, tc)
+        closed_loop_trig(x, s, c, K, cp, phase, xd, aux, True)
     for i in range(4):
         a = abs(aux[i])
         if a > diag[D_PEAK + i]:
@@ -101,6 +103,13 @@ def _sample(x, K, cp, phase, armed, clr, tn, nn, diag, xd, aux, method):
         diag[D_MINFN] = fn
     if not armed and -clr > diag[D_SCUFF]:
         diag[D_SCUFF] = -clr
+
+
+@njit(cache=True, inline="always")
+def _guards(x, tc, K, tan_s, gx, gc0, ST, phase, armed, gv):
+    """`guards.guards_h` at x, its sines and cosines read from x's terms tc when recorded."""
+    s, c = state_trig(x, tc)
+    return guards_trig(x, s, c, K, tan_s, gx, gc0, ST, phase, armed, gv)
 
 
 @njit(cache=True)
@@ -186,26 +195,30 @@ def swing_step(x_pre, K, cp, slope_deg, gx, gc0, ST, h, method, x_next, x_end, d
     armed = swing_foot_x(x, K) > 0.0
     ws = np.empty((NWORK, 10)); aux = np.empty(6); xn = np.empty(10); xs = np.empty(10)
     gv = np.empty(NG); gn = np.empty(NG); gs = np.empty(NG)
-    clr = guards_h(x, K, tan_s, gx, gc0, ST, phase, armed, gv)
+    # the terms (sines, cosines, momentum) of x, xn and xs, each recorded by the advance that made
+    # the state and read by every later evaluation at it (`closed_loop.store_terms`)
+    tcx = np.empty(NTERMS); tcn = np.empty(NTERMS); tcs = np.empty(NTERMS)
+    forget_terms(tcx)
+    clr = _guards(x, tcx, K, tan_s, gx, gc0, ST, phase, armed, gv)
     t = 0.0
     nrhs = 0
     nev = 0
     while code < 0:
         # ẋ at the step's start (RK4's k1) doubles as the diagnostics' sample
-        _sample(x, K, cp, phase, armed, clr, tn, nn, diag, ws[0], aux, method)
+        _sample(x, K, cp, phase, armed, clr, tn, nn, diag, ws[0], aux, method, tcx)
         nrhs += 1
         hs = h
         timeout = False
         if t + hs >= MAX_STEP_TIME:
             hs = MAX_STEP_TIME - t
             timeout = True
-        nrhs += advance(method, x, hs, K, cp, phase, xn, ws, aux)
+        nrhs += advance_terms(method, x, hs, K, cp, phase, xn, ws, aux, tcx, tcn)
         if not _all_finite(xn):
             x[:] = xn
             t += hs
             code = NON_FINITE
             break
-        clr = guards_h(xn, K, tan_s, gx, gc0, ST, phase, armed, gn)
+        clr = _guards(xn, tcn, K, tan_s, gx, gc0, ST, phase, armed, gn)
         # earliest guard crossing in this step
         best = 2.0
         which = -1
@@ -214,13 +227,14 @@ def swing_step(x_pre, K, cp, slope_deg, gx, gc0, ST, h, method, x_next, x_end, d
                 continue
             if gv[gi] > 0.0 and gn[gi] <= 0.0:
                 th, n = locate(gi, method, x, xn, hs, gv[gi], gn[gi], best, K, cp, tan_s, gx, gc0, ST, phase,
-                               armed, xs, gs, ws, aux)
+                               armed, xs, gs, ws, aux, tcx, tcs)
                 nrhs += n
                 if th < best:
                     best = th
                     which = gi
         if which < 0:
             x[:] = xn
+            tcx[:] = tcn
             t += hs
             gv[:] = gn
             if timeout:
@@ -229,14 +243,16 @@ def swing_step(x_pre, K, cp, slope_deg, gx, gc0, ST, h, method, x_next, x_end, d
         # cut the step at the event
         nev += 1
         if best < 1.0:
-            nrhs += advance(method, x, best * hs, K, cp, phase, xs, ws, aux)
+            nrhs += advance_terms(method, x, best * hs, K, cp, phase, xs, ws, aux, tcx, tcs)
             x[:] = xs
+            tcx[:] = tcs
         else:
             x[:] = xn
+            tcx[:] = tcn
         t += best * hs
         if which == G_ARM or which == G_PHASE:  # sample the law's last values before it switches
-            clr = guards_h(x, K, tan_s, gx, gc0, ST, phase, armed, gs)
-            _sample(x, K, cp, phase, armed, clr, tn, nn, diag, ws[0], aux, method)
+            clr = _guards(x, tcx, K, tan_s, gx, gc0, ST, phase, armed, gs)
+            _sample(x, K, cp, phase, armed, clr, tn, nn, diag, ws[0], aux, method, tcx)
             nrhs += 1
         if which == G_ARM:
             armed = True
@@ -246,9 +262,9 @@ def swing_step(x_pre, K, cp, slope_deg, gx, gc0, ST, h, method, x_next, x_end, d
             phase = 1
         else:
             code = _EVENT_CODES[which]
-        clr = guards_h(x, K, tan_s, gx, gc0, ST, phase, armed, gv)
+        clr = _guards(x, tcx, K, tan_s, gx, gc0, ST, phase, armed, gv)
     if code != NON_FINITE:
-        _sample(x, K, cp, phase, armed, clr, tn, nn, diag, ws[0], aux, method)  # the step's end
+        _sample(x, K, cp, phase, armed, clr, tn, nn, diag, ws[0], aux, method, tcx)  # the step's end
         nrhs += 1
     x_end[:] = x
     if code == OK:
