@@ -331,6 +331,14 @@ def forget_terms(tc):
 
 
 @njit(cache=True, inline="always")
+def no_terms():
+    """A terms array (NTERMS) that holds no state's terms."""
+    tc = np.empty(NTERMS)
+    forget_terms(tc)
+    return tc
+
+
+@njit(cache=True, inline="always")
 def state_trig(x, tc):
     """`link_trig(x)`, read from tc when it holds x's terms (the same numbers, not computed again)."""
     if tc[_T_VALID] == 1.0:

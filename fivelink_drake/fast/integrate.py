@@ -40,8 +40,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .closed_loop import (NTERMS, closed_loop, closed_loop_sat, forget_terms, pin_momentum_terms, state_trig,
-                          store_terms, zero_dynamics_terms)
+from .closed_loop import (NTERMS, closed_loop, closed_loop_sat, forget_terms, no_terms, pin_momentum_terms,
+                          state_trig, store_terms, zero_dynamics_terms)
 from .control_law import CP_K, CP_TAU, law_exponent, reference
 from .dynamics import link_trig, link_trig_q1
 from .guards import guards_h, guards_trig
@@ -117,8 +117,7 @@ def advance_outputs(x, h, cp, phase, mid, out):
 @njit(cache=True)
 def multirate(x, h, K, cp, phase, out, mid):
     """One MULTIRATE step of size h from x into out (module docstring); mid: work (10)."""
-    tci = np.zeros(NTERMS)
-    multirate_terms(x, h, K, cp, phase, out, mid, tci, np.empty(NTERMS))
+    multirate_terms(x, h, K, cp, phase, out, mid, no_terms(), np.empty(NTERMS))
 
 
 @njit(cache=True)
@@ -152,7 +151,7 @@ def multirate_terms(x, h, K, cp, phase, out, mid, tci, tco):
 def advance(method, x, h, K, cp, phase, out, ws, aux):
     """One step of `method` of size h from x into out; ws (NWORK, 10) work rows, ws[0] = ẋ(x)
     given (RK4's k1). Returns the evaluations of the robot's terms it made."""
-    return advance_terms(method, x, h, K, cp, phase, out, ws, aux, np.zeros(NTERMS), np.empty(NTERMS))
+    return advance_terms(method, x, h, K, cp, phase, out, ws, aux, no_terms(), np.empty(NTERMS))
 
 
 @njit(cache=True)
@@ -172,6 +171,14 @@ def advance_terms(method, x, h, K, cp, phase, out, ws, aux, tci, tco):
 
 
 # --- event location -------------------------------------------------------------------------------
+@njit(cache=True, inline="always")
+def guards_at(x, tc, K, tan_s, gx, gc0, ST, phase, armed, gv):
+    """`guards.guards_h` at x, its sines and cosines read from x's terms tc when it holds them
+    (`advance_terms`)."""
+    s, c = state_trig(x, tc)
+    return guards_trig(x, s, c, K, tan_s, gx, gc0, ST, phase, armed, gv)
+
+
 @njit(cache=True, inline="always")
 def _regula_falsi(lo, hi, glo, ghi, minw):
     """The Illinois trial θ in (lo, hi), kept ≥ minw from both ends."""
@@ -282,8 +289,7 @@ def locate(gi, method, x, xn, hs, g0, g1, best, K, cp, tan_s, gx, gc0, ST, phase
         if lo >= best:  # this root is later than one already found
             break
         nrhs += advance_terms(method, x, th * hs, K, cp, phase, xs, ws, aux, tcx, tcs)
-        s, c = state_trig(xs, tcs)
-        guards_trig(xs, s, c, K, tan_s, gx, gc0, ST, phase, armed, gs)
+        guards_at(xs, tcs, K, tan_s, gx, gc0, ST, phase, armed, gs)
         if trials == 1:
             newton = th - gs[gi] / slope if slope < 0.0 else th
         if hinted:  # no Illinois halving after the hint's trials

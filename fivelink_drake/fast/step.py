@@ -50,11 +50,11 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .closed_loop import NTERMS, closed_loop_sat, closed_loop_trig, forget_terms, state_trig
+from .closed_loop import NTERMS, closed_loop_sat, closed_loop_trig, no_terms, state_trig
 from .control_law import SWITCH_FOOT_PASSES, q4_switch, torque_limit
-from .guards import G_ARM, G_PHASE, NG, ground_slope, guards_trig, swing_foot_x
+from .guards import G_ARM, G_PHASE, NG, ground_slope, swing_foot_x
 from .impact import impact
-from .integrate import MULTIRATE, NWORK, RK4_SAT, advance_terms, locate
+from .integrate import MULTIRATE, NWORK, RK4_SAT, advance_terms, guards_at, locate
 from .settings import DEFAULT_STEPS
 
 # failure codes (0 = ok); names match the Drake walker's causes
@@ -103,13 +103,6 @@ def _sample(x, K, cp, phase, armed, clr, tn, nn, diag, xd, aux, method, tc):
         diag[D_MINFN] = fn
     if not armed and -clr > diag[D_SCUFF]:
         diag[D_SCUFF] = -clr
-
-
-@njit(cache=True, inline="always")
-def _guards(x, tc, K, tan_s, gx, gc0, ST, phase, armed, gv):
-    """`guards.guards_h` at x, its sines and cosines read from x's terms tc when recorded."""
-    s, c = state_trig(x, tc)
-    return guards_trig(x, s, c, K, tan_s, gx, gc0, ST, phase, armed, gv)
 
 
 @njit(cache=True)
@@ -197,9 +190,8 @@ def swing_step(x_pre, K, cp, slope_deg, gx, gc0, ST, h, method, x_next, x_end, d
     gv = np.empty(NG); gn = np.empty(NG); gs = np.empty(NG)
     # the terms (sines, cosines, momentum) of x, xn and xs, each recorded by the advance that made
     # the state and read by every later evaluation at it (`closed_loop.store_terms`)
-    tcx = np.empty(NTERMS); tcn = np.empty(NTERMS); tcs = np.empty(NTERMS)
-    forget_terms(tcx)
-    clr = _guards(x, tcx, K, tan_s, gx, gc0, ST, phase, armed, gv)
+    tcx = no_terms(); tcn = np.empty(NTERMS); tcs = np.empty(NTERMS)
+    clr = guards_at(x, tcx, K, tan_s, gx, gc0, ST, phase, armed, gv)
     t = 0.0
     nrhs = 0
     nev = 0
@@ -218,7 +210,7 @@ def swing_step(x_pre, K, cp, slope_deg, gx, gc0, ST, h, method, x_next, x_end, d
             t += hs
             code = NON_FINITE
             break
-        clr = _guards(xn, tcn, K, tan_s, gx, gc0, ST, phase, armed, gn)
+        clr = guards_at(xn, tcn, K, tan_s, gx, gc0, ST, phase, armed, gn)
         # earliest guard crossing in this step
         best = 2.0
         which = -1
@@ -251,7 +243,7 @@ def swing_step(x_pre, K, cp, slope_deg, gx, gc0, ST, h, method, x_next, x_end, d
             tcx[:] = tcn
         t += best * hs
         if which == G_ARM or which == G_PHASE:  # sample the law's last values before it switches
-            clr = _guards(x, tcx, K, tan_s, gx, gc0, ST, phase, armed, gs)
+            clr = guards_at(x, tcx, K, tan_s, gx, gc0, ST, phase, armed, gs)
             _sample(x, K, cp, phase, armed, clr, tn, nn, diag, ws[0], aux, method, tcx)
             nrhs += 1
         if which == G_ARM:
@@ -262,7 +254,7 @@ def swing_step(x_pre, K, cp, slope_deg, gx, gc0, ST, h, method, x_next, x_end, d
             phase = 1
         else:
             code = _EVENT_CODES[which]
-        clr = _guards(x, tcx, K, tan_s, gx, gc0, ST, phase, armed, gv)
+        clr = guards_at(x, tcx, K, tan_s, gx, gc0, ST, phase, armed, gv)
     if code != NON_FINITE:
         _sample(x, K, cp, phase, armed, clr, tn, nn, diag, ws[0], aux, method, tcx)  # the step's end
         nrhs += 1
