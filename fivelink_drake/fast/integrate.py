@@ -23,8 +23,8 @@ step h at fixed phase:
   end), each cheaper than one of `closed_loop`. The sines and cosines and the momentum terms of
   the step's end are recorded (`multirate_terms`, `advance_terms`) and read by the swing
   phase's next evaluations at that state (the guards, the diagnostics' sample, the next step's
-  L): 14 sine-cosine pairs a step instead of 35, the same numbers (`fast.step`), about 8% less
-  time a step on this machine.
+  L): 14 sine-cosine pairs a step instead of 35, the same numbers (`fast.step`), 10–15% more
+  rows a second on this machine (docs/step-map.md).
 * `RK4_SAT` (method 2, internal: not in `METHODS`): `RK4` on the closed loop with the torque
   saturated at the controller's torque_limit (`closed_loop.closed_loop_sat`), for the steps
   whose torque exceeds the limit (`fast.step`), where the decoupling MULTIRATE relies on fails.
