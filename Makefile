@@ -59,9 +59,11 @@ mesh-c1 mesh-c2 mesh-paper: mesh-%: $(STAMP)
 # needed" on the family4 mesh (HOW_MANY_MESH= another mesh of a nested set, e.g. a CI-sized one:
 # fivelink mesh --config ci --controllers family4 ...): K = 1, 2, 4, five terrains and the
 # footstep task, chain against simulation
+FAMILY_CONFIG_4 = family
+FAMILY_CONFIG_8 = family8
 mesh-family4 mesh-family8: mesh-family%: $(STAMP)
 	mkdir -p $(OUT)
-	$(BIN)/fivelink mesh --config family --controllers family$* --out $(OUT)/mesh_family$*.npz \
+	$(BIN)/fivelink mesh --config $(FAMILY_CONFIG_$*) --controllers family$* --out $(OUT)/mesh_family$*.npz \
 		$(if $(wildcard $(OUT)/mesh_family$*.npz.ckpt),--resume,)
 
 # the chain against simulation on the family4 mesh: fixed controllers and the optimal policy over

@@ -200,6 +200,24 @@ def test_every_shipped_config_loads():
     assert "frontier_self_fails" not in loaded["default"].mesh_dict()  # the default's digest is unchanged
 
 
+def test_a_config_extends_another(tmp_path):
+    """``extends = NAME``: the named config's settings, this file's on top (family8 is family with
+    a smaller guided budget); a loop or a missing base is named in one line."""
+    family, family8 = MeshConfig.named("family"), MeshConfig.named("family8")
+    assert dataclasses.replace(family, guide_max_points=60000) == family8
+    a, b = tmp_path / "a.toml", tmp_path / "b.toml"
+    a.write_text(f'extends = "{b}"\n[mesh]\nseed = 3\n')
+    b.write_text('extends = "ci"\n[mesh]\nseed = 2\nseed_states = 4\n')
+    got = MeshConfig.load(a)
+    assert (got.seed, got.seed_states) == (3, 4) and got.threshold == MeshConfig.named("ci").threshold
+    b.write_text(f'extends = "{a}"\n')
+    with pytest.raises(ValueError, match="extends must name another config"):
+        MeshConfig.load(a)
+    b.write_text('extends = "nope"\n')
+    with pytest.raises(ValueError, match="'nope' is neither a config name"):
+        MeshConfig.load(a)
+
+
 def test_requested_columns_unite_the_selecting_probes_masks():
     from fivelink_drake.analysis.mesh.guide import requested_columns
     takes = (np.array([0, 5]), np.array([5, 7]))

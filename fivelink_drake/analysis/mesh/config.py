@@ -185,7 +185,9 @@ class MeshConfig:
         return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
 
     @classmethod
-    def load(cls, path) -> "MeshConfig":
+    def load(cls, path, _seen=()) -> "MeshConfig":
+        """A TOML file's config; with a top-level ``extends = "NAME"`` (a config name or a path,
+        as `named` takes), that config's settings with this file's on top."""
         path = Path(path)
         try:
             doc = tomllib.loads(path.read_text())
@@ -195,21 +197,26 @@ class MeshConfig:
         unknown = set(fields) - {f.name for f in dataclasses.fields(cls)}
         if unknown:
             raise ValueError(f"mesh config {path}: unknown setting(s) {sorted(unknown)}")
+        if "extends" in doc:
+            base = doc["extends"]
+            if not isinstance(base, str) or base in _seen or len(_seen) > 8:
+                raise ValueError(f"mesh config {path}: extends must name another config (not in a loop), got {base!r}")
+            fields = {**dataclasses.asdict(cls.named(base, (*_seen, base))), **fields}
         try:
             return cls(**fields)
         except (TypeError, ValueError) as err:
             raise ValueError(f"mesh config {path}: {err}") from None
 
     @classmethod
-    def named(cls, name: str) -> "MeshConfig":
+    def named(cls, name: str, _seen=()) -> "MeshConfig":
         """A config of configs/ by name (`names()`: paper, ci, ...), or a path to a TOML file."""
         path = CONFIG_DIR / f"{name}.toml"
         if path.exists():
-            return cls.load(path)
+            return cls.load(path, _seen)
         if not Path(name).is_file():
             raise ValueError(f"mesh config {name!r} is neither a config name ({', '.join(names())}) "
                              "nor an existing TOML file")
-        return cls.load(name)
+        return cls.load(name, _seen)
 
 
 def names() -> list[str]:

@@ -38,7 +38,8 @@ import numpy as np
 from scipy.special import ndtr
 
 from ..chain.markov import slope_probabilities
-from .policies import Policy, choosable, slope_grid
+from ..chain.howard import choosable, slope_grid
+from .policies import Policy
 
 D_NODES = 96   # midpoints of [lo, hi] for the gap distance in the chain's weights
 G_CELLS = 256  # cells of the estimate ĝ over [lo - 5 σg, hi + 5 σg] (the end ones open)
@@ -126,8 +127,8 @@ class Footstep(Policy):
         """(n, K) 1 + Σ_s p_s V(M[i, (c, s)]) (module docstring); ones for a single controller."""
         if len(self.ids) == 1:
             return np.ones((self.n, 1))
-        from .policies import Fixed, _values
-        V = np.r_[np.max([_values(mesh, Fixed(c), mu, sigma) for c in self.ids], axis=0), 0.0]
+        from ..chain.howard import fixed_values
+        V = np.r_[np.max([fixed_values(mesh.M, mesh.columns, c, mu, sigma) for c in self.ids], axis=0), 0.0]
         return np.stack([1.0 + V[mesh.M[:, self.cols[c]]] @ self.p for c in self.ids], axis=1)
 
     def _base(self, mesh, mu, sigma) -> list:

@@ -34,17 +34,15 @@ import numpy as np
 from scipy.special import ndtr  # the standard normal CDF
 
 from ...sim.policy import Chooser
-from ..chain.markov import (chain_from_weights, column_weights, expected_steps, mesh_controllers, slope_probabilities,
-                            solve)
-from ..chain.table_chain import table_transient
+from ..chain.howard import (DISCOUNT, SIGMA_N, best_start, choice_weights, choosable, estimate_bins,  # noqa: F401
+                            policy_iteration, slope_grid, table_weights)
+from ..chain.markov import column_weights, mesh_controllers
 
-SIGMA_N = 1.0       # deg, default std of the one-step slope estimate's noise (the paper gives none)
 # deg, default band of SimpleSwitching, measured on the default mesh (scripts/choose_band.py: mean
 # log10 of eq. 15 over Fig. 9's questions with σn = 1): there controller 2 outlives controller 1
 # at every µ for σ >= 1 (unlike the paper), so every band using controller 1 costs steps; the best
 # band of width >= 1 deg is -1..0 (4.76 against 4.88 for controller 2 alone, 1.67 for controller 1).
 BAND = (-1.0, 0.0)
-DISCOUNT = 1 - 1e-7  # of the values inside policy iteration: a horizon of 10^7 steps (well conditioned)
 
 
 class Policy(Chooser):
@@ -95,32 +93,9 @@ class Random(Policy):
         return self.ids[int(rng.integers(len(self.ids)))]
 
 
-def slope_grid(columns) -> tuple[np.ndarray, dict]:
-    """(s, {c: column indices}) — the sorted slopes shared by every controller, and for each
-    controller the indices of its columns in that order."""
-    cols = np.asarray(columns, float)
-    idx = {}
-    for c in mesh_controllers(cols):
-        mine = np.flatnonzero(cols[:, 0] == c)
-        idx[c] = mine[np.argsort(cols[mine, 1])]
-    s = cols[next(iter(idx.values())), 1]
-    if any(not np.array_equal(cols[i, 1], s) for i in idx.values()):
-        raise ValueError("the mesh's controllers have different slope columns; a switching policy needs one grid")
-    return s, idx
-
-
 def _weights_from_choice(mesh, mu, sigma, choice) -> np.ndarray:
-    """W from P(c | point, true slope): choice(c, s) -> (n, m) or (m,) probabilities, times eq.
-    14's slope probabilities p(s); a choice that ignores the point gives one row, broadcast
-    (`markov.shared_row`: the chain is then built on its fast path, entry for entry the same)."""
-    s, idx = slope_grid(mesh["columns"])
-    p = slope_probabilities(s, mu, sigma)
-    parts = {c: np.asarray(choice(c, s)) * p for c in idx}
-    shared = all(v.ndim == 1 for v in parts.values())  # the same row at every point: one row, broadcast
-    W = np.zeros(mesh["M"].shape[1] if shared else mesh["M"].shape)
-    for c, cols in idx.items():
-        W[..., cols] = parts[c]
-    return np.broadcast_to(W, mesh["M"].shape) if shared else W
+    """W from P(c | point, true slope) (`howard.choice_weights` on the mesh's columns)."""
+    return choice_weights(mesh["columns"], mesh["M"].shape, mu, sigma, choice)
 
 
 class SimpleSwitching(Policy):
@@ -153,18 +128,6 @@ class SimpleSwitching(Policy):
         return self.near if self.band[0] <= e <= self.band[1] else self.far
 
 
-def estimate_bins(slopes, sigma_n: float) -> tuple[np.ndarray, np.ndarray]:
-    """(edges, P) for the discretized estimate: bins centred on the mesh slopes (the end bins
-    open), P[k, b] = P(e in bin b | true slope s_k) for e = s_k + N(0, σn)."""
-    s = np.asarray(slopes, float)
-    edges = np.r_[-np.inf, (s[1:] + s[:-1]) / 2, np.inf]
-    if sigma_n == 0:
-        P = (np.arange(len(s))[:, None] == np.arange(len(s))[None, :]).astype(float)
-    else:
-        P = np.diff(ndtr((edges[None, :] - s[:, None]) / sigma_n), axis=1)
-    return edges, P
-
-
 class Optimal(Policy):
     """A table (mesh point, estimate bin) -> controller (from `optimal_policy`)."""
 
@@ -186,7 +149,7 @@ class Optimal(Policy):
         return NearestPoint(self._points)
 
     def column_weights(self, mesh, mu, sigma):
-        return _weights_from_choice(mesh, mu, sigma, lambda c, s: (self.table == c).astype(float) @ self.P_bin.T)
+        return table_weights(mesh["columns"], mesh["M"].shape, self.table, self.P_bin, mu, sigma)
 
     def __call__(self, rng, x, slope_deg):
         e = slope_deg + self.sigma_n * rng.standard_normal()
@@ -195,90 +158,28 @@ class Optimal(Policy):
         return int(self.table[i, b])
 
 
-def action_values(mesh: dict, V, joint, idx=None) -> dict:
-    """{c: (n, nb)} Σ_s J[s, b] V(M[i, col(c, s)]) (V of the failure state = 0): the expected
-    value after the step of choosing c at point i given estimate bin b (up to the common +1),
-    for the controllers of `idx` ({c: its columns}; default: every controller of the mesh)."""
-    if idx is None:
-        _, idx = slope_grid(mesh["columns"])
-    Vext = np.r_[V, 0.0]
-    return {c: Vext[mesh["M"][:, cols]] @ joint for c, cols in idx.items()}
-
-
 def optimal_policy(mesh: dict, mu: float, sigma: float, sigma_n: float = SIGMA_N, table=None,
                    max_sweeps: int = 50, starts=None, among=None, prior=None) -> Optimal:
     """The policy maximizing the expected steps before failure from every mesh point, given the
-    point and the estimate bin, for slopes ~ N(µ, σ) binned by eq. 14 and e = s + N(0, σn).
-
-    Policy iteration (Howard): value iteration whose evaluation step is exact — the values of
-    the current table are m = (I - γ Q_π)⁻¹ 1 (`markov.solve`, γ = `DISCOUNT`, so values
-    saturate near 10^7 steps instead of making the solve ill-conditioned; Q_π built in one
-    compiled pass, `chain.table_chain`), then each
-    (i, b) takes argmax_c Σ_s P(s) P(b | s) m(M[i, col(c, s)]) (P(s | b) ∝ P(s) P(b | s): the
-    prior and the noise), keeping its controller unless another is better by a relative 1e-9
-    (so it ends). Starts from `table` (e.g. a neighbouring question's) or, by default, the
+    point and the estimate bin, for slopes ~ N(µ, σ) binned by eq. 14 and e = s + N(0, σn):
+    `howard.policy_iteration` from `table` (e.g. a neighbouring question's) or, by default, the
     better fixed controller at each point. `starts` {controller: its nominal point}: a life
-    then starts from the nominal state of the largest value (``policy.start``; values within a
-    relative 1e-9 of each other, e.g. two saturated near 10^7, go to the lowest id). `among`: the
-    controller ids the policy may choose (default: every controller of the mesh), e.g. a nested
-    subset of a K-controller mesh for "how many controllers are needed". `prior`: the slope
-    columns' probabilities P(s) in slope order, instead of eq. 14's for N(µ, σ) (e.g. the
-    mixture of an alternating terrain's two means, whose phase the policy does not see).
+    then starts from the nominal state of the largest value (``policy.start``, `howard.best_start`).
+    `among`: the controller ids the policy may choose (default: every controller of the mesh),
+    e.g. a nested subset of a K-controller mesh for "how many controllers are needed". `prior`:
+    the slope columns' probabilities P(s) in slope order, instead of eq. 14's for N(µ, σ) (e.g.
+    the mixture of an alternating terrain's two means, whose phase the policy does not see).
     """
-    s, idx = slope_grid(mesh["columns"])
-    ids = np.asarray(choosable(idx, among))
-    idx = {c: idx[c] for c in ids.tolist()}
-    _, P_bin = estimate_bins(s, sigma_n)
-    p = slope_probabilities(s, mu, sigma) if prior is None else np.asarray(prior, float)
-    if p.shape != s.shape or not (np.all(p >= 0) and abs(p.sum() - 1) < 1e-9):
-        raise ValueError(f"a slope prior is {len(s)} probabilities summing to 1, one per mesh slope")
-    joint = p[:, None] * P_bin
-    cols = np.array([idx[c] for c in ids])
-    if table is None and prior is None:
-        fixed = [_values(mesh, Fixed(c), mu, sigma) for c in ids]
-        table = np.repeat(ids[np.argmax(fixed, axis=0)][:, None], len(s), axis=1)
-    elif table is None:  # the fixed controllers' values under the prior, by the same pass as the sweeps'
-        one = lambda c: np.full((len(mesh["M"]), len(s)), c)  # noqa: E731
-        fixed = [solve(table_transient(mesh["M"], one(c), cols, ids, p, P_bin), np.ones(len(mesh["M"])), DISCOUNT)
-                 for c in ids]
-        table = np.repeat(ids[np.argmax(fixed, axis=0)][:, None], len(s), axis=1)
-    policy = Optimal(mesh, table, sigma_n, {"mu": mu, "sigma": sigma, "sigma_n": sigma_n})
-    for sweep in range(1, max_sweeps + 1):
-        Q = table_transient(mesh["M"], policy.table, cols, ids, p, P_bin)
-        V = solve(Q, np.ones(Q.shape[0]), DISCOUNT)
-        stack = np.stack(list(action_values(mesh, V, joint, idx).values()))
-        best = stack.max(axis=0)
-        current = np.take_along_axis(stack, np.searchsorted(ids, policy.table)[None], axis=0)[0]
-        better = current < best - 1e-9 * np.abs(best)
-        policy.question.update(sweeps=sweep, values=V)
-        if not better.any():
-            break
-        policy.table = np.where(better, ids[np.argmax(stack, axis=0)], policy.table)
-    if starts:  # values within the decisions' margin are a tie (e.g. both near 10^7): the lowest id
-        cand = sorted(c for c in starts if c in idx)
-        top = max(V[starts[c]] for c in cand)
-        policy.start = int(next(c for c in cand if V[starts[c]] >= top - 1e-9 * abs(top)))
+    question = {"mu": mu, "sigma": sigma, "sigma_n": sigma_n}
+    table, V = policy_iteration(mesh["M"], mesh["columns"], mu, sigma, sigma_n, table, max_sweeps, among, prior,
+                                on_sweep=lambda sweep, V: question.update(sweeps=sweep, values=V))
+    policy = Optimal(mesh, table, sigma_n, question)
+    ids = choosable(slope_grid(mesh["columns"])[1], among)
+    if starts:
+        policy.start = best_start(V, starts, ids)
     if among is not None:
         policy.name = f"optimal(sigma_n {sigma_n:g}, among {', '.join(map(str, ids))})"
     return policy
-
-
-def choosable(idx, among=None) -> list:
-    """The sorted controller ids a switching policy may choose: those of `idx` (the mesh's,
-    `slope_grid`), or the subset `among` of them (refused unless two or more of the mesh's)."""
-    ids = sorted(idx)
-    if among is None:
-        return ids
-    chosen = sorted({int(c) for c in among})
-    missing = [c for c in chosen if c not in idx]
-    if missing or len(chosen) < 2:
-        raise ValueError(f"a switching policy chooses among two or more of the mesh's controllers {ids}, "
-                         f"got {chosen}" + (f" ({missing} not on the mesh)" if missing else ""))
-    return chosen
-
-
-def _values(mesh, policy, mu, sigma) -> np.ndarray:
-    return expected_steps(chain_from_weights(mesh["M"], policy.column_weights(mesh, mu, sigma)), DISCOUNT)
 
 
 class BestFixed(Policy):
