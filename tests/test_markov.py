@@ -229,3 +229,22 @@ def test_analyze_reports_a_near_immortal_chain_without_solving_it():
     a = analyze(Mesh(arrays, {"config": {"threshold": 1.0}, "nominal_points": {"1": 0}}), 1, 0.0, 1.0)
     assert a["steps_eq15"] == np.inf and a["steps_exact_nominal"] == np.inf and a["steps_exact_qsd"] == np.inf
     assert any("10^12" in w for w in a["warnings"])
+
+
+def test_a_diverging_iterative_solve_stops_at_once_and_is_solved_directly(monkeypatch):
+    """BiCGSTAB whose iterates overflow stops at the first non-finite one (before, it ran its
+    50 n iterations of NaN: an hour on a 60,000-point chain) and the direct solve answers."""
+    import scipy.sparse as sp
+    from fivelink_drake.analysis.chain import markov
+    n = markov.DIRECT_MAX + 1
+    d = np.full(n, 0.5)
+    d[7] = 1e306  # (I - Q) x = 1 has x_7 = 1 / (1 - 1e306); the Krylov iterates overflow
+    iterations, stop = [], markov._stop_if_diverged
+
+    def counted(xk):
+        iterations.append(np.isfinite(xk).all())
+        stop(xk)
+    monkeypatch.setattr(markov, "_stop_if_diverged", counted)
+    x = markov.solve(sp.diags(d).tocsr(), np.ones(n))
+    assert iterations and not iterations[-1] and all(iterations[:-1])  # stopped at the first non-finite iterate
+    assert np.allclose(x[:7], 2.0) and x[7] == pytest.approx(1 / (1 - 1e306))

@@ -274,10 +274,23 @@ def solve(Q, b, gamma: float = 1.0, rtol: float = 1e-11):
     if n <= DIRECT_MAX:
         return spla.spsolve(_i_minus(Q, gamma), b)
     A = spla.LinearOperator((n, n), matvec=lambda x: x - gamma * (Q @ x), dtype=float)
-    x, info = spla.bicgstab(A, b, rtol=rtol, atol=0.0, maxiter=50 * n)
+    try:
+        x, info = spla.bicgstab(A, b, rtol=rtol, atol=0.0, maxiter=50 * n, callback=_stop_if_diverged)
+    except _Diverged:  # overflowed: every later iterate is NaN, and 50 n iterations of it took hours
+        x, info = None, -1
     if info == 0 and np.linalg.norm(A @ x - b) <= 10 * rtol * np.linalg.norm(b) * max(1.0, np.abs(x).max()):
         return x
     return spla.spsolve(_i_minus(Q, gamma), b)
+
+
+class _Diverged(ArithmeticError):
+    pass
+
+
+def _stop_if_diverged(xk):
+    """BiCGSTAB's callback: stop at the first non-finite iterate (the direct solve follows)."""
+    if not np.isfinite(xk).all():
+        raise _Diverged
 
 
 def _i_minus(Q, gamma: float) -> sp.csc_matrix:
