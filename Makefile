@@ -53,11 +53,12 @@ mesh-c1 mesh-c2 mesh-paper: mesh-%: $(STAMP)
 	mkdir -p $(OUT)
 	$(BIN)/fivelink mesh --config $* --out $(OUT)/mesh_$*.npz $(if $(wildcard $(OUT)/mesh_$*.npz.ckpt),--resume,)
 
-# the default method over a controller set (configs/family.toml; configs/controllers/familyN.toml),
-# resuming if interrupted: family4 30 min 26 s on 2 cores, 6.3 GB peak, 200,000 points (the
-# guided budget); family8 not built yet (docs/controllers.md). Then "how many controllers are
-# needed" on the family4 mesh (HOW_MANY_MESH= another mesh of a nested set, e.g. a CI-sized one:
-# fivelink mesh --config ci --controllers family4 ...): K = 1, 2, 4, five terrains and the
+# the default method over a controller set (configs/family.toml, family8.toml;
+# configs/controllers/familyN.toml), resuming if interrupted: family4 30 min 26 s on 2 cores,
+# 6.3 GB peak, 200,000 points (the guided budget); family8 at most 45 min, 6.5 GB, 60,000 points
+# (docs/controllers.md). Then "how many controllers are needed" on the family8 mesh
+# (HOW_MANY_MESH= another mesh of a nested set, e.g. out/mesh_family4.npz or a CI-sized one:
+# fivelink mesh --config ci --controllers family4 ...): K = 1, 2, 4, 8, five terrains and the
 # footstep task, chain against simulation
 FAMILY_CONFIG_4 = family
 FAMILY_CONFIG_8 = family8
@@ -74,7 +75,7 @@ validate-family4: $(STAMP)
 	$(BIN)/fivelink validate $(OUT)/mesh_family4.npz --out $(OUT)/validate_family4 --cases $(FAMILY4_CASES) \
 		--budget 300000 --no-continuous
 
-HOW_MANY_MESH ?= $(OUT)/mesh_family4.npz
+HOW_MANY_MESH ?= $(OUT)/mesh_family8.npz
 how-many: $(STAMP)
 	test -f $(HOW_MANY_MESH) || $(MAKE) $(patsubst $(OUT)/mesh_%.npz,mesh-%,$(HOW_MANY_MESH))
 	$(BIN)/python scripts/how_many.py $(HOW_MANY_MESH) $(OUT)/how_many --lives 150 --horizon 1000 \
