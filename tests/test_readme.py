@@ -29,7 +29,7 @@ SKIPPED = {  # command as written in the README -> why it is not run here
     "make fidelity": "hours: the fidelity study",
     "make mesh-family4": "builds the 4-controller mesh, 30 min",
     "make validate-family4": "needs make mesh-family4; 7 min",
-    "make mesh-family8": "builds the 8-controller mesh, 45 min",
+    "make mesh-family8": "builds the 8-controller mesh, 30 min",
     "make how-many": "needs make mesh-family8; 20 min",
     "make docs": "builds the documentation site; tests/test_docs.py builds it",
     "fivelink sensitivity --controller 1 --mu 0 --sigma 3 --param p_tip --rel 0.05 --lives 2000":
