@@ -1,6 +1,6 @@
 """Policy iteration (Howard) on a mesh's arrays: the controller table that maximizes the expected
-steps before failure, for the optimal policy of `questions.policies` and the guided growth's
-switching probes (`mesh.guide`).
+steps before failure, for the optimal policy of `questions.policies` (array level, below the
+questions, so that any layer above the chain may optimize on a mesh).
 
 A table policy chooses controller ``table[i, b]`` at mesh point i when the noisy estimate
 e = s + N(0, σn) of the coming slope falls in bin b (bins centred on the mesh's slopes s_j, the
@@ -94,14 +94,12 @@ def action_values(M, V, joint, idx) -> dict:
 
 
 def policy_iteration(M, columns, mu: float, sigma: float, sigma_n: float = SIGMA_N, table=None,
-                     max_sweeps: int = 50, among=None, prior=None, on_sweep=None,
-                     discount: float = DISCOUNT) -> tuple[np.ndarray, np.ndarray]:
+                     max_sweeps: int = 50, among=None, prior=None, on_sweep=None) -> tuple[np.ndarray, np.ndarray]:
     """(table, V): the optimal table over the controllers `among` (default: every controller of
     the mesh) and its values, by policy iteration (module docstring) from `table` (e.g. a
     neighbouring question's) or, by default, the better fixed controller at each point.
     `prior`: the slope columns' probabilities P(s) in slope order, instead of eq. 14's for
-    N(µ, σ). ``on_sweep(sweep, V)`` is called after each evaluation. `discount`: of the values
-    (`DISCOUNT` by default; a shorter horizon converges faster and optimizes shorter lives)."""
+    N(µ, σ). ``on_sweep(sweep, V)`` is called after each evaluation."""
     s, idx = slope_grid(columns)
     ids = np.asarray(choosable(idx, among))
     idx = {c: idx[c] for c in ids.tolist()}
@@ -111,16 +109,16 @@ def policy_iteration(M, columns, mu: float, sigma: float, sigma_n: float = SIGMA
         raise ValueError(f"a slope prior is {len(s)} probabilities summing to 1, one per mesh slope")
     joint = p[:, None] * P_bin
     cols = np.array([idx[c] for c in ids])
-    if table is None and prior is None:
-        fixed = [fixed_values(M, columns, c, mu, sigma, discount) for c in ids]
-        table = np.repeat(ids[np.argmax(fixed, axis=0)][:, None], len(s), axis=1)
-    elif table is None:  # the fixed controllers' values under the prior, by the same pass as the sweeps'
-        one = lambda c: np.full((len(M), len(s)), c)  # noqa: E731
-        fixed = [solve(table_transient(M, one(c), cols, ids, p, P_bin), np.ones(len(M)), discount) for c in ids]
+    if table is None:  # the better fixed controller at each point
+        if prior is None:
+            fixed = [fixed_values(M, columns, c, mu, sigma) for c in ids]
+        else:  # the fixed controllers' values under the prior, by the same pass as the sweeps'
+            one = lambda c: np.full((len(M), len(s)), c)  # noqa: E731
+            fixed = [solve(table_transient(M, one(c), cols, ids, p, P_bin), np.ones(len(M)), DISCOUNT) for c in ids]
         table = np.repeat(ids[np.argmax(fixed, axis=0)][:, None], len(s), axis=1)
     for sweep in range(1, max_sweeps + 1):
         Q = table_transient(M, table, cols, ids, p, P_bin)
-        V = solve(Q, np.ones(Q.shape[0]), discount)
+        V = solve(Q, np.ones(Q.shape[0]), DISCOUNT)
         stack = np.stack(list(action_values(M, V, joint, idx).values()))
         best = stack.max(axis=0)
         current = np.take_along_axis(stack, np.searchsorted(ids, table)[None], axis=0)[0]
@@ -142,7 +140,7 @@ def best_start(V, starts: dict, ids) -> int:
     return int(next(c for c in cand if V[starts[c]] >= top - MARGIN * abs(top)))
 
 
-def fixed_values(M, columns, c, mu, sigma, discount: float = DISCOUNT) -> np.ndarray:
-    """The discounted expected steps before failure of fixed controller c from every point."""
+def fixed_values(M, columns, c, mu, sigma) -> np.ndarray:
+    """The discounted (`DISCOUNT`) expected steps before failure of fixed controller c from every point."""
     W = np.broadcast_to(column_weights(columns, c, mu, sigma), M.shape)
-    return expected_steps(chain_from_weights(M, W), discount)
+    return expected_steps(chain_from_weights(M, W), DISCOUNT)
