@@ -202,9 +202,9 @@ def test_every_shipped_config_loads():
 
 def test_a_config_extends_another(tmp_path):
     """``extends = NAME``: the named config's settings, this file's on top (family8 is family with
-    a smaller guided budget); a loop or a missing base is named in one line."""
+    a smaller guided budget and the self-snap rule); a loop or a missing base is named in one line."""
     family, family8 = MeshConfig.named("family"), MeshConfig.named("family8")
-    assert dataclasses.replace(family, guide_max_points=60000) == family8
+    assert dataclasses.replace(family, guide_max_points=60000, frontier_self_fails=True) == family8
     a, b = tmp_path / "a.toml", tmp_path / "b.toml"
     a.write_text(f'extends = "{b}"\n[mesh]\nseed = 3\n')
     b.write_text('extends = "ci"\n[mesh]\nseed = 2\nseed_states = 4\n')
@@ -271,6 +271,26 @@ def test_guided_points_step_only_the_columns_their_probes_use(tmp_path, capsys):
     main(["mesh-info", "--mesh", str(tmp_path / "l.npz")])
     assert f"borrowed transitions (column selection, never stepped): {borrowed.sum()} of {borrowed.size}" in \
         capsys.readouterr().out
+
+
+def test_borrowed_self_snaps_from_outside_their_cell_fail_with_the_self_snap_rule(tmp_path):
+    """With frontier_self_fails and guide_column_weight, a borrowed transition that would land
+    on its own point (its lender's successor is that point) from farther than the threshold goes
+    to failure, as a stepped self-snap does; every other borrowed transition is its lender's."""
+    config = dataclasses.replace(TINY, guide_tolerance=0.05, guide_mu_deg=(7.0,), guide_sigma_deg=(1.0,),
+                                 guide_max_points=4000, guide_refine_points=200, guide_column_weight=0.3,
+                                 frontier_self_fails=True)
+    seeds = observe_seed_states(config)
+    build_mesh(config, tmp_path / "s.npz", make_executor("serial"), progress=False, seed_fn=lambda c: seeds)
+    arrays, _ = load_mesh(tmp_path / "s.npz")
+    src, M, dist = arrays["borrowed_from"], arrays["M"], np.nan_to_num(arrays["dist"])
+    n, own = len(M), np.arange(len(M))[:, None]
+    i, k = np.nonzero(src >= 0)
+    lent = M[src[i, k], k]
+    fails = (lent == i) & (dist[i, k] > config.threshold)
+    assert fails.any()
+    assert np.all(M[i[fails], k[fails]] == n) and np.array_equal(M[i[~fails], k[~fails]], lent[~fails])
+    assert not np.any((M == own) & (dist > config.threshold))  # no self-snap from outside its cell, of either kind
 
 
 def test_a_column_lazy_build_interrupted_mid_round_resumes_to_the_same_mesh(tmp_path):

@@ -146,8 +146,13 @@ class GuidedGrowth:
         nearest point j (metric) that stepped column k — M[i, k] = M[j, k] — with d² =
         (|z_i − z_j| + d_jk)², the distance its successor may lie from the assigned point (the
         metric measures how far successors differ, `analysis.mesh.metric`), so a transition borrowed
-        from far is a frontier transition that guided growth can select (and step)."""
-        z = self._z(P)
+        from far is a frontier transition that guided growth can select (and step). With
+        ``frontier_self_fails`` a borrowed transition that lands on its own point from farther
+        than the threshold goes to failure, as a stepped one does (`_snap`): lender j's successor
+        on point i makes i its own successor, and a policy optimized on the chain parks there
+        (on the 60,000-point family8 mesh, 99.6% of the optimal policy over eight controllers'
+        discounted life was spent on such self-snaps, stepped or borrowed, from d² ≈ 280)."""
+        z, n = self._z(P), len(P)
         for k in range(M.shape[1]):
             have, need = np.flatnonzero(stepped[:, k]), np.flatnonzero(~stepped[:, k])
             if not len(need) or not len(have):
@@ -156,6 +161,8 @@ class GuidedGrowth:
             j = have[j]
             source[need, k], M[need, k] = j, M[j, k]
             d2[need, k] = (d + np.sqrt(np.nan_to_num(d2[j, k], nan=0.0))) ** 2
+            if self.config.frontier_self_fails:
+                M[need[(M[need, k] == need) & (d2[need, k] > self.config.threshold)], k] = n
 
     def _snap(self, P, X, ok):
         """M (n, ncol): each successor's nearest point (n for a failed step, and with
