@@ -23,7 +23,7 @@ import numpy as np
 
 from ..analysis.questions.safety import safety_report
 from ..analysis.questions.policies import SIGMA_N
-from ..analysis.questions.sweeps import fixed_policies, names, sigma_curves
+from ..analysis.questions.sweeps import names, sigma_curves
 from ..analysis.truth.montecarlo import run_question
 from ..analysis.truth.validation import TABLE_V, check_points, lives_for
 from .page import fmt, img, kv_table, section, table
@@ -121,7 +121,7 @@ def fig9_sigma(mesh, mus, sigma: float, optimal: bool, budget: int, seed: int) -
     t0 = time.perf_counter()
     steps, kept = sigma_curves(mesh, mus, sigma, optimal=optimal)
     qs = [(n, mu, sg) for mu, sg in FIG9_QUESTIONS if mu in mus and sg == sigma for n in names(optimal)]
-    points = check_points(mesh, qs, {**fixed_policies(), **kept}, budget, seed) if budget > 0 else []
+    points = check_points(mesh, qs, kept, budget, seed) if budget > 0 else []
     return {"steps": steps, "points": points, "wall_s": time.perf_counter() - t0}
 
 

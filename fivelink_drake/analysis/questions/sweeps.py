@@ -27,7 +27,7 @@ def curves(mesh, mus=MUS, sigmas=SIGMAS, sigma_n: float = SIGMA_N, optimal: bool
     ones by (µ, σ), so that a check of a point asks the mesh the same `Question`. ``progress``:
     called with a line of text before each σ."""
     t0 = time.perf_counter()
-    steps, kept = {}, dict(fixed_policies(sigma_n))
+    steps, kept = {}, {}
     for k, sg in enumerate(sigmas):
         if progress:
             progress(f"Fig. 9: σ = {sg:g} deg ({k + 1} of {len(sigmas)}; {len(mus)} mean slopes, "
@@ -45,11 +45,13 @@ def names(optimal: bool = True) -> list:
 
 
 def sigma_curves(mesh, mus, sigma: float, sigma_n: float = SIGMA_N, optimal: bool = True) -> tuple[dict, dict]:
-    """One σ of `curves`: ({name: [eq. 15 per µ]}, {(µ, σ): optimal policy}); the optimal policy
-    of each µ is warm-started from the previous µ's, so a σ is one sequential computation (and
-    the σs are independent of each other: `curves` or a pool of processes gives the same numbers)."""
-    steps = {name: [_eq15(mesh, pol, mu, sigma) for mu in mus] for name, pol in fixed_policies(sigma_n).items()}
-    kept, table, starts = {}, None, mesh.nominal_points()
+    """One σ of `curves`: ({name: [eq. 15 per µ]}, the policies asked: {name: fixed policy,
+    (µ, σ): optimal policy}, so that a check of a point reads the same `Question` and its answers
+    are not computed again); the optimal policy of each µ is warm-started from the previous µ's,
+    so a σ is one sequential computation (and the σs are independent of each other: `curves` or
+    a pool of processes gives the same numbers)."""
+    kept, table, starts = fixed_policies(sigma_n), None, mesh.nominal_points()
+    steps = {name: [_eq15(mesh, pol, mu, sigma) for mu in mus] for name, pol in kept.items()}
     if optimal:
         steps["optimal"] = []
         for mu in mus:
