@@ -55,7 +55,7 @@ mesh-c1 mesh-c2 mesh-paper: mesh-%: $(STAMP)
 
 # the default method over a controller set (configs/family.toml, family8.toml;
 # configs/controllers/familyN.toml), resuming if interrupted: family4 30 min 26 s on 2 cores,
-# 6.3 GB peak, 200,000 points (the guided budget); family8 30 min 17 s, 6.6 GB, 60,000 points
+# 6.3 GB peak, 200,000 points (the guided budget); family8 24 min 18 s, 6.5 GB, 60,000 points
 # (docs/controllers.md). Then "how many controllers are needed" on the family8 mesh
 # (HOW_MANY_MESH= another mesh of a nested set, e.g. out/mesh_family4.npz or a CI-sized one:
 # fivelink mesh --config ci --controllers family4 ...): K = 1, 2, 4, 8, five terrains and the

@@ -29,8 +29,8 @@ SKIPPED = {  # command as written in the README -> why it is not run here
     "make fidelity": "hours: the fidelity study",
     "make mesh-family4": "builds the 4-controller mesh, 30 min",
     "make validate-family4": "needs make mesh-family4; 7 min",
-    "make mesh-family8": "builds the 8-controller mesh, 30 min",
-    "make how-many": "needs make mesh-family8; 20 min",
+    "make mesh-family8": "builds the 8-controller mesh, 25 min",
+    "make how-many": "needs make mesh-family8; 30 min in one process",
     "make docs": "builds the documentation site; tests/test_docs.py builds it",
     "fivelink sensitivity --controller 1 --mu 0 --sigma 3 --param p_tip --rel 0.05 --lives 2000":
         "8 min on 2 cores (3 x 2000 lives); tests/test_cli_honest.py runs sensitivity on 2 lives",
