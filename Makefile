@@ -53,22 +53,20 @@ mesh-c1 mesh-c2 mesh-paper: mesh-%: $(STAMP)
 	mkdir -p $(OUT)
 	$(BIN)/fivelink mesh --config $* --out $(OUT)/mesh_$*.npz $(if $(wildcard $(OUT)/mesh_$*.npz.ckpt),--resume,)
 
-# the default method over a controller set (configs/family.toml, family8.toml;
-# configs/controllers/familyN.toml), resuming if interrupted: family4 30 min 26 s on 2 cores,
-# 6.3 GB peak, 200,000 points (the guided budget); family8 24 min 18 s, 6.5 GB, 60,000 points
-# (docs/controllers.md). Then "how many controllers are needed" on the family8 mesh
-# (HOW_MANY_MESH= another mesh of a nested set, e.g. out/mesh_family4.npz or a CI-sized one:
-# fivelink mesh --config ci --controllers family4 ...): K = 1, 2, 4, 8, five terrains and the
-# footstep task, chain against simulation
-FAMILY_CONFIG_4 = family
-FAMILY_CONFIG_8 = family8
+# the default method over a controller set (configs/family4.toml, family8.toml: family.toml with
+# a 60,000-point guided budget; configs/controllers/familyN.toml), resuming if interrupted:
+# family4 13 min 53 s on 2 cores, 2.7 GB peak; family8 24 min 18 s, 6.5 GB (docs/controllers.md;
+# family.toml's 200,000 points for four: 30 min 26 s). Then "how many controllers are needed" on
+# the family8 mesh (HOW_MANY_MESH= another mesh of a nested set, e.g. out/mesh_family4.npz or a
+# CI-sized one: fivelink mesh --config ci --controllers family4 ...): K = 1, 2, 4, 8, five
+# terrains and the footstep task, chain against simulation
 mesh-family4 mesh-family8: mesh-family%: $(STAMP)
 	mkdir -p $(OUT)
-	$(BIN)/fivelink mesh --config $(FAMILY_CONFIG_$*) --controllers family$* --out $(OUT)/mesh_family$*.npz \
+	$(BIN)/fivelink mesh --config family$* --controllers family$* --out $(OUT)/mesh_family$*.npz \
 		$(if $(wildcard $(OUT)/mesh_family$*.npz.ckpt),--resume,)
 
 # the chain against simulation on the family4 mesh: fixed controllers and the optimal policy over
-# four (~7 min on 2 cores; docs/controllers.md)
+# four (~6 min on 2 cores; docs/controllers.md)
 FAMILY4_CASES ?= c1:4:2,c2:4:2,c3:4:2,c1:0:3,c2:2:3,c3:2:3,c4:6:1.5,c2:5:1,optimal:6:1.5,optimal:6:2,optimal:7:1
 validate-family4: $(STAMP)
 	test -f $(OUT)/mesh_family4.npz || $(MAKE) mesh-family4
