@@ -31,7 +31,7 @@ def add(sub):
                           "(default: the study shipped in docs/fidelity.json)")
     rep.add_argument("--how-many", metavar="JSON",
                      help="a how-many-controllers study (scripts/how_many.py's how_many.json) for its section "
-                          "(default: the study shipped in docs/how_many.json)")
+                          "(default: the study shipped in docs/how_many_family8.json)")
     rep.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     add_workers(rep, "Fig. 9's four σ, forked beside the other sections")
     rep.set_defaults(func=run)

@@ -24,7 +24,7 @@ def build_report(mesh, out, mesh_name: str, mus=MUS, optimal: bool = True, budge
     σ are started first, in `workers` forked processes (default: 2 on a machine of two or more
     cores; `analysis.mesh.forked`), and the other sections are computed meanwhile; the page is the same for
     any number of workers. ``how_many``: a `scripts/how_many.py` how_many.json (default: the
-    study shipped in docs/how_many.json)."""
+    study shipped in docs/how_many_family8.json)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()

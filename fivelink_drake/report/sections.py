@@ -227,13 +227,13 @@ def fidelity_section(path=None, mesh_model_name: str = "literal") -> str:
 
 
 
-HOW_MANY_JSON = Path(__file__).resolve().parents[2] / "docs" / "how_many.json"  # the shipped study
+HOW_MANY_JSON = Path(__file__).resolve().parents[2] / "docs" / "how_many_family8.json"  # the shipped study (K = 1, 2, 4, 8)
 
 
 def how_many_section(out, path=None) -> str:
     """How many controllers are needed (`truth.how_many`: the optimal policy among the first K of
     a nested set, and the footstep task): `path` (a `scripts/how_many.py` output), else the study
-    shipped in docs/how_many.json; its figure redrawn here, its table, chain against simulation."""
+    shipped in docs/how_many_family8.json; its figure redrawn here, its table, chain against simulation."""
     from ..analysis.truth.how_many import rows_from_json, terrain_name
     from ..plots.how_many import how_many
     path = Path(path) if path else HOW_MANY_JSON
