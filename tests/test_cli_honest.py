@@ -154,8 +154,12 @@ def _pty_run(args, interrupt_after: str | None = None, timeout=300):
     import termios
     master, slave = pty.openpty()
     fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 40, 120, 0, 0))
+    # A terminal's Ctrl-C reaches a process whose SIGINT is not ignored; a test run under a
+    # launcher that ignores it (GNU time does) would pass the ignoring on to the child, and
+    # Python started so never raises KeyboardInterrupt: restore the default in the child.
     proc = subprocess.Popen([sys.executable, "-m", "fivelink_drake.cli", *args], stdin=subprocess.DEVNULL,
-                            stdout=subprocess.DEVNULL, stderr=slave)
+                            stdout=subprocess.DEVNULL, stderr=slave,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     os.close(slave)
     seen, sent, t0 = b"", False, time.monotonic()
     try:
