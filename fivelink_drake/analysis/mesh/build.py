@@ -24,8 +24,9 @@ that would be snapped back onto its own point from outside that point's cell (dÂ
 threshold) goes to the failure state too: the walker moved by more than a cell into a region
 with no point, and the snap would make it stand still â€” a point whose every successor does this
 never fails in the chain (measured on a 150,000-point controller-2 mesh: 13 such points,
-reachable from the nominal state, made every mean life infinite). Guided growth (``guide_tolerance`` > 0,
-`analysis.mesh.guide`) then expands the frontier where the probe questions' chains use it, until no
+reachable from the nominal state, made every mean life infinite); with column selection the
+rule covers borrowed transitions as well (`guided.GuidedGrowth._borrow`). Guided growth
+(``guide_tolerance`` > 0, `analysis.mesh.guide`) then expands the frontier where the probe questions' chains use it, until no
 guided probe exceeds the tolerance or the mesh has ``guide_max_points``; with
 ``guide_repair_points``, up to REPAIR_ROUNDS more rounds admit only what probes trapped in a
 quasi-stationary cluster select (`_round_plan`). With ``guide_column_weight`` w a guided point
