@@ -55,7 +55,7 @@ mesh-c1 mesh-c2 mesh-paper: mesh-%: $(STAMP)
 
 # the default method over a controller set (configs/family4.toml, family8.toml: family.toml with
 # a 60,000-point guided budget; configs/controllers/familyN.toml), resuming if interrupted:
-# family4 13 min 53 s on 2 cores, 2.7 GB peak; family8 24 min 18 s, 6.5 GB (docs/controllers.md;
+# family4 10 min 19 s on 2 cores, 2.7 GB peak; family8 24 min 18 s, 6.5 GB (docs/controllers.md;
 # family.toml's 200,000 points for four: 30 min 26 s). Then "how many controllers are needed" on
 # the family8 mesh (HOW_MANY_MESH= another mesh of a nested set, e.g. out/mesh_family4.npz or a
 # CI-sized one: fivelink mesh --config ci --controllers family4 ...): K = 1, 2, 4, 8, five
