@@ -26,8 +26,8 @@ with no point, and the snap would make it stand still — a point whose every su
 never fails in the chain (measured on a 150,000-point controller-2 mesh: 13 such points,
 reachable from the nominal state, made every mean life infinite); with column selection the
 rule covers borrowed transitions as well (`guided.GuidedGrowth._borrow`). Guided growth
-(``guide_tolerance`` > 0, `analysis.mesh.guide`) then expands the frontier where the probe questions' chains use it, until no
-guided probe exceeds the tolerance or the mesh has ``guide_max_points``; with
+(``guide_tolerance`` > 0, `analysis.mesh.guide`) then expands the frontier where the probe
+questions' chains use it, until no guided probe exceeds the tolerance or the mesh has ``guide_max_points``; with
 ``guide_repair_points``, up to REPAIR_ROUNDS more rounds admit only what probes trapped in a
 quasi-stationary cluster select (`_round_plan`). With ``guide_column_weight`` w a guided point
 is stepped only on the columns its selecting probes weigh at least w, and every (point, column)

@@ -162,7 +162,7 @@ class GuidedGrowth:
             source[need, k], M[need, k] = j, M[j, k]
             d2[need, k] = (d + np.sqrt(np.nan_to_num(d2[j, k], nan=0.0))) ** 2
             if self.config.frontier_self_fails:
-                M[need[(M[need, k] == need) & (d2[need, k] > self.config.threshold)], k] = n
+                M[need[self_snapped(M[need, k], need, d2[need, k], self.config.threshold)], k] = n
 
     def _snap(self, P, X, ok):
         """M (n, ncol): each successor's nearest point (n for a failed step, and with
@@ -175,8 +175,15 @@ class GuidedGrowth:
         d2[ok] = d ** 2
         inside = ok & ((np.nan_to_num(d2) <= self.config.frontier_far) if self.config.frontier_far else True)
         if self.config.frontier_self_fails:  # X is (points, columns, 10): row i's parent is point i
-            inside &= ~((j == np.arange(len(j))[:, None]) & (np.nan_to_num(d2) > self.config.threshold))
+            inside &= ~self_snapped(j, np.arange(len(j))[:, None], d2, self.config.threshold)
         return np.where(inside, j, n), d2
+
+
+def self_snapped(succ, own, d2, threshold: float) -> np.ndarray:
+    """Where a successor is assigned its own point (``own``) from outside that point's cell
+    (d² above the threshold; NaN, a failed step, is not): the ``frontier_self_fails`` rule, for
+    stepped (`_snap`) and borrowed (`_borrow`) transitions alike."""
+    return (succ == own) & (np.nan_to_num(d2) > threshold)
 
 
 def origin_of(rows, ncol: int) -> np.ndarray:
