@@ -231,6 +231,22 @@ def test_analyze_reports_a_near_immortal_chain_without_solving_it():
     assert any("10^12" in w for w in a["warnings"])
 
 
+def test_a_chain_living_on_frontier_transitions_is_said_not_to_be_trusted():
+    """Point 0 stays on slope 0 (probability p = 1/2 for N(0.5, 1) on slopes 0 and 1) and fails
+    on slope 1: at quasi-stationarity a step is a frontier transition with probability p when
+    its successor lies outside every cell (d² 5 > 1), never when inside (d² 0.5)."""
+    from fivelink_drake.analysis.questions.mesh import Mesh
+    from fivelink_drake.analysis.questions.question import DISTRUST_SHARE, analyze
+    for d2, share in ((5.0, 0.5), (0.5, 0.0)):
+        arrays = {"M": np.array([[0, 1]], np.int32), "columns": np.array([[1, 0.0], [1, 1.0]]), "P": np.zeros((1, 10)),
+                  "dist": np.array([[d2, np.nan]], np.float32), "metric": np.eye(10)}
+        mesh = Mesh(arrays, {"config": {"threshold": 1.0}, "nominal_points": {"1": 0}})
+        q = mesh.question(1, 0.5, 1.0)
+        assert q.steps_eq15 == pytest.approx(2.0) and q.frontier_share == pytest.approx(share, abs=1e-12)
+        distrust = [w for w in analyze(mesh, 1, 0.5, 1.0)["warnings"] if "not to be trusted" in w]
+        assert len(distrust) == (share > DISTRUST_SHARE) and (not distrust or distrust[0].startswith("50% of the steps"))
+
+
 def test_a_diverging_iterative_solve_stops_at_once_and_is_solved_directly(monkeypatch):
     """BiCGSTAB whose iterates overflow stops at the first non-finite one (before, it ran its
     50 n iterations of NaN: an hour on a 60,000-point chain) and the direct solve answers."""

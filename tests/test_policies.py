@@ -49,6 +49,24 @@ def test_policy_iteration_matches_brute_force():
     assert best.question["sweeps"] >= 1
 
 
+def test_loose_early_evaluations_give_the_table_of_full_precision_ones(monkeypatch):
+    """Policy iteration solves its evaluations to `howard.LOOSE_RTOL` while decisions change and
+    confirms at full precision: the same table, entry for entry, as full precision throughout
+    (BiCGSTAB forced by DIRECT_MAX = 0, on a 400-point random mesh), values within 1e-9."""
+    from fivelink_drake.analysis.chain import howard, markov
+    monkeypatch.setattr(markov, "DIRECT_MAX", 0)
+    mesh = _tiny_mesh(400, seed=7)
+    runs = {}
+    for name, loose in (("loose", howard.LOOSE_RTOL), ("full", howard.FULL_RTOL)):
+        monkeypatch.setattr(howard, "LOOSE_RTOL", loose)
+        sweeps = []
+        runs[name] = howard.policy_iteration(mesh["M"], mesh["columns"], 0.2, 1.0, 0.8,
+                                             on_sweep=lambda k, V: sweeps.append(k)) + (sweeps,)
+    (table, V, sweeps), (table_full, V_full, _) = runs["loose"], runs["full"]
+    assert len(sweeps) >= 2 and np.array_equal(table, table_full)
+    np.testing.assert_allclose(V, V_full, rtol=1e-9)
+
+
 def test_optimal_policy_in_simulation_uses_the_nearest_point():
     mesh = _tiny_mesh()
     policy = Optimal(mesh, np.array([[1, 1], [2, 2], [1, 2]]), 0.0)

@@ -265,17 +265,18 @@ def immortal_reachable(T, start: int) -> int:
 DIRECT_MAX = 3000  # states up to which (I - Q) m = 1 is solved directly (SuperLU)
 
 
-def solve(Q, b, gamma: float = 1.0, rtol: float = 1e-11):
+def solve(Q, b, gamma: float = 1.0, rtol: float = 1e-11, x0=None):
     """x with (I − γQ) x = b, Q a chain's transient block (CSR): direct for small chains;
     BiCGSTAB for large ones (SuperLU's fill-in makes the direct solve take ~20 s at 10^4 states
     with 40 entries a row) on the operator x ↦ x − γQx (I − γQ is never formed: that copy cost
-    as much as the solve), checked, direct as fallback."""
+    as much as the solve), from ``x0`` (default 0; e.g. a neighbouring system's solution),
+    to a relative residual ``rtol``, checked, direct as fallback."""
     n = Q.shape[0]
     if n <= DIRECT_MAX:
         return spla.spsolve(_i_minus(Q, gamma), b)
     A = spla.LinearOperator((n, n), matvec=lambda x: x - gamma * (Q @ x), dtype=float)
     try:
-        x, info = spla.bicgstab(A, b, rtol=rtol, atol=0.0, maxiter=50 * n, callback=_stop_if_diverged)
+        x, info = spla.bicgstab(A, b, x0=x0, rtol=rtol, atol=0.0, maxiter=50 * n, callback=_stop_if_diverged)
     except _Diverged:  # overflowed: every later iterate is NaN, and 50 n iterations of it took hours
         x, info = None, -1
     if info == 0 and np.linalg.norm(A @ x - b) <= 10 * rtol * np.linalg.norm(b) * max(1.0, np.abs(x).max()):

@@ -28,7 +28,11 @@ dict of `fivelink analyze --json`:
   a cell from every point: never expanded, or borrowed from a far point, see `analysis.mesh.build`)
   in a life from the nominal point — the error indicator of `analysis.mesh.guide`;
   a warning above 0.1; ``frontier_qsd_per_life``: the same for a life from the quasi-stationary
-  distribution (eq. 15's start, `guide.qsd_uses`), with the same warning;
+  distribution (eq. 15's start, `guide.qsd_uses`), with the same warning; when more than
+  `DISTRUST_SHARE` (a fifth) of the steps at quasi-stationarity are frontier transitions
+  (`Question.frontier_share`), a further warning that the chain's mean life is not to be trusted
+  (measured on the eight-controller meshes: the optimal policy on steep slopes, 34–82% of its
+  steps, was overrated 1.3–7×; every validated case was below 10% and within 8.2%);
 * ``immortal_points``: how many of the reachable points never fail (failure unreachable from
   them); any makes the exact solve from nominal infinite (`markov.expected_steps`), with a
   warning;
@@ -53,6 +57,7 @@ from ..chain.markov import (chain_from_weights, column_weights, eq15_steps, expe
 
 WARN_OUTSIDE = 0.01   # warn when more than this probability lies beyond the mesh's slopes
 WARN_FRONTIER = 0.1   # warn when a life from nominal takes more frontier transitions than this
+DISTRUST_SHARE = 0.2  # ... and say the answer is not to be trusted when this share of the steps are
 REFUSE_OUTSIDE = 0.5  # refuse when most of it does: the chain would answer another question
 
 
@@ -236,6 +241,14 @@ class Question:
         return self._timed(frontier_uses, self.mesh, self.T, self.keep, self.i0, self.W, self.lambda2, self.qsd,
                            self.Q)
 
+    @property
+    def frontier_share(self) -> float:
+        """The share of the steps that are frontier transitions at quasi-stationarity (qsd · f, the
+        per-step rate behind ``frontier_qsd_per_life``, which counts them over min(eq. 15, LIFE_CAP)
+        steps)."""
+        from ..mesh.guide import LIFE_CAP
+        return self.frontier[1] / min(self.steps_eq15, LIFE_CAP)
+
     @functools.cached_property
     def immortal(self) -> int:
         """Reachable points from which failure is unreachable (when the solve from nominal is infinite)."""
@@ -270,6 +283,11 @@ class Question:
                            "cell from every point, never expanded or borrowed from a far point, snapped to "
                            f"their nearest points): {what} depends on them; a mesh "
                            "grown (guided) for this question would be more reliable")
+        if self.frontier_share > DISTRUST_SHARE:
+            out.append(f"{100 * self.frontier_share:.0f}% of the steps of a long life are frontier transitions: the "
+                       "chain's mean life is not to be trusted here (a policy optimized on the chain steers into the "
+                       "mesh's gaps; such questions were overrated 1.3–7×, docs/trust.md): take it from simulation, "
+                       "fivelink montecarlo")
         return out
 
     def answer(self, burn_in: int = 10) -> dict:
