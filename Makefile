@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 OUT ?= out
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test docs bench parity mesh mesh-c1 mesh-c2 mesh-paper mesh-family4 mesh-family8 validate-family4 how-many validate validate-c1 validate-c2 fidelity clean
+.PHONY: venv demo test docs bench parity mesh mesh-c1 mesh-c2 mesh-paper mesh-family4 mesh-family8 validate-family4 validate-family8 how-many validate validate-c1 validate-c2 fidelity clean
 
 venv: $(STAMP)
 
@@ -71,6 +71,15 @@ FAMILY4_CASES ?= c1:4:2,c2:4:2,c3:4:2,c1:0:3,c2:2:3,c3:2:3,c4:6:1.5,c2:5:1,optim
 validate-family4: $(STAMP)
 	test -f $(OUT)/mesh_family4.npz || $(MAKE) mesh-family4
 	$(BIN)/fivelink validate $(OUT)/mesh_family4.npz --out $(OUT)/validate_family4 --cases $(FAMILY4_CASES) \
+		--budget 300000 --no-continuous
+
+# the chain against simulation on the family8 mesh off the study's terrains (~6 min): its fixed
+# controllers agree (within 8.2%); the optimal policy over eight on steeper slopes is overrated
+# 3.5-7x, and its answers carry the warning that the chain is not to be trusted there
+FAMILY8_CASES ?= c5:6:1.5,c8:5:1,optimal:7:1,optimal:6:2,optimal:6:1.5
+validate-family8: $(STAMP)
+	test -f $(OUT)/mesh_family8.npz || $(MAKE) mesh-family8
+	$(BIN)/fivelink validate $(OUT)/mesh_family8.npz --out $(OUT)/validate_family8 --cases $(FAMILY8_CASES) \
 		--budget 300000 --no-continuous
 
 HOW_MANY_MESH ?= $(OUT)/mesh_family8.npz

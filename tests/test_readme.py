@@ -29,6 +29,7 @@ SKIPPED = {  # command as written in the README -> why it is not run here
     "make fidelity": "hours: the fidelity study",
     "make mesh-family4": "builds the 4-controller mesh, 10 min",
     "make validate-family4": "needs make mesh-family4; 6 min",
+    "make validate-family8": "needs make mesh-family8; 6 min",
     "make mesh-family8": "builds the 8-controller mesh, 25 min",
     "make how-many": "needs make mesh-family8; 30 min in one process",
     "make docs": "builds the documentation site; tests/test_docs.py builds it",

@@ -31,8 +31,8 @@ dict of `fivelink analyze --json`:
   distribution (eq. 15's start, `guide.qsd_uses`), with the same warning; when more than
   `DISTRUST_SHARE` (a fifth) of the steps at quasi-stationarity are frontier transitions
   (`Question.frontier_share`), a further warning that the chain's mean life is not to be trusted
-  (measured on the eight-controller meshes: the optimal policy on steep slopes, 34–82% of its
-  steps, was overrated 1.3–7×; every validated case was below 10% and within 8.2%);
+  (measured, docs/trust.md: 30 validated cases on four meshes had shares up to 8.7% and agreed
+  within 8.2%; the optimal policy over eight on steep slopes, 41–85%, was overrated 1.3–7.7×);
 * ``immortal_points``: how many of the reachable points never fail (failure unreachable from
   them); any makes the exact solve from nominal infinite (`markov.expected_steps`), with a
   warning;
@@ -286,8 +286,8 @@ class Question:
         if self.frontier_share > DISTRUST_SHARE:
             out.append(f"{100 * self.frontier_share:.0f}% of the steps of a long life are frontier transitions: the "
                        "chain's mean life is not to be trusted here (a policy optimized on the chain steers into the "
-                       "mesh's gaps; such questions were overrated 1.3–7×, docs/trust.md): take it from simulation, "
-                       "fivelink montecarlo")
+                       "mesh's gaps; such questions were overrated 1.3–7.7×, docs/trust.md): take it from simulation, "
+                       "fivelink montecarlo --discrete MESH with the same question")
         return out
 
     def answer(self, burn_in: int = 10) -> dict:
