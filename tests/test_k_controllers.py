@@ -276,6 +276,9 @@ def test_how_many_controllers_on_a_tiny_mesh(mesh3, tmp_path):
         assert 1 <= r["sim_within"] <= 30 and r["lives"] == 6 and 0 <= r["sim_fail"] <= 1
         lo, hi = r["sim_fail_ci95"]
         assert lo <= r["sim_fail"] <= hi and 0 <= r["chain_fail"] <= 1
+        assert 0 <= r["chain_frontier_share"] <= 1
+    best = max(fixed, key=fixed.get)
+    assert rows[0]["chain_frontier_share"] == mesh3.question(str(best), 4.0, 2.0).frontier_share
     text = markdown(rows)
     assert text.count("\n| N(4, 2) |") == 3 and "H = 30 steps; 6 simulated lives" in text
     how_many(rows, tmp_path / "k.png")
@@ -321,7 +324,8 @@ def test_how_many_on_an_alternating_terrain(mesh3):
     from fivelink_drake.analysis.truth.how_many import markdown, study
     rows = study(mesh3, terrains=((4.0, 2.0, 10),), sizes=(1, 3), lives=6, horizon=40, seed=2)
     assert [r["K"] for r in rows] == [1, 3] and all(r["stretch"] == 10 for r in rows)
-    assert all(np.isnan(r["chain_exact"]) for r in rows) and "mixture" in rows[1]["policy"]
+    assert all(np.isnan(r["chain_exact"]) and np.isnan(r["chain_frontier_share"]) for r in rows)
+    assert "mixture" in rows[1]["policy"]
     assert all(1 <= r["chain_within"] <= 40 and 1 <= r["sim_within"] <= 40 for r in rows)
     assert "alternating every 10 steps" in markdown(rows) and "nan" not in markdown(rows)
 

@@ -31,8 +31,9 @@ dict of `fivelink analyze --json`:
   distribution (eq. 15's start, `guide.qsd_uses`), with the same warning; when more than
   `DISTRUST_SHARE` (a fifth) of the steps at quasi-stationarity are frontier transitions
   (`Question.frontier_share`), a further warning that the chain's mean life is not to be trusted
-  (measured, docs/trust.md: 30 validated cases on four meshes had shares up to 8.7% and agreed
-  within 8.2%; the optimal policy over eight on steep slopes, 41–85%, was overrated 1.3–7.7×);
+  (measured, docs/trust.md: 54 validated cases and study rows on four meshes had shares up to
+  13.9% and agreed within 8.4%; the optimal policy over eight on steep slopes, 41–85%, was
+  overrated 1.3–7.7×);
 * ``immortal_points``: how many of the reachable points never fail (failure unreachable from
   them); any makes the exact solve from nominal infinite (`markov.expected_steps`), with a
   warning;

@@ -100,7 +100,7 @@ def study(mesh, terrains=TERRAINS, sizes=SIZES, lives: int = 200, horizon: int =
         for k in [k for k in sizes if k <= len(mesh.controllers)]:
             policy, ids = policy_for(mesh, k, mu, sigma, sigma_n, stretch, horizon)
             if stretch:  # no exact life on the periodic chain: within the horizon only
-                chain = (math.nan, *alternating_within(mesh, policy, mu, sigma, stretch, horizon))
+                chain = (math.nan, *alternating_within(mesh, policy, mu, sigma, stretch, horizon), math.nan)
             else:
                 chain = _chain(mesh, policy, mu, sigma, horizon)
             name = str(policy) if k > 1 else f"fixed {mesh.controller_name(policy)}"
@@ -134,19 +134,23 @@ def gap_study(mesh, widths, lo: float, hi: float, sigma_g: float, mu: float = 0.
 
 
 def _chain(mesh, policy, mu, sigma, horizon) -> tuple:
-    """(exact mean life, E[min(L, H)], P(L ≤ H)) from the nominal point, the matrices released."""
+    """(exact mean life, E[min(L, H)], P(L ≤ H)) from the nominal point and the share of a long
+    life's steps that are frontier transitions (`Question.frontier_share`: above a fifth the
+    chain's number is not to be trusted), the matrices released."""
     q = mesh.question(policy, mu, sigma)
-    out = (q.steps_exact_nominal, *q.steps_within(horizon))
+    out = (q.steps_exact_nominal, *q.steps_within(horizon), q.frontier_share)
     q.release()
     return out
 
 
 def _row(mesh, policy, name, ids, mu, sigma, chain, lives, horizon, seed, progress=False, stretch=0, **extra) -> dict:
-    """A study row: the chain's (exact, within, fail) beside the simulation of the same policy."""
-    exact, within, fail = chain
+    """A study row: the chain's (exact, within, fail, frontier share) beside the simulation of the
+    same policy."""
+    exact, within, fail, share = chain
     row = {"mu": mu, "sigma": sigma, "stretch": int(stretch), **extra, "K": len(ids),
            "among": [mesh.controller_name(c) for c in ids], "policy": name,
-           "chain_exact": exact, "chain_within": within, "chain_fail": fail, "horizon": int(horizon),
+           "chain_exact": exact, "chain_within": within, "chain_fail": fail, "chain_frontier_share": share,
+           "horizon": int(horizon),
            **simulate_within(mesh, policy, mu, sigma, lives, horizon, seed, progress, stretch)}
     row["err_within"] = (row["chain_within"] - row["sim_within"]) / row["sim_within"]
     return row
@@ -169,13 +173,14 @@ def markdown(rows) -> str:
     """The study's table: per terrain and K, the chain's exact life, then chain against simulation
     within the horizon."""
     out = ["| terrain | K | policy | chain: mean life | chain: mean within H | simulation: mean within H (95%) "
-           "| chain: P(fall ≤ H) | simulation: P(fall ≤ H) (95%) |", "|---|---|---|---|---|---|---|---|"]
+           "| chain: P(fall ≤ H) | simulation: P(fall ≤ H) (95%) | chain: frontier share |",
+           "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lo, hi = r["sim_within_ci95"]
         flo, fhi = r["sim_fail_ci95"]
         out.append(f"| {terrain_name(r)} | {r['K']} | {_short(r)} | {_num(r['chain_exact'])} "
                    f"| {r['chain_within']:.4g} | {r['sim_within']:.4g} ({lo:.4g}…{hi:.4g}) | {r['chain_fail']:.3f} "
-                   f"| {r['sim_fail']:.3f} ({flo:.3f}…{fhi:.3f}) |")
+                   f"| {r['sim_fail']:.3f} ({flo:.3f}…{fhi:.3f}) | {_share(r.get('chain_frontier_share'))} |")
     return "\n".join(out) + f"\n\nH = {rows[0]['horizon']} steps; {rows[0]['lives']} simulated lives per row." if rows \
         else "\n".join(out)
 
@@ -195,6 +200,11 @@ def _short(r) -> str:
     if r.get("gaps"):
         return f"fixed {r['among'][0]}" if r["K"] == 1 else "footstep over " + ", ".join(r["among"])
     return r["policy"] if r["K"] == 1 else "optimal over " + ", ".join(r["among"])
+
+
+def _share(v) -> str:
+    """A frontier share in percent; – where there is none (the alternating terrain, older studies)."""
+    return "–" if v is None or math.isnan(v) else f"{100 * v:.2g}%"
 
 
 def _num(v) -> str:
