@@ -123,7 +123,7 @@ def gap_study(mesh, widths, lo: float, hi: float, sigma_g: float, mu: float = 0.
         for k in [k for k in sizes if k <= len(ids)]:
             if k == 1:
                 fixed = [Footstep(mesh, task, mu, sigma, [c]) for c in ids]
-                policy = fixed[int(np.argmax([_chain(mesh, f, mu, sigma, horizon)[1] for f in fixed]))]
+                policy = fixed[int(np.argmax([_within(mesh, f, mu, sigma, horizon) for f in fixed]))]
             else:
                 policy = Footstep(mesh, task, mu, sigma, ids[:k])
             rows.append(_row(mesh, policy, policy.name, policy.ids, mu, sigma, _chain(mesh, policy, mu, sigma, horizon),
@@ -139,6 +139,14 @@ def _chain(mesh, policy, mu, sigma, horizon) -> tuple:
     chain's number is not to be trusted), the matrices released."""
     q = mesh.question(policy, mu, sigma)
     out = (q.steps_exact_nominal, *q.steps_within(horizon), q.frontier_share)
+    q.release()
+    return out
+
+
+def _within(mesh, policy, mu, sigma, horizon) -> float:
+    """E[min(L, H)] from the nominal point alone (choosing the best fixed controller), released."""
+    q = mesh.question(policy, mu, sigma)
+    out = q.steps_within(horizon)[0]
     q.release()
     return out
 
