@@ -57,7 +57,7 @@ def test_loose_early_evaluations_give_the_table_of_full_precision_ones(monkeypat
     monkeypatch.setattr(markov, "DIRECT_MAX", 0)
     mesh = _tiny_mesh(400, seed=7)
     runs = {}
-    for name, loose in (("loose", howard.LOOSE_RTOL), ("full", howard.FULL_RTOL)):
+    for name, loose in (("loose", howard.LOOSE_RTOL), ("full", markov.SOLVE_RTOL)):
         monkeypatch.setattr(howard, "LOOSE_RTOL", loose)
         sweeps = []
         runs[name] = howard.policy_iteration(mesh["M"], mesh["columns"], 0.2, 1.0, 0.8,

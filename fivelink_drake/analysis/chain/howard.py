@@ -21,14 +21,14 @@ from __future__ import annotations
 import numpy as np
 from scipy.special import ndtr  # the standard normal CDF
 
-from .markov import chain_from_weights, column_weights, expected_steps, mesh_controllers, slope_probabilities, solve
+from .markov import (SOLVE_RTOL, chain_from_weights, column_weights, expected_steps, mesh_controllers,
+                     slope_probabilities, solve)
 from .table_chain import table_transient
 
 SIGMA_N = 1.0       # deg, default std of the one-step slope estimate's noise (the paper gives none)
 DISCOUNT = 1 - 1e-7  # of the values inside policy iteration: a horizon of 10^7 steps (well conditioned)
 MARGIN = 1e-9        # relative: a decision changes only for a value better by this much
-LOOSE_RTOL = 1e-7    # relative residual of the evaluations while decisions still change
-FULL_RTOL = 1e-11    # ... and of the last one (`markov.solve`'s default)
+LOOSE_RTOL = 1e-7    # relative residual of the evaluations while decisions still change (the last: SOLVE_RTOL)
 
 
 def slope_grid(columns) -> tuple[np.ndarray, dict]:
@@ -133,9 +133,9 @@ def policy_iteration(M, columns, mu: float, sigma: float, sigma_n: float = SIGMA
         if on_sweep is not None:
             on_sweep(sweep, V)
         if not better.any():
-            if rtol == FULL_RTOL:
+            if rtol == SOLVE_RTOL:
                 break
-            rtol = FULL_RTOL  # confirm at full precision: the same table, evaluated again
+            rtol = SOLVE_RTOL  # confirm at full precision: the same table, evaluated again
             continue
         table, Q = np.where(better, ids[np.argmax(stack, axis=0)], table), None
     return table, V

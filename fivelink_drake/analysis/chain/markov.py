@@ -263,9 +263,10 @@ def immortal_reachable(T, start: int) -> int:
 
 
 DIRECT_MAX = 3000  # states up to which (I - Q) m = 1 is solved directly (SuperLU)
+SOLVE_RTOL = 1e-11  # relative residual of the iterative solves
 
 
-def solve(Q, b, gamma: float = 1.0, rtol: float = 1e-11, x0=None):
+def solve(Q, b, gamma: float = 1.0, rtol: float = SOLVE_RTOL, x0=None):
     """x with (I − γQ) x = b, Q a chain's transient block (CSR): direct for small chains;
     BiCGSTAB for large ones (SuperLU's fill-in makes the direct solve take ~20 s at 10^4 states
     with 40 entries a row) on the operator x ↦ x − γQx (I − γQ is never formed: that copy cost

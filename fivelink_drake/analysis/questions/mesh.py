@@ -174,12 +174,13 @@ class Mesh(Mapping):
             self._questions[key] = (Question(self, controller, mu, sigma), controller)  # keeps the policy alive
         return self._questions[key][0]
 
-    def answer(self, controller, mu: float, sigma: float, what: str = "steps_exact_nominal"):
+    def answer(self, controller, mu: float, sigma: float, what="steps_exact_nominal"):
         """One answer of `question` (an attribute of `question.Question`: "steps_exact_nominal",
-        "steps_eq15", ...), its matrices released after (a sweep or study asks hundreds; each
-        question keeps its answers)."""
+        "steps_eq15", ..., or a function of the question, e.g. ``lambda q: q.steps_within(H)``),
+        its matrices released after (a sweep or study asks hundreds; each question keeps its
+        answers)."""
         q = self.question(controller, mu, sigma)
-        value = getattr(q, what)
+        value = what(q) if callable(what) else getattr(q, what)
         q.release()
         return value
 

@@ -58,7 +58,7 @@ from ..chain.markov import (chain_from_weights, column_weights, eq15_steps, expe
 
 WARN_OUTSIDE = 0.01   # warn when more than this probability lies beyond the mesh's slopes
 WARN_FRONTIER = 0.1   # warn when a life from nominal takes more frontier transitions than this
-DISTRUST_SHARE = 0.2  # ... and say the answer is not to be trusted when this share of the steps are
+DISTRUST_SHARE = 0.2  # ... and that the answer is not to be trusted above this share of frontier steps
 REFUSE_OUTSIDE = 0.5  # refuse when most of it does: the chain would answer another question
 
 
@@ -86,17 +86,17 @@ def check_question(columns, controller, mu: float, sigma: float) -> list:
 
 
 
-def frontier_uses(mesh, T, keep, start: int, W, lam: float, qsd, Q=None) -> tuple[float, float]:
+def frontier_uses(mesh, T, keep, start: int, W, lam: float, qsd, Q=None) -> tuple[float, float, float]:
     """Expected numbers of frontier transitions (`guide.frontier_mask`: never expanded, snapped
     or sent out of the mesh, or borrowed from a far point) in a life from `start` and in one from the quasi-stationary
     distribution, discounted and capped like the guided growth's indicators
     (`guide.frontier_per_life`; `guide.qsd_uses` summed over the frontier, min(eq. 15, cap) ·
-    qsd · f); ``Q``: `markov.transient(T)` if at hand."""
+    qsd · f), and the per-step share qsd · f they count; ``Q``: `markov.transient(T)` if at hand."""
     from ..mesh import guide
     far = guide.frontier_mask(mesh["dist"][keep], float(mesh.meta.get("config", {}).get("threshold", 1.0)))
     f = guide.frontier_chance(W, far, keep)
-    at_qsd = min(eq15_steps(lam)[1], guide.LIFE_CAP) * float(np.dot(qsd, f))
-    return guide.frontier_per_life(T, start, f, Q=Q), at_qsd
+    share = float(np.dot(qsd, f))
+    return guide.frontier_per_life(T, start, f, Q=Q), min(eq15_steps(lam)[1], guide.LIFE_CAP) * share, share
 
 
 def residual_life(T, m, start: int, burn_in: int, Q=None) -> float:
@@ -236,19 +236,21 @@ class Question:
         return self._residual[burn_in]
 
     @functools.cached_property
-    def frontier(self) -> tuple[float, float]:
-        """Frontier transitions per life from the nominal point and from the quasi-stationary
-        distribution (`frontier_uses`)."""
+    def _frontier(self) -> tuple[float, float, float]:
         return self._timed(frontier_uses, self.mesh, self.T, self.keep, self.i0, self.W, self.lambda2, self.qsd,
                            self.Q)
 
     @property
+    def frontier(self) -> tuple[float, float]:
+        """Frontier transitions per life from the nominal point and from the quasi-stationary
+        distribution (`frontier_uses`)."""
+        return self._frontier[:2]
+
+    @property
     def frontier_share(self) -> float:
         """The share of the steps that are frontier transitions at quasi-stationarity (qsd · f, the
-        per-step rate behind ``frontier_qsd_per_life``, which counts them over min(eq. 15, LIFE_CAP)
-        steps)."""
-        from ..mesh.guide import LIFE_CAP
-        return self.frontier[1] / min(self.steps_eq15, LIFE_CAP)
+        per-step rate behind ``frontier_qsd_per_life``; `frontier_uses`)."""
+        return self._frontier[2]
 
     @functools.cached_property
     def immortal(self) -> int:

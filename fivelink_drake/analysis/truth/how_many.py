@@ -123,7 +123,8 @@ def gap_study(mesh, widths, lo: float, hi: float, sigma_g: float, mu: float = 0.
         for k in [k for k in sizes if k <= len(ids)]:
             if k == 1:
                 fixed = [Footstep(mesh, task, mu, sigma, [c]) for c in ids]
-                policy = fixed[int(np.argmax([_within(mesh, f, mu, sigma, horizon) for f in fixed]))]
+                within = [mesh.answer(f, mu, sigma, lambda q: q.steps_within(horizon)[0]) for f in fixed]
+                policy = fixed[int(np.argmax(within))]
             else:
                 policy = Footstep(mesh, task, mu, sigma, ids[:k])
             rows.append(_row(mesh, policy, policy.name, policy.ids, mu, sigma, _chain(mesh, policy, mu, sigma, horizon),
@@ -137,18 +138,7 @@ def _chain(mesh, policy, mu, sigma, horizon) -> tuple:
     """(exact mean life, E[min(L, H)], P(L ≤ H)) from the nominal point and the share of a long
     life's steps that are frontier transitions (`Question.frontier_share`: above a fifth the
     chain's number is not to be trusted), the matrices released."""
-    q = mesh.question(policy, mu, sigma)
-    out = (q.steps_exact_nominal, *q.steps_within(horizon), q.frontier_share)
-    q.release()
-    return out
-
-
-def _within(mesh, policy, mu, sigma, horizon) -> float:
-    """E[min(L, H)] from the nominal point alone (choosing the best fixed controller), released."""
-    q = mesh.question(policy, mu, sigma)
-    out = q.steps_within(horizon)[0]
-    q.release()
-    return out
+    return mesh.answer(policy, mu, sigma, lambda q: (q.steps_exact_nominal, *q.steps_within(horizon), q.frontier_share))
 
 
 def _row(mesh, policy, name, ids, mu, sigma, chain, lives, horizon, seed, progress=False, stretch=0, **extra) -> dict:
