@@ -147,6 +147,29 @@ def test_process_executor_gives_the_same_lives(nominal2):
     assert serial.causes == pooled.causes
 
 
+def test_questions_in_one_pool_each_get_the_lives_of_their_own_run(nominal2):
+    """`simulate_many` (validate's pool): two questions' lives in chunks sized by a prediction
+    (several chunks each), run on two worker processes, give each question the `LifeTable` of
+    its own serial run, and report each job once as it ends."""
+    from fivelink_drake.analysis.mesh.executors import make_executor
+    from fivelink_drake.analysis.truth.montecarlo import simulate_many
+    jobs = [dict(starts=np.broadcast_to(nominal2, (n, 10)), lives=n, slopes=SlopeSampler(mu, 1.5), controller=2,
+                 ids=(1, 2), check_liftoff=False, max_steps=40, walkers=512, seed=seed, model=None,
+                 controller_set=None, gaps=None) for n, mu, seed in ((12, 6.0, 4), (7, 5.0, 1))]
+    seen = []
+    ex = make_executor("process", 2)
+    try:
+        pooled = simulate_many(ex, jobs, predicted=[8.0, 20.0], tasks_per_worker=3, done=lambda k, t: seen.append(k))
+    finally:
+        ex.close()
+    assert sorted(seen) == [0, 1]
+    for job, table in zip(jobs, pooled):
+        alone = simulate_lives(**job)
+        np.testing.assert_array_equal(alone.lengths, table.lengths)
+        np.testing.assert_array_equal(alone.censored, table.censored)
+        assert (alone.causes, alone.steps) == (table.causes, table.steps)
+
+
 def test_chain_life_in_a_closed_class_is_infinite():
     # state 1 never fails: a life that reaches it never ends; the chain MC must say so (not loop)
     T = sp.csr_matrix(np.array([[0.0, 0.5, 0.5], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]))

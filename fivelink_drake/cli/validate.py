@@ -2,8 +2,7 @@
 from __future__ import annotations
 
 from .args import CliError, output_dir, show_progress
-from .options import add_mesh, add_quiet, check_mesh_file, examples, load_mesh, nonnegative_int, positive_int
-
+from .options import add_executor, add_mesh, add_quiet, check_mesh_file, examples, load_mesh, nonnegative_int, positive_int
 
 
 def add(sub):
@@ -31,6 +30,10 @@ def add(sub):
     val.add_argument("--convergence", nargs="+", metavar="OTHER_MESH", default=[],
                      help="also answer the cases on these meshes (other resolutions of the same slopes and "
                           "failure set) against the same simulations: convergence.{md,json,png}")
+    add_executor(val, "process", "where the simulations run (the same lives and answers on each): process (default): "
+                                 "every case's lives as one pool of single-threaded worker processes, so the cores stay "
+                                 "busy through the long cases' last lives; serial: this process, all cores through the "
+                                 "compiled map's threads")
     add_quiet(val)
     val.set_defaults(func=run)
 
@@ -70,8 +73,14 @@ def run(args):
     Path(args.out).mkdir(parents=True, exist_ok=True)
     from ..analysis.truth.validation import load_truth
     truth = load_truth(args.truth) if args.truth else None
-    rows = run_validation(mesh, args.out, cases, budget_steps=args.budget, seed=args.seed,
-                          continuous=not args.no_continuous, progress=show_progress(args), truth=truth)
+    from ..analysis.mesh.executors import make_executor
+    executor = make_executor(args.executor, args.workers, args.scheduler)
+    try:
+        rows = run_validation(mesh, args.out, cases, budget_steps=args.budget, seed=args.seed,
+                              continuous=not args.no_continuous, progress=show_progress(args), truth=truth,
+                              executor=executor)
+    finally:
+        executor.close()
     print((Path(args.out) / "validation.md").read_text())
     if args.convergence:
         import json

@@ -100,11 +100,14 @@ class LifeProgress:
     min(m, max_steps - its age) with m the constant-hazard mean (steps of the ended lives plus
     the ages of the running ones, over the ended lives: `LifeTable`'s estimator for censored
     lives, which short lives ending first do not bias low). Until a life has ended there is no
-    total and no ETA, only steps and steps/s."""
+    total and no ETA, only steps and steps/s. With `expected` (steps, e.g. the chain's prediction
+    for lives of several questions, whose ended lives say nothing of each other's) the total is
+    that, raised to the steps taken if they exceed it."""
 
-    def __init__(self, lives: int, max_steps: int, show):
+    def __init__(self, lives: int, max_steps: int, show, expected=None):
         from tqdm import tqdm
         self.lives, self.cap, self.ended, self.ended_steps, self.steps = int(lives), int(max_steps), 0, 0, 0
+        self.expected = expected
         self.bar = tqdm(total=None, unit=" step", unit_scale=True, disable=not show, file=sys.stderr, smoothing=0.05,
                         desc=show if isinstance(show, str) else "steps", postfix=self._postfix())
 
@@ -120,7 +123,9 @@ class LifeProgress:
         self.ended_steps += float(ended_lengths.sum())
         if self.bar.disable:
             return
-        if self.ended:
+        if self.expected is not None:
+            self.bar.total = int(max(self.steps, self.expected))
+        elif self.ended:
             ages = np.asarray(ages, dtype=float)
             mean = (self.ended_steps + float(ages.sum())) / self.ended
             unstarted = self.lives - self.ended - len(ages)
@@ -161,8 +166,10 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
         raise ValueError(f"start states must be a finite (10,) or ({lives}, 10) array, got {starts.shape}")
     choose = controller_chooser(controller, ids)
     if executor is not None:
-        return _simulate_chunks(executor, starts, slopes, controller, ids, check_liftoff, max_steps, walkers,
-                                seed, progress, chunk, model, controller_set, gaps)
+        job = {"starts": starts, "lives": lives, "slopes": slopes, "controller": controller, "ids": tuple(ids),
+               "check_liftoff": check_liftoff, "max_steps": max_steps, "walkers": walkers, "seed": seed,
+               "model": model, "controller_set": controller_set, "gaps": gaps}
+        return simulate_many(executor, [job], progress=progress, chunk=chunk)[0]
     names = failure_names or names_fn()
     lengths = np.zeros(lives, np.int64)
     censored = np.zeros(lives, bool)
@@ -211,39 +218,63 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
     return LifeTable(lengths, censored, dict(causes), time.perf_counter() - t0, steps)
 
 
-def _chunk_task(starts, slopes, controller, ids, check_liftoff, max_steps, walkers, seed, first_life, model=None,
-                controller_set=None, gaps=None):
-    t = simulate_lives(starts, len(starts), slopes, controller, ids=ids, check_liftoff=check_liftoff,
-                       max_steps=max_steps, walkers=walkers, seed=seed, first_life=first_life, model=model,
-                       controller_set=controller_set, gaps=gaps)
+def _chunk_task(job: dict, first_life: int):
+    t = simulate_lives(**job, first_life=first_life)
     return {"lengths": t.lengths, "censored": t.censored, "causes": t.causes, "steps": t.steps}
 
 
-def _simulate_chunks(executor, starts, slopes, controller, ids, check_liftoff, max_steps, walkers, seed,
-                     progress, chunk, model=None, controller_set=None, gaps=None) -> LifeTable:
-    if callable(controller) and executor.name != "serial":
-        import pickle
-        try:
-            pickle.dumps(controller)
-        except (pickle.PicklingError, AttributeError, TypeError):
-            raise ValueError("this policy cannot be sent to worker processes (not picklable): "
-                             "use the serial executor") from None
-    lives = len(starts)
-    firsts = list(range(0, lives, chunk))
-    tasks = ((a, (np.array(starts[a:a + chunk]), slopes, controller, tuple(ids), check_liftoff, max_steps,
-                  min(walkers, chunk), seed, a, model, controller_set, gaps)) for a in firsts)
-    parts, t0 = {}, time.perf_counter()
-    bar = LifeProgress(lives, max_steps, progress)
-    for key, res in executor.run(tasks, fn=_chunk_task):
+def simulate_many(executor, jobs, predicted=None, progress=False, chunk: int = 256, tasks_per_worker: int = 8,
+                  done=None) -> list:
+    """Several `simulate_lives` runs as one pool of tasks on `executor` (its workers never idle
+    between runs): each job a dict of `simulate_lives`'s arguments (``starts`` one row per life).
+    Their lives run in chunks of at most `chunk` lives; with `predicted` (the expected steps of a
+    life of each job, e.g. the chain's) a job's chunks hold about 1/(`tasks_per_worker` ×
+    workers) of all the predicted steps each, and the largest run first, so that no worker is
+    left with a long chunk at the end. Life i of a job draws from ``default_rng([seed, i])``, so
+    the `LifeTable`s are those of `simulate_lives` without an executor, on every executor (each
+    table's ``wall_s`` is the pool's until its last chunk). ``done(k, table)`` is called as each
+    job's last chunk ends."""
+    for job in jobs:
+        if callable(job["controller"]) and executor.name != "serial":
+            import pickle
+            try:
+                pickle.dumps(job["controller"])
+            except (pickle.PicklingError, AttributeError, TypeError):
+                raise ValueError("this policy cannot be sent to worker processes (not picklable): "
+                                 "use the serial executor") from None
+    cost = [max(1.0, min(float(p), j["max_steps"])) if p is not None and math.isfinite(p) else float(j["max_steps"])
+            for j, p in zip(jobs, predicted or [None] * len(jobs))]
+    share = sum(c * j["lives"] for c, j in zip(cost, jobs)) / (tasks_per_worker * getattr(executor, "workers", 1))
+    tasks = []
+    for k, (job, c) in enumerate(zip(jobs, cost)):
+        size = chunk if predicted is None else int(min(chunk, max(1, share // c)))
+        for a in range(0, job["lives"], size):
+            part = dict(job, starts=np.array(job["starts"][a:a + size]), lives=len(job["starts"][a:a + size]))
+            part["walkers"] = min(job["walkers"], part["lives"])
+            tasks.append(((k, a), (part, a), c * part["lives"]))
+    tasks.sort(key=lambda t: -t[2])
+    parts, left, out, t0 = {}, Counter(key[0] for key, _, _ in tasks), [None] * len(jobs), time.perf_counter()
+    bar = LifeProgress(sum(j["lives"] for j in jobs), max(j["max_steps"] for j in jobs), progress,
+                       expected=None if predicted is None else sum(t[2] for t in tasks))
+    for key, res in executor.run(((key, args) for key, args, _ in tasks), fn=_chunk_task):
         parts[key] = res
         bar.update(res["steps"], res["lengths"])
+        left[key[0]] -= 1
+        if not left[key[0]]:
+            out[key[0]] = _joined([parts.pop(p) for p in sorted(p for p in parts if p[0] == key[0])],
+                                  time.perf_counter() - t0)
+            if done is not None:
+                done(key[0], out[key[0]])
     bar.close()
+    return out
+
+
+def _joined(chunks, wall) -> LifeTable:
     causes = Counter()
-    for a in firsts:
-        causes.update(parts[a]["causes"])
-    return LifeTable(np.concatenate([parts[a]["lengths"] for a in firsts]),
-                     np.concatenate([parts[a]["censored"] for a in firsts]), dict(causes),
-                     time.perf_counter() - t0, int(sum(parts[a]["steps"] for a in firsts)))
+    for res in chunks:
+        causes.update(res["causes"])
+    return LifeTable(np.concatenate([r["lengths"] for r in chunks]), np.concatenate([r["censored"] for r in chunks]),
+                     dict(causes), wall, int(sum(r["steps"] for r in chunks)))
 
 
 # --- one question, as `fivelink montecarlo` asks it -------------------------------------------------
@@ -274,9 +305,8 @@ def run_question(controller, mu: float, sigma: float, lives: int, *, start="nomi
             raise ValueError("on a mesh's chain, --start must be nominal or qsd")
         table = q.chain_lives(lives, seed=seed, max_steps=max_steps, start=start)
     else:
-        table = simulate_lives(_starts(start, controller, ids, mesh, q, lives, seed, model, cset), lives, slopes,
-                               controller, ids=ids, check_liftoff=check_liftoff, max_steps=max_steps, walkers=walkers,
-                               seed=seed, executor=executor, model=model, controller_set=cset, gaps=gap_task(controller),
+        table = simulate_lives(**_job((model, cset, ids, slopes, check_liftoff, q), controller, start, mesh, lives,
+                                      max_steps, walkers, seed), executor=executor,
                                progress=progress and (f"simulation: controller {controller}, N({mu:g}, {sigma:g}) deg, "
                                                       + ("mesh columns" if mesh is not None else "continuous")))
     out = table.summary(burn_in)
@@ -292,6 +322,23 @@ def run_question(controller, mu: float, sigma: float, lives: int, *, start="nomi
         if isinstance(controller, (int, np.integer)) or (isinstance(controller, str) and controller.isdigit()):
             out["controller_name"] = cset.name_of(int(controller))
     return out
+
+
+def question_job(controller, mu: float, sigma: float, lives: int, *, start="nominal", mesh=None,
+                 check_liftoff: bool = False, max_steps: int = 1_000_000, walkers: int = 512, seed: int = 0,
+                 model=None, controllers=None) -> dict:
+    """The full simulation `run_question` runs for these arguments, as `simulate_lives`'s
+    arguments (a dict, ``starts`` one row per life): `simulate_many` runs several at once."""
+    setup = _question_setup(controller, mu, sigma, mesh, check_liftoff, model, controllers)
+    return _job(setup, controller, start, mesh, lives, max_steps, walkers, seed)
+
+
+def _job(setup, controller, start, mesh, lives, max_steps, walkers, seed) -> dict:
+    model, cset, ids, slopes, check_liftoff, q = setup
+    starts = np.broadcast_to(_starts(start, controller, ids, mesh, q, lives, seed, model, cset), (lives, 10))
+    return {"starts": starts, "lives": lives, "slopes": slopes, "controller": controller, "ids": ids,
+            "check_liftoff": check_liftoff, "max_steps": max_steps, "walkers": walkers, "seed": seed, "model": model,
+            "controller_set": cset, "gaps": gap_task(controller)}
 
 
 def _question_setup(controller, mu, sigma, mesh, check_liftoff, model, controllers):

@@ -26,7 +26,8 @@ from pathlib import Path
 import numpy as np
 
 from ..mesh.artifact import json_ready
-from .montecarlo import run_question
+from ..mesh.executors import SerialExecutor
+from .montecarlo import question_job, run_question, simulate_many
 
 # (controller, mu, sigma); the first four are Table V's (paper: eq. 15, mesh MC, full simulation)
 TABLE_V = {("1", -4.0, 1.5): (740.8, 740.84, 871.75), ("1", 0.0, 3.0): (71.45, 72.041, 87.32),
@@ -92,30 +93,40 @@ def question(mesh, case):
     return mesh.question(mesh.policy(controller, mu, sigma), mu, sigma)
 
 
-def validate_case(mesh, case, budget_steps: int, seed: int, burn_in: int = 10, continuous: bool = False,
-                  progress: bool = False, truth: dict | None = None) -> dict:
+def plan_case(mesh, case, budget_steps: int, seed: int, burn_in: int = 10, continuous: bool = False,
+              truth: dict | None = None) -> dict:
+    """A case's chain answers (`Question.answer`) and what it needs simulated: {"question",
+    "answer", "truth_key", "truth": the reused simulated fields, or "jobs": {"nominal": ...,
+    ["continuous": ...]} (`montecarlo.question_job`'s, lives and censoring fixed before the run
+    from the chain's prediction)}."""
     q = question(mesh, case)
-    controller, mu, sigma = q.controller, q.mu, q.sigma
     a = q.answer(burn_in)
-    key = truth_key(mesh, case, seed, burn_in)
-    if truth and key in truth:
-        return _chain_row(q, case, a, dict(truth[key]), seed, burn_in)
-    lives = lives_for(a["steps_exact_nominal"], budget_steps, burn_in=burn_in)
-    cap = max_steps_for(a["steps_exact_nominal"])
-    sim = run_question(controller, mu, sigma, lives, mesh=mesh, burn_in=burn_in, seed=seed,
-                       max_steps=cap, progress=progress)
-    truth_row = {"sim_nominal": sim["mean"], "sim_nominal_ci95": sim["ci95"], "sim_residual": sim["residual_mean"],
-                 "sim_residual_ci95": sim["residual_ci95"], "lives": sim["lives"], "sim_steps": sim["steps"],
-                 "censored": sim["censored"], "max_steps": cap, "estimator": sim["estimator"],
-                 "causes": sim["causes"], "truth_key": key,
-                 "sim_halfwidth": (sim["ci95"][1] - sim["ci95"][0]) / 2 / sim["mean"] if sim["mean"] else math.nan}
+    plan = {"case": case, "question": q, "answer": a, "truth_key": truth_key(mesh, case, seed, burn_in)}
+    if truth and plan["truth_key"] in truth:
+        return dict(plan, truth=dict(truth[plan["truth_key"]]))
+    predicted = a["steps_exact_nominal"]
+    cap = max_steps_for(predicted)
+    jobs = {"nominal": question_job(q.controller, q.mu, q.sigma, lives_for(predicted, budget_steps, burn_in=burn_in),
+                                    mesh=mesh, seed=seed, max_steps=cap)}
     if continuous:
-        cont = run_question(controller, mu, sigma, lives_for(a["steps_exact_nominal"], budget_steps // 4),
-                            burn_in=burn_in, seed=seed + 1, max_steps=cap,
-                            check_liftoff=mesh.check_liftoff, progress=progress,
-                            model=mesh.model, controllers=mesh.controller_set)
-        truth_row["sim_continuous"], truth_row["sim_continuous_ci95"] = cont["mean"], cont["ci95"]
-    return _chain_row(q, case, a, truth_row, seed, burn_in)
+        jobs["continuous"] = question_job(q.controller, q.mu, q.sigma, lives_for(predicted, budget_steps // 4),
+                                          seed=seed + 1, max_steps=cap, check_liftoff=mesh.check_liftoff,
+                                          model=mesh.model, controllers=mesh.controller_set)
+    return dict(plan, jobs=jobs)
+
+
+def _truth_row(plan, tables, burn_in) -> dict:
+    """The simulated fields of a planned case from its jobs' `LifeTable`s."""
+    sim = tables["nominal"].summary(burn_in)
+    row = {"sim_nominal": sim["mean"], "sim_nominal_ci95": sim["ci95"], "sim_residual": sim["residual_mean"],
+           "sim_residual_ci95": sim["residual_ci95"], "lives": sim["lives"], "sim_steps": sim["steps"],
+           "censored": sim["censored"], "max_steps": plan["jobs"]["nominal"]["max_steps"], "estimator": sim["estimator"],
+           "causes": sim["causes"], "truth_key": plan["truth_key"],
+           "sim_halfwidth": (sim["ci95"][1] - sim["ci95"][0]) / 2 / sim["mean"] if sim["mean"] else math.nan}
+    if "continuous" in tables:
+        cont = tables["continuous"].summary(burn_in)
+        row["sim_continuous"], row["sim_continuous_ci95"] = cont["mean"], cont["ci95"]
+    return row
 
 
 def _chain_row(q, case, a, truth_row, seed, burn_in) -> dict:
@@ -204,19 +215,42 @@ def plot(rows, path):
 
 
 def run_validation(mesh, out_dir, cases=None, budget_steps: int = 200_000, seed: int = 0,
-                   continuous: bool = True, progress: bool = False, log=print, truth: dict | None = None) -> list:
+                   continuous: bool = True, progress: bool = False, log=print, truth: dict | None = None,
+                   executor=None, burn_in: int = 10) -> list:
+    """Every case's row (`_chain_row`), written to `out_dir` as each case's simulations end. The
+    simulations of all cases run as one pool of tasks on `executor` (`montecarlo.simulate_many`;
+    default in this process), so both cores stay busy through the long cases' last lives; the
+    rows are those of any executor."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    rows = []
-    cases = cases or CASES
-    for case in sorted(cases, key=lambda c: question(mesh, c).steps_exact_nominal):  # cheap ones first
-        rows.append(validate_case(mesh, case, budget_steps, seed, continuous=continuous and case in TABLE_V,
-                                  progress=progress, truth=truth))
-        log(f"{case}: exact {rows[-1]['exact_nominal']:.4g} vs sim {rows[-1]['sim_nominal']:.4g} "
-            f"({_pct(rows[-1]['err_exact'])}); eq15 {rows[-1]['eq15']:.4g} vs residual "
-            f"{rows[-1]['sim_residual']:.4g} ({_pct(rows[-1]['err_eq15'])})")
-        _write(rows, mesh, out)
-    return rows
+    cases = sorted(cases or CASES, key=lambda c: question(mesh, c).steps_exact_nominal)  # cheap ones first
+    plans = [plan_case(mesh, c, budget_steps, seed, burn_in, continuous and c in TABLE_V, truth) for c in cases]
+    rows = {}
+
+    def finish(i, truth_row):
+        rows[i] = _chain_row(plans[i]["question"], plans[i]["case"], plans[i]["answer"], truth_row, seed, burn_in)
+        r = rows[i]
+        log(f"{plans[i]['case']}: exact {r['exact_nominal']:.4g} vs sim {r['sim_nominal']:.4g} ({_pct(r['err_exact'])}); "
+            f"eq15 {r['eq15']:.4g} vs residual {r['sim_residual']:.4g} ({_pct(r['err_eq15'])})")
+        _write([rows[k] for k in sorted(rows)], mesh, out)
+
+    for i, plan in enumerate(plans):
+        if "truth" in plan:
+            finish(i, plan["truth"])
+    jobs = [(i, kind, job) for i, p in enumerate(plans) for kind, job in p.get("jobs", {}).items()]
+    if jobs:
+        tables = {}
+
+        def done(k, table):
+            i, kind, _ = jobs[k]
+            tables.setdefault(i, {})[kind] = table
+            if len(tables[i]) == len(plans[i]["jobs"]):
+                finish(i, _truth_row(plans[i], tables[i], burn_in))
+
+        simulate_many(executor or SerialExecutor(), [job for *_, job in jobs],
+                      predicted=[plans[i]["answer"]["steps_exact_nominal"] for i, *_ in jobs],
+                      progress=progress and f"simulation: {len(jobs)} runs of {len(plans)} cases", done=done)
+    return [rows[k] for k in sorted(rows)]
 
 
 def _write(rows, mesh, out):
