@@ -170,6 +170,27 @@ def test_questions_in_one_pool_each_get_the_lives_of_their_own_run(nominal2):
         assert (alone.causes, alone.steps) == (table.causes, table.steps)
 
 
+def test_a_chain_life_steps_where_a_search_over_all_keys_sends_it():
+    """`chain_lives`' compiled step (bisection in the state's own row) sends every life where
+    np.searchsorted over all the sampler's keys does: random chains with rows of tiny entries
+    (cumulative sums rounding at 1) and an empty row (the fallback search)."""
+    from fivelink_drake.analysis.chain.lives import _row_sampler, _walk
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        n = int(rng.integers(2, 50))
+        D = rng.random((n + 1, n + 1)) * (rng.random((n + 1, n + 1)) < 0.3)
+        D[rng.random(n + 1) < 0.3] *= 1e-17
+        D[:, -1] += 0.02
+        D[-1], D[int(rng.integers(n))] = 0.0, 0.0
+        D[-1, -1] = 1.0
+        keys, cols, indptr = _row_sampler(sp.csr_matrix(D))
+        assert np.all(np.diff(keys) >= 0)
+        state, u = rng.integers(0, n, 500), rng.random(500)
+        want = cols[np.searchsorted(keys, state + u, side="right")]
+        _walk(keys, cols, indptr, state, np.zeros(500, np.int64), np.arange(500), u, n, 10**6, np.ones(n + 1, bool))
+        np.testing.assert_array_equal(state, want)
+
+
 def test_chain_life_in_a_closed_class_is_infinite():
     # state 1 never fails: a life that reaches it never ends; the chain MC must say so (not loop)
     T = sp.csr_matrix(np.array([[0.0, 0.5, 0.5], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]))

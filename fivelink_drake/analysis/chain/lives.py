@@ -16,6 +16,7 @@ import math
 import time
 
 import numpy as np
+from numba import njit
 
 from .markov import _reaches_failure
 
@@ -77,8 +78,11 @@ class LifeTable:
 
 # --- Monte Carlo on a chain ---------------------------------------------------------------------
 def _row_sampler(T):
-    """(flat keys, column indices) such that the next state of row r for u ~ U(0, 1) is
-    cols[searchsorted(keys, r + u)]: keys = r + the row's normalized cumulative sums."""
+    """(flat keys, column indices, row pointers) such that the next state of row r for
+    u ~ U(0, 1) is cols[searchsorted(keys, r + u, side="right")]: keys = r + the row's normalized
+    cumulative sums, made non-decreasing (a row's last sums can round a hair below an earlier
+    one; searchsorted needs sorted keys). The first key above r + u is then always in row r's
+    own run indptr[r]:indptr[r + 1], where `_walk` looks for it."""
     T = T.tocsr()
     T.sum_duplicates()
     counts = np.diff(T.indptr)
@@ -89,8 +93,38 @@ def _row_sampler(T):
     sums = np.ones(T.shape[0])
     sums[counts > 0] = row_sum
     cum = (total - np.repeat(before, counts)) / np.repeat(sums, counts)   # each row's cumulative sums / its total
-    keys = rows + np.minimum(cum, 1.0) - 1e-15 * (cum >= 1.0)
-    return keys, T.indices
+    keys = np.maximum.accumulate(rows + np.minimum(cum, 1.0) - 1e-15 * (cum >= 1.0)) if len(cum) else cum
+    return keys, T.indices, T.indptr
+
+
+@njit(cache=True)
+def _walk(keys, cols, indptr, state, lengths, idx, u, n, max_steps, mortal):
+    """One step of the lives `idx` (ascending), life idx[k] drawing u[k]: its next state is
+    cols[j], j the first key above state + u (`np.searchsorted(keys, ·, side="right")`, found by
+    bisection in the state's row: the keys before it are <= r <= state + u, and a row's last key
+    rounds to at most r + 1; over all keys if the row has none above). Returns the lives still
+    running (not failed, younger than `max_steps`, in a state that can fail), in order."""
+    kept = 0
+    for k in range(len(idx)):
+        i = idx[k]
+        r = state[i]
+        x = r + u[k]
+        lo, hi = indptr[r], indptr[r + 1]
+        while lo < hi:
+            mid = lo + ((hi - lo) >> 1)
+            if keys[mid] <= x:
+                lo = mid + 1
+            else:
+                hi = mid
+        if lo == indptr[r + 1]:
+            lo = np.searchsorted(keys, x, side="right")
+        s = cols[lo]
+        state[i] = s
+        lengths[i] += 1
+        if s != n and lengths[i] < max_steps and mortal[s]:
+            idx[kept] = i
+            kept += 1
+    return idx[:kept]
 
 
 def chain_lives(T, start, lives: int, seed: int = 0, max_steps: int = 1_000_000) -> LifeTable:
@@ -101,23 +135,19 @@ def chain_lives(T, start, lives: int, seed: int = 0, max_steps: int = 1_000_000)
     n = T.shape[0] - 1
     mortal = np.r_[_reaches_failure(T), True]
     rng = np.random.default_rng(seed)
-    keys, cols = _row_sampler(T)
+    keys, cols, indptr = _row_sampler(T)
     if np.ndim(start) == 0:
         state = np.full(lives, int(start))
     else:
         p = np.asarray(start, float)
         state = rng.choice(len(p), size=lives, p=p / p.sum())
     lengths = np.zeros(lives, np.int64)
-    alive = (state != n) & mortal[state]
+    idx = np.flatnonzero((state != n) & mortal[state])
     t0 = time.perf_counter()
     steps = 0
-    while alive.any():
-        idx = np.flatnonzero(alive)
-        u = rng.random(len(idx))
-        state[idx] = cols[np.searchsorted(keys, state[idx] + u, side="right")]
-        lengths[idx] += 1
+    while len(idx):
         steps += len(idx)
-        alive = (state != n) & (lengths < max_steps) & mortal[state]
+        idx = _walk(keys, cols, indptr, state, lengths, idx, rng.random(len(idx)), n, max_steps, mortal)
     censored = state != n
     return LifeTable(lengths, censored, {"failure": int((~censored).sum())}, time.perf_counter() - t0, steps,
                      immortal=~mortal[state])
