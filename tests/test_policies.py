@@ -49,6 +49,29 @@ def test_policy_iteration_matches_brute_force():
     assert best.question["sweeps"] >= 1
 
 
+def test_compiled_improvement_step_is_numpy_s_max_and_first_argmax():
+    """Policy iteration's compiled improvement (`howard._improve`) against the array expression
+    it replaced: max over the controllers, the current controller's value, a change only beyond
+    the relative margin, ties to the first controller; random values with exact ties, K = 2, 3."""
+    from fivelink_drake.analysis.chain.howard import MARGIN, _improve, action_values
+    rng = np.random.default_rng(5)
+    for K in (2, 3):
+        ids = np.array([1, 2, 4][:K])
+        values = np.round(rng.random((K, 300, 7)) * 4) / 4 * (1 + MARGIN * rng.choice([0, 0.5, 2], (K, 300, 7)))
+        table = rng.choice(ids, (300, 7))
+        best = values.max(axis=0)
+        current = np.take_along_axis(values, np.searchsorted(ids, table)[None], axis=0)[0]
+        better = current < best - MARGIN * np.abs(best)
+        got, changed = _improve(values, table, ids, MARGIN)
+        np.testing.assert_array_equal(got, np.where(better, ids[np.argmax(values, axis=0)], table))
+        assert changed == better.any() and better.any() and not better.all()
+    M = rng.integers(0, 11, (10, 6))  # action values: Σ_s J[s, b] V(M[i, col(c, s)]), V(failure = 10) = 0
+    V, joint = rng.random(10), rng.random((3, 4))
+    got = action_values(M, V, joint, {1: [0, 2, 4], 2: [1, 3, 5]})
+    Vext = np.r_[V, 0.0]
+    np.testing.assert_allclose(got, np.stack([Vext[M[:, [0, 2, 4]]] @ joint, Vext[M[:, [1, 3, 5]]] @ joint]), rtol=1e-15)
+
+
 def test_loose_early_evaluations_give_the_table_of_full_precision_ones(monkeypatch):
     """Policy iteration solves its evaluations to `howard.LOOSE_RTOL` while decisions change and
     confirms at full precision: the same table, entry for entry, as full precision throughout

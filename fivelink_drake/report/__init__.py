@@ -4,6 +4,7 @@ are `sections`, the page's HTML and style `page`.
 """
 from __future__ import annotations
 
+import contextlib
 import functools
 import html
 import time
@@ -11,7 +12,7 @@ from pathlib import Path
 
 from ..analysis.questions.sweeps import MUS, SIGMAS
 from . import sections as sec
-from ..analysis.mesh.forked import Jobs
+from ..analysis.mesh.forked import Jobs, one_thread
 from .page import page
 
 PAGE_ORDER = ("mesh", "fig4", "safety", "fig9", "table5", "validation", "fidelity", "how_many")  # the sections on the page
@@ -44,10 +45,11 @@ def build_report(mesh, out, mesh_name: str, mus=MUS, optimal: bool = True, budge
                 "fig9": ("Fig. 9" + (f" ({len(SIGMAS)} σ, {fig9.workers} processes, started at 0 s)" if fig9.parallel
                                      else ""), lambda: _fig9(fig9_parts, out, mus, say, t0))}
     done = {}
-    try:  # Fig. 9 last: the other sections are computed while its children run
+    try:  # Fig. 9 last: the other sections are computed while its children run (on one thread here)
         for k, (key, (what, make)) in enumerate(sections.items(), 1):
             say and say(f"{k}/{len(sections)} {what}")
-            done[key] = make()
+            with one_thread() if fig9.parallel and key != "fig9" else contextlib.nullcontext():
+                done[key] = make()
     finally:
         fig9.close()
     parts = [done[key] for key in PAGE_ORDER]

@@ -19,6 +19,7 @@ tables, entry for entry, with 38% fewer BiCGSTAB iterations).
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 from scipy.special import ndtr  # the standard normal CDF
 
 from .markov import (SOLVE_RTOL, chain_from_weights, column_weights, expected_steps, mesh_controllers,
@@ -91,12 +92,48 @@ def table_weights(columns, shape, table, P_bin, mu, sigma) -> np.ndarray:
     return choice_weights(columns, shape, mu, sigma, lambda c, s: (table == c).astype(float) @ P_bin.T)
 
 
-def action_values(M, V, joint, idx) -> dict:
-    """{c: (n, nb)} Σ_s J[s, b] V(M[i, col(c, s)]) (V of the failure state = 0): the expected
-    value after the step of choosing c at point i given estimate bin b (up to the common +1),
-    for the controllers of `idx` ({c: its columns})."""
+def action_values(M, V, joint, idx, out=None) -> np.ndarray:
+    """(K, n, nb): [k, i, b] = Σ_s J[s, b] V(M[i, col(c, s)]) (V of the failure state = 0), the
+    expected value after the step of choosing c = the k-th controller of `idx` ({c: its columns})
+    at point i given estimate bin b (up to the common +1); written into `out` if given."""
     Vext = np.r_[V, 0.0]
-    return {c: Vext[M[:, cols]] @ joint for c, cols in idx.items()}
+    out = np.empty((len(idx), len(M), joint.shape[1])) if out is None else out
+    after = np.empty((len(M), joint.shape[0]))
+    for k, cols in enumerate(idx.values()):
+        np.matmul(_gather(Vext, M, np.asarray(cols), after), joint, out=out[k])
+    return out
+
+
+@njit(cache=True)
+def _gather(Vext, M, cols, out):
+    """out[i, j] = Vext[M[i, cols[j]]] (numpy's Vext[M[:, cols]] in one pass, into `out`)."""
+    for i in range(M.shape[0]):
+        for j in range(len(cols)):
+            out[i, j] = Vext[M[i, cols[j]]]
+    return out
+
+
+@njit(cache=True)
+def _improve(values, table, ids, margin):
+    """(table, whether a decision changed): the improvement step on `values` (K, n, nb) of the
+    controllers `ids` (sorted): at each (point, bin) the first controller of the largest value,
+    where it beats the current one by more than the relative `margin`; else the current one."""
+    K, n, nb = values.shape
+    out = table.copy()
+    changed = False
+    for i in range(n):
+        for b in range(nb):
+            best, arg = values[0, i, b], 0
+            for k in range(1, K):
+                if values[k, i, b] > best:
+                    best, arg = values[k, i, b], k
+            now = 0
+            while now < K - 1 and ids[now] != table[i, b]:
+                now += 1
+            if values[now, i, b] < best - margin * abs(best):
+                out[i, b] = ids[arg]
+                changed = True
+    return out, changed
 
 
 def policy_iteration(M, columns, mu: float, sigma: float, sigma_n: float = SIGMA_N, table=None,
@@ -122,22 +159,20 @@ def policy_iteration(M, columns, mu: float, sigma: float, sigma_n: float = SIGMA
             one = lambda c: np.full((len(M), len(s)), c)  # noqa: E731
             fixed = [solve(table_transient(M, one(c), cols, ids, p, P_bin), np.ones(len(M)), DISCOUNT) for c in ids]
         table = np.repeat(ids[np.argmax(fixed, axis=0)][:, None], len(s), axis=1)
-    V, Q, rtol = None, None, LOOSE_RTOL
+    V, Q, rtol, values = None, None, LOOSE_RTOL, None
     for sweep in range(1, max_sweeps + 1):
         Q = table_transient(M, table, cols, ids, p, P_bin) if Q is None else Q
         V = solve(Q, np.ones(Q.shape[0]), DISCOUNT, rtol=rtol, x0=V)
-        stack = np.stack(list(action_values(M, V, joint, idx).values()))
-        best = stack.max(axis=0)
-        current = np.take_along_axis(stack, np.searchsorted(ids, table)[None], axis=0)[0]
-        better = current < best - MARGIN * np.abs(best)
+        values = action_values(M, V, joint, idx, values)
+        improved, changed = _improve(values, table, ids, MARGIN)
         if on_sweep is not None:
             on_sweep(sweep, V)
-        if not better.any():
+        if not changed:
             if rtol == SOLVE_RTOL:
                 break
             rtol = SOLVE_RTOL  # confirm at full precision: the same table, evaluated again
             continue
-        table, Q = np.where(better, ids[np.argmax(stack, axis=0)], table), None
+        table, Q = improved, None
     return table, V
 
 

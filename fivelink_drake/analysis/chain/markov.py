@@ -163,7 +163,8 @@ def chain_from_weights(M, W, keep=None, fail=None) -> sp.csr_matrix:
 def reachable_points(M, W, start: int) -> np.ndarray:
     """Sorted indices of the points reachable from `start` along the steps of positive weight
     (`reachable_from` on ``chain_from_weights(M, W)``, without building the chain): a
-    breadth-first search over M's successor lists, one level at a time."""
+    breadth-first search over M's successor lists, one level at a time (each level's new points
+    marked in a mask: cheaper than sorting them, the same set)."""
     n = len(M)
     W = np.asarray(W)
     cols = np.flatnonzero(W[0] > 0) if shared_row(W) else None
@@ -171,10 +172,11 @@ def reachable_points(M, W, start: int) -> np.ndarray:
     seen[n] = seen[start] = True  # failure (index n) is never expanded
     level = np.array([int(start)])
     while len(level):
-        succ = M[level][:, cols] if cols is not None else M[level][W[level] > 0]
-        succ = np.unique(succ[~seen[succ]])
-        seen[succ] = True
-        level = succ
+        fresh = np.zeros(n + 1, bool)
+        fresh[M[level[:, None], cols] if cols is not None else M[level][W[level] > 0]] = True
+        fresh &= ~seen
+        seen |= fresh
+        level = np.flatnonzero(fresh)
     return np.flatnonzero(seen[:n])
 
 

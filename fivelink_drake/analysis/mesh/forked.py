@@ -13,6 +13,7 @@ either way, `_one_blas_thread`).
 """
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
 import os
 
@@ -66,6 +67,23 @@ def _one_blas_thread(fn, item):
     from threadpoolctl import threadpool_limits
     with threadpool_limits(limits=1, user_api="blas"):
         return fn(item)
+
+
+@contextlib.contextmanager
+def one_thread():
+    """This process's numba and BLAS on one thread (restored after): for the work a parent does
+    while its forked children keep every core busy, whose idle threads would spin on the cores
+    the children need. Rows and sums are independent of numba's thread count; BLAS sums are then
+    split as in the children."""
+    import numba
+    from threadpoolctl import threadpool_limits
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        with threadpool_limits(limits=1, user_api="blas"):
+            yield
+    finally:
+        numba.set_num_threads(before)
 
 
 class Jobs:
