@@ -35,8 +35,10 @@ def scatter_panels(P, groups, path, coords, title) -> Path:
         for label, mask, colour in groups:
             ax.scatter(X[mask, 0], X[mask, j], s=2, c=colour, alpha=0.5, label=label, rasterized=True)
         ax.set(xlabel=LABELS[0], ylabel=LABELS[j])
-    # below the panels, covering no point (loc="best" hid some, and its search of 10^5 points took ~2 s a figure)
-    fig.legend(*axes[0].get_legend_handles_labels(), loc="lower center", ncol=len(groups), markerscale=4, fontsize=8)
+    # the first panel's legend, below the panels, covering no point (loc="best" hid some, and its
+    # search of 10^5 points took ~2 s a figure)
+    axes[0].legend(loc="lower center", bbox_to_anchor=(0.5, 0.0), bbox_transform=fig.transFigure, ncol=len(groups),
+                   markerscale=4, fontsize=8).set_in_layout(False)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout(rect=(0, 0.09, 1, 1))
     return _save(fig, path)
