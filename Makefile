@@ -88,7 +88,8 @@ how-many: $(STAMP)
 	$(BIN)/python scripts/how_many.py $(HOW_MANY_MESH) $(OUT)/how_many --lives 150 --horizon 1000 \
 		--gap-widths 0.05 0.1 0.2
 
-# 25-32 min on 2 cores on the default mesh (7.2 M steps; docs/trust.md): ±5% intervals on the cases up to ~2,000 steps
+# ~29 min on 2 cores on the default mesh (8.0 M simulated steps in two worker processes; docs/trust.md): ±5% intervals
+# on the cases up to ~2,000 steps
 VALIDATE_BUDGET ?= 2200000
 validate: $(STAMP)
 	test -f $(OUT)/mesh.npz || $(MAKE) mesh
