@@ -174,7 +174,7 @@ def test_a_chain_life_steps_where_a_search_over_all_keys_sends_it():
     """`chain_lives`' compiled step (bisection in the state's own row) sends every life where
     np.searchsorted over all the sampler's keys does: random chains with rows of tiny entries
     (cumulative sums rounding at 1) and an empty row (the fallback search)."""
-    from fivelink_drake.analysis.chain.lives import _row_sampler, _walk
+    from fivelink_drake.analysis.chain.lives import _row_sampler, compiled_walk
     rng = np.random.default_rng(3)
     for _ in range(20):
         n = int(rng.integers(2, 50))
@@ -187,7 +187,8 @@ def test_a_chain_life_steps_where_a_search_over_all_keys_sends_it():
         assert np.all(np.diff(keys) >= 0)
         state, u = rng.integers(0, n, 500), rng.random(500)
         want = cols[np.searchsorted(keys, state + u, side="right")]
-        _walk(keys, cols, indptr, state, np.zeros(500, np.int64), np.arange(500), u, n, 10**6, np.ones(n + 1, bool))
+        compiled_walk()(keys, cols, indptr, state, np.zeros(500, np.int64), np.arange(500), u, n, 10**6,
+                        np.ones(n + 1, bool))
         np.testing.assert_array_equal(state, want)
 
 

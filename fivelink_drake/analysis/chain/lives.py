@@ -15,8 +15,9 @@ import dataclasses
 import math
 import time
 
+import functools
+
 import numpy as np
-from numba import njit
 
 from .markov import _reaches_failure
 
@@ -97,7 +98,13 @@ def _row_sampler(T):
     return keys, T.indices, T.indptr
 
 
-@njit(cache=True)
+@functools.cache
+def compiled_walk():
+    """`_walk` compiled (numba imported only when lives are walked: `analyze` never pays for it)."""
+    from numba import njit
+    return njit(cache=True)(_walk)
+
+
 def _walk(keys, cols, indptr, state, lengths, idx, u, n, max_steps, mortal):
     """One step of the lives `idx` (ascending), life idx[k] drawing u[k]: its next state is
     cols[j], j the first key above state + u (`np.searchsorted(keys, ·, side="right")`, found by
@@ -136,6 +143,7 @@ def chain_lives(T, start, lives: int, seed: int = 0, max_steps: int = 1_000_000)
     mortal = np.r_[_reaches_failure(T), True]
     rng = np.random.default_rng(seed)
     keys, cols, indptr = _row_sampler(T)
+    walk = compiled_walk()
     if np.ndim(start) == 0:
         state = np.full(lives, int(start))
     else:
@@ -147,7 +155,7 @@ def chain_lives(T, start, lives: int, seed: int = 0, max_steps: int = 1_000_000)
     steps = 0
     while len(idx):
         steps += len(idx)
-        idx = _walk(keys, cols, indptr, state, lengths, idx, rng.random(len(idx)), n, max_steps, mortal)
+        idx = walk(keys, cols, indptr, state, lengths, idx, rng.random(len(idx)), n, max_steps, mortal)
     censored = state != n
     return LifeTable(lengths, censored, {"failure": int((~censored).sum())}, time.perf_counter() - t0, steps,
                      immortal=~mortal[state])
