@@ -273,10 +273,52 @@ def test_guided_points_step_only_the_columns_their_probes_use(tmp_path, capsys):
         capsys.readouterr().out
 
 
-def test_borrowed_self_snaps_from_outside_their_cell_fail_with_the_self_snap_rule(tmp_path):
-    """With frontier_self_fails and guide_column_weight, a borrowed transition that would land
-    on its own point (its lender's successor is that point) from farther than the threshold goes
-    to failure, as a stepped self-snap does; every other borrowed transition is its lender's."""
+def _lending(P, M, d2, stepped, self_fails, threshold=0.5):
+    """`GuidedGrowth._borrow` on a hand-made mesh whose metric coordinates are the points
+    themselves: (M, d2, source) after the unstepped rows borrow their nearest lender's transition."""
+    from types import SimpleNamespace
+    from fivelink_drake.analysis.mesh.guided import GuidedGrowth
+
+    class Mesh(GuidedGrowth):
+        config = SimpleNamespace(frontier_self_fails=self_fails, threshold=threshold)
+
+        def _z(self, X):
+            return np.asarray(X, float)
+    M, d2, source = M.copy(), d2.copy(), np.full(M.shape, -1)
+    Mesh()._borrow(np.asarray(P, float), M, d2, source, stepped)
+    return M, d2, source
+
+
+def test_borrowed_self_snaps_from_outside_their_cell_fail_with_the_self_snap_rule():
+    """With frontier_self_fails, a borrowed transition that lands on its own point (its lender's
+    successor is that point) from farther than the threshold goes to failure, as a stepped
+    self-snap does; every other borrowed transition is its lender's. A hand-made mesh on a line
+    (points 0, 1, 5, 0.1; threshold 0.5): point 0 stepped both columns, to point 1 on column 0
+    and to point 3 on column 1, with d² 0.01. On column 0 point 1 borrows 0's successor, itself,
+    from d² = (1 + 0.1)² (fails); point 2 borrows successor 1 (kept). On column 1 point 3
+    borrows itself from d² = (0.1 + 0.1)², inside its cell (kept)."""
+    P = [[0.0], [1.0], [5.0], [0.1]]
+    n = len(P)
+    M = np.array([[1, 3], [0, 0], [0, 0], [0, 0]])
+    d2 = np.array([[0.01, 0.01]] + [[np.nan, np.nan]] * 3)
+    stepped = np.array([[True, True]] + [[False, False]] * 3)
+    lent = np.array([[1, 3], [1, 3], [1, 3], [1, 3]])
+    M_rule, d2_rule, source = _lending(P, M, d2, stepped, self_fails=True)
+    assert source.tolist() == [[-1, -1], [0, 0], [0, 0], [0, 0]]
+    assert d2_rule[1, 0] == pytest.approx(1.21) and d2_rule[3, 1] == pytest.approx(0.04)
+    fails = np.zeros(M.shape, bool)
+    fails[1, 0] = True  # the one borrowed self-snap from outside its cell
+    assert np.all(M_rule[fails] == n) and np.array_equal(M_rule[~fails], lent[~fails])
+    M_plain, _, _ = _lending(P, M, d2, stepped, self_fails=False)
+    assert np.array_equal(M_plain, lent)  # without the rule every borrowed transition is its lender's
+
+
+def test_a_guided_build_with_borrowing_keeps_the_self_snap_rule(tmp_path):
+    """With frontier_self_fails and guide_column_weight, every borrowed transition of a real build
+    is its lender's or (a self-snap from outside its cell) failure, and no transition, stepped or
+    borrowed, is a self-snap from outside its cell. Whether the build produces a borrowed
+    self-snap at all depends on its last bits (it does not on an AMD EPYC): the rule itself is
+    checked on a hand-made mesh above."""
     config = dataclasses.replace(TINY, guide_tolerance=0.05, guide_mu_deg=(7.0,), guide_sigma_deg=(1.0,),
                                  guide_max_points=4000, guide_refine_points=200, guide_column_weight=0.3,
                                  frontier_self_fails=True)
@@ -286,9 +328,9 @@ def test_borrowed_self_snaps_from_outside_their_cell_fail_with_the_self_snap_rul
     src, M, dist = arrays["borrowed_from"], arrays["M"], np.nan_to_num(arrays["dist"])
     n, own = len(M), np.arange(len(M))[:, None]
     i, k = np.nonzero(src >= 0)
+    assert len(i)  # the build borrowed (guide_column_weight)
     lent = M[src[i, k], k]
     fails = (lent == i) & (dist[i, k] > config.threshold)
-    assert fails.any()
     assert np.all(M[i[fails], k[fails]] == n) and np.array_equal(M[i[~fails], k[~fails]], lent[~fails])
     assert not np.any((M == own) & (dist > config.threshold))  # no self-snap from outside its cell, of either kind
 
