@@ -4,13 +4,13 @@
 and the source of playback); ``make_walker("fast")`` is the compiled engine
 (`fast.walker.FastWalker`). Both offer ``step(x_pre, controller, slope_deg) -> StepRecord`` and
 ``walk(x0, steps, controller_or_policy, terrain, seed, progress) -> WalkLog``.
-`step_rows` runs a batch of rows on either engine and returns a `fast.stepmap.BatchResult`.
+`step_rows` runs a batch of rows on either engine and returns a `records.BatchResult`.
 
 Both take ``model=``: a model file's name, path or `model.spec.ModelSpec` (None: models/rabbit.urdf,
 the shipped controllers, no optional failures), whose plant, controllers and failure set
 (`model.spec.FailureSet`) both engines then use; the failure codes of a model's optional
 failures (slip, impact_slip, scuff, no_liftoff, stance_liftoff) follow the step map's
-(`fast.failures.failure_names`).
+(`records.FAILURE_NAMES`).
 """
 from __future__ import annotations
 
@@ -52,23 +52,22 @@ def walker_controllers(controllers, model=None):
 
 
 def step_rows(engine: str, X, controllers, slopes_deg, progress=None, model=None, controller_set=None):
-    """One step per row on the chosen engine: a `BatchResult` (drake rows run one by one).
+    """One step per row on the chosen engine: a `records.BatchResult` (drake rows run one by one).
 
     model: as `make_walker`'s; its failure set is applied on both engines (the compiled map's
-    rows by `fast.failures.apply_failure_set`, as `analysis.mesh.executors.step_rows`; the Drake
-    walker's by its feasibility options, `sim.walker.options_for_model`). controller_set: the
-    `ControllerSet` whose ids the rows' controllers are (None: the model's own controllers)."""
+    rows by `FastStepMap.apply_failures`; the Drake walker's by its feasibility options,
+    `sim.walker.options_for_model`). controller_set: the `ControllerSet` whose ids the rows'
+    controllers are (None: the model's own controllers)."""
     from .fast.stepmap import FastStepMap
     by_id = walker_controllers(controller_set, model)
     kw = {} if by_id is None else {"controllers": by_id}
+    if model is not None:
+        kw["model"] = model
+    fast = FastStepMap(**kw)
     if engine == "fast":
-        if model is None:
-            return FastStepMap(**kw).step_batch(X, controllers, slopes_deg)
-        fast = FastStepMap(model=model, **kw)
-        return _with_failure_set(fast.step_batch(X, controllers, slopes_deg), fast.model)
-    fast = FastStepMap(**kw) if model is None else FastStepMap(model=model, **kw)
+        return fast.step_batch(X, controllers, slopes_deg)
     X, _, s, c = fast.validate(X, controllers, slopes_deg)  # same checks before any work
-    walker = make_walker(engine, **kw) if model is None else make_walker(engine, model=fast.model, **kw)
+    walker = make_walker(engine, **{**kw, **({"model": fast.model} if model is not None else {})})
     records = []
     for x, cid, slope in zip(X, c, s):
         records.append(walker.step(x, int(cid), float(slope)) if np.all(np.isfinite(x)) else None)
@@ -77,41 +76,14 @@ def step_rows(engine: str, X, controllers, slopes_deg, progress=None, model=None
     return batch_from_records(records, X, c, s)
 
 
-def _with_failure_set(r, model):
-    """BatchResult `r` of the compiled map with `model`'s failure set applied (codes, x_next)."""
-    from .fast.failures import apply_failure_set, has_rules
-    f = model.failures
-    if has_rules(f, f.liftoff):
-        r.codes = apply_failure_set(vars(r), f, f.liftoff, model.mu_s)
-        r.x_next = np.where((r.codes == 0)[:, None], r.x_next, np.nan)
-    return r
-
-
 def batch_from_records(records, X, controllers, slopes_deg):
-    """A `BatchResult` from Drake `StepRecord`s (None = a non-finite input row); a failure name
-    gets its code of `fast.failures.failure_names` (integrator errors: non_finite's)."""
-    from .fast.failures import failure_codes
-    from .fast.stepmap import BatchResult
-    FAILURE_CODES = failure_codes()
-    n = len(records)
-    nan = np.full(n, np.nan)
-    out = BatchResult(x_next=np.full((n, 10), np.nan), x_end=np.array(X, float), codes=np.zeros(n, np.int64),
-                      duration=nan.copy(), length=nan.copy(), peak_torque=np.full((n, 4), np.nan),
-                      max_friction_ratio=nan.copy(), min_normal_force=nan.copy(), impulse_ratio=nan.copy(),
-                      liftoff_velocity=nan.copy(), scuff_depth=nan.copy(), rhs_evals=nan.copy(),
-                      controllers=np.asarray(controllers), slopes_deg=np.asarray(slopes_deg, float))
+    """A `records.BatchResult` from Drake `StepRecord`s (None = a non-finite input row); a failure
+    name gets its code of `records.FAILURE_NAMES` (integrator errors: non_finite's)."""
+    from .records import FAILURE_CODES, BatchResult
+    out = BatchResult.unknown(X, controllers, slopes_deg)
     for i, rec in enumerate(records):
         if rec is None:
             out.codes[i] = FAILURE_CODES["invalid_state"]
-            continue
-        name = rec.failure.split(":")[0] if rec.failure else "ok"
-        out.codes[i] = FAILURE_CODES.get(name, FAILURE_CODES["non_finite"])
-        out.x_end[i] = rec.x_end
-        if rec.x_pre is not None:
-            out.x_next[i] = rec.x_pre
-        d = rec.diagnostics
-        for f in ("duration", "length", "max_friction_ratio", "min_normal_force", "impulse_ratio",
-                  "liftoff_velocity", "scuff_depth"):
-            getattr(out, f)[i] = getattr(d, f)
-        out.peak_torque[i] = d.peak_torque
+        else:
+            out.set_row(i, rec)
     return out

@@ -1,7 +1,7 @@
 """Level-ground gaits of a controller set: which controllers walk, and their nominal step.
 
 Each controller of a `control.sets.ControllerSet` is settled on level ground from its
-reference guess with the compiled map (`sim.nominal.settle`, as every nominal state is) until
+reference guess with the compiled map (`nominal.settle`, as every nominal state is) until
 successive pre-impact states agree to `SETTLE_TOL`, for at most `SETTLE_STEPS` steps (100:
 more than `nominal_state`'s 15, so a controller that falls later, or drifts, shows it; the
 paper's controller 2 needs 28); one more step from the settled state gives its nominal step length (m,
@@ -55,7 +55,7 @@ def level_gaits(cset: ControllerSet, model=None, fast=None, require_converged: b
     """({name: Gait} of the controllers that walk, {name: one-line reason} of those that do not).
     require_converged: also refuse a controller that does not settle to a fixed point within
     SETTLE_STEPS steps (what a generated family asks: a step length and time of its own)."""
-    from .sim.nominal import settle
+    from .nominal import settle
     fast = step_map(cset, model) if fast is None else fast
     gaits, refused = {}, {}
     for cid, name in enumerate(cset.names, start=1):

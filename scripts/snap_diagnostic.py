@@ -26,7 +26,7 @@ import numpy as np
 
 from fivelink_drake.analysis.chain import markov
 from fivelink_drake.analysis.questions.mesh import Mesh
-from fivelink_drake.analysis.mesh.executors import step_rows
+from fivelink_drake.analysis.executors import step_rows
 from fivelink_drake.analysis.chain.nearest import NearestPoint
 
 MAX_STEPS = 400

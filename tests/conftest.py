@@ -38,7 +38,7 @@ def random_states(n, seed=0):
 def nominal():
     """Settled level-ground pre-impact states of controllers 1 and 2 (Drake walker)."""
     from fivelink_drake.control.params import CONTROLLERS
-    from fivelink_drake.sim.nominal import reference_guess
+    from fivelink_drake.nominal import reference_guess
     from fivelink_drake.sim.walker import Walker
     w = Walker()
     return {c: w.walk(reference_guess(CONTROLLERS[c]), 4, c).records[-1].x_pre for c in (1, 2)}
@@ -52,7 +52,7 @@ def ci_mesh(tmp_path_factory):
     hash are the CI config's (else it is built as usual)."""
     from fivelink_drake.analysis.mesh.artifact import load_mesh
     from fivelink_drake.analysis.mesh.config import MeshConfig
-    from fivelink_drake.analysis.mesh.executors import make_executor
+    from fivelink_drake.analysis.executors import make_executor
     from fivelink_drake.analysis.mesh.build import build_mesh, model_hash
     config = MeshConfig.named("ci")
     out = tmp_path_factory.mktemp("ci") / "mesh.npz"

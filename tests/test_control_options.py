@@ -250,7 +250,7 @@ def test_leaf_system_clips_its_torque(dynamics):
 
 def test_fast_walker_walks_saturated(fast):
     from fivelink_drake.fast.walker import FastWalker
-    from fivelink_drake.sim.nominal import nominal_state
+    from fivelink_drake.nominal import nominal_state
     x0 = nominal_state(1, fast.step)
     log = FastWalker(controllers=with_options(torque_limit=250.0)).walk(x0, 3, 1)
     assert len(log.records) >= 1

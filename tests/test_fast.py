@@ -8,7 +8,7 @@ from fivelink_drake.control.params import CONTROLLERS
 from fivelink_drake.fast import kernels as kn
 from fivelink_drake.fast.rows import read_rows, write_results
 from fivelink_drake.fast.stepmap import FAILURE_NAMES, FastStepMap
-from fivelink_drake.sim.nominal import nominal_state
+from fivelink_drake.nominal import nominal_state
 from fivelink_drake.model.dynamics import SwingDynamics
 from fivelink_drake.model.impact import ImpactModel
 from fivelink_drake.model.urdf import parameters_from_plant
@@ -142,7 +142,7 @@ def test_parity_with_drake_walker(fast, nominal):
 
 
 def test_step_record_type(fast, nominal):
-    from fivelink_drake.sim.log import StepRecord
+    from fivelink_drake.records import StepRecord
     rec = fast.step(nominal[1], 1, 0.0)
     assert isinstance(rec, StepRecord) and rec.failure is None
     assert np.allclose(rec.x_pre, nominal[1], atol=1e-6)

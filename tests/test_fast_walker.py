@@ -6,10 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from fivelink_drake.sim.nominal import nominal_state
+from fivelink_drake.nominal import nominal_state
 from fivelink_drake.fast.walker import FastWalker
 from fivelink_drake.model.terrain import HeightFunction, Level, Ramps, RandomSlopes, SineTerrain
-from fivelink_drake.sim.log import StepRecord, WalkLog
+from fivelink_drake.records import StepRecord, WalkLog
 
 DEG = 180 / np.pi
 
@@ -159,13 +159,13 @@ def test_bad_inputs_raise(fw, nominal):
         fw.walk(np.r_[x[:9], np.nan], 3, 1)
 
 
-# --- walks with the analysis policies (sim.policy.Chooser) ------------------------------------------
+# --- walks with the analysis policies (policy.Chooser) ------------------------------------------
 def _policy_stepping(policy, x0, slopes, seed):
     """The reference: `montecarlo.simulate_lives`' stepping of one life on given slopes — each
     step the policy chooses from (its generator, the state, the slope), then one row of the
     compiled map (`executors.step_rows`); [(controller, code, x_next)] up to the first failure."""
-    from fivelink_drake.analysis.mesh.executors import step_rows
-    from fivelink_drake.sim.policy import chooser_rng
+    from fivelink_drake.analysis.executors import step_rows
+    from fivelink_drake.policy import chooser_rng
     x, out = np.asarray(x0, float), []
     for k, s in enumerate(slopes):
         c = policy(chooser_rng(seed, k), x, s)
@@ -229,7 +229,7 @@ def test_drake_walker_walks_with_a_policy_object_like_the_fast_one(fw, drake, no
 
 
 def test_a_chooser_answering_an_unknown_controller_is_refused(fw, nominal):
-    from fivelink_drake.sim.policy import Chooser
+    from fivelink_drake.policy import Chooser
 
     class Bad(Chooser):
         def __call__(self, rng, x, slope_deg):

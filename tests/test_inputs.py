@@ -5,9 +5,9 @@ import pytest
 from fivelink_drake.analysis.mesh.config import MeshConfig
 from fivelink_drake.control.params import CONTROLLERS
 from fivelink_drake.model.terrain import RandomSlopes, Ramps, check_slope
-from fivelink_drake.sim.log import check_state
-from fivelink_drake.sim.nominal import reference_guess
-from fivelink_drake.sim.policy import make_policy
+from fivelink_drake.records import check_state
+from fivelink_drake.nominal import reference_guess
+from fivelink_drake.policy import make_policy
 from fivelink_drake.sim.walker import WalkerOptions
 
 DEG = np.pi / 180

@@ -157,7 +157,7 @@ def test_the_default_set_is_the_default_path(ci_mesh, tmp_path, capsys):
     from fivelink_drake.analysis.mesh.artifact import load_mesh
     from fivelink_drake.analysis.mesh.build import model_hash
     from fivelink_drake.analysis.mesh.config import MeshConfig
-    from fivelink_drake.analysis.mesh.executors import step_map
+    from fivelink_drake.analysis.executors import step_map
     paper = load_controller_set("paper")
     config = MeshConfig.named("ci")
     _, meta = load_mesh(ci_mesh)

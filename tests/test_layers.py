@@ -2,13 +2,16 @@
 imports flow one way, from the command line down to the model, never back up; there is no
 import cycle between modules; and no module of `analysis` or `cli` outgrows its budget."""
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
 PKG = Path(__file__).resolve().parents[1] / "fivelink_drake"
 # lowest first: a module may import only from its own layer or the layers before it
-LAYERS = ["checks", "model", "control", "sim", "fast", "engines", "gaits", "analysis.chain", "analysis.mesh",
+LAYERS = ["checks", "model", "control", "records", "policy", "nominal", "sim", "fast", "engines", "gaits",
+          "analysis.executors", "analysis.chain", "analysis.mesh",
           "analysis.questions", "analysis.truth", "plots", "report", "cli"]
 
 
@@ -82,3 +85,17 @@ def test_module_sizes(folder, limit):
     big = {str(p.relative_to(PKG)): n for p in (PKG / folder).rglob("*.py")
            if (n := len(p.read_text().splitlines())) > limit}
     assert not big, f"modules over {limit} lines: {big}"
+
+
+def test_the_compiled_engine_stands_apart_from_the_drake_one():
+    """`fast` imports nothing of `sim` (the Drake layer), read from its import statements, and
+    importing it loads no pydrake (read from ``python -X importtime``, which lists every module
+    loaded): the shared records and policies live below both engines."""
+    fast = sorted(m for m in MODULES if m == "fivelink_drake.fast" or m.startswith("fivelink_drake.fast."))
+    into_sim = {m: sorted(t for t in _imports(MODULES[m]) if t.startswith("fivelink_drake.sim")) for m in fast}
+    assert not any(into_sim.values()), {m: t for m, t in into_sim.items() if t}
+    r = subprocess.run([sys.executable, "-X", "importtime", "-c", "import fivelink_drake.fast"],
+                       capture_output=True, text=True, check=True)
+    loaded = [line.rsplit("|", 1)[-1].strip() for line in r.stderr.splitlines() if line.startswith("import time:")]
+    assert "fivelink_drake.fast" in loaded  # the listing is read right
+    assert not [m for m in loaded if m.split(".")[0] == "pydrake" or m.startswith("fivelink_drake.sim")]

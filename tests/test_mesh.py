@@ -14,7 +14,7 @@ import pytest
 
 from fivelink_drake.analysis.mesh.artifact import ArtifactError, load_mesh, save_mesh
 from fivelink_drake.analysis.mesh.config import MeshConfig
-from fivelink_drake.analysis.mesh.executors import make_executor
+from fivelink_drake.analysis.executors import make_executor
 from fivelink_drake.analysis.mesh.build import build_mesh, model_hash, observe_seed_states
 
 TINY = """

@@ -17,7 +17,7 @@ from fivelink_drake.fast.stepmap import FastStepMap
 from fivelink_drake.fast.walker import FastWalker
 from fivelink_drake.model.spec import load_model
 from fivelink_drake.model.urdf import make_floating_plant, make_pinned_plant, parameters_from_plant
-from fivelink_drake.sim.nominal import nominal_state
+from fivelink_drake.nominal import nominal_state
 from fivelink_drake.sim.walker import Walker, WalkerOptions, options_for_model
 
 
@@ -141,8 +141,9 @@ def test_explicit_options_win_over_the_model(literal):
 
 
 def test_the_failure_rules_live_below_analysis():
-    from fivelink_drake.analysis.mesh import executors
-    from fivelink_drake.fast import failures
-    assert executors.apply_failure_set is failures.apply_failure_set
-    assert executors.failure_names() == failures.failure_names()
+    from fivelink_drake import records
+    from fivelink_drake.analysis import executors
+    from fivelink_drake.fast import failures, kernels
+    assert executors.failure_names() == failures.failure_names() == list(records.FAILURE_NAMES)
     assert failures.failure_names()[-3:] == ["slip", "impact_slip", "scuff"]
+    assert records.FAILURE_NAMES[:len(kernels.FAILURE_NAMES)] == kernels.FAILURE_NAMES  # the map's own first

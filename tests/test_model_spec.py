@@ -101,8 +101,8 @@ def test_with_value_sets_one_parameter(literal):
 def test_friction_failure_set_fails_the_nominal_gait(literal):
     """The literal gait needs |Ft/Fn| ~ 2.8 at the stance foot: with friction as a failure the
     nominal level step slips; without, it walks."""
-    from fivelink_drake.analysis.mesh.executors import failure_names, step_rows
-    from fivelink_drake.analysis.mesh.executors import settled_nominal
+    from fivelink_drake.analysis.executors import failure_names, step_rows
+    from fivelink_drake.analysis.executors import settled_nominal
     x0 = settled_nominal(1)
     strict = patched(literal, {"failures.friction": True}, "friction")
     free = step_rows(x0[None], [1], [0.0], model=literal)
@@ -145,7 +145,7 @@ def test_cli_refuses_bad_models_and_parameters(args, words):
 def test_a_mesh_records_its_model_and_refuses_another(literal, tip_foot, tmp_path):
     from fivelink_drake.analysis.mesh.artifact import load_mesh, mesh_model
     from fivelink_drake.analysis.mesh.config import MeshConfig
-    from fivelink_drake.analysis.mesh.executors import make_executor
+    from fivelink_drake.analysis.executors import make_executor
     from fivelink_drake.analysis.mesh.build import build_mesh, model_hash, observe_seed_states
     cfg = tmp_path / "tiny.toml"
     cfg.write_text("[mesh]\ncontrollers = [2]\nslope_min_deg = 0.0\nslope_max_deg = 2.0\nslope_step_deg = 2.0\n"

@@ -64,7 +64,7 @@ def test_slope_sampler_rounds_to_columns_and_checks_input():
 @pytest.fixture(scope="module")
 def nominal2():
     from fivelink_drake.fast.stepmap import FastStepMap
-    from fivelink_drake.sim.nominal import nominal_state
+    from fivelink_drake.nominal import nominal_state
     return nominal_state(2, FastStepMap().step)
 
 
@@ -136,7 +136,7 @@ def test_montecarlo_cli(ci_mesh):
 
 
 def test_process_executor_gives_the_same_lives(nominal2):
-    from fivelink_drake.analysis.mesh.executors import make_executor
+    from fivelink_drake.analysis.executors import make_executor
     serial = simulate_lives(nominal2, 10, SlopeSampler(6.0, 1.5), 2, walkers=10, seed=4)
     ex = make_executor("process", 2)
     try:
@@ -151,7 +151,7 @@ def test_questions_in_one_pool_each_get_the_lives_of_their_own_run(nominal2):
     """`simulate_many` (validate's pool): two questions' lives in chunks sized by a prediction
     (several chunks each), run on two worker processes, give each question the `LifeTable` of
     its own serial run, and report each job once as it ends."""
-    from fivelink_drake.analysis.mesh.executors import make_executor
+    from fivelink_drake.analysis.executors import make_executor
     from fivelink_drake.analysis.truth.montecarlo import simulate_many
     jobs = [dict(starts=np.broadcast_to(nominal2, (n, 10)), lives=n, slopes=SlopeSampler(mu, 1.5), controller=2,
                  ids=(1, 2), check_liftoff=False, max_steps=40, walkers=512, seed=seed, model=None,

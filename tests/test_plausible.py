@@ -49,7 +49,7 @@ def test_no_state_of_walks_on_rough_ground_is_flagged():
     from fivelink_drake.control.params import CONTROLLERS
     from fivelink_drake.engines import make_walker
     from fivelink_drake.model.terrain import RandomSlopes
-    from fivelink_drake.sim.nominal import reference_guess
+    from fivelink_drake.nominal import reference_guess
     fast = make_walker("fast")
     states = []
     for seed, controller in ((0, "random"), (1, 1), (2, 2)):

@@ -66,7 +66,7 @@ def short_walk():
     """A 2-step walk of the Drake walker on level ground, with its trajectory: a settled gait
     whose pre-impact states differ by integrator noise (1e-5 deg in q2)."""
     from fivelink_drake.control.params import CONTROLLERS
-    from fivelink_drake.sim.nominal import reference_guess
+    from fivelink_drake.nominal import reference_guess
     from fivelink_drake.sim.walker import Walker, WalkerOptions
     return Walker(options=WalkerOptions(record_trajectory=True)).walk(reference_guess(CONTROLLERS[1]), 2, 1)
 

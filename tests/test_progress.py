@@ -25,7 +25,7 @@ def bars(monkeypatch):
 
 def _nominal():
     from fivelink_drake.engines import make_walker
-    from fivelink_drake.sim.nominal import nominal_state
+    from fivelink_drake.nominal import nominal_state
     return nominal_state(1, make_walker("fast").step)
 
 
@@ -47,7 +47,7 @@ def test_the_bar_counts_steps_and_estimates_the_total(bars, capsys):
 
 
 def test_chunks_on_an_executor_count_steps_too(bars):
-    from fivelink_drake.analysis.mesh.executors import make_executor
+    from fivelink_drake.analysis.executors import make_executor
     table = mcm.simulate_lives(_nominal(), 20, mcm.SlopeSampler(0.0, 4.0), 1, max_steps=500, seed=1,
                                progress=True, executor=make_executor("serial"), chunk=5)
     n, total, ended = bars[0].history[-1]

@@ -6,7 +6,7 @@ from fivelink_drake.control.params import CONTROLLERS
 from fivelink_drake.fast.walker import FastWalker
 from fivelink_drake.model.terrain import RandomSlopes, SineTerrain
 from fivelink_drake.plots.figures import step_trajectory
-from fivelink_drake.sim.nominal import reference_guess
+from fivelink_drake.nominal import reference_guess
 from fivelink_drake.sim.resimulate import middle_step, resimulate_step
 from fivelink_drake.sim.walker import Walker, WalkerOptions
 

@@ -5,7 +5,7 @@ import pytest
 from conftest import DEG
 from fivelink_drake.control.params import CONTROLLERS
 from fivelink_drake.model.terrain import Ramps, SineTerrain
-from fivelink_drake.sim.nominal import reference_guess
+from fivelink_drake.nominal import reference_guess
 from fivelink_drake.sim.walker import Walker, WalkerOptions
 
 # Fig. 4's ranges (deg, deg/s); controlled rates "near zero" taken as within 20 deg/s.

@@ -4,12 +4,12 @@ The step map (`fast.step`) ends a step at touchdown or at one of its own failure
 `fast.step.FAILURE_NAMES`: a knee, the hip or the torso top on the ground, the 3 s timeout,
 non-finite, invalid input). The optional failures of a model file's ``[failures]``
 (`model.spec.FailureSet`) and the unilateral-contact checks are read off the step's
-diagnostics afterwards, here, so every user of the compiled map names them alike — the mesh and
-Monte Carlo (`analysis.mesh.executors.step_rows`), `fast.walker.FastWalker` and
-`engines.step_rows` — and with the Drake walker's names (`sim.walker.WalkerOptions`):
+diagnostics afterwards, here, by the map itself (`fast.stepmap.FastStepMap.apply_failures`,
+which every user of the compiled map goes through: the mesh and Monte Carlo, `fast.walker.FastWalker`,
+`engines.step_rows`), with the Drake walker's names (`sim.walker.WalkerOptions`):
 
-* ``timeout``: the step took longer than ``timeout_s`` (only when timeout_s < 3 s, the map's
-  own limit);
+* ``timeout``: the step took longer than ``timeout_s`` (only when timeout_s < the map's own
+  limit, `model.spec.MAX_STEP_TIME_S`);
 * ``scuff``: the swing foot reached deeper than ``scuff_tolerance_m`` below the ground before
   touchdown was armed (`StepDiagnostics.scuff_depth`, m);
 * ``impact_slip``: the impulse of the impact that started the step needs |Ft/Fn| > µs (Table
@@ -20,30 +20,30 @@ Monte Carlo (`analysis.mesh.executors.step_rows`), `fast.walker.FastWalker` and
   starting impact is ≤ 0 m/s (Westervelt et al., ch. 3).
 
 A step that breaks several rules gets the last of that list it breaks (lift-off wins, timeout
-loses); a diagnostic that is NaN breaks its rule. The codes are appended to the map's
-(`failure_names()`), so a stored code keeps its meaning.
+loses); a diagnostic that is NaN breaks its rule. The names are `records.FAILURE_NAMES`, one
+table, the map's own codes first and these appended, so a stored code keeps its meaning.
 """
 from __future__ import annotations
 
 import numpy as np
 
-# Failure codes added to the step map's (`fast.step.FAILURE_NAMES`): appended only.
-CONTACT_FAILURES = ("no_liftoff", "stance_liftoff")
-MODEL_FAILURES = ("slip", "impact_slip", "scuff")
-# The per-row arrays `apply_failure_set` reads (SI units, as `StepDiagnostics`).
+from ..model.spec import MAX_STEP_TIME_S
+from ..records import CONTACT_FAILURES, FAILURE_CODES, FAILURE_NAMES, MODEL_FAILURES  # noqa: F401 - re-exported
+
+# The per-row arrays `apply_failure_set` reads (SI units, as `records.StepDiagnostics`).
 RULE_FIELDS = ("codes", "duration", "max_friction_ratio", "min_normal_force", "impulse_ratio",
                "liftoff_velocity", "scuff_depth")
 
 
 def failure_names() -> list:
-    """Every failure code's name: the step map's 0–7, then `CONTACT_FAILURES`, `MODEL_FAILURES`."""
-    from .step import FAILURE_NAMES  # lazy: importing this module does not load numba
-    return list(FAILURE_NAMES) + list(CONTACT_FAILURES) + list(MODEL_FAILURES)
+    """Every failure code's name (`records.FAILURE_NAMES`): the step map's 0–7, then
+    `CONTACT_FAILURES`, `MODEL_FAILURES`."""
+    return list(FAILURE_NAMES)
 
 
 def failure_codes() -> dict:
     """{name: code} of `failure_names()`."""
-    return {name: code for code, name in enumerate(failure_names())}
+    return dict(FAILURE_CODES)
 
 
 def has_rules(failures, liftoff: bool) -> bool:
@@ -62,7 +62,7 @@ def apply_failure_set(out: dict, failures, liftoff: bool, mu_s) -> np.ndarray:
     ok = codes == 0
     rules = []
     if failures is not None:
-        rules += [(out["duration"] > failures.timeout_s, "timeout")] if failures.timeout_s < 3.0 else []
+        rules += [(out["duration"] > failures.timeout_s, "timeout")] if failures.timeout_s < MAX_STEP_TIME_S else []
         rules += [(~(out["scuff_depth"] <= failures.scuff_tolerance_m), "scuff")] if failures.scuff else []
         rules += [(~(out["impulse_ratio"] <= mu_s), "impact_slip")] if failures.impact_friction else []
         rules += [(~(out["max_friction_ratio"] <= mu_s), "slip")] if failures.friction else []
@@ -70,15 +70,6 @@ def apply_failure_set(out: dict, failures, liftoff: bool, mu_s) -> np.ndarray:
         rules += [(~(out["min_normal_force"] > 0), "stance_liftoff"), (~(out["liftoff_velocity"] > 0), "no_liftoff")]
     for bad, name in rules:
         codes[ok & bad] = names.index(name)
-    if failures is not None and failures.timeout_s < 3.0:  # a knee, hip or torso failure after timeout_s came too late
+    if failures is not None and failures.timeout_s < MAX_STEP_TIME_S:  # a knee, hip or torso failure after timeout_s came too late
         codes[~ok & (np.asarray(out["duration"]) > failures.timeout_s)] = names.index("timeout")
     return codes
-
-
-def step_failure(diagnostics, failures, liftoff: bool, mu_s) -> str | None:
-    """`apply_failure_set` on one completed step (its `sim.log.StepDiagnostics`): the name of the
-    failure it breaks, or None."""
-    out = {f: np.array([getattr(diagnostics, f)], dtype=float) for f in RULE_FIELDS[1:]}
-    out["codes"] = np.zeros(1, np.int64)
-    code = int(apply_failure_set(out, failures, liftoff, mu_s)[0])
-    return None if code == 0 else failure_names()[code]

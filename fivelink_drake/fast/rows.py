@@ -20,9 +20,9 @@ RESULTS (``.csv`` or ``.npy``, by extension), one row per input row, columns `RE
     duration (s), length (m), peak_torque_1..4 (N m), max_friction_ratio, min_normal_force (N),
     impulse_ratio, liftoff_velocity (m/s), scuff_depth (m)
 
-``code`` is the failure code (0 = ok; `fast.kernels.FAILURE_NAMES`: 1 stance_knee, 2
-swing_knee, 3 hip, 4 torso_top, 5 timeout, 6 non_finite, 7 invalid_state) and ``failure`` its
-name. The ``.npy`` form is a float array of the same columns without ``failure``.
+``code`` is the failure code (0 = ok; `records.FAILURE_NAMES`: 1 stance_knee, 2 swing_knee,
+3 hip, 4 torso_top, 5 timeout, 6 non_finite, 7 invalid_state, then a model's failure set's) and
+``failure`` its name; the diagnostics are `records.DIAG_NAMES`. The ``.npy`` form is a float array of the same columns without ``failure``.
 Non-finite diagnostics (e.g. an infinite friction ratio) are written as ``inf``/``nan``.
 """
 from __future__ import annotations
@@ -34,8 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from ..model.coordinates import state_range_error
-from .failures import failure_names
-from .kernels import DIAG_NAMES
+from ..records import DIAG_FIELDS, DIAG_NAMES, FAILURE_NAMES
 
 ROW_COLUMNS = ("controller", "slope_deg", "q1", "q2", "q3", "q4", "q5", "qd1", "qd2", "qd3", "qd4", "qd5")
 STATE_COLUMNS = ROW_COLUMNS[2:]
@@ -123,9 +122,7 @@ def read_rows(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def result_table(result) -> np.ndarray:
     """The numeric result columns (`NUMERIC_RESULT_COLUMNS`) of a `BatchResult` as (N, M)."""
     n = len(result.codes)
-    diag = np.column_stack([result.duration, result.length, result.peak_torque, result.max_friction_ratio,
-                            result.min_normal_force, result.impulse_ratio, result.liftoff_velocity,
-                            result.scuff_depth]).reshape(n, len(DIAG_NAMES))
+    diag = np.column_stack([getattr(result, f) for f in DIAG_FIELDS]).reshape(n, len(DIAG_NAMES))
     return np.column_stack([np.arange(n), result.controllers, result.slopes_deg, result.codes,
                             result.x_next * DEG, result.x_end * DEG, diag]).reshape(n, len(NUMERIC_RESULT_COLUMNS))
 
@@ -146,5 +143,5 @@ def write_results(path, result) -> None:
         for i, row in enumerate(T):
             vals = [repr(float(v)) for v in row]
             code = int(row[3])
-            out = [str(int(row[0])), str(int(row[1])), vals[2], str(code), failure_names()[code]] + vals[4:]
+            out = [str(int(row[0])), str(int(row[1])), vals[2], str(code), FAILURE_NAMES[code]] + vals[4:]
             w.writerow(out)

@@ -50,6 +50,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from ..records import DIAG_FIELDS, DIAG_INDEX, DIAG_NAMES, MAP_FAILURES, NDIAG  # noqa: F401 - re-exported
+from ..model.spec import MAX_STEP_TIME_S
 from .closed_loop import NTERMS, closed_loop_sat, closed_loop_trig, no_terms, state_trig
 from .control_law import SWITCH_FOOT_PASSES, q4_switch, torque_limit
 from .guards import G_ARM, G_PHASE, NG, ground_slope, swing_foot_x
@@ -57,16 +59,11 @@ from .impact import impact
 from .integrate import MULTIRATE, NWORK, RK4_SAT, advance_terms, guards_at, locate
 from .settings import DEFAULT_STEPS
 
-# failure codes (0 = ok); names match the Drake walker's causes
-OK, STANCE_KNEE, SWING_KNEE, HIP, TORSO_TOP, TIMEOUT, NON_FINITE, INVALID_STATE = range(8)
-FAILURE_NAMES = ("ok", "stance_knee", "swing_knee", "hip", "torso_top", "timeout", "non_finite",
-                 "invalid_state")
-
-DIAG_NAMES = ("duration", "length", "peak_torque_1", "peak_torque_2", "peak_torque_3", "peak_torque_4",
-              "max_friction_ratio", "min_normal_force", "impulse_ratio", "liftoff_velocity", "scuff_depth")
-NDIAG = len(DIAG_NAMES)
-D_DUR, D_LEN, D_PEAK, D_RATIO, D_MINFN, D_IMPR, D_LIFT, D_SCUFF = 0, 1, 2, 6, 7, 8, 9, 10
-MAX_STEP_TIME = 3.0  # s
+# failure codes (0 = ok) and the diag layout: `records` (one table, the Drake walker's names)
+OK, STANCE_KNEE, SWING_KNEE, HIP, TORSO_TOP, TIMEOUT, NON_FINITE, INVALID_STATE = range(len(MAP_FAILURES))
+FAILURE_NAMES = MAP_FAILURES
+D_DUR, D_LEN, D_PEAK, D_RATIO, D_MINFN, D_IMPR, D_LIFT, D_SCUFF = (DIAG_INDEX[f] for f in DIAG_FIELDS)
+MAX_STEP_TIME = MAX_STEP_TIME_S  # s, `model.spec`'s (a failure set's timeout_s ≤ it)
 SAT_H = DEFAULT_STEPS["rk4"]  # s, RK4_SAT's step for a saturated multirate row (module docstring)
 SAT_MARGIN = 0.05  # a row is re-run saturated once a sampled peak torque exceeds (1 - this) limit
 _EVENT_CODES = (-1, -1, OK, STANCE_KNEE, SWING_KNEE, HIP, TORSO_TOP)  # by guard index

@@ -62,7 +62,6 @@ not to 1e-10.
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 
@@ -70,67 +69,24 @@ import numpy as np
 
 from ..control.params import CONTROLLERS, ControllerParams
 from ..model.terrain import MAX_SLOPE_DEG
-from ..sim.log import StepDiagnostics, StepRecord, check_state
+from .. import records
+from ..records import BatchResult, StepRecord, check_state  # noqa: F401 - BatchResult re-exported
 from . import kernels as kn
+from .failures import apply_failure_set, has_rules
 from .settings import DEFAULT_H, DEFAULT_METHOD, DEFAULT_STEPS, KERNEL_VERSION  # noqa: F401 - re-exported
 
-FAILURE_NAMES = kn.FAILURE_NAMES
+FAILURE_NAMES = records.FAILURE_NAMES  # every code's name: one table (the map's own are codes 0-7)
 FAILURE_CODES = {name: code for code, name in enumerate(FAILURE_NAMES)}
 METHODS = kn.METHODS
 _NO_TERMS = np.zeros((0, 2))
-
-
-@dataclasses.dataclass
-class BatchResult:
-    """Result of `FastStepMap.step_batch` for N rows (rad, rad/s, SI).
-
-    x_next (N, 10): next pre-impact state, NaN where the step failed; x_end (N, 10): where the
-    step ended (== x_next on success); codes (N,) int: failure code, 0 = ok (`FAILURE_NAMES`);
-    the StepDiagnostics fields as arrays (peak_torque is (N, 4)); rhs_evals (N,) per row.
-    """
-
-    x_next: np.ndarray
-    x_end: np.ndarray
-    codes: np.ndarray
-    duration: np.ndarray
-    length: np.ndarray
-    peak_torque: np.ndarray
-    max_friction_ratio: np.ndarray
-    min_normal_force: np.ndarray
-    impulse_ratio: np.ndarray
-    liftoff_velocity: np.ndarray
-    scuff_depth: np.ndarray
-    rhs_evals: np.ndarray
-    controllers: np.ndarray
-    slopes_deg: np.ndarray
-
-    @property
-    def failure_names(self) -> list:
-        return [FAILURE_NAMES[c] for c in self.codes]
-
-    @property
-    def ok(self) -> np.ndarray:
-        return self.codes == 0
-
-    def __len__(self):
-        return len(self.codes)
-
-    def diagnostics(self, i: int) -> StepDiagnostics:
-        return StepDiagnostics(duration=float(self.duration[i]), length=float(self.length[i]),
-                               peak_torque=self.peak_torque[i].copy(),
-                               max_friction_ratio=float(self.max_friction_ratio[i]),
-                               min_normal_force=float(self.min_normal_force[i]),
-                               impulse_ratio=float(self.impulse_ratio[i]),
-                               liftoff_velocity=float(self.liftoff_velocity[i]),
-                               scuff_depth=float(self.scuff_depth[i]))
 
 
 class FastStepMap:
     """The compiled step map. ``step_batch(X, controllers, slopes_deg)`` runs N rows in parallel.
 
     model: a model file's name, path or `model.spec.ModelSpec` (its Table I, read back through
-    its URDF's plant, and its controllers; the failure set is applied above the map, by
-    `analysis.mesh.executors.step_rows`); controllers: {id: ControllerParams} (default: the model's,
+    its URDF's plant, its controllers, and its failure set, which `step_batch` applies to every
+    row: `apply_failures`); controllers: {id: ControllerParams} (default: the model's,
     or the shipped `CONTROLLERS`); plant: a Drake plant to read Table I from (default: the
     URDF's floating plant); method: the integrator,
     "multirate" or "rk4" (`METHODS`, module docstring; default `DEFAULT_METHOD`); h: its step (s),
@@ -139,6 +95,8 @@ class FastStepMap:
 
     def __init__(self, controllers=None, plant=None, params=None, h=None, method=None, model=None):
         self.model = None if model is None else _model_spec(model)
+        self.failures = None if self.model is None else self.model.failures
+        self.mu_s = None if self.model is None else float(self.model.mu_s)
         if self.model is not None:
             from ..control.params import controllers_from_model
             from ..model.parameters import ModelParameters
@@ -252,7 +210,7 @@ class FastStepMap:
         return GX, np.ascontiguousarray(GC, dtype=np.float64), ST
 
     # --- the map ------------------------------------------------------------------------------
-    def step_batch(self, X, controllers, slopes_deg, *, foot_world=None, sine_terms=None,
+    def step_batch(self, X, controllers, slopes_deg, *, check_liftoff=None, foot_world=None, sine_terms=None,
                    ground_z=None) -> BatchResult:
         """N steps in parallel. Row r's ground (world x, z) is
 
@@ -265,7 +223,8 @@ class FastStepMap:
         foot; eq. 11's terrain itself is slope 0, ground_z 0. Clearances (touchdown, failures,
         scuff) are heights over h; the diagnostics' ground frame is h's at the stance foot.
         Without sine terms and with the default ground_z the result does not depend on
-        foot_world and is bit-identical to the plain ramp map.
+        foot_world and is bit-identical to the plain ramp map. The model's failure set is
+        applied to the rows (`apply_failures`, check_liftoff as there).
         """
         X, cidx, s, cids = self.validate(X, controllers, slopes_deg)
         n = X.shape[0]
@@ -274,20 +233,30 @@ class FastStepMap:
         diag = np.empty((n, kn.NDIAG)); codes = np.empty(n, np.int64); counts = np.zeros((n, 2))
         if n:
             kn.step_batch(X, self.K, self.CP, cidx, s, GX, GC, ST, self.h, self.method_code, x_next, x_end, diag, codes, counts)
-        return BatchResult(x_next, x_end, codes, diag[:, kn.D_DUR], diag[:, kn.D_LEN],
-                           diag[:, kn.D_PEAK:kn.D_PEAK + 4], diag[:, kn.D_RATIO], diag[:, kn.D_MINFN],
-                           diag[:, kn.D_IMPR], diag[:, kn.D_LIFT], diag[:, kn.D_SCUFF], counts[:, 0],
-                           cids, s)
+        return self.apply_failures(BatchResult.from_vectors(x_next, x_end, codes, diag, counts[:, 0], cids, s),
+                                   check_liftoff)
+
+    def apply_failures(self, r: BatchResult, check_liftoff=None) -> BatchResult:
+        """`r` (in place) with the model's failure set applied to its codes and x_next
+        (`fast.failures.apply_failure_set`, the one implementation both engines' batches and the
+        fast walker use). check_liftoff: the lift-off checks (no_liftoff, stance_liftoff) on or
+        off; None: the failure set's ``liftoff``."""
+        liftoff = bool(self.failures is not None and self.failures.liftoff) if check_liftoff is None else bool(check_liftoff)
+        if has_rules(self.failures, liftoff):
+            r.codes = apply_failure_set(vars(r), self.failures, liftoff, self.mu_s)
+            r.x_next = np.where(r.ok[:, None], r.x_next, np.nan)
+        return r
 
     def step(self, x_pre, controller: int, slope_deg: float, index: int = 0, *, foot_world=(0.0, 0.0),
-             sine_terms=None, ground_z=None) -> StepRecord:
+             sine_terms=None, ground_z=None, check_liftoff=None) -> StepRecord:
         """One step, as a `StepRecord` like `Walker.step` (stance foot at foot_world, default the
-        origin; ground as in `step_batch`)."""
+        origin; ground and failure set as in `step_batch`)."""
         x = check_state(x_pre)
         r = self.step_batch(x[None], [controller], [slope_deg], foot_world=np.asarray(foot_world, float)[None],
-                            sine_terms=sine_terms, ground_z=None if ground_z is None else [ground_z])
+                            sine_terms=sine_terms, ground_z=None if ground_z is None else [ground_z],
+                            check_liftoff=check_liftoff)
         code = int(r.codes[0])
-        failure = None if code == 0 else FAILURE_NAMES[code]
+        failure = None if code == 0 else r.failure_names[0]
         return StepRecord(index=index, controller=int(controller), slope_deg=float(slope_deg),
                           x_pre=None if failure else r.x_next[0].copy(), failure=failure,
                           x_end=r.x_end[0].copy(), t_end=float(r.duration[0]),
@@ -328,7 +297,7 @@ def walk_rows(n: int, fast: "FastStepMap | None" = None, seed: int = 0, sigma_de
     rng = np.random.default_rng(seed)
     ids = np.array(fast.ids)
     if nominal is None:
-        from ..sim.nominal import nominal_state
+        from ..nominal import nominal_state
         nominal = {c: nominal_state(c, fast.step) for c in fast.ids}
     starts = np.array([nominal[c] for c in fast.ids])
     X = starts[rng.integers(len(ids), size=walkers)]

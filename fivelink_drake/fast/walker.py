@@ -5,8 +5,8 @@ slope_deg)`` return the same `WalkLog` / `StepRecord` objects as the Drake walke
 conventions: the walk starts with the impact at x0 with the impacting foot at the world origin
 (the first stance foot is (0, 0)); the stance foot of step k+1 is the swing foot's world position
 at step k's touchdown; step k's ground is ``terrain.ground_for_step(k, stance_foot)`` and its
-controller ``policy(x_pre, ground, k)`` (`sim.policy.make_policy`: an id, ``"random"``, a
-callable, or a `sim.policy.Chooser` such as `analysis.questions.policies.SimpleSwitching` or `Optimal`); `StepRecord.foot` is the stance foot in the world, ``t_end`` the cumulative time of the
+controller ``policy(x_pre, ground, k)`` (`policy.make_policy`: an id, ``"random"``, a
+callable, or a `policy.Chooser` such as `analysis.questions.policies.SimpleSwitching` or `Optimal`); `StepRecord.foot` is the stance foot in the world, ``t_end`` the cumulative time of the
 step's end, ``slope_deg`` the ground's nominal slope (for a height field: the local slope at the
 stance foot, as `HeightFunction.ground_for_step` gives it).
 
@@ -39,11 +39,10 @@ import math
 import numpy as np
 
 from ..model.terrain import Ground, HeightFunction, Level, SineTerrain, Terrain, check_slope
-from ..sim.log import StepDiagnostics, StepRecord, WalkLog, check_state
-from ..sim.policy import make_policy
+from ..policy import make_policy
+from ..records import BatchResult, StepDiagnostics, StepRecord, WalkLog, check_state
 from . import kernels as kn
-from .failures import has_rules, step_failure
-from .stepmap import FAILURE_NAMES, FastStepMap
+from .stepmap import FastStepMap
 
 _NO_TERMS = np.zeros((0, 2))
 
@@ -101,11 +100,9 @@ class FastWalker:
             model = getattr(fast, "model", None)
         self.model = model
         self.failures = None if model is None else model.failures
-        self.mu_s = None if model is None else float(model.mu_s)
         if check_liftoff is None and self.failures is not None:
             check_liftoff = self.failures.liftoff
         self.check_liftoff = bool(check_liftoff)
-        self._rules = self.failures is not None and has_rules(self.failures, False)
         if fast is None:
             fast = (FastStepMap(controllers, params=params, h=h, method=method) if model is None
                     else FastStepMap(controllers, params=params, h=h, method=method, model=model))
@@ -122,12 +119,7 @@ class FastWalker:
         stance foot (at the origin), like `Walker.step`."""
         self._check_controller(controller)
         check_slope(slope_deg)
-        rec = self.fast.step(x_pre, controller, slope_deg)
-        if rec.failure is None and self.model is not None and has_rules(self.failures, self.check_liftoff):
-            failure = step_failure(rec.diagnostics, self.failures, self.check_liftoff, self.mu_s)
-            if failure is not None:
-                rec = dataclasses.replace(rec, failure=failure, x_pre=None)
-        return rec
+        return self.fast.step(x_pre, controller, slope_deg, check_liftoff=self.check_liftoff)
 
     def walk(self, x0, steps: int, controller=1, terrain: Terrain | None = None, seed: int = 0,
              progress=None) -> WalkLog:
@@ -160,14 +152,13 @@ class FastWalker:
             code = kn.step_one(x, K, cps[cid], slope, foot[0], gc0, ST, hs[cid], method, x_next, x_end,
                                diag, counts)
             t_end = t + diag[kn.D_DUR]
-            failure = None if code == kn.OK else FAILURE_NAMES[code]
-            if failure is None and self.check_liftoff and not diag[kn.D_MINFN] > 0:
-                failure = "stance_liftoff"  # the stance foot would have to pull on the ground
-            if failure is None and self._rules:  # the model's failure set (lift-off checked above)
-                failure = step_failure(_diagnostics(diag), self.failures, False, self.mu_s)
+            r = self.fast.apply_failures(BatchResult.from_vectors(x_next[None], x_end[None], np.array([code]), diag[None],
+                                                                  counts[:1], np.array([cid]), np.array([slope])),
+                                         self.check_liftoff)  # the map's failure set, lift-off included
+            failure = None if r.ok[0] else r.failure_names[0]
             log.records.append(StepRecord(
                 index=k, controller=cid, slope_deg=ground.slope_deg, x_pre=None if failure else x_next,
-                failure=failure, x_end=x_end, t_end=t_end, foot=foot, diagnostics=_diagnostics(diag)))
+                failure=failure, x_end=x_end, t_end=t_end, foot=foot, diagnostics=StepDiagnostics.from_vector(diag)))
             if failure:
                 log.failure = failure
                 break
@@ -227,14 +218,6 @@ class FastWalker:
                                scuff_depth=0.0)
         return StepRecord(index=k, controller=cid, slope_deg=ground.slope_deg, x_pre=None, failure="no_liftoff",
                           x_end=x_plus, t_end=t, foot=foot, diagnostics=diag)
-
-
-def _diagnostics(d) -> StepDiagnostics:
-    return StepDiagnostics(duration=float(d[kn.D_DUR]), length=float(d[kn.D_LEN]),
-                           peak_torque=d[kn.D_PEAK:kn.D_PEAK + 4].copy(),
-                           max_friction_ratio=float(d[kn.D_RATIO]), min_normal_force=float(d[kn.D_MINFN]),
-                           impulse_ratio=float(d[kn.D_IMPR]), liftoff_velocity=float(d[kn.D_LIFT]),
-                           scuff_depth=float(d[kn.D_SCUFF]))
 
 
 def _swing_foot(K, x):

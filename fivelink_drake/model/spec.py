@@ -51,6 +51,7 @@ TABLE_I_KEYS = ("m_torso", "m_femur", "m_tip", "I_torso", "I_femur", "I_tip", "l
 GAINS = tuple(f"{g}_{o}" for g in ("tau", "k", "alpha") for o in OUTPUTS)
 PARAMETERS = TABLE_I_FIELDS + ("mu_s",) + GAINS + REFERENCES + ("torque_limit",)
 CONTROLLER_PARAMETERS = GAINS + REFERENCES
+MAX_STEP_TIME_S = 3.0  # s: the longest step the engines integrate (a failure set's timeout_s is at most this)
 
 
 class ModelFileError(ValueError):
@@ -68,7 +69,7 @@ class FailureSet:
     (`scuff`); liftoff: the unilateral-contact checks (`stance_liftoff`, `no_liftoff`).
     """
 
-    timeout_s: float = 3.0
+    timeout_s: float = MAX_STEP_TIME_S
     friction: bool = False
     impact_friction: bool = False
     scuff: bool = False
@@ -76,8 +77,8 @@ class FailureSet:
     liftoff: bool = False
 
     def __post_init__(self):
-        if not 0 < self.timeout_s <= 3.0:
-            raise ValueError(f"failures.timeout_s must lie in (0, 3] s, got {self.timeout_s}")
+        if not 0 < self.timeout_s <= MAX_STEP_TIME_S:
+            raise ValueError(f"failures.timeout_s must lie in (0, {MAX_STEP_TIME_S:g}] s, got {self.timeout_s}")
         if not self.scuff_tolerance_m >= 0:
             raise ValueError(f"failures.scuff_tolerance_m must be >= 0 m, got {self.scuff_tolerance_m}")
 

@@ -40,6 +40,7 @@ from ..control.params import CONTROLLERS
 from ..model.coordinates import floating_positions
 from ..model.dynamics import SwingDynamics
 from ..model.impact import ImpactModel, ImpactResult
+from ..model.spec import MAX_STEP_TIME_S
 from ..model.terrain import Ground, Terrain
 
 FAILURE_POINTS = ("stance_knee", "swing_knee", "hip", "torso_top")
@@ -85,7 +86,7 @@ Policy = Callable[[np.ndarray, Ground, int], int]
 
 class FiveLinkHybrid(LeafSystem):
     def __init__(self, terrain: Terrain, policy: Policy, dynamics: SwingDynamics | None = None,
-                 impact: ImpactModel | None = None, max_step_time: float = 3.0,
+                 impact: ImpactModel | None = None, max_step_time: float = MAX_STEP_TIME_S,
                  on_event: Callable[[ImpactEvent], None] | None = None,
                  impact_check: Callable[[ImpactResult, Ground, tuple], str | None] | None = None,
                  controllers=None):

@@ -16,7 +16,7 @@ from __future__ import annotations
 import dataclasses
 
 from ..model.terrain import Ground, Terrain, ramp
-from .log import WalkLog, check_state
+from ..records import WalkLog, check_state
 
 _OTHER_LEG = {"a": "b", "b": "a"}
 

@@ -9,7 +9,7 @@ SceneGraph drawn by Drake's `MeshcatVisualizer` (`visualize=True`).
   foot, stopped at the next touchdown: a `StepRecord` with the next pre-impact state or a
   failure cause, and the step's diagnostics.
 * ``walker.walk(x0, steps, controller_or_policy, terrain, seed)``: many steps in one
-  ``Simulator.AdvanceTo``; a `WalkLog`. The policy may be a `sim.policy.Chooser` (the analysis
+  ``Simulator.AdvanceTo``; a `WalkLog`. The policy may be a `policy.Chooser` (the analysis
   policies are), choosing each step's controller from the state and the step's slope.
 
 ``Walker(model=spec)`` runs a model file (`model.spec.ModelSpec`, e.g. ``load_model("literal")``)
@@ -39,10 +39,11 @@ from ..control.params import CONTROLLERS, controllers_from_model
 from ..control.smc import SlidingModeController
 from ..model.dynamics import SwingDynamics
 from ..model.impact import ImpactModel
+from ..model.spec import MAX_STEP_TIME_S
 from ..model.terrain import Level, Terrain, check_slope, ramp
 from .hybrid import FiveLinkHybrid, ImpactEvent, Mode
-from .log import StepDiagnostics, StepRecord, WalkLog, check_state
-from .policy import make_policy
+from ..records import StepDiagnostics, StepRecord, WalkLog, check_state
+from ..policy import make_policy
 
 
 @dataclasses.dataclass(frozen=True)
@@ -74,7 +75,7 @@ class WalkerOptions:
     integrator: str = "runge_kutta3"
     accuracy: float = 1e-4
     max_step_size: float = 1e-2
-    max_step_time: float = 3.0
+    max_step_time: float = MAX_STEP_TIME_S
     friction_limit: float | None = None
     check_liftoff: bool = False
     record_trajectory: bool = False
@@ -205,7 +206,7 @@ class Walker:
         """Walk up to `steps` steps from pre-impact x0.
 
         controller: an id (1, 2), ``"random"`` (uniform each step, seeded), a policy
-        ``f(x_pre, ground, step) -> id``, or a `sim.policy.Chooser` such as the analysis
+        ``f(x_pre, ground, step) -> id``, or a `policy.Chooser` such as the analysis
         policies (`analysis.questions.policies`: Fixed, Random, SimpleSwitching, Optimal), called with
         ``chooser_rng(seed, step)``, the state and the step's slope. terrain: a `Terrain` (default level).
         progress: optional callable, called with each touchdown's `ImpactEvent`.

@@ -34,7 +34,7 @@ is stepped only on the columns its selecting probes weigh at least w, and every 
 never stepped borrows the transition of the nearest point that stepped that column (`_borrow`;
 the artifact's ``borrowed_from``).
 With ``nominal_seeds = true`` the first seeds are the controllers' nominal (level-ground)
-pre-impact states (`sim.nominal`), recorded in the metadata as ``nominal_points``.
+pre-impact states (`nominal`), recorded in the metadata as ``nominal_points``.
 
 Determinism: an iteration's rows are (parent index, column) in that order; its new points are
 admitted in that order (a candidate is admitted unless it lies within the threshold of an
@@ -62,7 +62,7 @@ from scipy.spatial import cKDTree
 from .artifact import atomic_savez, load_npz, save_mesh
 from .config import MeshConfig
 from .checkpoint import Checkpoints
-from .executors import RESULT_FIELDS, SerialExecutor, failure_names
+from ..executors import RESULT_FIELDS, SerialExecutor, failure_names
 from .guided import GuidedGrowth, origin_of
 
 SEED_WARMUP_STEPS = 5  # steps walked before the seed states are recorded (start-up transient)
@@ -114,7 +114,7 @@ def observe_seed_states(config: MeshConfig, engine: str = "fast", model=None, co
     from ...control.sets import non_default
     from ...engines import make_walker
     from ...model.terrain import SineTerrain
-    from ...sim.nominal import reference_guess
+    from ...nominal import reference_guess
     cset = non_default(controllers, model)
     known = (CONTROLLERS if model is None else controllers_from_model(model)) if cset is None else cset.by_id()
     controllers = {c: known[c] for c in config.controllers}
@@ -134,7 +134,7 @@ def observe_seed_states(config: MeshConfig, engine: str = "fast", model=None, co
             falls.append(f"{log.failure} at step {len(log.steps)}")
     seeds = np.vstack(found)[:config.seed_states]
     if config.nominal_seeds:
-        from ...sim.nominal import nominal_state
+        from ...nominal import nominal_state
         seeds = np.vstack([[nominal_state(c, walker.step, controllers) for c in config.controllers], seeds])
     return seeds
 

@@ -15,7 +15,7 @@ import math
 import numpy as np
 
 from .artifact import ArtifactError, atomic_savez, atomic_write_text, load_npz
-from .executors import RESULT_FIELDS
+from ..executors import RESULT_FIELDS
 
 
 class Checkpoints:
@@ -52,7 +52,7 @@ class Checkpoints:
 
     def _metric(self) -> np.ndarray:
         """L / radius_scale of `analysis.mesh.metric`, computed once and kept in the checkpoint."""
-        from .executors import step_rows
+        from ..executors import step_rows
         from .metric import metric_map
         path = self.ckpt / "metric.npz"
         if path.exists():

@@ -114,7 +114,7 @@ class GuidedGrowth:
     def _walks(self, P, questions, sel, rng, round_):
         """`guide.walk_states` for the guided probes: ``guide_walk_lives`` walkers each, half from
         its nominal point, half from its quasi-stationary draws, on the real map."""
-        from .executors import step_rows
+        from ..executors import step_rows
         from .guide import walk_states
         from ..chain.markov import column_weights, start_controller
         c = self.config

@@ -91,7 +91,7 @@ class GapTask:
 def point_lengths(mesh) -> np.ndarray:
     """(n,) the step length (m) that ends at each mesh point (its pre-impact configuration)."""
     from ...fast.guards import swing_foot_x_rows
-    from ..mesh.executors import step_map
+    from ..executors import step_map
     return swing_foot_x_rows(np.ascontiguousarray(mesh.P), step_map(mesh.model, mesh.controller_set).K)
 
 

@@ -30,7 +30,7 @@ import numpy as np
 
 from ..chain.markov import mesh_controllers, start_controller
 from ..mesh.artifact import check_model_hash, load_mesh, mesh_controller_set, mesh_model, question_controllers, question_model
-from ..mesh.executors import settled_nominal
+from ..executors import settled_nominal
 
 
 class Mesh(Mapping):
@@ -133,7 +133,7 @@ class Mesh(Mapping):
     def nominal_state(self, controller, model=None) -> np.ndarray:
         """The nominal pre-impact state a simulation of the question starts from: the mesh's own
         point when the mesh was seeded with it (chain and simulation then start from the same
-        state), else settled with the compiled map (`sim.nominal`)."""
+        state), else settled with the compiled map (`nominal`)."""
         c = start_controller(controller, self.controllers)
         known = self.meta.get("nominal_points") or {}
         if str(c) in known:

@@ -11,8 +11,8 @@ A `Policy` offers
   (`montecarlo.simulate_lives`), given the pre-impact state x (rad, rad/s) and the coming step's
   true slope (deg), which a look-ahead policy sees only through its own noisy estimate
   e = s + N(0, σn) drawn from `rng`. The same call chooses the controllers of a walk: a `Policy`
-  is a `sim.policy.Chooser`, which both walkers accept (``walk(x0, steps, policy, terrain,
-  seed)``; step k draws from ``sim.policy.chooser_rng(seed, k)``).
+  is a `policy.Chooser`, which both walkers accept (``walk(x0, steps, policy, terrain,
+  seed)``; step k draws from ``policy.chooser_rng(seed, k)``).
 
 Policies: `Fixed` (one controller), `Random` (each controller with probability 1/2),
 `SimpleSwitching` (the paper's: controller 1 when the estimate lies in a band around level
@@ -33,7 +33,7 @@ import functools
 import numpy as np
 from scipy.special import ndtr  # the standard normal CDF
 
-from ...sim.policy import Chooser
+from ...policy import Chooser
 from ..chain.howard import (DISCOUNT, SIGMA_N, best_start, choice_weights, choosable, estimate_bins,  # noqa: F401
                             policy_iteration, slope_grid, table_weights)
 from ..chain.markov import column_weights, mesh_controllers
@@ -47,7 +47,7 @@ BAND = (-1.0, 0.0)
 
 class Policy(Chooser):
     """The interface (module docstring); subclasses set `name` and the two methods. A
-    `sim.policy.Chooser`, so both walkers (`sim.walker.Walker`, `fast.walker.FastWalker`) walk
+    `policy.Chooser`, so both walkers (`sim.walker.Walker`, `fast.walker.FastWalker`) walk
     with it: ``walker.walk(x0, steps, policy, terrain, seed)``."""
 
     name = "policy"

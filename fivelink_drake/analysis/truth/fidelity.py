@@ -66,7 +66,7 @@ class Study:
     """One variant's measurements, each simulated once (`mean`, `gait` memoize)."""
 
     def __init__(self, model, lives: int = 200, max_steps: int = 2000, seed: int = 0):
-        from ..mesh.executors import step_map
+        from ..executors import step_map
         self.model, self.lives, self.max_steps, self.seed = model, lives, max_steps, seed
         self.fast = step_map(model)
         self._means, self._nominal = {}, {}
@@ -74,7 +74,7 @@ class Study:
     def nominal(self, cid: int):
         """(state, None) or (None, why): the controller's settled level-ground state."""
         if cid not in self._nominal:
-            from ...sim.nominal import nominal_state
+            from ...nominal import nominal_state
             try:
                 self._nominal[cid] = (nominal_state(cid, self.fast.step, self.fast.controllers), None)
             except (RuntimeError, ValueError) as err:  # it falls, or its reference guess is no state at all

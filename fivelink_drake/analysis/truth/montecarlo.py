@@ -73,7 +73,7 @@ def controller_chooser(spec, ids):
     policy with a look-ahead sees it only through its own noisy estimate) and, on the footstep
     task, its gap's near edge (m; only a policy with ``sees_gap`` is given it). `spec`: a fixed controller
     id, ``"random"`` (uniform each step), or such a callable (checked at each call)."""
-    from ...sim.policy import checked_choice
+    from ...policy import checked_choice
     ids = sorted(int(i) for i in ids)
     if callable(spec) and getattr(spec, "sees_gap", False):  # the footstep task's policies see the gap too
         return lambda rng, x, slope, gap=None: checked_choice(spec(rng, x, slope, gap), ids)
@@ -156,7 +156,7 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
     model's own controllers). gaps: a `questions.footstep.GapTask`: each step also draws its gap
     (after the slope, before the choice), and a step whose length lands in it fails as ``gap``.
     """
-    from ..mesh.executors import failure_names as names_fn, step_rows
+    from ..executors import failure_names as names_fn, step_rows
     lives, walkers, max_steps = int(lives), int(walkers), int(max_steps)
     if lives < 1 or walkers < 1 or max_steps < 1:
         raise ValueError("lives, walkers and max_steps must be positive integers")
@@ -395,6 +395,6 @@ def _starts(start, controller, ids, mesh, q, lives, seed, model=None, cset=None)
         if mesh is not None:
             return mesh.nominal_state(controller, model)
         from ..chain.markov import start_controller
-        from ..mesh.executors import settled_nominal
+        from ..executors import settled_nominal
         return settled_nominal(start_controller(controller, ids), model, cset)
     return np.asarray(start, float)

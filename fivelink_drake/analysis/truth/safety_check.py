@@ -14,7 +14,7 @@ from collections import Counter
 import numpy as np
 
 from ..chain.nearest import NearestPoint
-from ..mesh.executors import failure_names, step_rows
+from ..executors import failure_names, step_rows
 from ..questions.safety import admissible, adversary_scores, bounds_pair, levels
 
 

@@ -76,7 +76,7 @@ def _lives(model, controller, mu, sigma, lives, seed, max_steps, walkers, execut
     """(LifeTable, None) or (None, why this variant has no nominal state); `cset`: the question's
     controller set (`variant_set`), None for the model's own controllers."""
     from ..chain.markov import start_controller
-    from ..mesh.executors import settled_nominal
+    from ..executors import settled_nominal
     cset = variant_set(cset, model)
     ids = model.controller_ids if cset is None else tuple(range(1, len(cset) + 1))
     try:

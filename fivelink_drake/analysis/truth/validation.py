@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from ..mesh.artifact import json_ready
-from ..mesh.executors import SerialExecutor
+from ..executors import SerialExecutor
 from .montecarlo import question_job, run_question, simulate_many
 
 # (controller, mu, sigma); the first four are Table V's (paper: eq. 15, mesh MC, full simulation)
