@@ -7,7 +7,7 @@ import pytest
 
 from fivelink_drake.analysis.mesh.artifact import load_mesh
 from fivelink_drake.analysis.mesh.config import MeshConfig
-from fivelink_drake.analysis.mesh.executors import make_executor
+from fivelink_drake.analysis.executors import make_executor
 from fivelink_drake.analysis.mesh.guide import guided_selection, probes
 from fivelink_drake.analysis.mesh.build import build_mesh, observe_seed_states
 
@@ -162,8 +162,10 @@ def test_far_successors_leave_the_mesh(tmp_path):
 
 def test_self_snapped_successors_leave_the_mesh(tmp_path):
     """With frontier_self_fails, a successor that lies outside its own point's cell but would
-    be snapped back onto that point goes to the failure state (the step itself is ok); without
-    it the same mesh has such self-snaps, so the test can tell the two apart."""
+    be snapped back onto that point goes to the failure state (the step itself is ok), and
+    every other transition is the plain build's. The tiny build has a few such self-snaps (4 of
+    432 transitions here) but how many rests on its last bits: the rule itself is checked on a
+    hand-made mesh (`test_stepped_self_snaps_and_far_successors_leave_a_hand_made_mesh`)."""
     config = TINY
     seeds = observe_seed_states(config)
     strict = dataclasses.replace(config, frontier_self_fails=True)
@@ -173,7 +175,6 @@ def test_self_snapped_successors_leave_the_mesh(tmp_path):
     (a, _), (b, _) = load_mesh(tmp_path / "plain.npz"), load_mesh(tmp_path / "strict.npz")
     own = np.arange(len(a["P"]))[:, None]
     selfsnap = (a["M"] == own) & (np.nan_to_num(a["dist"]) > config.threshold)
-    assert selfsnap.any()
     assert np.all(b["M"][selfsnap] == len(b["P"])) and np.all(b["cause"][selfsnap] == 0)
     assert np.array_equal(a["M"][~selfsnap], b["M"][~selfsnap])
 
@@ -273,20 +274,43 @@ def test_guided_points_step_only_the_columns_their_probes_use(tmp_path, capsys):
         capsys.readouterr().out
 
 
-def _lending(P, M, d2, stepped, self_fails, threshold=0.5):
-    """`GuidedGrowth._borrow` on a hand-made mesh whose metric coordinates are the points
-    themselves: (M, d2, source) after the unstepped rows borrow their nearest lender's transition."""
+def _hand_made(self_fails, far=0.0, threshold=0.5):
+    """A `GuidedGrowth` (the snapping and borrowing of `build.MeshBuilder`) whose metric
+    coordinates are the states themselves, with the given frontier rules."""
     from types import SimpleNamespace
     from fivelink_drake.analysis.mesh.guided import GuidedGrowth
 
     class Mesh(GuidedGrowth):
-        config = SimpleNamespace(frontier_self_fails=self_fails, threshold=threshold)
+        config = SimpleNamespace(frontier_self_fails=self_fails, frontier_far=far, threshold=threshold)
 
         def _z(self, X):
             return np.asarray(X, float)
+    return Mesh()
+
+
+def _lending(P, M, d2, stepped, self_fails, threshold=0.5):
+    """`GuidedGrowth._borrow` on a hand-made mesh: (M, d2, source) after the unstepped rows
+    borrow their nearest lender's transition."""
     M, d2, source = M.copy(), d2.copy(), np.full(M.shape, -1)
-    Mesh()._borrow(np.asarray(P, float), M, d2, source, stepped)
+    _hand_made(self_fails, threshold=threshold)._borrow(np.asarray(P, float), M, d2, source, stepped)
     return M, d2, source
+
+
+def test_stepped_self_snaps_and_far_successors_leave_a_hand_made_mesh():
+    """`_snap` on points 0, 2, 10 of a line (threshold 0.5, two columns): point 0's successors
+    0.9 (its own point from d² 0.81: a self-snap from outside its cell) and 0.3 (its own point
+    from inside), point 1's 0.2 (point 0) and a failed step, point 2's -25 (point 0 from d² 625)
+    and 10.2 (itself from inside). frontier_self_fails sends the first to failure (3),
+    frontier_far = 2 the fifth; the failed step fails either way; d² is kept for each."""
+    P = np.array([[0.0], [2.0], [10.0]])
+    X = np.array([[[0.9], [0.3]], [[0.2], [np.nan]], [[-25.0], [10.2]]])
+    ok = np.isfinite(X[..., 0])
+    plain, d2 = _hand_made(False)._snap(P, X, ok)
+    assert plain.tolist() == [[0, 0], [0, 3], [0, 2]]
+    np.testing.assert_allclose(d2, [[0.81, 0.09], [0.04, np.nan], [625.0, 0.04]])
+    assert _hand_made(True)._snap(P, X, ok)[0].tolist() == [[3, 0], [0, 3], [0, 2]]
+    assert _hand_made(False, far=2.0)._snap(P, X, ok)[0].tolist() == [[0, 0], [0, 3], [3, 2]]
+    assert _hand_made(True, far=2.0)._snap(P, X, ok)[0].tolist() == [[3, 0], [0, 3], [3, 2]]
 
 
 def test_borrowed_self_snaps_from_outside_their_cell_fail_with_the_self_snap_rule():
@@ -339,7 +363,7 @@ def test_a_column_lazy_build_interrupted_mid_round_resumes_to_the_same_mesh(tmp_
     """The rows a round asks for (borrowed transitions to step, new points' columns) are kept in
     the checkpoint: a build stopped inside a guided round and resumed gives the artifact of an
     uninterrupted build."""
-    from fivelink_drake.analysis.mesh.executors import SerialExecutor
+    from fivelink_drake.analysis.executors import SerialExecutor
 
     class Stops(SerialExecutor):
         def __init__(self, after):
