@@ -42,9 +42,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..resources import controller_sets_dir
 from .params import TABLE_II, ControllerParams, controllers_digest
 
-SETS_DIR = Path(__file__).resolve().parents[2] / "configs" / "controllers"
+SETS_DIR = controller_sets_dir()
 REFERENCES = ("q2_ref", "q3_ref", "q4_ref1", "q4_ref2", "q5_ref")  # Table III's columns (deg)
 GAINS = ("tau", "k", "alpha")
 REFERENCE_RANGES = {"q2_ref": (0.0, 360.0), "q3_ref": (-180.0, 180.0), "q4_ref1": (-180.0, 180.0),
@@ -152,6 +153,54 @@ def _num(v) -> str:
 
 def _str(s) -> str:
     return '"' + str(s).replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def controller_id(spec, controllers=None) -> int:
+    """The id a controller is named by, the same way everywhere (`Walker.step`, `Mesh.question`,
+    ``fivelink_drake.walk``).
+
+    Parameters
+    ----------
+    spec : int or str
+        An id (``2``, ``"2"``), a controller's name in `controllers` (``"c2"``, ``"controller 2"``)
+        or, where no controller has a name of that form, ``"cN"`` for id N.
+    controllers : ControllerSet, dict or iterable of int, optional
+        The controllers to name from: a `ControllerSet`, ``{id: ControllerParams}`` (names from
+        each ``ControllerParams.name``) or ids. None: parse only (any id >= 1, checked later).
+
+    Returns
+    -------
+    int
+        The controller's id (1-based).
+
+    Raises
+    ------
+    ControllerSetError
+        The name or id is not one of `controllers` (the message lists the choices).
+    """
+    if isinstance(controllers, ControllerSet):
+        names = {n: i for i, n in enumerate(controllers.names, start=1)}
+    elif isinstance(controllers, dict):
+        names = {getattr(p, "name", str(i)): int(i) for i, p in controllers.items()}
+    else:
+        names = {} if controllers is None else {str(int(i)): int(i) for i in controllers}
+    ids = sorted(set(names.values()))
+    text = str(spec).strip() if isinstance(spec, str) else None
+    cid = None
+    if isinstance(spec, (int, np.integer)) and not isinstance(spec, bool):
+        cid = int(spec)
+    elif text is not None and text in names:
+        cid = names[text]
+    elif text is not None and text.isdigit():
+        cid = int(text)
+    elif text is not None and re.fullmatch(r"c\d+", text) and not any(re.fullmatch(r"c\d+", n) for n in names):
+        cid = int(text[1:])
+    if cid is None or cid < 1 or (controllers is not None and cid not in ids):
+        choices = ", ".join(n for n in names if not n.isdigit()) if names else ""
+        raise ControllerSetError(f"unknown controller {spec!r}: choose one of ids {ids}"
+                                 + (f" or names {choices}" if choices else "") if controllers is not None
+                                 else f"unknown controller {spec!r}: an id (1, 2, ...) or a name such as c1")
+    return cid
 
 
 # --- reading ------------------------------------------------------------------------------------

@@ -38,6 +38,7 @@ import math
 
 import numpy as np
 
+from ..control.sets import controller_id
 from ..model.terrain import Ground, HeightFunction, Level, SineTerrain, Terrain, check_slope
 from ..sim.log import StepDiagnostics, StepRecord, WalkLog, check_state
 from ..sim.policy import make_policy
@@ -120,7 +121,7 @@ class FastWalker:
     def step(self, x_pre, controller: int, slope_deg: float) -> StepRecord:
         """One step of the Poincaré map from pre-impact x_pre on a ramp of slope_deg through the
         stance foot (at the origin), like `Walker.step`."""
-        self._check_controller(controller)
+        controller = self._check_controller(controller)
         check_slope(slope_deg)
         rec = self.fast.step(x_pre, controller, slope_deg)
         if rec.failure is None and self.model is not None and has_rules(self.failures, self.check_liftoff):
@@ -179,9 +180,8 @@ class FastWalker:
         return log
 
     # --- internals ------------------------------------------------------------------------------------
-    def _check_controller(self, cid):
-        if isinstance(cid, bool) or cid not in self.controllers:
-            raise ValueError(f"unknown controller {cid!r}: choose one of {sorted(self.controllers)}")
+    def _check_controller(self, cid) -> int:
+        return controller_id(cid, self.controllers)  # an id, "2" or a name (e.g. "c2")
 
     @staticmethod
     def _terrain_terms(terrain):

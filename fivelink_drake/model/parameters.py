@@ -13,11 +13,12 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-from pathlib import Path
 
 import numpy as np
 
-MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
+from ..resources import models_dir
+
+MODELS_DIR = models_dir()
 URDF_PATH = MODELS_DIR / "rabbit.urdf"  # the literal reading's URDF (generated from models/literal.toml)
 
 

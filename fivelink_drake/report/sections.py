@@ -26,6 +26,7 @@ from ..analysis.questions.policies import SIGMA_N
 from ..analysis.questions.sweeps import names, sigma_curves
 from ..analysis.truth.montecarlo import run_question
 from ..analysis.truth.validation import TABLE_V, check_points, lives_for
+from ..resources import study_json
 from .page import fmt, img, kv_table, section, table
 
 FIG9_QUESTIONS = ((4.0, 2.0), (4.0, 3.0), (6.0, 1.0))
@@ -201,7 +202,7 @@ def validation_section(path) -> str:
     return section("validation", "Validation (chain against simulation, like with like)", body, note)
 
 
-FIDELITY_JSON = Path(__file__).resolve().parents[2] / "docs" / "fidelity.json"  # the shipped study
+FIDELITY_JSON = study_json("fidelity.json")  # the shipped study
 
 
 def fidelity_section(path=None, mesh_model_name: str = "literal") -> str:
@@ -227,7 +228,7 @@ def fidelity_section(path=None, mesh_model_name: str = "literal") -> str:
 
 
 
-HOW_MANY_JSON = Path(__file__).resolve().parents[2] / "docs" / "how_many_family8.json"  # the shipped study (K = 1, 2, 4, 8)
+HOW_MANY_JSON = study_json("how_many_family8.json")  # the shipped study (K = 1, 2, 4, 8)
 
 
 def how_many_section(out, path=None) -> str:

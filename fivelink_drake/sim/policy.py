@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..checks import check_seed
+from ..control.sets import controller_id
 
 CHOOSER_STREAM = 1  # third word of a chooser's per-step seed: its draws are not the terrain's
 
@@ -52,8 +53,5 @@ def make_policy(spec, controllers, seed: int = 0):
         return lambda x, ground, step: checked_choice(spec(x, ground, step), ids)
     if isinstance(spec, str) and spec == "random":
         return lambda x, ground, step: ids[int(np.random.default_rng([seed, step]).integers(len(ids)))]
-    if isinstance(spec, str) and spec.strip().isdigit():
-        spec = int(spec)
-    if isinstance(spec, bool) or spec not in controllers:
-        raise ValueError(f"unknown controller {spec!r}: choose one of {ids} or 'random'")
+    spec = controller_id(spec, controllers)  # an id, "2" or a name (e.g. "c2"); else the choices
     return lambda x, ground, step: spec

@@ -36,6 +36,7 @@ from pydrake.systems.framework import DiagramBuilder, EventStatus
 
 from ..checks import check_accuracy, is_real
 from ..control.params import CONTROLLERS, controllers_from_model
+from ..control.sets import controller_id
 from ..control.smc import SlidingModeController
 from ..model.dynamics import SwingDynamics
 from ..model.impact import ImpactModel
@@ -195,7 +196,7 @@ class Walker:
     # --- public API ---------------------------------------------------------------------------------
     def step(self, x_pre, controller: int, slope_deg: float) -> StepRecord:
         """One step of the Poincaré map from pre-impact x_pre on a ramp of slope_deg."""
-        self._check_controller(controller)
+        controller = self._check_controller(controller)
         check_slope(slope_deg)
         log = self._run(x_pre, 1, make_policy(controller, self.controllers), _SingleRamp(slope_deg))
         return log.records[0]
@@ -221,9 +222,8 @@ class Walker:
         if self._progress is not None:
             self._progress(event)
 
-    def _check_controller(self, cid):
-        if isinstance(cid, bool) or cid not in self.controllers:
-            raise ValueError(f"unknown controller {cid!r}: choose one of {sorted(self.controllers)}")
+    def _check_controller(self, cid) -> int:
+        return controller_id(cid, self.controllers)  # an id, "2" or a name (e.g. "c2")
 
     def _impact_failure(self, result, ground, foot_world) -> str | None:
         """Failure cause of an impact under the feasibility options, or None: ``no_liftoff``

@@ -14,9 +14,10 @@ from pathlib import Path
 import numpy as np
 
 from ...checks import is_real
+from ...resources import configs_dir
 
 TABLE_IV_E3 = (3.5, 12.6, 2.6, 4.7, 1.4, 36.0, 2.4, 15.4, 66.6, 2.4)
-CONFIG_DIR = Path(__file__).resolve().parents[3] / "configs"
+CONFIG_DIR = configs_dir()
 
 
 # Bumped when the guided growth selects differently for the same settings (2: the

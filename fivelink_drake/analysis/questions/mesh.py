@@ -167,7 +167,10 @@ class Mesh(Mapping):
     def question(self, controller, mu: float, sigma: float):
         """The `question.Question` of `controller` (an id, "random" or a policy object) on slopes
         ~ N(mu, sigma) deg, built (and checked) once."""
+        from ...control.sets import controller_id
         from .question import Question
+        if not (callable(controller) or (isinstance(controller, str) and controller == "random")):
+            controller = controller_id(controller, self.controller_set)  # "c2", "2", 2: the same question
         key = (controller if isinstance(controller, str) else
                str(controller) if isinstance(controller, (int, np.integer)) else id(controller), float(mu), float(sigma))
         if key not in self._questions:
