@@ -151,7 +151,7 @@ def _walk_controller(controller, known, sigma):
 
 
 # --- meshes and questions -----------------------------------------------------------------------------
-def build_mesh(config="ci", out="out/mesh.npz", *, executor: str = "serial", workers=None, resume: bool = False,
+def build_mesh(config, out, *, executor: str = "serial", workers=None, resume: bool = False,
                progress: bool = False, model=None, controllers=None) -> "Mesh":
     """Grow a mesh of the reachable pre-impact states and write its artifact (``fivelink mesh``).
 
@@ -173,7 +173,8 @@ def build_mesh(config="ci", out="out/mesh.npz", *, executor: str = "serial", wor
         The model (default: the literal model).
     controllers : str or ControllerSet, optional
         A controller set: a config naming controllers [1, 2] (as the shipped ones do) meshes
-        every controller of the set; another list names a subset by id.
+        every controller of the set; another list names a subset by id (the build refuses an id
+        the set does not have).
 
     Returns
     -------
@@ -189,7 +190,8 @@ def build_mesh(config="ci", out="out/mesh.npz", *, executor: str = "serial", wor
     model = None if model is None else load_model(model)
     cset = _controllers(controllers, model)
     config = config if isinstance(config, MeshConfig) else MeshConfig.named(str(config))
-    config = _config_for_set(config, cset)
+    if cset is not None and config.controllers == (1, 2):  # the paper's pair, as the shipped configs name it:
+        config = dataclasses.replace(config, controllers=tuple(range(1, len(cset) + 1)))  # every one of the set
     Path(out).parent.mkdir(parents=True, exist_ok=True)
     run = make_executor(executor, workers)
     try:
@@ -199,21 +201,6 @@ def build_mesh(config="ci", out="out/mesh.npz", *, executor: str = "serial", wor
     mesh = Mesh.load(result.path)
     mesh.build = result
     return mesh
-
-
-def _config_for_set(config, cset):
-    """`config` for controller set `cset`: controllers [1, 2] (the paper's pair, as the shipped
-    configs name it) become every controller of the set; another list must name ids of it."""
-    if cset is None:
-        return config
-    ids = tuple(range(1, len(cset) + 1))
-    if config.controllers == (1, 2):
-        return dataclasses.replace(config, controllers=ids)
-    missing = [c for c in config.controllers if c not in ids]
-    if missing:
-        raise ValueError(f"mesh config controllers {list(config.controllers)} name ids {missing} that controller "
-                         f"set {cset.name} does not have (ids 1..{len(cset)}: {', '.join(cset.names)})")
-    return config
 
 
 class Mesh:

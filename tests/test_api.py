@@ -24,7 +24,7 @@ def _modules_after(statement: str) -> set:
 
 
 @pytest.mark.parametrize("statement", ["import fivelink_drake", "import fivelink_drake.fast",
-                                       "import fivelink_drake as fl; fl.__version__; fl.walk; fl.Mesh"])
+                                       "import fivelink_drake as fl; fl.__version__; fl.walk; fl.Mesh; fl.WalkLog; fl.ChainAnswer; fl.MeshConfig"])
 def test_importing_the_package_loads_no_drake(statement):
     loaded = _modules_after(statement)
     assert not {m for m in loaded if m.split(".")[0] == "pydrake"}, statement
