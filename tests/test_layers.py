@@ -10,9 +10,9 @@ import pytest
 
 PKG = Path(__file__).resolve().parents[1] / "fivelink_drake"
 # lowest first: a module may import only from its own layer or the layers before it
-LAYERS = ["checks", "model", "control", "records", "policy", "nominal", "sim", "fast", "engines", "gaits",
+LAYERS = ["resources", "checks", "model", "control", "records", "policy", "nominal", "sim", "fast", "engines", "gaits",
           "analysis.executors", "analysis.chain", "analysis.mesh",
-          "analysis.questions", "analysis.truth", "plots", "report", "cli"]
+          "analysis.questions", "analysis.truth", "plots", "report", "results", "cli", "api"]
 
 
 def _name(path: Path) -> str:
