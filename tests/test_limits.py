@@ -92,3 +92,93 @@ def test_the_paper_controllers_fail_their_nominal_step_under_the_limits(limits, 
         w = make_walker(engine, model=limits)
         for c in (1, 2):
             assert w.step(nominal[c], c, 0.0).failure is not None
+
+
+# --- B: per-controller gains in controller-set files --------------------------------------------------
+C3 = """
+[controllers.c3]
+q2_ref = 255.0
+q3_ref = 0.0
+q4_ref1 = -45.0
+q4_ref2 = 0.0
+q5_ref = -50.0
+"""
+GAINED = C3 + "k_q2 = 25.0\nk_q3 = 25.0\nk_q4 = 25.0\nk_q5 = 12.5\ntau_q5 = 0.15\nalpha_q3 = 0.6\n"
+
+
+def test_per_output_gain_keys_override_table_ii():
+    from fivelink_drake.control.params import TABLE_II
+    from fivelink_drake.control.sets import parse_controller_set
+    s = parse_controller_set(GAINED, "g.toml")
+    p = s["c3"]
+    assert p.k == (25.0, 25.0, 25.0, 12.5)
+    assert p.tau == TABLE_II["tau"][:3] + (0.15,) and p.alpha == (0.75, 0.6, 0.75, 0.75)
+    assert parse_controller_set(s.to_toml("h"), "g.toml") == s
+    arrays = parse_controller_set(C3 + "k = [25.0, 25.0, 25.0, 12.5]\ntau_q5 = 0.15\nalpha_q3 = 0.6\n", "g.toml")
+    assert arrays["c3"] == p and arrays.digest() == s.digest()
+    plain = parse_controller_set(C3, "g.toml")
+    assert plain.digest() != s.digest()  # the digest covers the gains
+    digests = {parse_controller_set(C3 + f"{key} = {value}\n", "g.toml").digest()
+               for key, value in (("k_q2", 25.5), ("tau_q3", 0.21), ("alpha_q4", 0.8), ("tau_q4", 0.08))}
+    assert len(digests) == 4 and plain.digest() not in digests
+
+
+@pytest.mark.parametrize("extra, key, what", [
+    ("tau_q2 = 0.0\n", "controllers.c3.tau_q2", "> 0"),
+    ("k_q4 = -1.0\n", "controllers.c3.k_q4", "> 0"),
+    ("alpha_q5 = 1.0\n", "controllers.c3.alpha_q5", "[0.5, 1)"),
+    ("alpha_q2 = 0.4\n", "controllers.c3.alpha_q2", "[0.5, 1)"),
+    ("k_q3 = nan\n", "controllers.c3.k_q3", "finite"),
+    ("k_q3 = true\n", "controllers.c3.k_q3", "finite"),
+    ("k_q6 = 3.0\n", "controllers.c3.k_q6", "unknown key"),
+    ("k = [50, 50, 50, 25]\nk_q2 = 3.0\n", "controllers.c3.k_q2", "given twice"),
+])
+def test_bad_gain_keys_give_one_line(tmp_path, extra, key, what):
+    from fivelink_drake.control.sets import ControllerSetError, load_controller_set
+    path = tmp_path / "bad.toml"
+    path.write_text(C3 + extra)
+    with pytest.raises(ControllerSetError) as err:
+        load_controller_set(str(path))
+    msg = str(err.value)
+    assert "\n" not in msg and msg.startswith(f"controller file {path}: ") and key in msg and what in msg, msg
+
+
+@pytest.mark.parametrize("controller", [1, 2])
+def test_engines_agree_on_a_non_default_gain_controller(nominal, controller):
+    """Controller 2 with every Table II k halved (the issue's probe), controller 1 with its k
+    quartered and other tau/alpha: both engines step it alike (tests/test_fast.py's tolerances),
+    and unlike the Table II controller."""
+    from fivelink_drake.control.sets import parse_controller_set
+    from fivelink_drake.sim.walker import WalkerOptions
+    text = """
+[controllers.c1]
+q2_ref = 267.5
+q3_ref = 0.0
+q4_ref1 = -45.0
+q4_ref2 = 0.0
+q5_ref = -60.0
+k = [12.5, 12.5, 12.5, 6.25]
+tau_q3 = 0.15
+alpha_q4 = 0.7
+
+[controllers.c2]
+q2_ref = 240.0
+q3_ref = 0.0
+q4_ref1 = -45.0
+q4_ref2 = 0.0
+q5_ref = -40.0
+k_q2 = 25.0
+k_q3 = 25.0
+k_q4 = 25.0
+k_q5 = 12.5
+"""
+    cset = parse_controller_set(text, "gains.toml")
+    x = nominal[controller]
+    a = make_walker("fast", controllers=cset).step(x, controller, -2.0)
+    b = make_walker("drake", controllers=cset, options=WalkerOptions(accuracy=1e-6)).step(x, controller, -2.0)
+    d = make_walker("fast").step(x, controller, -2.0)
+    assert a.failure == b.failure
+    _agree(a, b)
+    assert np.allclose(a.diagnostics.peak_torque, b.diagnostics.peak_torque, rtol=0.02)
+    assert np.abs(a.x_end - d.x_end).max() > 1e-2  # the gains changed the step
+    assert a.diagnostics.peak_torque.max() < 0.8 * d.diagnostics.peak_torque.max()

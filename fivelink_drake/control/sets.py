@@ -13,8 +13,14 @@ controller gives its own::
     q4_ref1 = -45.0
     q4_ref2 = 0.0
     q5_ref = -50.0
-    # tau = [...], k = [...], alpha = [...]: optional, 4 numbers each in the output order
-    # q2, q3, q4, q5 (tau in s, alpha in [0.5, 1)); the model's Table II by default
+    k_q2 = 25.0                    # optional per-output gains (eqs. 7-9): tau_q2 .. tau_q5 (s, > 0),
+    alpha_q5 = 0.6                 # k_q2 .. k_q5 (> 0), alpha_q2 .. alpha_q5 (in [0.5, 1))
+
+Each gain of Table II not given is the model's Table II value for that output. A whole row may
+also be given as one array, ``tau = [...]``, ``k = [...]`` or ``alpha = [...]`` (4 numbers in
+the output order q2, q3, q4, q5); a controller gives a row either as the array or as per-output
+keys, not both. `ControllerSet.gains` holds, per controller, the per-output keys the file set
+(an array is read as its four keys), and `to_toml` writes them so.
 
 The file's order is the controllers' order: the i-th controller has id i (1-based), the id
 the step map, meshes, rows files and policies use (`by_id`); name it `cI` to keep name and id
@@ -47,6 +53,8 @@ from .params import TABLE_II, ControllerParams, controllers_digest
 SETS_DIR = Path(__file__).resolve().parents[2] / "configs" / "controllers"
 REFERENCES = ("q2_ref", "q3_ref", "q4_ref1", "q4_ref2", "q5_ref")  # Table III's columns (deg)
 GAINS = ("tau", "k", "alpha")
+OUTPUTS = ("q2", "q3", "q4", "q5")  # the controlled outputs, in the order of Table II's rows
+GAIN_KEYS = tuple(f"{g}_{o}" for g in GAINS for o in OUTPUTS)  # tau_q2 .. alpha_q5
 REFERENCE_RANGES = {"q2_ref": (0.0, 360.0), "q3_ref": (-180.0, 180.0), "q4_ref1": (-180.0, 180.0),
                     "q4_ref2": (-180.0, 180.0), "q5_ref": (-180.0, 180.0)}  # deg, docs/conventions.md
 RESERVED = ("random", "simple", "optimal")  # the CLI's policy names
@@ -63,7 +71,7 @@ class ControllerSet:
 
     names: the controllers' names in file order; params: their `ControllerParams` (rad, s);
     references: per controller the five Table III references as written (deg); gains: per
-    controller the Table II gains the file gave ({} for the defaults).
+    controller the gains the file gave, {tau_q2 .. alpha_q5: value} ({} for the defaults).
     """
 
     name: str
@@ -135,8 +143,8 @@ class ControllerSet:
         lines += [f"name = {_str(self.name)}"] + ([f"description = {_str(self.description)}"] if self.description else [])
         for i, n in enumerate(self.names):
             lines += ["", f"[controllers.{n}]"] + [f"{k} = {_num(self.references[i][k])}" for k in REFERENCES]
-            for g, v in (self.gains[i] if self.gains else {}).items():
-                lines.append(f"{g} = [" + ", ".join(_num(x) for x in v) + "]")
+            given = self.gains[i] if self.gains else {}
+            lines += [f"{k} = {_num(given[k])}" for k in GAIN_KEYS if k in given]
         return "\n".join(lines) + "\n"
 
     def _name(self, name) -> str:
@@ -220,19 +228,15 @@ def controller_set_from_data(data: dict, source: str = "<data>", model=None) -> 
             fail(where, "a second controller of that name (names are compared ignoring case)")
         if not isinstance(entry, dict):
             fail(where, "must be a table of Table III references")
-        unknown = sorted(set(entry) - set(REFERENCES) - set(GAINS))
+        unknown = sorted(set(entry) - set(REFERENCES) - set(GAINS) - set(GAIN_KEYS))
         if unknown:
-            fail(f"{where}.{unknown[0]}", f"unknown key; known keys: {', '.join(REFERENCES + GAINS)}")
+            fail(f"{where}.{unknown[0]}", f"unknown key; known keys: {', '.join(REFERENCES + GAIN_KEYS + GAINS)}")
         r = {k: _reference(entry, k, where, fail) for k in REFERENCES}
-        g = {k: _gains(entry[k], f"{where}.{k}", fail) for k in GAINS if k in entry}
-        if "alpha" in g and not all(0.5 <= a < 1 for a in g["alpha"]):
-            fail(f"{where}.alpha", f"each alpha must lie in [0.5, 1), got {list(g['alpha'])}")
-        for k in ("tau", "k"):
-            if k in g and min(g[k]) <= 0:
-                fail(f"{where}.{k}", f"each {k} must be > 0, got {list(g[k])}")
+        g = _gain_keys(entry, where, fail)
         internal = {k: (-v if k in flip else v) for k, v in r.items()}
+        rows = {gain: tuple(g.get(f"{gain}_{o}", base[gain][i]) for i, o in enumerate(OUTPUTS)) for gain in GAINS}
         try:
-            p = ControllerParams.from_degrees(name, *(internal[k] for k in REFERENCES), **{**base, **g}, **options)
+            p = ControllerParams.from_degrees(name, *(internal[k] for k in REFERENCES), **rows, **options)
         except ValueError as err:
             fail(where, str(err))
         key = tuple(p.digest_array().tolist())
@@ -257,12 +261,44 @@ def _reference(entry, key, where, fail) -> float:
     return float(v)
 
 
-def _gains(v, where, fail) -> tuple:
-    ok = isinstance(v, list) and len(v) == 4 and all(
-        not isinstance(x, bool) and isinstance(x, (int, float)) and math.isfinite(x) for x in v)
-    if not ok:
-        fail(where, f"must be a list of 4 finite numbers (outputs q2, q3, q4, q5), got {v!r}")
-    return tuple(float(x) for x in v)
+def _gain_keys(entry, where, fail) -> dict:
+    """{tau_q2 .. alpha_q5: value} the controller's entry gives, as per-output keys or as
+    4-number rows (`tau = [...]`), each checked: tau > 0 (s), k > 0, alpha in [0.5, 1)."""
+    out = {}
+    for gain in GAINS:
+        keys = [f"{gain}_{o}" for o in OUTPUTS]
+        if gain in entry:
+            both = [k for k in keys if k in entry]
+            if both:
+                fail(f"{where}.{both[0]}", f"given twice: as {both[0]} and in the array {gain} = [...]; use one form")
+            v = entry[gain]
+            ok = isinstance(v, list) and len(v) == 4 and all(_finite_number(x) for x in v)
+            if not ok:
+                fail(f"{where}.{gain}", f"must be a list of 4 finite numbers (outputs q2, q3, q4, q5), got {v!r}")
+            bad = [x for x in v if not _gain_ok(gain, x)]
+            if bad:
+                fail(f"{where}.{gain}", f"each {gain} must {_GAIN_RULE[gain]}, got {list(v)}")
+            out.update(zip(keys, (float(x) for x in v)))
+        for k in keys:
+            if k in entry:
+                v = entry[k]
+                if not _finite_number(v):
+                    fail(f"{where}.{k}", f"must be a finite number, got {v!r}")
+                if not _gain_ok(gain, v):
+                    fail(f"{where}.{k}", f"must {_GAIN_RULE[gain]}, got {v!r}")
+                out[k] = float(v)
+    return out
+
+
+_GAIN_RULE = {"tau": "be > 0 (s)", "k": "be > 0", "alpha": "lie in [0.5, 1)"}
+
+
+def _gain_ok(gain, v) -> bool:
+    return 0.5 <= v < 1 if gain == "alpha" else v > 0
+
+
+def _finite_number(v) -> bool:
+    return not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
 
 
 def _model_defaults(model):
