@@ -2,7 +2,7 @@
 
 A grid over the leg COM offsets (from each link's proximal joint, m), kept within the
 physically plausible range that the readings span: the femur's from Table I's literal 0.11
-through RABBIT's 0.163 to the distal reading's 0.29, the tip's from RABBIT's 0.128 to the
+through the recalled 0.163 to the distal reading's 0.29, the tip's from the recalled 0.128 to the
 literal 0.24 (the inertias, masses and lengths stay Table I's); crossed with the
 discrete choices given by --discrete (variant names of `model.variants`, applied on top).
 Each point is screened on the claims that discriminate between variants in the full study

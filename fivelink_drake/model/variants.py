@@ -7,9 +7,12 @@ Each entry: name -> (changes to model-file keys, why the reading is plausible). 
 come from what the paper leaves open (NOTES.md of the reproduction; docs/fidelity.md): which
 end of a link Table I's COM distance is measured from, the angle conventions, Table II's column
 order, Table III's set numbering, eq. 10's switch, actuator limits and the failure set. The
-``rabbit_com`` entry takes the COM offsets of the RABBIT robot the paper's model edits (as
-recalled from Chevallereau et al. 2003 / Westervelt et al. 2007: torso 0.20 m above the hip,
-femur 0.163 m below the hip, tibia 0.128 m below the knee; not re-checked against the sources).
+``recalled_com`` entry (formerly ``rabbit_com``) holds COM offsets once recalled as RABBIT's
+(torso 0.20 m above the hip, femur 0.163 m below the hip, tibia 0.128 m below the knee). They are
+not RABBIT's: RABBIT's published model (Westervelt et al. 2007, as FROST's five_link_walker.urdf
+has it) holds exactly Table I's literal centres of mass, i.e. the ``literal`` entry
+(docs/fidelity.md, "Correction"). The entry is kept, under a name that claims no source, because
+the fidelity study's results were measured on it.
 """
 from __future__ import annotations
 
@@ -22,8 +25,8 @@ VARIANTS = {
     "femur_from_knee": ({"com_from.femur": "knee"}, "femur COM 0.11 m above the knee (0.29 m below the hip)"),
     "both_distal": ({"com_from.tip": "foot", "com_from.femur": "knee"}, "both leg COMs from the distal joint"),
     "torso_from_top": ({"com_from.torso": "top"}, "torso COM 0.24 m below the head (0.39 m above the hip)"),
-    "rabbit_com": ({"table_i.c_torso": 0.20, "table_i.c_femur": 0.163, "table_i.c_tip": 0.128},
-                   "RABBIT's own COM offsets (the robot the paper edits)"),
+    "recalled_com": ({"table_i.c_torso": 0.20, "table_i.c_femur": 0.163, "table_i.c_tip": 0.128},
+                     "COM offsets recalled as RABBIT's, which they are not (RABBIT's are the literal ones)"),
     "sets_swapped": ({"table_iii.1": SET_2, "table_iii.2": SET_1},
                      "Table III's sets numbered the other way (controller 1 = set 2)"),
     "gains_reversed": ({"table_ii.columns": ["q5", "q4", "q3", "q2"]},
