@@ -62,6 +62,7 @@ class StepDiagnostics:
     impulse_ratio: float  # |Ft/Fn| of the impact impulse that started the step
     liftoff_velocity: float  # m/s, trailing foot's velocity along the ground normal after that impact
     scuff_depth: float  # m, deepest swing-foot penetration before touchdown is armed (0: none)
+    cost_of_transport: float = math.nan  # ∫Σ|u_i q̇_i| dt / (m g length) over the swing (`fast.step`; NaN unless length > 0)
 
     def to_dict(self):
         d = dataclasses.asdict(self)
@@ -101,6 +102,13 @@ class StepRecord:
         return {"step": self.index, "controller": self.controller, "slope_deg": _finite(self.slope_deg),
                 "failure": self.failure, "t_end": self.t_end, "stance_foot": list(self.foot),
                 "q_deg": x[:5].tolist(), "qdot_deg_s": x[5:].tolist(), "diagnostics": self.diagnostics.to_dict()}
+
+
+def mean_cost_of_transport(records) -> float:
+    """The mean of the records' cost of transport (NaN without one that has it)."""
+    cot = [r.diagnostics.cost_of_transport for r in records]
+    cot = [c for c in cot if math.isfinite(c)]
+    return float(np.mean(cot)) if cot else math.nan
 
 
 def _finite(v):
@@ -199,6 +207,7 @@ class WalkLog:
         return {"steps": len(ok), "failure": self.failure,
                 "failed_at_step": self.records[-1].index if self.failure else None,
                 "speed_m_s": dist / t if t > 0 else math.nan,
+                "mean_cost_of_transport": mean_cost_of_transport(ok),
                 "period_s": t / len(ok) if ok else math.nan,
                 "mean_pre_impact_q_deg": (x[:, :5].mean(0) * DEG).tolist() if len(x) else None,
                 "mean_pre_impact_qdot_deg_s": (x[:, 5:].mean(0) * DEG).tolist() if len(x) else None}

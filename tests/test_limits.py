@@ -182,3 +182,46 @@ k_q5 = 12.5
     assert np.allclose(a.diagnostics.peak_torque, b.diagnostics.peak_torque, rtol=0.02)
     assert np.abs(a.x_end - d.x_end).max() > 1e-2  # the gains changed the step
     assert a.diagnostics.peak_torque.max() < 0.8 * d.diagnostics.peak_torque.max()
+
+
+# --- C: the cost of transport -------------------------------------------------------------------------
+@pytest.mark.parametrize("controller, slope", [(1, 0.0), (1, -4.0), (2, 0.0), (2, 4.0)])
+def test_cost_of_transport_agrees_between_engines(nominal, controller, slope):
+    """∫Σ|u_i q̇_i| dt / (m g d): the compiled map's trapezoid rule on its samples (multirate,
+    h = 6 ms) against the Drake walker's on its own (accuracy 1e-6): within 2 % (measured 0.9 %
+    for controller 1, 0.2 % for controller 2); the compiled map's RK4 at h = 1e-4 s within 0.5 %."""
+    from fivelink_drake.sim.walker import WalkerOptions
+    x = nominal[controller]
+    a = make_walker("fast").step(x, controller, slope).diagnostics
+    b = make_walker("drake", options=WalkerOptions(accuracy=1e-6)).step(x, controller, slope).diagnostics
+    c = make_walker("fast", method="rk4", h=1e-4).step(x, controller, slope).diagnostics
+    assert 0.3 < b.cost_of_transport < 1.5
+    assert a.cost_of_transport == pytest.approx(b.cost_of_transport, rel=0.02)
+    assert c.cost_of_transport == pytest.approx(b.cost_of_transport, rel=0.005)
+
+
+def test_cost_of_transport_is_the_integral_of_the_power(nominal):
+    """The Drake walker's CoT against a fine quadrature of its own recorded trajectory."""
+    from fivelink_drake.sim.walker import Walker, WalkerOptions
+    w = Walker(options=WalkerOptions(accuracy=1e-6, record_trajectory=True, max_step_size=1e-3))
+    log = w.walk(nominal[2], 1, 2)
+    t = np.array([s[0] for s in log.samples])
+    p = np.array([np.abs(s[5] * s[1][5:9]).sum() for s in log.samples])
+    d = log.records[0].diagnostics
+    work = float(np.sum(0.5 * (p[1:] + p[:-1]) * np.diff(t)))
+    m_g = w.dynamics.total_mass * w.dynamics.g
+    assert w.dynamics.total_mass == pytest.approx(12 + 2 * 6.8 + 2 * 3.2)
+    assert d.cost_of_transport == pytest.approx(work / (m_g * d.length), rel=0.01)
+
+
+def test_cost_of_transport_in_the_outputs(nominal):
+    from fivelink_drake.analysis.truth.montecarlo import SlopeSampler, simulate_lives
+    from fivelink_drake.fast.rows import RESULT_COLUMNS
+    log = make_walker("fast").walk(nominal[1], 5, 1)
+    s = log.summary()
+    cots = [r.diagnostics.cost_of_transport for r in log.steps]
+    assert s["mean_cost_of_transport"] == pytest.approx(np.mean(cots)) and np.all(np.isfinite(cots))
+    assert "cost_of_transport" in RESULT_COLUMNS
+    t = simulate_lives(nominal[1], 8, SlopeSampler(0.0, 1.0), "1", max_steps=20, walkers=4, seed=1)
+    assert t.cot_steps > 0 and 0.5 < t.summary()["mean_cost_of_transport"] < 1.5
+

@@ -69,7 +69,7 @@ def step_rows(X, controllers, slopes_deg, check_liftoff: bool = False, model=Non
     failure set is the map's (`FastStepMap.apply_failures`).
     """
     r = step_map(model, controller_set).step_batch(X, controllers, slopes_deg, check_liftoff=check_liftoff or None)
-    return r.columns(RESULT_FIELDS)
+    return r.columns(RESULT_FIELDS + ("peak_torque",))
 
 
 def _single_thread():

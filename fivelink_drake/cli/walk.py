@@ -88,7 +88,8 @@ def run(args):
     print(f"steps taken: {s['steps']} of {args.steps}"
           + (f"; FAILED at step {s['failed_at_step']}: {s['failure']}" if s["failure"] else "; no fall"))
     if s["steps"]:
-        print(f"speed {s['speed_m_s']:.3f} m/s, period {s['period_s']:.3f} s")
+        print(f"speed {s['speed_m_s']:.3f} m/s, period {s['period_s']:.3f} s, "
+              f"mean cost of transport {s['mean_cost_of_transport']:.3f}")
         print("mean pre-impact q (deg): " + " ".join(f"{v:.2f}" for v in s["mean_pre_impact_q_deg"]))
         print("mean pre-impact qdot (deg/s): " + " ".join(f"{v:.2f}" for v in s["mean_pre_impact_qdot_deg_s"]))
     for line in notes:

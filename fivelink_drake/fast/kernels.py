@@ -23,7 +23,7 @@ from .guards import (G_ARM, G_HIP, G_PHASE, G_SKNEE, G_TOP, G_TOUCH, G_WKNEE, NG
                      guards, guards_h, swing_foot_x)
 from .impact import impact, impact_alloc
 from .integrate import EVENT_TOL, METHODS, MULTIRATE, RK4, RK4_SAT, advance, multirate, rk4, rk4_sat
-from .step import (D_DUR, D_IMPR, D_LEN, D_LIFT, D_MINFN, D_PEAK, D_RATIO, D_SCUFF, DIAG_NAMES, FAILURE_NAMES,
+from .step import (D_DUR, D_IMPR, D_LEN, D_LIFT, D_MINFN, D_PEAK, D_RATIO, D_SCUFF, D_COT, DIAG_NAMES, FAILURE_NAMES,
                    HIP, INVALID_STATE, MAX_STEP_TIME, NDIAG, NON_FINITE, OK, STANCE_KNEE, SWING_KNEE, TIMEOUT,
                    SAT_H, SAT_MARGIN, TORSO_TOP, step_batch, step_one, swing_step)
 

@@ -40,7 +40,13 @@ Controller options (`ControllerParams`, read from cp by `control_law.q4_switch` 
   torque's coupling of the outputs handled in the multirate scheme; not done.
 
 Layout diag (NDIAG): duration (s), length (m), peak_torque(4) (N m), max_friction_ratio,
-min_normal_force (N), impulse_ratio, liftoff_velocity (m/s), scuff_depth (m).
+min_normal_force (N), impulse_ratio, liftoff_velocity (m/s), scuff_depth (m), cost_of_transport.
+
+Cost of transport (mechanical, dimensionless): CoT = ∫ Σ_i |u_i q̇_i| dt / (m g d) over the swing
+phase, u_i the applied torque on the actuated relative joint q_i (i = 1..4, B = [I4; 0]), m the
+total mass, g gravity, d the step's length (swing foot x at the step's end; NaN unless d > 0).
+The integral is the trapezoid rule on the diagnostics' samples (every integrator step's start,
+the samples before a phase switch or arming, the step's end), accumulated in `swing_step`.
 Failure codes: see `FAILURE_NAMES`.
 """
 from __future__ import annotations
@@ -52,6 +58,7 @@ from numba import njit, prange
 
 from ..records import DIAG_FIELDS, DIAG_INDEX, DIAG_NAMES, MAP_FAILURES, NDIAG  # noqa: F401 - re-exported
 from ..model.spec import MAX_STEP_TIME_S
+from .dynamics import K_G, K_MTOT
 from .closed_loop import NTERMS, closed_loop_sat, closed_loop_trig, no_terms, state_trig
 from .control_law import SWITCH_FOOT_PASSES, q4_switch, torque_limit
 from .guards import G_ARM, G_PHASE, NG, ground_slope, swing_foot_x
@@ -62,7 +69,7 @@ from .settings import DEFAULT_STEPS
 # failure codes (0 = ok) and the diag layout: `records` (one table, the Drake walker's names)
 OK, STANCE_KNEE, SWING_KNEE, HIP, TORSO_TOP, TIMEOUT, NON_FINITE, INVALID_STATE = range(len(MAP_FAILURES))
 FAILURE_NAMES = MAP_FAILURES
-D_DUR, D_LEN, D_PEAK, D_RATIO, D_MINFN, D_IMPR, D_LIFT, D_SCUFF = (DIAG_INDEX[f] for f in DIAG_FIELDS)
+D_DUR, D_LEN, D_PEAK, D_RATIO, D_MINFN, D_IMPR, D_LIFT, D_SCUFF, D_COT = (DIAG_INDEX[f] for f in DIAG_FIELDS)
 MAX_STEP_TIME = MAX_STEP_TIME_S  # s, `model.spec`'s (a failure set's timeout_s ≤ it)
 SAT_H = DEFAULT_STEPS["rk4"]  # s, RK4_SAT's step for a saturated multirate row (module docstring)
 SAT_MARGIN = 0.05  # a row is re-run saturated once a sampled peak torque exceeds (1 - this) limit
@@ -81,7 +88,7 @@ def _all_finite(x):
 def _sample(x, K, cp, phase, armed, clr, tn, nn, diag, xd, aux, method, tc):
     """ẋ into xd and the diagnostics' sample at x (tn, nn: the ground's tangent and normal; tc:
     x's terms, `advance_terms`); for RK4_SAT of the saturated closed loop (the applied, clipped
-    torque)."""
+    torque). Returns the actuators' absolute power Σ|u_i q̇_i| (W) at x."""
     if method == RK4_SAT:
         closed_loop_sat(x, K, cp, phase, xd, aux, True)
     else:
@@ -100,6 +107,10 @@ def _sample(x, K, cp, phase, armed, clr, tn, nn, diag, xd, aux, method, tc):
         diag[D_MINFN] = fn
     if not armed and -clr > diag[D_SCUFF]:
         diag[D_SCUFF] = -clr
+    p = 0.0
+    for i in range(4):
+        p += abs(aux[i] * x[5 + i])
+    return p
 
 
 @njit(cache=True)
@@ -192,9 +203,14 @@ def swing_step(x_pre, K, cp, slope_deg, gx, gc0, ST, h, method, x_next, x_end, d
     t = 0.0
     nrhs = 0
     nev = 0
+    work = 0.0  # J, ∫ Σ|u_i q̇_i| dt by the trapezoid rule on the samples (t_w, p_w: the last one)
+    t_w = 0.0
+    p_w = 0.0
     while code < 0:
         # ẋ at the step's start (RK4's k1) doubles as the diagnostics' sample
-        _sample(x, K, cp, phase, armed, clr, tn, nn, diag, ws[0], aux, method, tcx)
+        p = _sample(x, K, cp, phase, armed, clr, tn, nn, diag, ws[0], aux, method, tcx)
+        work += 0.5 * (p + p_w) * (t - t_w)
+        t_w, p_w = t, p
         nrhs += 1
         hs = h
         timeout = False
@@ -241,7 +257,9 @@ def swing_step(x_pre, K, cp, slope_deg, gx, gc0, ST, h, method, x_next, x_end, d
         t += best * hs
         if which == G_ARM or which == G_PHASE:  # sample the law's last values before it switches
             clr = guards_at(x, tcx, K, tan_s, gx, gc0, ST, phase, armed, gs)
-            _sample(x, K, cp, phase, armed, clr, tn, nn, diag, ws[0], aux, method, tcx)
+            p = _sample(x, K, cp, phase, armed, clr, tn, nn, diag, ws[0], aux, method, tcx)
+            work += 0.5 * (p + p_w) * (t - t_w)
+            t_w, p_w = t, p
             nrhs += 1
         if which == G_ARM:
             armed = True
@@ -253,13 +271,15 @@ def swing_step(x_pre, K, cp, slope_deg, gx, gc0, ST, h, method, x_next, x_end, d
             code = _EVENT_CODES[which]
         clr = guards_at(x, tcx, K, tan_s, gx, gc0, ST, phase, armed, gv)
     if code != NON_FINITE:
-        _sample(x, K, cp, phase, armed, clr, tn, nn, diag, ws[0], aux, method, tcx)  # the step's end
+        p = _sample(x, K, cp, phase, armed, clr, tn, nn, diag, ws[0], aux, method, tcx)  # the step's end
+        work += 0.5 * (p + p_w) * (t - t_w)
         nrhs += 1
     x_end[:] = x
     if code == OK:
         x_next[:] = x
     diag[D_DUR] = t
     diag[D_LEN] = swing_foot_x(x, K) if _all_finite(x) else math.nan
+    diag[D_COT] = work / (K[K_MTOT] * K[K_G] * diag[D_LEN]) if diag[D_LEN] > 0.0 else math.nan
     counts[0] += nrhs
     counts[1] += nev
     return code

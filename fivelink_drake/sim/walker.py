@@ -23,7 +23,9 @@ Per-step diagnostics are sampled after every integrator step (peak |u| per joint
 largest |Ft/Fn| and the smallest Fn in N of the ground reaction at the stance foot, the deepest
 penetration of the swing foot below the ground before touchdown is armed, in m) or computed at
 the impact that starts the step (|Ft/Fn| of the impulse, lift-off velocity of the trailing foot
-along the ground normal in m/s).
+along the ground normal in m/s). The cost of transport ∫Σ|u_i q̇_i| dt / (m g length) (u_i on the
+actuated relative joints q1..q4; m the total mass) is the trapezoid rule on those samples, the
+step's post-impact state its first (`fast.step` accumulates the same integral on its own samples).
 """
 from __future__ import annotations
 
@@ -305,7 +307,13 @@ class Walker:
         t, n = m.ground.frame(m.foot[0])
         ft, fn = float(F @ t), float(F @ n)
         scuff = None if m.armed else -m.clearance(self.hybrid.points(x[:5])["swing_foot"])
-        self._acc.setdefault(m.step, _Accumulator()).add(u, ft, fn, scuff)
+        t = root_context.get_time()
+        if m.step not in self._acc:
+            self._acc[m.step] = _Accumulator()
+            if t > m.t_start:  # the step's first sample is its post-impact state
+                self._acc[m.step].add_power(m.t_start, self._post_impact_power(m))
+        self._acc[m.step].add(u, ft, fn, scuff)
+        self._acc[m.step].add_power(t, _power(u, x))
         if self.options.record_trajectory:
             self._log.add_sample(root_context.get_time(), x, m, u)
         o = self.options
@@ -315,6 +323,13 @@ class Walker:
                 self._fail_now(cause)
                 return EventStatus.ReachedTermination(self.hybrid, cause)
         return EventStatus.Succeeded()
+
+    def _post_impact_power(self, m) -> float:
+        impact = self._first_impact if m.step == 0 else next(
+            (ev.impact for ev in reversed(self._events) if ev.step == m.step - 1), None)
+        if impact is None or not np.all(np.isfinite(impact.x_plus)):
+            return math.nan
+        return _power(self.controller.torque(impact.x_plus, m.controller, m.phase), impact.x_plus)
 
     def _finish(self):
         """Turn touchdown events, accumulators and the final mode into step records."""
@@ -339,10 +354,17 @@ class Walker:
         diag = StepDiagnostics(duration=t_end - mode.t_start, length=length,
                                peak_torque=acc.peak.copy(), max_friction_ratio=acc.max_ratio,
                                min_normal_force=acc.min_fn, impulse_ratio=impulse_ratio,
-                               liftoff_velocity=liftoff, scuff_depth=max(acc.scuff, 0.0))
+                               liftoff_velocity=liftoff, scuff_depth=max(acc.scuff, 0.0),
+                               cost_of_transport=(acc.work / (self.dynamics.total_mass * self.dynamics.g * length)
+                                                  if length > 0 else math.nan))
         return StepRecord(index=mode.step, controller=mode.controller, slope_deg=mode.ground.slope_deg,
                           x_pre=None if failure else np.asarray(x_end), failure=failure,
                           x_end=np.asarray(x_end), t_end=t_end, foot=mode.foot, diagnostics=diag)
+
+
+def _power(u, x) -> float:
+    """Σ|u_i q̇_i| (W): the actuators' absolute power, u on the relative joints q1..q4."""
+    return float(np.abs(np.asarray(u) * np.asarray(x)[5:9]).sum())
 
 
 def _ratio(F, t, n) -> float:
@@ -354,6 +376,12 @@ class _Accumulator:
     def __init__(self):
         self.peak = np.zeros(4)
         self.max_ratio, self.min_fn, self.scuff = 0.0, math.inf, 0.0
+        self.work, self._t, self._p = 0.0, None, 0.0  # J, by the trapezoid rule; the last sample
+
+    def add_power(self, t, p):
+        if self._t is not None and t > self._t:
+            self.work += 0.5 * (p + self._p) * (t - self._t)
+        self._t, self._p = t, p
 
     def add(self, u, ft, fn, scuff):
         self.peak = np.maximum(self.peak, np.abs(u))

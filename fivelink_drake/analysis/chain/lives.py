@@ -35,6 +35,13 @@ class LifeTable:
     wall_s: float = math.nan
     steps: int = 0
     immortal: np.ndarray | None = None  # (chain lives) stopped in a state that cannot reach failure
+    cot_sum: float = 0.0  # (simulated lives) Σ of the completed steps' cost of transport
+    cot_steps: int = 0  # the completed steps with a finite cost of transport
+
+    @property
+    def mean_cost_of_transport(self) -> float:
+        """The mean cost of transport over the steps walked (NaN for chain lives, which have none)."""
+        return self.cot_sum / self.cot_steps if self.cot_steps else math.nan
 
     @property
     def failures(self) -> int:
@@ -73,7 +80,7 @@ class LifeTable:
                 "censored": int(self.censored.sum()), "estimator": self.estimator,
                 "causes": dict(self.causes), "burn_in": int(burn_in), "residual_mean": rmean,
                 "residual_ci95": [rmean - rhw, rmean + rhw], "residual_lives": rn,
-                "steps": int(self.steps), "wall_s": self.wall_s,
+                "steps": int(self.steps), "wall_s": self.wall_s, "mean_cost_of_transport": self.mean_cost_of_transport,
                 "steps_per_s": self.steps / self.wall_s if self.wall_s and self.wall_s > 0 else math.nan}
 
 

@@ -15,7 +15,9 @@ Two kinds, one life-length bookkeeping (`LifeTable`):
 
 Every launched life is run to its end (no bias from stopping at a time limit). A life that
 reaches `max_steps` is *censored*; `LifeTable` then reports the exponential (constant hazard)
-maximum-likelihood mean Σ lengths / failures and says so in `estimator`.
+maximum-likelihood mean Σ lengths / failures and says so in `estimator`. A simulated
+`LifeTable` also holds the mean cost of transport of the steps walked (the completed ones,
+`fast.step`), ``mean_cost_of_transport``.
 
 Reproducibility: life i draws its slopes and controllers from ``default_rng([seed, i])``, so
 results do not depend on the batch size.
@@ -141,7 +143,8 @@ class LifeProgress:
 def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, ids=(1, 2),
                    check_liftoff: bool = False, max_steps: int = 1_000_000, walkers: int = 512,
                    seed: int = 0, progress: bool = False, failure_names=None, first_life: int = 0,
-                   executor=None, chunk: int = 256, model=None, controller_set=None, gaps=None) -> LifeTable:
+                   executor=None, chunk: int = 256, model=None, controller_set=None, gaps=None,
+                   observe=None) -> LifeTable:
     """Run `lives` lives of the compiled step map, each to failure (or `max_steps`).
 
     With an `executor` (`analysis.mesh.executors`: process pool or Dask) the lives run in chunks of
@@ -155,6 +158,8 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
     `control.sets.ControllerSet` whose ids `ids` and the policy's choices are (default the
     model's own controllers). gaps: a `questions.footstep.GapTask`: each step also draws its gap
     (after the slope, before the choice), and a step whose length lands in it fails as ``gap``.
+    observe: optional ``observe(rows)`` called with each batch's `step_rows` dict (serial only;
+    e.g. `truth.admissibility`'s per-step maxima).
     """
     from ..executors import failure_names as names_fn, step_rows
     lives, walkers, max_steps = int(lives), int(walkers), int(max_steps)
@@ -165,6 +170,8 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
     if starts.shape != (lives, 10) or not np.all(np.isfinite(starts)):
         raise ValueError(f"start states must be a finite (10,) or ({lives}, 10) array, got {starts.shape}")
     choose = controller_chooser(controller, ids)
+    if executor is not None and observe is not None:
+        raise ValueError("simulate_lives: observe runs in this process only (executor=None)")
     if executor is not None:
         job = {"starts": starts, "lives": lives, "slopes": slopes, "controller": controller, "ids": tuple(ids),
                "check_liftoff": check_liftoff, "max_steps": max_steps, "walkers": walkers, "seed": seed,
@@ -178,6 +185,7 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
     rngs = [None] * walkers
     X = np.zeros((walkers, 10))
     nxt, steps, t0 = 0, 0, time.perf_counter()
+    cot_sum, cot_steps = 0.0, 0
     bar = LifeProgress(lives, max_steps, progress)
 
     def launch(slot):
@@ -199,6 +207,10 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
         if gaps is not None:  # a step that lands in its gap fails (code -1)
             res["codes"] = np.where((res["codes"] == 0) & gaps.in_gap(res["length"], d), -1, res["codes"])
         steps += len(act)
+        if observe is not None:
+            observe(res)
+        cot = res["cost_of_transport"][(res["codes"] == 0) & np.isfinite(res["cost_of_transport"])]
+        cot_sum, cot_steps = cot_sum + float(cot.sum()), cot_steps + len(cot)
         lengths[slot_life[act]] += 1
         ended = []
         for j, i in enumerate(act):
@@ -215,12 +227,14 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
         running = slot_life[slot_life >= 0]
         bar.update(len(act), ended, lengths[running])
     bar.close()
-    return LifeTable(lengths, censored, dict(causes), time.perf_counter() - t0, steps)
+    return LifeTable(lengths, censored, dict(causes), time.perf_counter() - t0, steps,
+                     cot_sum=cot_sum, cot_steps=cot_steps)
 
 
 def _chunk_task(job: dict, first_life: int):
     t = simulate_lives(**job, first_life=first_life)
-    return {"lengths": t.lengths, "censored": t.censored, "causes": t.causes, "steps": t.steps}
+    return {"lengths": t.lengths, "censored": t.censored, "causes": t.causes, "steps": t.steps,
+            "cot_sum": t.cot_sum, "cot_steps": t.cot_steps}
 
 
 def simulate_many(executor, jobs, predicted=None, progress=False, chunk: int = 256, tasks_per_worker: int = 8,
@@ -274,7 +288,8 @@ def _joined(chunks, wall) -> LifeTable:
     for res in chunks:
         causes.update(res["causes"])
     return LifeTable(np.concatenate([r["lengths"] for r in chunks]), np.concatenate([r["censored"] for r in chunks]),
-                     dict(causes), wall, int(sum(r["steps"] for r in chunks)))
+                     dict(causes), wall, int(sum(r["steps"] for r in chunks)),
+                     cot_sum=float(sum(r["cot_sum"] for r in chunks)), cot_steps=int(sum(r["cot_steps"] for r in chunks)))
 
 
 # --- one question, as `fivelink montecarlo` asks it -------------------------------------------------
