@@ -105,10 +105,12 @@ class StepRecord:
 
 
 def mean_cost_of_transport(records) -> float:
-    """The mean of the records' cost of transport (NaN without one that has it)."""
-    cot = [r.diagnostics.cost_of_transport for r in records]
-    cot = [c for c in cot if math.isfinite(c)]
-    return float(np.mean(cot)) if cot else math.nan
+    """The cost of transport of the records' distance, Σ work / (m g Σ length): their CoT's
+    length-weighted mean (NaN without a record that has one)."""
+    d = [(r.diagnostics.cost_of_transport, r.diagnostics.length) for r in records
+         if math.isfinite(r.diagnostics.cost_of_transport)]
+    total = sum(length for _, length in d)
+    return sum(c * length for c, length in d) / total if total > 0 else math.nan
 
 
 def _finite(v):

@@ -219,9 +219,10 @@ def test_cost_of_transport_in_the_outputs(nominal):
     from fivelink_drake.fast.rows import RESULT_COLUMNS
     log = make_walker("fast").walk(nominal[1], 5, 1)
     s = log.summary()
-    cots = [r.diagnostics.cost_of_transport for r in log.steps]
-    assert s["mean_cost_of_transport"] == pytest.approx(np.mean(cots)) and np.all(np.isfinite(cots))
+    cots = np.array([r.diagnostics.cost_of_transport for r in log.steps])
+    d = np.array([r.diagnostics.length for r in log.steps])
+    assert s["mean_cost_of_transport"] == pytest.approx(np.sum(cots * d) / np.sum(d)) and np.all(np.isfinite(cots))
     assert "cost_of_transport" in RESULT_COLUMNS
     t = simulate_lives(nominal[1], 8, SlopeSampler(0.0, 1.0), "1", max_steps=20, walkers=4, seed=1)
-    assert t.cot_steps > 0 and 0.5 < t.summary()["mean_cost_of_transport"] < 1.5
+    assert t.distance > 0 and 0.5 < t.summary()["mean_cost_of_transport"] < 1.5
 

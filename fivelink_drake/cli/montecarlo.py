@@ -119,7 +119,7 @@ def run(args):
         print("causes: " + ", ".join(f"{k} {v}" for k, v in causes.items()))
     cot = run.get("mean_cost_of_transport", math.nan)
     if cot is not None and math.isfinite(cot):
-        print(f"mean cost of transport over the steps walked: {cot:.3f}")
+        print(f"cost of transport of the distance walked: {cot:.3f}")
     rate = finite(run["steps_per_s"], ".0f", "")
     print(f"{run['steps']} steps in {run['wall_s']:.1f} s" + (f" ({rate} steps/s)" if rate else ""))
     return 0

@@ -35,13 +35,15 @@ class LifeTable:
     wall_s: float = math.nan
     steps: int = 0
     immortal: np.ndarray | None = None  # (chain lives) stopped in a state that cannot reach failure
-    cot_sum: float = 0.0  # (simulated lives) Σ of the completed steps' cost of transport
-    cot_steps: int = 0  # the completed steps with a finite cost of transport
+    work_per_mg: float = 0.0  # m, (simulated lives) Σ over the completed steps of work / (m g) = CoT_i d_i
+    distance: float = 0.0  # m, Σ of those steps' lengths d_i
 
     @property
     def mean_cost_of_transport(self) -> float:
-        """The mean cost of transport over the steps walked (NaN for chain lives, which have none)."""
-        return self.cot_sum / self.cot_steps if self.cot_steps else math.nan
+        """The cost of transport of the distance walked, Σ work / (m g Σ d): the length-weighted
+        mean of the completed steps' CoT (a plain mean would be ruled by the rare near-zero-length
+        steps). NaN for chain lives, which have none."""
+        return self.work_per_mg / self.distance if self.distance > 0 else math.nan
 
     @property
     def failures(self) -> int:

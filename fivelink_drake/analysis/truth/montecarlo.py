@@ -16,8 +16,8 @@ Two kinds, one life-length bookkeeping (`LifeTable`):
 Every launched life is run to its end (no bias from stopping at a time limit). A life that
 reaches `max_steps` is *censored*; `LifeTable` then reports the exponential (constant hazard)
 maximum-likelihood mean Σ lengths / failures and says so in `estimator`. A simulated
-`LifeTable` also holds the mean cost of transport of the steps walked (the completed ones,
-`fast.step`), ``mean_cost_of_transport``.
+`LifeTable` also holds the cost of transport of the distance walked (the completed steps,
+`fast.step`): ``mean_cost_of_transport`` = Σ work / (m g Σ length).
 
 Reproducibility: life i draws its slopes and controllers from ``default_rng([seed, i])``, so
 results do not depend on the batch size.
@@ -185,7 +185,7 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
     rngs = [None] * walkers
     X = np.zeros((walkers, 10))
     nxt, steps, t0 = 0, 0, time.perf_counter()
-    cot_sum, cot_steps = 0.0, 0
+    work_per_mg, distance = 0.0, 0.0
     bar = LifeProgress(lives, max_steps, progress)
 
     def launch(slot):
@@ -209,8 +209,9 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
         steps += len(act)
         if observe is not None:
             observe(res)
-        cot = res["cost_of_transport"][(res["codes"] == 0) & np.isfinite(res["cost_of_transport"])]
-        cot_sum, cot_steps = cot_sum + float(cot.sum()), cot_steps + len(cot)
+        walked = (res["codes"] == 0) & np.isfinite(res["cost_of_transport"])
+        work_per_mg += float(np.sum(res["cost_of_transport"][walked] * res["length"][walked]))
+        distance += float(np.sum(res["length"][walked]))
         lengths[slot_life[act]] += 1
         ended = []
         for j, i in enumerate(act):
@@ -228,13 +229,13 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
         bar.update(len(act), ended, lengths[running])
     bar.close()
     return LifeTable(lengths, censored, dict(causes), time.perf_counter() - t0, steps,
-                     cot_sum=cot_sum, cot_steps=cot_steps)
+                     work_per_mg=work_per_mg, distance=distance)
 
 
 def _chunk_task(job: dict, first_life: int):
     t = simulate_lives(**job, first_life=first_life)
     return {"lengths": t.lengths, "censored": t.censored, "causes": t.causes, "steps": t.steps,
-            "cot_sum": t.cot_sum, "cot_steps": t.cot_steps}
+            "work_per_mg": t.work_per_mg, "distance": t.distance}
 
 
 def simulate_many(executor, jobs, predicted=None, progress=False, chunk: int = 256, tasks_per_worker: int = 8,
@@ -289,7 +290,8 @@ def _joined(chunks, wall) -> LifeTable:
         causes.update(res["causes"])
     return LifeTable(np.concatenate([r["lengths"] for r in chunks]), np.concatenate([r["censored"] for r in chunks]),
                      dict(causes), wall, int(sum(r["steps"] for r in chunks)),
-                     cot_sum=float(sum(r["cot_sum"] for r in chunks)), cot_steps=int(sum(r["cot_steps"] for r in chunks)))
+                     work_per_mg=float(sum(r["work_per_mg"] for r in chunks)),
+                     distance=float(sum(r["distance"] for r in chunks)))
 
 
 # --- one question, as `fivelink montecarlo` asks it -------------------------------------------------
