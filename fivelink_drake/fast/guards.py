@@ -13,7 +13,14 @@ terms, and then the sums are skipped (the ramp-only arithmetic, bit for bit).
 Guards (index G_*, NG of them) all fire when their value goes from > 0 to <= 0: arming (the
 swing foot passes the stance foot, -x_swing_foot), the q4-reference phase of eq. 10 (q1 - q2),
 touchdown (the swing foot's clearance, once armed), and the failures: the clearances of the
-stance knee, the swing knee, the hip and the torso top. G_PHASE is the default q4_switch rule
+stance knee, the swing knee, the hip and the torso top.
+
+Scuffing (the diagnostic scuff_depth and the failure ``scuff``) is the swing foot's depth before
+touchdown is armed, i.e. while it is behind the stance foot, over the ground it is above: on a
+height field the field itself; on per-step ramps the previous step's ramp, the line through both
+feet at the impact (`trailing_ground`). A step's own ramp would put the trailing foot L sin(Δs)
+below it whenever the slope decreases (about 0.9 cm a degree for a 0.5 m step): a scuff of the
+terrain model, not of the gait. G_PHASE is the default q4_switch rule
 ("q2_lt_q1"); for a controller with "swing_foot_passes" `fast.step` ignores it and latches the
 phase at the G_ARM crossing instead (the same condition).
 """
@@ -99,6 +106,22 @@ def guards_trig(x, s, c, K, tan_s, gx, gc0, ST, phase, armed, gv):
 def guards(x, K, tan_s, phase, armed, gv):
     """`guards_h` on the ramp of slope atan(tan_s) through the stance foot (no height field)."""
     return guards_h(x, K, tan_s, 0.0, 0.0, np.zeros((0, 2)), phase, armed, gv)
+
+
+@njit(cache=True)
+def trailing_ground(x, K, tan_s, gc0, ST, clr):
+    """tan_s - tan_p, where tan_p is the slope of the ground under the trailing foot (the scuff
+    diagnostic's ground, module docstring), at the post-impact state x whose swing-foot clearance
+    over this step's ground is clr. On a ramp row (gc0 = 0, no sine terms) the trailing foot stands
+    on the previous step's ramp, the line through both feet at the impact: tan_p = z_f / x_f of the
+    swing foot (x_f < 0). On a height field the ground is one surface and this is 0. The scuff
+    clearance before arming is then clr + (tan_s - tan_p) x_f = clr - (tan_s - tan_p) g_arm."""
+    if gc0 != 0.0 or ST.shape[0] > 0:
+        return 0.0
+    fx = swing_foot_x(x, K)
+    if not fx < -1e-9:
+        return 0.0
+    return tan_s - (clr + tan_s * fx) / fx
 
 
 @njit(cache=True)

@@ -61,7 +61,7 @@ from ..model.spec import MAX_STEP_TIME_S
 from .dynamics import K_G, K_MTOT
 from .closed_loop import NTERMS, closed_loop_sat, closed_loop_trig, no_terms, state_trig
 from .control_law import SWITCH_FOOT_PASSES, q4_switch, torque_limit
-from .guards import G_ARM, G_PHASE, NG, ground_slope, swing_foot_x
+from .guards import G_ARM, G_PHASE, NG, ground_slope, swing_foot_x, trailing_ground
 from .impact import impact
 from .integrate import MULTIRATE, NWORK, RK4_SAT, advance_terms, guards_at, locate
 from .settings import DEFAULT_STEPS
@@ -200,6 +200,7 @@ def swing_step(x_pre, K, cp, slope_deg, gx, gc0, ST, h, method, x_next, x_end, d
     # the state and read by every later evaluation at it (`closed_loop.store_terms`)
     tcx = no_terms(); tcn = np.empty(NTERMS); tcs = np.empty(NTERMS)
     clr = guards_at(x, tcx, K, tan_s, gx, gc0, ST, phase, armed, gv)
+    dtan = trailing_ground(x, K, tan_s, gc0, ST, clr)
     t = 0.0
     nrhs = 0
     nev = 0
@@ -208,7 +209,7 @@ def swing_step(x_pre, K, cp, slope_deg, gx, gc0, ST, h, method, x_next, x_end, d
     p_w = 0.0
     while code < 0:
         # ẋ at the step's start (RK4's k1) doubles as the diagnostics' sample
-        p = _sample(x, K, cp, phase, armed, clr, tn, nn, diag, ws[0], aux, method, tcx)
+        p = _sample(x, K, cp, phase, armed, clr - dtan * gv[G_ARM], tn, nn, diag, ws[0], aux, method, tcx)
         work += 0.5 * (p + p_w) * (t - t_w)
         t_w, p_w = t, p
         nrhs += 1
@@ -257,7 +258,7 @@ def swing_step(x_pre, K, cp, slope_deg, gx, gc0, ST, h, method, x_next, x_end, d
         t += best * hs
         if which == G_ARM or which == G_PHASE:  # sample the law's last values before it switches
             clr = guards_at(x, tcx, K, tan_s, gx, gc0, ST, phase, armed, gs)
-            p = _sample(x, K, cp, phase, armed, clr, tn, nn, diag, ws[0], aux, method, tcx)
+            p = _sample(x, K, cp, phase, armed, clr - dtan * gs[G_ARM], tn, nn, diag, ws[0], aux, method, tcx)
             work += 0.5 * (p + p_w) * (t - t_w)
             t_w, p_w = t, p
             nrhs += 1
@@ -271,7 +272,7 @@ def swing_step(x_pre, K, cp, slope_deg, gx, gc0, ST, h, method, x_next, x_end, d
             code = _EVENT_CODES[which]
         clr = guards_at(x, tcx, K, tan_s, gx, gc0, ST, phase, armed, gv)
     if code != NON_FINITE:
-        p = _sample(x, K, cp, phase, armed, clr, tn, nn, diag, ws[0], aux, method, tcx)  # the step's end
+        p = _sample(x, K, cp, phase, armed, clr - dtan * gv[G_ARM], tn, nn, diag, ws[0], aux, method, tcx)  # the step's end
         work += 0.5 * (p + p_w) * (t - t_w)
         nrhs += 1
     x_end[:] = x

@@ -66,7 +66,8 @@ class FailureSet:
     0 < timeout_s ≤ 3); friction: the stance foot needing |Ft/Fn| > µs during the swing fails
     (`slip`); impact_friction: an impact impulse with |Ft/Fn| > µs fails (`impact_slip`); scuff:
     the swing foot more than scuff_tolerance_m below the ground before touchdown is armed fails
-    (`scuff`); liftoff: the unilateral-contact checks (`stance_liftoff`, `no_liftoff`).
+    (`scuff`; before arming the foot is behind the stance foot, over the previous step's ramp on
+    per-step ramps: `fast.guards.trailing_ground`); liftoff: the unilateral-contact checks (`stance_liftoff`, `no_liftoff`).
     """
 
     timeout_s: float = MAX_STEP_TIME_S

@@ -28,6 +28,7 @@ Witness functions (each guarded by the mode, so an inactive guard is a constant 
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Callable
 
 import numpy as np
@@ -56,6 +57,7 @@ class Mode:
     controller: int = 1
     phase: int = 0
     armed: bool = False
+    trail: Ground | None = None  # the previous step's ramp, the line through both feet at the impact
     failure: str | None = None
     done: bool = False
     steps_left: int = 1
@@ -68,6 +70,14 @@ class Mode:
         """Height (m) of a point (relative to the stance foot) over this step's ground."""
         x, z = self.local(p)
         return z - self.ground.height(x)
+
+    def trailing_clearance(self, p) -> float:
+        """Height (m) of a point (relative to the stance foot) over the ground behind the stance
+        foot, where the swing foot is until touchdown is armed (the scuff diagnostic's ground,
+        `fast.guards.trailing_ground`): the previous step's ramp on per-step ramps, else this
+        step's ground."""
+        x, z = self.local(p)
+        return z - (self.trail or self.ground).height(x)
 
 
 @dataclasses.dataclass
@@ -236,7 +246,17 @@ class FiveLinkHybrid(LeafSystem):
             dx = self._foot_dx(q)
             phase, armed = phase_of(q, self.controllers.get(controller), dx), dx > 0
         mode = Mode(step=step, t_start=t, foot=foot, stance_leg="b" if m.stance_leg == "a" else "a",
-                    ground=ground, controller=controller, phase=phase,
+                    ground=ground, trail=_trailing_ramp(m.foot, foot) if ground.is_ramp else None,
+                    controller=controller, phase=phase,
                     armed=bool(armed), steps_left=m.steps_left - 1,
                     failure=failure, done=failure is not None)
         return result.x_plus, mode, result
+
+
+def _trailing_ramp(old_foot, new_foot) -> Ground | None:
+    """The previous step's ramp: the line through the trailing foot and the new stance foot, both
+    on it at the impact (None if the step did not move the foot forward)."""
+    dx, dz = new_foot[0] - old_foot[0], new_foot[1] - old_foot[1]
+    if not dx > 1e-9:
+        return None
+    return Ground(slope_deg=math.degrees(math.atan2(dz, dx)), anchor=tuple(new_foot), is_ramp=True)

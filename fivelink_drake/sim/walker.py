@@ -306,7 +306,7 @@ class Walker:
         F = self.dynamics.ground_reaction(x[:5], x[5:], qdd)
         t, n = m.ground.frame(m.foot[0])
         ft, fn = float(F @ t), float(F @ n)
-        scuff = None if m.armed else -m.clearance(self.hybrid.points(x[:5])["swing_foot"])
+        scuff = None if m.armed else -m.trailing_clearance(self.hybrid.points(x[:5])["swing_foot"])
         t = root_context.get_time()
         if m.step not in self._acc:
             self._acc[m.step] = _Accumulator()
