@@ -42,8 +42,8 @@ def checked_choice(cid, ids):
 
 def make_policy(spec, controllers, seed: int = 0):
     """A policy from an id (fixed controller), ``"random"`` (uniform per step from
-    ``default_rng([seed, step])``), a `Chooser` (see there), or a callable ``(x_pre, ground,
-    step) -> id`` (checked at each call)."""
+    `chooser_rng` ``(seed, step)``, the choosers' stream, not the terrain's), a `Chooser` (see
+    there), or a callable ``(x_pre, ground, step) -> id`` (checked at each call)."""
     ids = sorted(controllers)
     seed = check_seed(seed)
     if isinstance(spec, Chooser):
@@ -51,7 +51,7 @@ def make_policy(spec, controllers, seed: int = 0):
     if callable(spec):
         return lambda x, ground, step: checked_choice(spec(x, ground, step), ids)
     if isinstance(spec, str) and spec == "random":
-        return lambda x, ground, step: ids[int(np.random.default_rng([seed, step]).integers(len(ids)))]
+        return lambda x, ground, step: ids[int(chooser_rng(seed, step).integers(len(ids)))]
     if isinstance(spec, str) and spec.strip().isdigit():
         spec = int(spec)
     if isinstance(spec, bool) or spec not in controllers:

@@ -7,7 +7,7 @@ is loaded) therefore keys the whole package's cache by a digest of all its sourc
 digest differs from the one stamped in the cache folder, that folder's files of this package
 are removed and numba recompiles. In the common case (numba's in-tree folder, no
 NUMBA_CACHE_DIR) a current stamp is recognised without importing numba, which costs ~0.25 s of
-every command that only needs this package's constants (e.g. `analysis.mesh.model_hash`).
+every command that only needs this package's constants (e.g. `analysis.mesh.build.model_hash`).
 """
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """Fig. 9: expected steps before failure (log scale) against the mean slope (deg), one panel per
 σ (deg), one curve per policy (eq. 15 on the mesh's chain, `analysis.questions.sweeps.curves`), with full
 simulation points (mean from the nominal state, 95% interval) where given
-(`analysis.questions.sweeps.simulation_points`)."""
+(`analysis.truth.validation.check_points`)."""
 from __future__ import annotations
 
 from pathlib import Path
