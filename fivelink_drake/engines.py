@@ -6,8 +6,8 @@ and the source of playback); ``make_walker("fast")`` is the compiled engine
 ``walk(x0, steps, controller_or_policy, terrain, seed, progress) -> WalkLog``.
 `step_rows` runs a batch of rows on either engine and returns a `records.BatchResult`.
 
-Both take ``model=``: a model file's name, path or `model.spec.ModelSpec` (None: models/rabbit.urdf,
-the shipped controllers, no optional failures), whose plant, controllers and failure set
+Both take ``model=``: a model file's name, path or `model.spec.ModelSpec` (None: the literal
+model, models/literal.toml), whose plant, controllers and failure set
 (`model.spec.FailureSet`) both engines then use; the failure codes of a model's optional
 failures (slip, impact_slip, scuff, no_liftoff, stance_liftoff) follow the step map's
 (`records.FAILURE_NAMES`).
@@ -20,11 +20,11 @@ ENGINES = ("drake", "fast")
 
 
 def make_walker(engine: str = "drake", model=None, **kwargs):
-    """`sim.walker.Walker` ("drake") or `fast.walker.FastWalker` ("fast") of `model` (None: the
-    literal reading of models/rabbit.urdf); kwargs go to the walker, ``controllers`` as a
-    `control.sets.ControllerSet` too (module docstring)."""
-    if model is not None:
-        kwargs["model"] = model
+    """`sim.walker.Walker` ("drake") or `fast.walker.FastWalker` ("fast") of `model` (a
+    `model.spec.ModelSpec`, a model file's name or path; None: the literal model); kwargs go to
+    the walker, ``controllers`` as a `control.sets.ControllerSet` too (module docstring)."""
+    from .model.spec import load_model
+    model = kwargs["model"] = load_model(model)
     if "controllers" in kwargs:
         kwargs["controllers"] = walker_controllers(kwargs["controllers"], model)
         if kwargs["controllers"] is None:
@@ -42,12 +42,10 @@ def walker_controllers(controllers, model=None):
     """{id: ControllerParams} of a `ControllerSet` (None when it is the model's own set) or of a
     dict as given; None stays None."""
     from .control.sets import ControllerSet, non_default
+    from .model.spec import load_model
     if not isinstance(controllers, ControllerSet):
         return controllers
-    if model is not None and not hasattr(model, "digest"):  # a model file's name or path
-        from .model.spec import load_model
-        model = load_model(model)
-    cset = non_default(controllers, model)
+    cset = non_default(controllers, load_model(model))
     return None if cset is None else cset.by_id()
 
 
@@ -59,15 +57,11 @@ def step_rows(engine: str, X, controllers, slopes_deg, progress=None, model=None
     `sim.walker.options_for_model`). controller_set: the `ControllerSet` whose ids the rows'
     controllers are (None: the model's own controllers)."""
     from .fast.stepmap import FastStepMap
-    by_id = walker_controllers(controller_set, model)
-    kw = {} if by_id is None else {"controllers": by_id}
-    if model is not None:
-        kw["model"] = model
-    fast = FastStepMap(**kw)
+    fast = FastStepMap(walker_controllers(controller_set, model), model=model)
     if engine == "fast":
         return fast.step_batch(X, controllers, slopes_deg)
     X, _, s, c = fast.validate(X, controllers, slopes_deg)  # same checks before any work
-    walker = make_walker(engine, **{**kw, **({"model": fast.model} if model is not None else {})})
+    walker = make_walker(engine, model=fast.model, controllers=fast.controllers)
     records = []
     for x, cid, slope in zip(X, c, s):
         records.append(walker.step(x, int(cid), float(slope)) if np.all(np.isfinite(x)) else None)

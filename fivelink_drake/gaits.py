@@ -8,8 +8,8 @@ paper's controller 2 needs 28); one more step from the settled state gives its n
 stance foot to swing foot at touchdown) and time (s). A controller that falls has no
 level-ground gait: `check_level_gaits` refuses the set with one line naming it and how it fell
 (``controller file F: c7: no level-ground gait: falls at step 3 (swing_knee)``), and
-`settle_family` drops it from a generated family, reporting that line. The model's optional
-failure set is not applied while settling (as in `analysis.questions.question.nominal_state_of`).
+`settle_family` drops it from a generated family, reporting that line. The model's failure set
+applies while settling, as to every step of the compiled map (`FastStepMap.apply_failures`).
 
 Sits above `fast` and `sim` (the engines' layer): `control.sets` reads files without a step map.
 """
@@ -39,16 +39,11 @@ class Gait:
     settle_steps: int
     converged: bool
 
-    @property
-    def speed(self) -> float:
-        """m/s."""
-        return self.step_length / self.step_time
-
 
 def step_map(cset: ControllerSet, model=None):
     """A `FastStepMap` of the set's controllers (ids 1..K) on `model` (None: the literal one)."""
     from .fast.stepmap import FastStepMap
-    return FastStepMap(controllers=cset.by_id()) if model is None else FastStepMap(controllers=cset.by_id(), model=model)
+    return FastStepMap(controllers=cset.by_id(), model=model)
 
 
 def level_gaits(cset: ControllerSet, model=None, fast=None, require_converged: bool = False):

@@ -29,8 +29,9 @@ DEG = np.pi / 180
 # another machine's libraries. Bit-identity of two code paths is checked within one run below.
 ROWS = np.load(Path(__file__).parent / "data" / "default_map_rows.npz")
 REL_TOL = 1e-10
-DIGEST_SHIPPED = "3accb9f374eb6c14"  # controllers_digest()
-DIGEST_CONTROLLER_1 = "5fe1d1a8669d05fa"  # controllers_digest({1: CONTROLLERS[1]})
+# Re-recorded when digests became one way from the spec (every as_array entry, options included)
+DIGEST_SHIPPED = "1f75231a2da5e58f"  # controllers_digest()
+DIGEST_CONTROLLER_1 = "d1590ff52ad91e52"  # controllers_digest({1: CONTROLLERS[1]})
 SWING = "swing_foot_passes"
 LIMIT = 150.0  # N m: below the peak torque of nearly every walking step (median peak ~350 N m)
 
@@ -83,32 +84,31 @@ def test_explicit_default_options_are_bit_identical(fast, rows):
         assert controllers_digest(controllers) == DIGEST_SHIPPED
 
 
-def test_digests_unchanged_for_default_options(monkeypatch):
+def test_digests_are_computed_one_way_from_the_spec():
     assert controllers_digest() == DIGEST_SHIPPED
     assert controllers_digest({1: CONTROLLERS[1]}) == DIGEST_CONTROLLER_1
-    # model_hash: the formula from before the options, on the 17 entries they had
+    # model_hash: the model's digest, the meshed controllers' digest, the integration settings
+    import json
     from fivelink_drake.analysis.mesh.config import MeshConfig
     from fivelink_drake.analysis.mesh.build import model_hash
-    from fivelink_drake.control import params
     from fivelink_drake.fast import settings
-    from fivelink_drake.model.table import table_i
-    config = MeshConfig.named("ci")
-    parts = [table_i()] + [np.r_[c, CONTROLLERS[c].as_array()[:17]] for c in config.controllers]
-    h = hashlib.sha256(np.concatenate(parts + [np.array([settings.DEFAULT_H])]).tobytes())
-    h.update(settings.KERNEL_VERSION.encode())
-    assert model_hash(config) == h.hexdigest()[:16]
+    from fivelink_drake.model.spec import load_model
+    config, literal = MeshConfig.named("ci"), load_model("literal")
+    doc = {"model": literal.digest(), "controllers": controllers_digest({c: CONTROLLERS[c] for c in config.controllers}),
+           "h": settings.DEFAULT_H, "kernel": settings.KERNEL_VERSION}
+    h = hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
+    assert model_hash(config) == model_hash(config, literal) == h
     # non-default options enter both digests, each option its own way
     digests = {controllers_digest(with_options(**o)) for o in
                (dict(q4_switch=SWING), dict(torque_limit=LIMIT), dict(torque_limit=200.0))}
     assert len(digests) == 3 and DIGEST_SHIPPED not in digests
-    monkeypatch.setattr(params, "CONTROLLERS", with_options(torque_limit=LIMIT))
-    assert model_hash(config) != h.hexdigest()[:16]
+    assert model_hash(config, load_model("torque_200")) != h
 
 
 def test_controller_array_layout():
     a = CONTROLLERS[1].as_array()
     assert a.shape == (kn.NCP,) == (19,) and a[17] == 0 and a[18] == math.inf
-    assert np.array_equal(CONTROLLERS[1].digest_array(), a[:kn.NCP_BASE])
+    assert np.array_equal(CONTROLLERS[1].digest_array(), a)
     b = dataclasses.replace(CONTROLLERS[1], q4_switch=SWING, torque_limit=LIMIT).as_array()
     assert b[17] == 1 and b[18] == LIMIT and np.array_equal(b[:17], a[:17])
     assert kn.q4_switch(b) == kn.SWITCH_FOOT_PASSES and kn.torque_limit(b) == LIMIT

@@ -76,7 +76,7 @@ def test_guided_growth_meets_its_tolerance(tmp_path):
         assert r["frontier_per_life"] == pytest.approx(totals[k], rel=1e-6, abs=1e-9)
         assert r["frontier_qsd_per_life"] == pytest.approx(totals_qsd[k], rel=1e-6, abs=1e-9)
     assert MeshConfig(**meta["config"]).digest() == config.digest() != base.digest()
-    assert "guide_tolerance" not in base.mesh_dict()
+    assert "batch_rows" not in base.mesh_dict()  # how it is computed is not what it is
 
 
 def test_refinement_adds_points_inside_cells(tmp_path):
@@ -89,7 +89,7 @@ def test_refinement_adds_points_inside_cells(tmp_path):
     config = dataclasses.replace(TINY, guide_tolerance=0.5, guide_mu_deg=(8.0,), guide_sigma_deg=(1.5,),
                                  guide_max_points=300)
     refined = dataclasses.replace(config, guide_refine_points=40, guide_refine_threshold=0.25)
-    assert "guide_refine_points" in refined.mesh_dict() and "guide_refine_points" not in config.mesh_dict()
+    assert refined.digest() != config.digest()
     seeds = observe_seed_states(refined)
     build_mesh(refined, tmp_path / "r.npz", make_executor("serial"), progress=False, seed_fn=lambda c: seeds)
     arrays, meta = load_mesh(tmp_path / "r.npz")
@@ -130,7 +130,7 @@ def test_walk_guided_points_lie_outside_the_mesh(tmp_path):
     config = dataclasses.replace(TINY, guide_tolerance=0.05, guide_mu_deg=(8.0,), guide_sigma_deg=(1.5, 3.0),
                                  guide_max_points=4000)
     walked = dataclasses.replace(config, guide_walk_lives=8, guide_walk_steps=5)
-    assert "guide_walk_lives" in walked.mesh_dict() and "guide_walk_lives" not in config.mesh_dict()
+    assert walked.digest() != config.digest()
     seeds = observe_seed_states(walked)
     build_mesh(walked, tmp_path / "w.npz", make_executor("serial"), progress=False, seed_fn=lambda c: seeds)
     arrays, meta = load_mesh(tmp_path / "w.npz")
@@ -169,7 +169,7 @@ def test_self_snapped_successors_leave_the_mesh(tmp_path):
     config = TINY
     seeds = observe_seed_states(config)
     strict = dataclasses.replace(config, frontier_self_fails=True)
-    assert "frontier_self_fails" in strict.mesh_dict() and "frontier_self_fails" not in config.mesh_dict()
+    assert strict.digest() != config.digest()
     for cfg, name in ((config, "plain.npz"), (strict, "strict.npz")):
         build_mesh(cfg, tmp_path / name, make_executor("serial"), progress=False, seed_fn=lambda c: seeds)
     (a, _), (b, _) = load_mesh(tmp_path / "plain.npz"), load_mesh(tmp_path / "strict.npz")
@@ -196,9 +196,9 @@ def test_every_shipped_config_loads():
     loaded = {name: MeshConfig.named(name) for name in names()}
     assert {"default", "c2", "paper", "ci"} <= set(loaded)
     c2 = loaded["c2"]
-    assert c2.controllers == (2,) and c2.frontier_self_fails and "frontier_self_fails" in c2.mesh_dict()
+    assert c2.controllers == (2,) and c2.frontier_self_fails and c2.mesh_dict()["frontier_self_fails"]
     assert len(probes(c2.controllers, c2.guide_mu_deg, c2.guide_sigma_deg)) == 21
-    assert "frontier_self_fails" not in loaded["default"].mesh_dict()  # the default's digest is unchanged
+    assert not loaded["default"].mesh_dict()["frontier_self_fails"]
 
 
 def test_a_config_extends_another(tmp_path):
@@ -238,8 +238,7 @@ def test_guided_points_step_only_the_columns_their_probes_use(tmp_path, capsys):
     weights are named."""
     config = dataclasses.replace(TINY, guide_tolerance=0.05, guide_mu_deg=(7.0,), guide_sigma_deg=(1.0,),
                                  guide_max_points=4000, guide_refine_points=200, guide_column_weight=0.3)
-    assert "guide_column_weight" in config.mesh_dict()
-    assert "guide_column_weight" not in dataclasses.replace(config, guide_column_weight=0.0).mesh_dict()
+    assert config.digest() != dataclasses.replace(config, guide_column_weight=0.0).digest()
     seeds = observe_seed_states(config)
     build_mesh(config, tmp_path / "l.npz", make_executor("serial"), progress=False, seed_fn=lambda c: seeds)
     arrays, meta = load_mesh(tmp_path / "l.npz")
@@ -435,7 +434,7 @@ def test_repair_rounds_come_after_the_point_budget_and_are_bounded(tmp_path):
     calm = _selection([0.01, 0.04], [0.03, 0.05], [np.array([3]), np.array([1])], [0.0, 0.5, 0.0, 0.9])
     limit, order, fine = builder._round_plan(np.zeros((50, 10)), [{"points": 40}], calm)
     assert limit == 50 and order.tolist() == [] and fine.tolist() == []  # converged: the growth ends
-    assert "guide_repair_points" in config.mesh_dict() and "guide_repair_points" not in plain.config.mesh_dict()
+    assert config.digest() != plain.config.digest()
     with pytest.raises(ValueError, match="guide_repair_points"):
         dataclasses.replace(config, guide_max_points=0)
 

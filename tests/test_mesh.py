@@ -314,6 +314,6 @@ def test_clipped_gram_caps_each_samples_weight():
     clipped = sensitivity_gram(states, cols, R, 1, 0, step_fn, 1, clip=10.0)
     assert np.allclose(clipped, (19 + 10) / 20 * base, rtol=1e-4)
     config = MeshConfig(metric="sensitivity", metric_clip=30.0)
-    assert "metric_clip" in config.mesh_dict() and "metric_clip" not in MeshConfig(metric="sensitivity").mesh_dict()
+    assert config.digest() != MeshConfig(metric="sensitivity").digest()
     with pytest.raises(ValueError, match="metric_clip"):
         MeshConfig(metric_clip=0.5)

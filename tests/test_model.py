@@ -1,5 +1,4 @@
 """The URDF carries Table I, and the coordinate map agrees with the plant's kinematics."""
-import json
 
 import numpy as np
 import pytest
@@ -95,17 +94,12 @@ def test_zero_torque_conserves_energy():
     assert np.max(np.abs(hybrid.x(ctx) - x0)) > 0.1  # it really moved
 
 
-def test_table_i_cache_matches_the_plant_and_survives_damage(tmp_path, monkeypatch):
-    """`model.table.table_i` (memoized Table I, what the mesh's model hash uses) equals the numbers
-    read from a freshly built plant, from an empty cache, a filled one and a damaged one."""
-    from fivelink_drake.model import table
-    from fivelink_drake.model.urdf import parameters_from_plant
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
-    fresh = parameters_from_plant().as_array()
-    np.testing.assert_array_equal(table.table_i(), fresh)  # miss: read and written
-    entries = list((tmp_path / "fivelink-drake").glob("table_i-*.json"))
-    assert len(entries) == 1
-    np.testing.assert_array_equal(table.table_i(), fresh)  # hit
-    entries[0].write_text("{not json")
-    np.testing.assert_array_equal(table.table_i(), fresh)  # damaged: read again, rewritten
-    np.testing.assert_array_equal(np.array(json.loads(entries[0].read_text())), fresh)
+@pytest.mark.parametrize("name", ["literal", "tip_from_foot", "rabbit_com"])
+def test_the_plant_reads_back_the_model_files_table_i(name):
+    """The Drake plant parsed from a model's URDF text gives back the Table I the compiled map
+    reads from the model file (`ModelSpec.parameters`), to the URDF text's rounding (an ulp)."""
+    from fivelink_drake.model.spec import load_model
+    from fivelink_drake.model.urdf import make_floating_plant, parameters_from_plant
+    spec = load_model(name)
+    np.testing.assert_allclose(parameters_from_plant(make_floating_plant(model=spec)).as_array(),
+                               spec.parameters().as_array(), rtol=1e-15, atol=1e-15)

@@ -39,11 +39,13 @@ def test_shipped_urdf_is_the_literal_models(literal):
     assert URDF_PATH.read_text() == literal.urdf()
 
 
-def test_literal_model_is_bit_identical_to_the_shipped_reading(literal):
+def test_the_default_model_is_the_literal_file(literal):
+    """No argument, None and the literal ModelSpec are one model: the same Table I, controllers
+    and step map, bit for bit (the model is always a ModelSpec, read from models/literal.toml)."""
     from fivelink_drake.control.params import CONTROLLERS, controllers_digest, controllers_from_model
     from fivelink_drake.fast.stepmap import FastStepMap, walk_rows
-    from fivelink_drake.model.table import table_i
-    np.testing.assert_array_equal(table_i(literal), table_i())
+    assert FastStepMap().model == FastStepMap(model=None).model == literal
+    np.testing.assert_array_equal(FastStepMap().P, literal.parameters().as_array())
     assert controllers_digest(controllers_from_model(literal)) == controllers_digest(CONTROLLERS)
     old, new = FastStepMap(), FastStepMap(model=literal)
     X, c, s = walk_rows(60, old, seed=3, walkers=12)

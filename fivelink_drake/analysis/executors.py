@@ -10,7 +10,6 @@ resubmits a task whose worker died; the local pool is recreated once if a worker
 from __future__ import annotations
 
 import concurrent.futures as cf
-import functools
 import multiprocessing as mp
 import os
 
@@ -32,20 +31,14 @@ def step_map(model=None, controllers=None):
     `controllers` (a `control.sets.ControllerSet`, its ids 1..K; None: the model's own
     controllers), built once per process and (model, set)."""
     from ..control.sets import non_default
-    model = None if model is None or model.digest() == _literal_digest() else model  # one map for both
-    cset = non_default(controllers, model)  # and so do the default set and None
-    key = (None if model is None else model.digest(), None if cset is None else cset.digest())
+    from ..model.spec import load_model
+    model = load_model(model)
+    cset = non_default(controllers, model)  # the default set and None share one map
+    key = (model.digest(), cset and cset.digest())
     if key not in _MAPS:
         from ..fast.stepmap import FastStepMap
-        kw = {} if cset is None else {"controllers": cset.by_id()}
-        _MAPS[key] = FastStepMap(model=model, **kw)
+        _MAPS[key] = FastStepMap(cset and cset.by_id(), model=model)
     return _MAPS[key]
-
-
-@functools.lru_cache(maxsize=1)
-def _literal_digest() -> str:
-    from ..model.spec import load_model
-    return load_model().digest()
 
 
 def settled_nominal(controller: int, model=None, controllers=None) -> "np.ndarray":

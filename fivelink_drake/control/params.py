@@ -1,8 +1,10 @@
-"""Controller parameters: Table II (gains) and Table III (reference sets) as data.
+"""Controller parameters (eqs. 7–10): `ControllerParams`, and the literal model's controllers.
 
-Degrees appear only in the tables below and in `ControllerParams.from_degrees`; every field of
-`ControllerParams` is in radians (references) or SI (τ in s, k in rad/s² per rad^(2α-1)/s^(2α-1)).
-Outputs are ordered as qc = [q2, q3, q4, q5] (eq. 5).
+Table II (gains) and Table III (reference sets) live in one place, models/literal.toml:
+`CONTROLLERS` and `TABLE_II` are read from it (`controllers_from_model`). Degrees appear only
+in the model file and in `ControllerParams.from_degrees`; every field of `ControllerParams` is
+in radians (references) or SI (τ in s, k in rad/s² per rad^(2α-1)/s^(2α-1)). Outputs are
+ordered as qc = [q2, q3, q4, q5] (eq. 5).
 """
 from __future__ import annotations
 
@@ -12,11 +14,10 @@ import math
 
 import numpy as np
 
-# Table II: per output q2, q3, q4, q5.
-TABLE_II = {"tau": (1 / 15, 1 / 5, 1 / 13, 1 / 5), "k": (50.0, 50.0, 50.0, 25.0),
-            "alpha": (0.75, 0.75, 0.75, 0.75)}
-# Table III (degrees): q2_ref, q3_ref, q4_ref1, q4_ref2, q5_ref.
-TABLE_III = {1: (267.5, 0.0, -45.0, 0.0, -60.0), 2: (240.0, 0.0, -45.0, 0.0, -40.0)}
+from ..model.spec import load_model
+
+LITERAL = load_model()  # models/literal.toml: Tables I-III of the paper's literal reading
+TABLE_II = LITERAL.gains()  # {"tau", "k", "alpha"}: per output q2, q3, q4, q5
 
 
 @dataclasses.dataclass(frozen=True)
@@ -48,7 +49,6 @@ class ControllerParams:
     torque_limit: float = math.inf
 
     Q4_SWITCHES = ("q2_lt_q1", "swing_foot_passes")  # codes 0, 1 in `as_array` (not a field)
-    N_BASE = 17  # entries of `as_array` before the options (what digests hash for default options)
 
     def __post_init__(self):
         for field, n in (("q_ref", 4), ("tau", 4), ("k", 4), ("alpha", 4)):
@@ -101,14 +101,8 @@ class ControllerParams:
                          float(self.Q4_SWITCHES.index(self.q4_switch)), self.torque_limit])
 
     def digest_array(self) -> np.ndarray:
-        """What provenance hashes (`controllers_digest`, `analysis.mesh.model_hash`): `as_array`
-        without the two option entries when both options are the defaults (so digests made
-        before the options existed still match), the whole of it otherwise."""
-        a = self.as_array()
-        return a[:self.N_BASE] if self.default_options else a
-
-
-CONTROLLERS = {cid: ControllerParams.from_degrees(f"controller {cid}", *refs) for cid, refs in TABLE_III.items()}
+        """What provenance hashes (`controllers_digest`): `as_array`, options included."""
+        return self.as_array()
 
 
 def get_controller(cid) -> ControllerParams:
@@ -120,7 +114,7 @@ def get_controller(cid) -> ControllerParams:
 
 
 def controllers_digest(controllers=None) -> str:
-    """Hash of the controller set's parameters (artifact provenance)."""
+    """Hash of the controller set's parameters (artifact provenance; default the literal model's)."""
     controllers = CONTROLLERS if controllers is None else controllers
     data = np.concatenate([np.r_[cid, controllers[cid].digest_array()] for cid in sorted(controllers)])
     return hashlib.sha256(data.tobytes()).hexdigest()[:16]
@@ -129,8 +123,7 @@ def controllers_digest(controllers=None) -> str:
 def controllers_from_model(model) -> dict:
     """{id: ControllerParams} of a model file (`model.spec.ModelSpec`): Table III's sets in its
     angle convention, Table II's gains on the outputs its columns name, its q4 switch and torque
-    limit (options left at their defaults are not passed, so the literal model's controllers
-    are today's `CONTROLLERS`, digest included)."""
+    limit."""
     gains = model.gains()
     options = {}
     if model.q4_switch != "q2_lt_q1":
@@ -143,3 +136,6 @@ def controllers_from_model(model) -> dict:
         out[cid] = ControllerParams.from_degrees(f"controller {cid}", r["q2_ref"], r["q3_ref"], r["q4_ref1"],
                                                  r["q4_ref2"], r["q5_ref"], **gains, **options)
     return out
+
+
+CONTROLLERS = controllers_from_model(LITERAL)  # the literal model's: Table III's sets 1 and 2

@@ -282,16 +282,18 @@ def _model_defaults(model):
 
 
 # --- the default set ------------------------------------------------------------------------------
-_DEFAULT_DIGESTS = {}  # model digest (None: the literal model) -> its own controllers' digest
+_DEFAULT_DIGESTS = {}  # model digest -> its own controllers' digest
 
 
 def default_digest(model=None) -> str:
     """The digest of the model's own controllers (Table III of the model file; None: the
-    shipped `CONTROLLERS`): what a set equal to the default set hashes to."""
-    key = None if model is None else model.digest()
+    literal model's): what a set equal to the default set hashes to."""
+    from ..model.spec import load_model
+    model = load_model(model)
+    key = model.digest()
     if key not in _DEFAULT_DIGESTS:
         from .params import controllers_from_model
-        _DEFAULT_DIGESTS[key] = controllers_digest() if model is None else controllers_digest(controllers_from_model(model))
+        _DEFAULT_DIGESTS[key] = controllers_digest(controllers_from_model(model))
     return _DEFAULT_DIGESTS[key]
 
 

@@ -67,7 +67,7 @@ import time
 
 import numpy as np
 
-from ..control.params import CONTROLLERS, ControllerParams
+from ..control.params import ControllerParams
 from ..model.terrain import MAX_SLOPE_DEG
 from .. import records
 from ..records import BatchResult, StepRecord, check_state  # noqa: F401 - BatchResult re-exported
@@ -84,40 +84,36 @@ _NO_TERMS = np.zeros((0, 2))
 class FastStepMap:
     """The compiled step map. ``step_batch(X, controllers, slopes_deg)`` runs N rows in parallel.
 
-    model: a model file's name, path or `model.spec.ModelSpec` (its Table I, read back through
-    its URDF's plant, its controllers, and its failure set, which `step_batch` applies to every
-    row: `apply_failures`); controllers: {id: ControllerParams} (default: the model's,
-    or the shipped `CONTROLLERS`); plant: a Drake plant to read Table I from (default: the
-    URDF's floating plant); method: the integrator,
+    model: a model file's name, path or `model.spec.ModelSpec` (default: the literal model,
+    models/literal.toml): its Table I (`ModelSpec.parameters`, no plant and no pydrake), its
+    controllers, and its failure set, which `step_batch` applies to every row
+    (`apply_failures`); controllers: {id: ControllerParams} (default: the model's); params: a
+    `ModelParameters` instead of the model's Table I; method: the integrator,
     "multirate" or "rk4" (`METHODS`, module docstring; default `DEFAULT_METHOD`); h: its step (s),
     a float or {id: float} (default `DEFAULT_STEPS[method]`).
     """
 
-    def __init__(self, controllers=None, plant=None, params=None, h=None, method=None, model=None):
-        self.model = None if model is None else _model_spec(model)
-        self.failures = None if self.model is None else self.model.failures
-        self.mu_s = None if self.model is None else float(self.model.mu_s)
-        if self.model is not None:
-            from ..control.params import controllers_from_model
-            from ..model.parameters import ModelParameters
-            from ..model.table import table_i
-            params = ModelParameters(*table_i(self.model)) if params is None else params
-            controllers = controllers_from_model(self.model) if controllers is None else controllers
+    def __init__(self, controllers=None, params=None, h=None, method=None, model=None):
+        from ..control.params import controllers_from_model
+        from ..model.spec import load_model
+        self.model = load_model(model)
+        self.failures, self.mu_s = self.model.failures, float(self.model.mu_s)
+        if params is None:
+            params = self.model.parameters()
+        if controllers is None:
+            controllers = controllers_from_model(self.model)
         self.method = DEFAULT_METHOD if method is None else method
         if self.method not in METHODS:
             raise ValueError(f"unknown method {self.method!r}: choose among {METHODS}")
         self.method_code = METHODS.index(self.method)
         if h is None:
             h = DEFAULT_STEPS[self.method]
-        if params is None:
-            from ..model.urdf import parameters_from_plant
-            params = parameters_from_plant(plant)
         self.params = params
         self.P = np.ascontiguousarray(params.as_array(), dtype=np.float64)
         if self.P.shape != (kn.NP,):
             raise ValueError(f"model parameters must have {kn.NP} entries, got {self.P.shape}")
         self.K = kn.model_constants(self.P)
-        self.controllers = dict(CONTROLLERS if controllers is None else controllers)
+        self.controllers = dict(controllers)
         if not self.controllers:
             raise ValueError("FastStepMap needs at least one controller")
         self.ids = sorted(self.controllers)
@@ -241,7 +237,7 @@ class FastStepMap:
         (`fast.failures.apply_failure_set`, the one implementation both engines' batches and the
         fast walker use). check_liftoff: the lift-off checks (no_liftoff, stance_liftoff) on or
         off; None: the failure set's ``liftoff``."""
-        liftoff = bool(self.failures is not None and self.failures.liftoff) if check_liftoff is None else bool(check_liftoff)
+        liftoff = bool(self.failures.liftoff if check_liftoff is None else check_liftoff)
         if has_rules(self.failures, liftoff):
             r.codes = apply_failure_set(vars(r), self.failures, liftoff, self.mu_s)
             r.x_next = np.where(r.ok[:, None], r.x_next, np.nan)
@@ -276,11 +272,6 @@ class FastStepMap:
             x = r.x_next[0]
             states.append(x)
         return np.array(states), codes
-
-
-def _model_spec(model):
-    from ..model.spec import load_model
-    return load_model(model)
 
 
 def walk_rows(n: int, fast: "FastStepMap | None" = None, seed: int = 0, sigma_deg: float = 3.0,

@@ -63,14 +63,14 @@ class FastImpactEvent:
 class FastWalker:
     """The walker on the compiled step map.
 
-    controllers: {id: ControllerParams} (default the shipped ones); options: a
+    controllers: {id: ControllerParams} (default the model's); options: a
     `sim.walker.WalkerOptions` (only check_liftoff and max_step_time = 3 s are meaningful here;
     friction_limit, impact_friction_limit, scuff_tolerance and record_trajectory raise);
     check_liftoff: overrides options'; method, h:
     the integrator and its step (s) (`FastStepMap`); fast: an existing `FastStepMap` to reuse
     (then controllers, method, h and model are its own); model: a model file's name, path or
-    `model.spec.ModelSpec` (default: the fast map's, else models/rabbit.urdf with no optional
-    failures): its map and failure set (module docstring); an explicit check_liftoff, or
+    `model.spec.ModelSpec` (default: the literal model): its map and failure set (module
+    docstring); an explicit check_liftoff, or
     options' check_liftoff = True, wins over its ``failures.liftoff``.
     """
 
@@ -93,20 +93,10 @@ class FastWalker:
                 check_liftoff = True
         if friction_limit is not None:
             raise ValueError("friction_limit is not supported by the fast engine: use engine='drake'")
-        if model is not None:
-            from ..model.spec import load_model
-            model = load_model(model)
-        elif fast is not None:
-            model = getattr(fast, "model", None)
-        self.model = model
-        self.failures = None if model is None else model.failures
-        if check_liftoff is None and self.failures is not None:
-            check_liftoff = self.failures.liftoff
-        self.check_liftoff = bool(check_liftoff)
         if fast is None:
-            fast = (FastStepMap(controllers, params=params, h=h, method=method) if model is None
-                    else FastStepMap(controllers, params=params, h=h, method=method, model=model))
-        self.fast = fast
+            fast = FastStepMap(controllers, params=params, h=h, method=method, model=model)
+        self.fast, self.model, self.failures = fast, fast.model, fast.failures
+        self.check_liftoff = bool(self.failures.liftoff if check_liftoff is None else check_liftoff)
         self.controllers = self.fast.controllers
         self.K = self.fast.K
         self._cp = {c: np.ascontiguousarray(self.fast.CP[i]) for i, c in enumerate(self.fast.ids)}

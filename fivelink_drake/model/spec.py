@@ -7,8 +7,9 @@ or any path) states each one; `load_model(NAME|PATH)` reads and checks it, and `
 * `parameters()`: Table I as `ModelParameters` (COM offsets from each link's proximal joint),
   after applying ``[com_from]`` (which end of the link each tabulated COM distance is measured
   from: the paper's Table I says "Femur / Tip Mass Center" without saying);
-* `urdf()`: the URDF of those numbers (`model.urdf_text`), which both the Drake diagram and
-  the compiled map read (the map through the plant, `model.table.table_i`);
+* `urdf()`: the URDF of those numbers (`model.urdf_text`), which the Drake diagram parses (the
+  compiled map reads `parameters()` itself, without pydrake; the plant's read-back agrees to
+  an ulp);
 * the controller data, in degrees as tabulated: ``[table_ii]`` (gains and which output each
   Table II column belongs to), ``[table_iii.N]`` (the reference sets), ``[convention]`` (how
   Table III's angles map onto the internal RABBIT coordinates of docs/conventions.md),
@@ -81,10 +82,6 @@ class FailureSet:
             raise ValueError(f"failures.timeout_s must lie in (0, {MAX_STEP_TIME_S:g}] s, got {self.timeout_s}")
         if not self.scuff_tolerance_m >= 0:
             raise ValueError(f"failures.scuff_tolerance_m must be >= 0 m, got {self.scuff_tolerance_m}")
-
-    @property
-    def is_default(self) -> bool:
-        return self == FailureSet()
 
     @property
     def is_default_but_liftoff(self) -> bool:
@@ -268,9 +265,12 @@ def available_models() -> list:
 
 
 def load_model(name_or_path=DEFAULT_MODEL) -> ModelSpec:
-    """The model file NAME (models/NAME.toml) or PATH, read and checked (`ModelFileError`)."""
+    """The model file NAME (models/NAME.toml) or PATH, read and checked (`ModelFileError`); a
+    `ModelSpec` as it is; None: the default (literal) model."""
     if isinstance(name_or_path, ModelSpec):
         return name_or_path
+    if name_or_path is None:
+        name_or_path = DEFAULT_MODEL
     from .variants import VARIANTS
     text = str(name_or_path)
     if text in VARIANTS and not (MODELS_DIR / f"{text}.toml").is_file():
@@ -407,12 +407,6 @@ class _Reader:
         if v not in choices:
             self.fail(f"{section}.{key}", f"{v!r} is not one of {', '.join(choices)}")
         return v
-
-
-def model_arrays(spec: ModelSpec) -> np.ndarray:
-    """Table I as the compiled map reads it: from the plant parsed from the model's URDF."""
-    from .table import table_i
-    return table_i(spec)
 
 
 def variant_model(name: str, base=None):

@@ -25,17 +25,17 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import PlanarJoint, RevoluteJoint, WeldJoint
 
-from .parameters import URDF_PATH, ModelParameters
+from .parameters import ModelParameters
+from .spec import load_model
 
 AXIS = np.array([0.0, -1.0, 0.0])  # every joint turns about -y: counterclockwise in the x-z view
 LEGS = ("a", "b")
 
 
 def _parse(plant: MultibodyPlant, model=None):
-    """Add the walker of `model` (a `model.spec.ModelSpec`; None: models/rabbit.urdf, the
-    literal reading) to `plant`, with the model's gravity."""
-    if model is None:
-        return Parser(plant).AddModels(str(URDF_PATH))[0]
+    """Add the walker of `model` (a `model.spec.ModelSpec`; None: the literal model) to
+    `plant`, from its URDF text, with the model's gravity."""
+    model = load_model(model)  # None: the literal model (models/rabbit.urdf is its rendering)
     instance = Parser(plant).AddModelsFromString(model.urdf(), "urdf")[0]
     plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -model.parameters().g])
     return instance

@@ -2,9 +2,8 @@
 
 `models/rabbit.urdf` is this template filled with the literal reading (`models/literal.toml`);
 a test checks that the committed file is exactly what `render_urdf` writes for it. Every other
-model variant gets its URDF the same way, so the Drake diagram and the compiled map (which
-reads its numbers back from the plant parsed from this text, `model.table.table_i`) always
-see one model.
+model variant gets its URDF the same way, so the Drake diagram (which parses this text) and
+the compiled map (which reads the same `ModelParameters`) see one model.
 
 Frames: every link frame sits at the link's proximal joint with +z pointing from the distal end
 to the proximal joint for the legs (a leg hangs along -z) and from the hip to the head for the

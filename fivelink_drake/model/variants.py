@@ -13,8 +13,12 @@ femur 0.163 m below the hip, tibia 0.128 m below the knee; not re-checked agains
 """
 from __future__ import annotations
 
-SET_1 = {"q2_ref": 267.5, "q3_ref": 0.0, "q4_ref1": -45.0, "q4_ref2": 0.0, "q5_ref": -60.0}
-SET_2 = {"q2_ref": 240.0, "q3_ref": 0.0, "q4_ref1": -45.0, "q4_ref2": 0.0, "q5_ref": -40.0}
+import tomllib
+
+from .parameters import MODELS_DIR
+
+# Table III's two sets as models/literal.toml tabulates them (deg), for "sets_swapped"
+SET_1, SET_2 = (tomllib.loads((MODELS_DIR / "literal.toml").read_text())["table_iii"][c] for c in ("1", "2"))
 
 VARIANTS = {
     "literal": ({}, "the shipped reading (COMs from the proximal joint)"),

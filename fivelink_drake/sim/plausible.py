@@ -31,12 +31,11 @@ MIN_HIP_HEIGHT = 0.25  # of the leg's length (femur + tip): the hip at least thi
 
 
 def _controllers_and_legs(model):
-    from ..control.params import CONTROLLERS, controllers_from_model
+    from ..control.params import controllers_from_model
     from ..model.spec import load_model
-    spec = model if model is not None else load_model()
-    controllers = CONTROLLERS if model is None else controllers_from_model(model)
+    spec = load_model(model)
     p = spec.parameters()
-    return controllers, p.l_femur, p.l_tip
+    return controllers_from_model(spec), p.l_femur, p.l_tip
 
 
 def output_distance(X, controllers) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -63,7 +63,7 @@ def add_visualization(builder, hybrid, meshcat, follow: bool = True,
     """
     scene_graph = builder.AddSystem(SceneGraph())
     scene_graph.set_name("walk_scene_graph")
-    plant = make_floating_plant(scene_graph) if model is None else make_floating_plant(scene_graph, model=model)
+    plant = make_floating_plant(scene_graph, model=model)
     to_pose = builder.AddSystem(MultibodyPositionToGeometryPose(plant))
     to_pose.set_name("floating_positions_to_pose")
     builder.Connect(hybrid.GetOutputPort("floating_positions"), to_pose.get_input_port())

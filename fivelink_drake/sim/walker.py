@@ -35,11 +35,11 @@ from pydrake.systems.analysis import Simulator, ApplySimulatorConfig, SimulatorC
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 
 from ..checks import check_accuracy, is_real
-from ..control.params import CONTROLLERS, controllers_from_model
+from ..control.params import controllers_from_model
 from ..control.smc import SlidingModeController
 from ..model.dynamics import SwingDynamics
 from ..model.impact import ImpactModel
-from ..model.spec import MAX_STEP_TIME_S
+from ..model.spec import MAX_STEP_TIME_S, load_model
 from ..model.terrain import Level, Terrain, check_slope, ramp
 from .hybrid import FiveLinkHybrid, ImpactEvent, Mode
 from ..records import StepDiagnostics, StepRecord, WalkLog, check_state
@@ -125,8 +125,6 @@ def options_for_model(options: WalkerOptions | None, model) -> WalkerOptions:
     ``no_liftoff``), at the same thresholds.
     """
     base = options if options is not None else WalkerOptions()
-    if model is None:
-        return base
     f, mu = model.failures, float(model.mu_s)
     implied = {"friction_limit": mu if f.friction else None,
                "impact_friction_limit": None if f.impact_friction == f.friction else (mu if f.impact_friction else math.inf),
@@ -144,26 +142,18 @@ class Walker:
 
     controllers: {id: ControllerParams} (default: the model's, or the shipped `CONTROLLERS`);
     options: `WalkerOptions`; meshcat: a `Meshcat` to draw into (playback); model: a model
-    file's name, path or `model.spec.ModelSpec` (None: models/rabbit.urdf and the shipped
-    controllers, no optional failures), its failure set merged into options by
-    `options_for_model`.
+    file's name, path or `model.spec.ModelSpec` (default: the literal model,
+    models/literal.toml), its failure set merged into options by `options_for_model`.
     """
 
     def __init__(self, controllers=None, options: WalkerOptions | None = None, meshcat=None, model=None):
-        if model is not None:
-            from ..model.spec import load_model
-            model = load_model(model)
-        self.model = model
+        self.model = model = load_model(model)
         if controllers is None:
-            controllers = CONTROLLERS if model is None else controllers_from_model(model)
+            controllers = controllers_from_model(model)
         self.controllers = dict(controllers)
-        self.options = options_for_model(options, model) if model is not None else (options or WalkerOptions())
-        if model is None:
-            self.dynamics = SwingDynamics()
-            self.impact = ImpactModel(self.dynamics)
-        else:
-            self.dynamics = SwingDynamics(model=model)
-            self.impact = ImpactModel(self.dynamics, model=model)
+        self.options = options_for_model(options, model)
+        self.dynamics = SwingDynamics(model=model)
+        self.impact = ImpactModel(self.dynamics, model=model)
         self._terrain, self._policy = Level(), make_policy(1, self.controllers)
         self._events: list[ImpactEvent] = []
         self._progress = None
@@ -172,15 +162,14 @@ class Walker:
             _Delegate(self, "_terrain"), lambda *a: self._policy(*a), self.dynamics, self.impact,
             self.options.max_step_time, self._on_event, self._impact_failure, controllers=self.controllers))
         self.controller = builder.AddSystem(SlidingModeController(
-            self.controllers, SwingDynamics() if model is None else SwingDynamics(model=model)))
+            self.controllers, SwingDynamics(model=model)))
         builder.Connect(self.hybrid.GetOutputPort("state"), self.controller.state_port)
         builder.Connect(self.hybrid.GetOutputPort("mode"), self.controller.mode_port)
         builder.Connect(self.controller.GetOutputPort("torque"), self.hybrid.torque_port)
         self.meshcat, self.visualizer = meshcat, None
         if meshcat is not None:
             from .playback import add_visualization
-            self.visualizer = (add_visualization(builder, self.hybrid, meshcat) if model is None
-                               else add_visualization(builder, self.hybrid, meshcat, model=model))
+            self.visualizer = add_visualization(builder, self.hybrid, meshcat, model=model)
         self.diagram = builder.Build()
         self.simulator = Simulator(self.diagram)
         ApplySimulatorConfig(SimulatorConfig(

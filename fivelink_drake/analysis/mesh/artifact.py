@@ -220,7 +220,8 @@ def check_model_hash(path, meta: dict, expect_model_hash: str):
     """Refuse a mesh built for another model, controllers or integrator."""
     if meta.get("model_hash") != expect_model_hash:
         raise ArtifactError(f"mesh file {path} was built for model/controller hash {meta.get('model_hash')}, "
-                            f"but the current model and controllers hash to {expect_model_hash}; rebuild the mesh")
+                            f"but the current model and controllers hash to {expect_model_hash}: rebuild it "
+                            "(fivelink mesh --config ... --out ...)")
 
 
 def mesh_model(meta: dict | None):

@@ -50,6 +50,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import hashlib
+import json
 import math
 import shutil
 import sys
@@ -71,36 +72,23 @@ SEED_STRIDE = 1_000_003
 
 
 def model_hash(config: MeshConfig, model=None, controllers=None) -> str:
-    """Hash of Table I (from the URDF), the meshed controllers' parameters and the compiled
-    map's integration settings: what a mesh's transitions depend on besides its config.
-    model: a `model.spec.ModelSpec` other than the literal one (its digest enters too; the
-    literal model, or None, gives the hash meshes have always had). controllers: a
-    `control.sets.ControllerSet` whose ids the config's controllers are; one other than the
-    model's own controllers (`control.sets.non_default`) enters with its digest, the default
-    set (or None) gives the hash meshes have always had."""
-    from ...control.params import CONTROLLERS, controllers_from_model
-    from ...control.sets import non_default
+    """Hash of what a mesh's transitions depend on besides its config, computed one way: the
+    model's digest (`ModelSpec.digest`: Table I, gains, references, options, failure set; None:
+    the literal model), the meshed controllers' parameters (`controllers_digest` of the config's
+    ids in `controllers`, a `control.sets.ControllerSet`, default the model's own) and the
+    compiled map's integration settings."""
+    from ...control.params import controllers_digest, controllers_from_model
     from ...fast import settings  # not `fast.stepmap`: that imports numba (~0.25 s)
-    from ...model.table import table_i
-    from .artifact import non_literal
-    model = non_literal(model)
-    cset = non_default(controllers, model)
-    controllers = (CONTROLLERS if model is None else controllers_from_model(model)) if cset is None else cset.by_id()
-    missing = [c for c in config.controllers if c not in controllers]
+    from ...model.spec import load_model
+    model = load_model(model)
+    known = controllers_from_model(model) if controllers is None else controllers.by_id()
+    missing = [c for c in config.controllers if c not in known]
     if missing:
         raise ValueError(f"mesh config: controllers {list(config.controllers)} name ids {missing} that the controller "
-                         f"set does not have (ids {', '.join(map(str, sorted(controllers)))})")
-    parts = [table_i(model)]
-    # digest_array: as_array without its option entries when the options are the defaults
-    parts += [np.r_[c, controllers[c].digest_array()] for c in config.controllers]
-    parts.append(np.array([settings.DEFAULT_H]))
-    h = hashlib.sha256(np.concatenate(parts).tobytes())
-    h.update(settings.KERNEL_VERSION.encode())
-    if model is not None:
-        h.update(model.digest().encode())
-    if cset is not None:
-        h.update(f"controller set {cset.digest()}".encode())
-    return h.hexdigest()[:16]
+                         f"set does not have (ids {', '.join(map(str, sorted(known)))})")
+    doc = {"model": model.digest(), "controllers": controllers_digest({c: known[c] for c in config.controllers}),
+           "h": settings.DEFAULT_H, "kernel": settings.KERNEL_VERSION}
+    return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
 
 
 def observe_seed_states(config: MeshConfig, engine: str = "fast", model=None, controllers=None) -> np.ndarray:
@@ -110,15 +98,17 @@ def observe_seed_states(config: MeshConfig, engine: str = "fast", model=None, co
     and is followed by another from the same guess, seed + `SEED_STRIDE` (on `model`,
     a `model.spec.ModelSpec`, default the literal one; the config's controllers are ids of
     `controllers`, a `ControllerSet`, default the model's own)."""
-    from ...control.params import CONTROLLERS, controllers_from_model
+    from ...control.params import controllers_from_model
     from ...control.sets import non_default
     from ...engines import make_walker
+    from ...model.spec import load_model
     from ...model.terrain import SineTerrain
     from ...nominal import reference_guess
+    model = load_model(model)
     cset = non_default(controllers, model)
-    known = (CONTROLLERS if model is None else controllers_from_model(model)) if cset is None else cset.by_id()
+    known = controllers_from_model(model) if cset is None else cset.by_id()
     controllers = {c: known[c] for c in config.controllers}
-    walker = make_walker(engine, controllers=controllers, **({} if model is None else {"model": model}))
+    walker = make_walker(engine, controllers=controllers, model=model)
     x0 = reference_guess(controllers[config.controllers[0]])
     found, falls = [], []
     while sum(map(len, found)) < config.seed_states:  # a walk that falls is followed by another

@@ -64,19 +64,7 @@ class MeshConfig:
     guide_repair_points: int = 0
     batch_rows: int = 16384
 
-    MESH_FIELDS = ("controllers", "slope_min_deg", "slope_max_deg", "slope_step_deg", "threshold",
-                   "radius_scale", "radii_e3", "seed_states", "seed", "max_iterations", "max_points", "check_liftoff",
-                   "metric", "metric_regularization", "metric_samples", "metric_walkers", "metric_steps",
-                   "metric_columns_per_state", "nominal_seeds", "frontier_closure", "metric_horizon")
-    # Occupation-guided growth (`analysis.mesh.guide`) and the far-frontier rule (`analysis.mesh.build`);
-    # off (0) they do not enter the digest, so meshes built before they existed keep theirs.
-    GUIDE_FIELDS = ("frontier_far", "guide_tolerance", "guide_coverage", "guide_mu_deg", "guide_sigma_deg", "guide_max_points")
-    REFINE_FIELDS = ("guide_refine_points", "guide_refine_threshold")  # in the digest only when refining
-    WALK_FIELDS = ("guide_walk_lives", "guide_walk_steps")  # in the digest only when walking
-    LAZY_FIELDS = ("guide_column_weight",)  # in the digest only when guided points are stepped on some columns
-    CLIP_FIELDS = ("metric_clip",)  # in the digest only when the Gram estimate is clipped
-    REPAIR_FIELDS = ("guide_repair_points",)  # in the digest only when repairing traps after the budget
-    STRICT_FIELDS = ("max_points_strict",)  # in the digest only when the breadth-first growth is capped
+    RUN_FIELDS = ("batch_rows",)  # how the mesh is computed, never what it is: not in mesh_dict or the digest
 
     def __post_init__(self):
         for field in dataclasses.fields(self):
@@ -168,15 +156,9 @@ class MeshConfig:
         return self.seed_states + (len(self.controllers) if self.nominal_seeds else 0)
 
     def mesh_dict(self) -> dict:
-        extra = tuple(k for k in self.GUIDE_FIELDS if self.guided or (k == "frontier_far" and self.frontier_far))
-        extra += ("frontier_self_fails",) if self.frontier_self_fails else ()
-        extra += self.CLIP_FIELDS if self.metric_clip else ()
-        extra += self.REFINE_FIELDS if self.guided and self.guide_refine_points else ()
-        extra += self.WALK_FIELDS if self.guided and self.guide_walk_lives else ()
-        extra += self.LAZY_FIELDS if self.guided and self.guide_column_weight else ()
-        extra += self.REPAIR_FIELDS if self.guided and self.guide_repair_points else ()
-        extra += self.STRICT_FIELDS if self.max_points_strict else ()
-        return {k: getattr(self, k) for k in self.MESH_FIELDS + extra}
+        """Every setting that determines the mesh (all but `RUN_FIELDS`): the artifact's record
+        and the digest's input."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in self.RUN_FIELDS}
 
     def digest(self) -> str:
         """Hash of the settings (and, for a guided mesh, of the guidance's algorithm version):
