@@ -57,7 +57,7 @@ def test_sine_walk_matches_drake(fw, drake, nominal, controller, steps):
     b = drake.walk(x0, steps, controller, SineTerrain(), seed=7)
     assert_walks_agree(a, b, slope_tol=2e-3)
     if controller == "random":
-        assert len({r.controller for r in a.records}) == 2  # seed 7: [2, 2, 1]
+        assert len({r.controller for r in a.records}) == 2  # seed 7: [2, 1, 1] (chooser_rng)
     # the sine terrain is not flat: the local slopes differ from step to step
     assert np.ptp([r.slope_deg for r in a.records]) > 0.05
 

@@ -248,7 +248,7 @@ def test_analyze_and_info_cli(serial_mesh):
     r = run("mesh-info", "--mesh", str(result.path))
     assert r.returncode == 0 and "closed" in r.stdout and "quasi-2-D" in r.stdout
     r = run("analyze", str(result.path), "--controller", "5")
-    assert r.returncode == 2 and "controller '5' is not in this mesh" in r.stderr
+    assert r.returncode == 2 and "controller 5 is not in this mesh" in r.stderr
 
 
 def test_sensitivity_metric_and_frontier_closure(tiny, seeds, tmp_path):
