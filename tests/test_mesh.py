@@ -248,7 +248,7 @@ def test_analyze_and_info_cli(serial_mesh):
     r = run("mesh-info", "--mesh", str(result.path))
     assert r.returncode == 0 and "closed" in r.stdout and "quasi-2-D" in r.stdout
     r = run("analyze", str(result.path), "--controller", "5")
-    assert r.returncode == 2 and "controller '5' is not in this mesh" in r.stderr
+    assert r.returncode == 2 and "controller 5 is not in this mesh" in r.stderr
 
 
 def test_sensitivity_metric_and_frontier_closure(tiny, seeds, tmp_path):
@@ -314,6 +314,6 @@ def test_clipped_gram_caps_each_samples_weight():
     clipped = sensitivity_gram(states, cols, R, 1, 0, step_fn, 1, clip=10.0)
     assert np.allclose(clipped, (19 + 10) / 20 * base, rtol=1e-4)
     config = MeshConfig(metric="sensitivity", metric_clip=30.0)
-    assert "metric_clip" in config.mesh_dict() and "metric_clip" not in MeshConfig(metric="sensitivity").mesh_dict()
+    assert config.digest() != MeshConfig(metric="sensitivity").digest()
     with pytest.raises(ValueError, match="metric_clip"):
         MeshConfig(metric_clip=0.5)
