@@ -29,7 +29,7 @@ _NAMES = {  # public name -> the module that defines it
     "Mesh": "api", "Question": "api",
     "ChainAnswer": "results", "SimulationResult": "results",
     "ModelSpec": "model.spec", "ControllerSet": "control.sets", "MeshConfig": "analysis.mesh.config",
-    "WalkLog": "sim.log", "controller_id": "control.sets",
+    "WalkLog": "records", "controller_id": "control.sets",
 }
 __all__ = ["__version__", *_NAMES]
 

@@ -1,7 +1,7 @@
 """The public API, ``import fivelink_drake as fl``: a few thin calls over the package's layers.
 
 * `load_model` -> a `model.spec.ModelSpec`; `load_controllers` -> a `control.sets.ControllerSet`;
-* `walk` -> a `sim.log.WalkLog` (either engine: the Drake diagram or the compiled step map);
+* `walk` -> a `records.WalkLog` (either engine: the Drake diagram or the compiled step map);
 * `build_mesh` -> a `Mesh` (and the artifact file); `Mesh.load` reads one;
 * ``mesh.question(controller, mu, sigma)`` -> a `Question`, whose ``answer()`` is a
   `results.ChainAnswer` (``fivelink analyze --json``'s fields) and whose ``simulate()`` is the
@@ -119,7 +119,7 @@ def walk(controller=1, steps: int = 20, terrain="sine", *, engine: str = "drake"
 
     from .engines import make_walker
     from .model.terrain import Terrain, make_terrain
-    from .sim.nominal import reference_guess
+    from .nominal import reference_guess
     model = None if model is None else load_model(model)
     kw = {"model": model} if model is not None else {}
     cset = _controllers(controllers, model)
