@@ -263,7 +263,18 @@ class Mesh:
     controller_set = property(lambda self: self.chain.controller_set)
 
     def controller_name(self, controller) -> str:
-        """The name of a controller of the mesh (its id as text for the model's own controllers)."""
+        """The name of a controller of the mesh.
+
+        Parameters
+        ----------
+        controller : int or str
+            An id or a name (`control.sets.controller_id`).
+
+        Returns
+        -------
+        str
+            Its name in the mesh's set (its id as text for the model's own controllers).
+        """
         from .control.sets import controller_id
         return self.chain.controller_name(controller_id(controller, self.controller_set))
 
