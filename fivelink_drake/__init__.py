@@ -31,7 +31,8 @@ _NAMES = {  # public name -> the module that defines it
     "ModelSpec": "model.spec", "ControllerSet": "control.sets", "MeshConfig": "analysis.mesh.config",
     "WalkLog": "records", "controller_id": "control.sets",
 }
-__all__ = ["__version__", *_NAMES]
+# no __all__: the names are documented where they are defined (docs/api.md), not twice, and
+# `from fivelink_drake import *` would import every layer; dir() lists them (__dir__)
 
 
 def __getattr__(name):

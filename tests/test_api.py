@@ -39,9 +39,11 @@ def test_the_version_is_the_installed_metadata_and_pyproject_s():
 
 
 def test_every_public_name_resolves_and_an_unknown_one_is_an_attribute_error():
-    for name in fl.__all__:
+    names = ("load_model", "load_controllers", "walk", "build_mesh", "simulate", "Mesh", "Question", "ChainAnswer",
+             "SimulationResult", "ModelSpec", "ControllerSet", "MeshConfig", "WalkLog", "controller_id")
+    for name in names:
         assert getattr(fl, name) is not None, name
-    assert set(fl.__all__) <= set(dir(fl))
+    assert set(names) <= set(dir(fl))
     with pytest.raises(AttributeError, match="no attribute 'nonesuch'"):
         fl.nonesuch
 
