@@ -24,23 +24,22 @@ POLICIES = ("random", "simple", "optimal")
 
 
 # --- models and controllers -----------------------------------------------------------------------
-def load_model(name_or_path="literal"):
+def load_model(name_or_path=None):
     """A model file, read and checked.
 
     Parameters
     ----------
     name_or_path : str, pathlib.Path or ModelSpec
-        A shipped model's name (``"literal"``, the default; ``"paper_fit"``), a fidelity-study
-        variant's name, or the path of a model ``.toml`` file (docs/model.md).
+        A shipped model's name (``"literal"``; ``"paper_fit"``), a fidelity-study variant's name,
+        or the path of a model ``.toml`` file (docs/model.md). None: the literal model.
 
     Returns
     -------
     ModelSpec
         Table I-III and every modelling choice of the file.
     """
-    from .model.spec import ModelSpec
     from .model.spec import load_model as _load
-    return name_or_path if isinstance(name_or_path, ModelSpec) else _load(str(name_or_path))
+    return _load(str(name_or_path) if isinstance(name_or_path, Path) else name_or_path)
 
 
 def load_controllers(name_or_path="paper", model=None, check: bool = True):
@@ -64,14 +63,15 @@ def load_controllers(name_or_path="paper", model=None, check: bool = True):
     """
     from .control.sets import load_controller_set
     from .gaits import load_walking_set
-    model = None if model is None else load_model(model)
+    model = load_model(model)
     if not check:
         return load_controller_set(name_or_path, model=model)
     return load_walking_set(name_or_path, model=model)[0]
 
 
 def _controllers(controllers, model):
-    return None if controllers is None else load_controllers(controllers, model)
+    """The set `controllers` names, read under `model`; None (the model's own controllers) as is."""
+    return controllers and load_controllers(controllers, model)
 
 
 # --- walking ----------------------------------------------------------------------------------------
@@ -120,8 +120,8 @@ def walk(controller=1, steps: int = 20, terrain="sine", *, engine: str = "drake"
     from .engines import make_walker
     from .model.terrain import Terrain, make_terrain
     from .nominal import reference_guess
-    model = None if model is None else load_model(model)
-    kw = {"model": model} if model is not None else {}
+    model = load_model(model)
+    kw = {"model": model}
     cset = _controllers(controllers, model)
     if cset is not None:
         kw["controllers"] = cset
@@ -187,7 +187,7 @@ def build_mesh(config, out, *, executor: str = "serial", workers=None, resume: b
     from .analysis.mesh.executors import make_executor
     if not str(out).lower().endswith(".npz"):
         raise ValueError(f"out={str(out)!r}: the mesh artifact is a .npz file (a numpy archive)")
-    model = None if model is None else load_model(model)
+    model = load_model(model)
     cset = _controllers(controllers, model)
     config = config if isinstance(config, MeshConfig) else MeshConfig.named(str(config))
     if cset is not None and config.controllers == (1, 2):  # the paper's pair, as the shipped configs name it:
@@ -251,8 +251,9 @@ class Mesh:
         from .analysis.questions.mesh import Mesh as Chain
         if not Path(path).is_file():
             raise FileNotFoundError(f"mesh {path}: no such file (build one with fivelink_drake.build_mesh)")
-        model = None if model is None else load_model(model)
-        cset = None if controllers is None else load_controllers(controllers, model, check=False)
+        if model is not None:  # a model the caller means: checked to be the mesh's
+            model = load_model(model)
+        cset = controllers and load_controllers(controllers, model, check=False)
         return cls(Chain.load(path, model=model, controllers=cset))
 
     path = property(lambda self: self.chain.path)
@@ -455,8 +456,9 @@ def simulate(controller, mu: float, sigma: float, lives: int = 1000, *, mesh=Non
     from .results import SimulationResult
     if mesh is not None and not isinstance(mesh, Mesh):
         mesh = Mesh.load(mesh)
-    model = None if model is None else load_model(model)
-    cset = _controllers(controllers, model if mesh is None else mesh.model)
+    if model is not None:  # else the mesh's (checked against it when given), or the literal model
+        model = load_model(model)
+    cset = _controllers(controllers, model or (mesh and mesh.model))
     chosen = _simulated_controller(controller, mesh, cset, mu, sigma)
     start = start if isinstance(start, str) else np.asarray(start, float)
     run = None if executor == "serial" else make_executor(executor, workers)
