@@ -29,9 +29,10 @@ _NAMES = {  # public name -> the module that defines it
     "Mesh": "api", "Question": "api",
     "ChainAnswer": "results", "SimulationResult": "results",
     "ModelSpec": "model.spec", "ControllerSet": "control.sets", "MeshConfig": "analysis.mesh.config",
-    "WalkLog": "sim.log", "controller_id": "control.sets",
+    "WalkLog": "records", "controller_id": "control.sets",
 }
-__all__ = ["__version__", *_NAMES]
+# no __all__: the names are documented where they are defined (docs/api.md), not twice, and
+# `from fivelink_drake import *` would import every layer; dir() lists them (__dir__)
 
 
 def __getattr__(name):
