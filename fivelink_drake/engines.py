@@ -1,8 +1,9 @@
-"""Both engines behind one API.
+"""The engines behind one API.
 
 ``make_walker("drake")`` is the reference Drake diagram (`sim.walker.Walker`: the visual path
 and the source of playback); ``make_walker("fast")`` is the compiled engine
-(`fast.walker.FastWalker`). Both offer ``step(x_pre, controller, slope_deg) -> StepRecord`` and
+(`fast.walker.FastWalker`); ``make_walker("contact")`` is Drake's compliant contact with no
+impact map (`sim.contact.ContactWalker`: the rigid-impact idealization tested). All offer ``step(x_pre, controller, slope_deg) -> StepRecord`` and
 ``walk(x0, steps, controller_or_policy, terrain, seed, progress) -> WalkLog``.
 `step_rows` runs a batch of rows on either engine and returns a `fast.stepmap.BatchResult`.
 
@@ -16,11 +17,12 @@ from __future__ import annotations
 
 import numpy as np
 
-ENGINES = ("drake", "fast")
+ENGINES = ("drake", "fast", "contact")
 
 
 def make_walker(engine: str = "drake", model=None, **kwargs):
-    """`sim.walker.Walker` ("drake") or `fast.walker.FastWalker` ("fast") of `model` (None: the
+    """`sim.walker.Walker` ("drake"), `fast.walker.FastWalker` ("fast") or
+    `sim.contact.ContactWalker` ("contact") of `model` (None: the
     literal reading of models/rabbit.urdf); kwargs go to the walker, ``controllers`` as a
     `control.sets.ControllerSet` too (module docstring)."""
     if model is not None:
@@ -35,6 +37,9 @@ def make_walker(engine: str = "drake", model=None, **kwargs):
     if engine == "fast":
         from .fast.walker import FastWalker
         return FastWalker(**kwargs)
+    if engine == "contact":
+        from .sim.contact import ContactWalker
+        return ContactWalker(**kwargs)
     raise ValueError(f"unknown engine {engine!r}: choose one of {ENGINES}")
 
 
@@ -52,7 +57,8 @@ def walker_controllers(controllers, model=None):
 
 
 def step_rows(engine: str, X, controllers, slopes_deg, progress=None, model=None, controller_set=None):
-    """One step per row on the chosen engine: a `BatchResult` (drake rows run one by one).
+    """One step per row on the chosen engine: a `BatchResult` (drake and contact rows run one by one;
+    the contact engine feels the model's friction and contact keys instead of checking a failure set).
 
     model: as `make_walker`'s; its failure set is applied on both engines (the compiled map's
     rows by `fast.failures.apply_failure_set`, as `analysis.mesh.executors.step_rows`; the Drake

@@ -19,8 +19,9 @@ def add(sub):
         epilog=examples("fivelink step --in rows.csv --out results.csv",
                          "rows.csv: controller,slope_deg,q1,q2,q3,q4,q5,qd1,qd2,qd3,qd4,qd5 (deg, deg/s)",
                          "          1,0,212.73,267.5,0,0,-60.1,-130.8,0,0.24,0.05,0.5"))
-    step.add_argument("--engine", default="fast", choices=["fast", "drake"],
-                      help="fast (compiled, batched) or drake (reference, about 1 row a second)")
+    step.add_argument("--engine", default="fast", choices=["fast", "drake", "contact"],
+                      help="fast (compiled, batched), drake (reference, about 1 row a second) or contact "
+                           "(compliant contact, about 2 rows a second; the model file's [contact] keys)")
     step.add_argument("--in", dest="rows", required=True, metavar="ROWS",
                       help="CSV or .npy rows: controller, slope_deg, q1..q5 (deg), qd1..qd5 (deg/s)")
     step.add_argument("--out", dest="results", required=True, metavar="RESULTS",

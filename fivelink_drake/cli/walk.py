@@ -60,8 +60,9 @@ def add(sub):
                       help="write Fig. 3 (one step) and Fig. 4 (Poincare section) PNGs here; with --engine fast, "
                            "Fig. 4 is the fast walk's and Fig. 3 its middle step walked again on the Drake walker "
                            "(default accuracy, about a second) from the fast walk's pre-impact state")
-    walk.add_argument("--engine", default="drake", choices=["drake", "fast"],
-                      help="drake (reference, playback) or fast (compiled; no --html/--accuracy)")
+    walk.add_argument("--engine", default="drake", choices=["drake", "fast", "contact"],
+                      help="drake (reference, playback), fast (compiled; no --html/--accuracy) or contact "
+                           "(Drake compliant contact, no impact map: docs/contact.md; no --accuracy)")
     add_quiet(walk)
     walk.set_defaults(func=run)
 
@@ -116,6 +117,9 @@ def _check_walk_args(args):
     if args.controller == "optimal" and not (args.mesh and args.terrain == "slopes"):
         raise CliError("--controller optimal: needs --mesh MESH (the policy is computed on its chain) and --terrain "
                        "slopes (its --mu and --sigma are the question); or use --controller simple")
+    if args.engine == "contact" and args.accuracy:
+        raise CliError("--accuracy: --engine contact has a fixed time step (the model file's [contact] time_step_s); "
+                       "drop the option")
     if args.engine == "fast":
         used = [o for o, v in (("--html", args.html), ("--accuracy", args.accuracy)) if v]
         if used:
@@ -157,14 +161,16 @@ def _walk_engine(args, mesh=None):
     from ..engines import make_walker
     if args.engine == "fast":
         return make_walker("fast", **walker_kw(args, mesh)), None
-    from ..sim.walker import WalkerOptions
-    accuracy = 1e-4 if args.accuracy is None else args.accuracy
-    with blame("--accuracy", accuracy):
-        options = WalkerOptions(accuracy=accuracy, record_trajectory=bool(args.plots))
     meshcat = None
     if args.html:
         from ..sim.playback import quiet_meshcat
         meshcat = quiet_meshcat()
+    if args.engine == "contact":
+        return make_walker("contact", meshcat=meshcat, **walker_kw(args, mesh)), meshcat
+    from ..sim.walker import WalkerOptions
+    accuracy = 1e-4 if args.accuracy is None else args.accuracy
+    with blame("--accuracy", accuracy):
+        options = WalkerOptions(accuracy=accuracy, record_trajectory=bool(args.plots))
     return make_walker("drake", options=options, meshcat=meshcat, **walker_kw(args, mesh)), meshcat
 
 
@@ -188,7 +194,7 @@ def _write_walk(args, log, meshcat, x0, terrain) -> tuple[list, list]:
         written.append(write_html(meshcat, args.html, log, controller=args.controller, terrain=args.terrain))
     if args.plots:
         from ..plots.figures import write_walk_plots
-        step_log, note = _fast_fig3_step(log, x0, terrain) if args.engine == "fast" else (None, "")
+        step_log, note = _fast_fig3_step(log, x0, terrain) if args.engine in ("fast", "contact") else (None, "")
         written.extend(write_walk_plots(log, args.plots, step_log, note and RESIMULATED))
         notes += [note] if note else []
     return written, notes

@@ -15,7 +15,11 @@ or any path) states each one; `load_model(NAME|PATH)` reads and checks it, and `
   ``[control]`` (the q4-reference switch of eq. 10, actuator saturation);
 * ``[failures]``: the failure set (`FailureSet`): the knees, hip and torso top touching the
   ground always fail; optional friction (µs of Table I), scuffing, lift-off and a timeout;
-* ``[terrain]``: the slope model.
+* ``[terrain]``: the slope model;
+* ``[contact]`` (optional, `ContactParams`): the compliant-contact engine's numbers
+  (`sim.contact`): µk, point-contact stiffness, Hunt–Crossley dissipation, foot radius, time
+  step and the slip distance. The rigid engines do not read them, so they enter the digest only
+  when they differ from the defaults (every earlier digest stays).
 
 `digest()` hashes everything that changes a step's result (not the name or description);
 meshes and Monte Carlo records carry it. `DEFAULT_MODEL` ("literal", models/literal.toml) is
@@ -91,6 +95,46 @@ class FailureSet:
 
 
 @dataclasses.dataclass(frozen=True)
+class ContactParams:
+    """The compliant-contact engine's numbers (`sim.contact`), SI units; the defaults are documented
+    in docs/contact.md.
+
+    mu_k: kinetic friction coefficient (None: Table I's µs; must not exceed µs; Drake's discrete
+    solvers use µk alone); stiffness_N_m: point-contact stiffness of the foot-ground pair (N/m,
+    > 0; 1e6 N/m sinks the standing robot ~0.3 mm); dissipation_s_m: Hunt–Crossley dissipation
+    (s/m, ≥ 0: Fn = k x (1 + d ẋ)); foot_radius_m: the collision sphere of each point foot (m,
+    in (0, 0.05]); time_step_s: the discrete plant's period (s, in (0, 0.005]);
+    slip_distance_m: the stance foot sliding more than this (m, > 0) within a step fails
+    (``slip``).
+    """
+
+    mu_k: float | None = None
+    stiffness_N_m: float = 1.0e6
+    dissipation_s_m: float = 50.0
+    foot_radius_m: float = 0.005
+    time_step_s: float = 2.0e-3
+    slip_distance_m: float = 0.01
+
+    def __post_init__(self):
+        for name, ok, rule in (("stiffness_N_m", self.stiffness_N_m > 0 and math.isfinite(self.stiffness_N_m), "> 0 N/m"),
+                               ("dissipation_s_m", 0 <= self.dissipation_s_m < math.inf, ">= 0 s/m"),
+                               ("foot_radius_m", 0 < self.foot_radius_m <= 0.05, "in (0, 0.05] m"),
+                               ("time_step_s", 0 < self.time_step_s <= 0.005, "in (0, 0.005] s"),
+                               ("slip_distance_m", 0 < self.slip_distance_m < math.inf, "> 0 m")):
+            if not ok:
+                raise ValueError(f"contact.{name} must be {rule}, got {getattr(self, name)}")
+        if self.mu_k is not None and not 0 < self.mu_k < math.inf:
+            raise ValueError(f"contact.mu_k must be > 0, got {self.mu_k}")
+
+    def kinetic(self, mu_s: float) -> float:
+        """µk given Table I's µs (None: µs)."""
+        return float(mu_s) if self.mu_k is None else float(self.mu_k)
+
+
+CONTACT_KEYS = tuple(f.name for f in dataclasses.fields(ContactParams))
+
+
+@dataclasses.dataclass(frozen=True)
 class ModelSpec:
     """One model variant (module docstring); build it with `load_model` or `parse_model`."""
 
@@ -105,6 +149,7 @@ class ModelSpec:
     torque_limit: float = math.inf
     failures: FailureSet = FailureSet()
     slope_model: str = "ramp_through_stance_foot"
+    contact: ContactParams = ContactParams()
     source: str = dataclasses.field(default="", compare=False)  # the file it was read from
 
     # --- Table I ----------------------------------------------------------------------------------
@@ -151,7 +196,8 @@ class ModelSpec:
         return {"parameters": self.parameters().as_array().tolist(), "mu_s": self.mu_s,
                 "gains": self.gains(), "references": {str(c): self.references_internal(c) for c in self.controller_ids},
                 "q4_switch": self.q4_switch, "torque_limit": repr(self.torque_limit),
-                "failures": dataclasses.asdict(self.failures), "slope_model": self.slope_model}
+                "failures": dataclasses.asdict(self.failures), "slope_model": self.slope_model,
+                **({} if self.contact == ContactParams() else {"contact": dataclasses.asdict(self.contact)})}
 
     def digest(self) -> str:
         return hashlib.sha256(json.dumps(self.physics(), sort_keys=True).encode()).hexdigest()[:16]
@@ -224,7 +270,9 @@ class ModelSpec:
         for f in dataclasses.fields(FailureSet):
             v = getattr(self.failures, f.name)
             lines.append(f"{f.name} = {str(v).lower() if isinstance(v, bool) else _num(v)}")
-        lines += ["", "[terrain]", f'slope_model = "{self.slope_model}"', ""]
+        lines += ["", "[terrain]", f'slope_model = "{self.slope_model}"', "", "[contact]"]
+        lines += [f"{k} = {_num(getattr(self.contact, k))}" for k in CONTACT_KEYS if getattr(self.contact, k) is not None]
+        lines.append("")
         return "\n".join(lines)
 
 
@@ -332,17 +380,23 @@ def model_from_data(data: dict, source: str) -> ModelSpec:
                                  for k, v in failures_data.items()})
     except (TypeError, ValueError) as err:
         raise ModelFileError(f"model file {source}: {err}") from None
+    contact_data = data.get("contact", {})
+    _known(r, "contact", contact_data, CONTACT_KEYS)
+    try:
+        contact = ContactParams(**{k: r.number("contact", k) for k in contact_data})
+    except ValueError as err:
+        raise ModelFileError(f"model file {source}: {err}") from None
     spec = ModelSpec(name=str(data.get("name", Path(source).stem)), description=str(data.get("description", "")),
                      table_i=table_i, com_from=com_from, convention=convention, table_ii=table_ii,
                      table_iii=table_iii, q4_switch=r.choice("control", "q4_switch", Q4_SWITCHES),
                      torque_limit=r.number("control", "torque_limit"), failures=failures,
-                     slope_model=r.choice("terrain", "slope_model", SLOPE_MODELS), source=source)
+                     slope_model=r.choice("terrain", "slope_model", SLOPE_MODELS), contact=contact, source=source)
     for section, keys in (("table_i", TABLE_I_KEYS), ("com_from", COM_ENDS), ("convention", ("torso_sign", "knee_sign")),
                           ("table_ii", ("columns", "tau", "k", "alpha")), ("control", ("q4_switch", "torque_limit")),
                           ("terrain", ("slope_model",))):
         _known(r, section, data.get(section, {}), keys)
     _known(r, "", data, ("name", "description", "table_i", "com_from", "convention", "table_ii", "table_iii",
-                         "control", "failures", "terrain"))
+                         "control", "failures", "terrain", "contact"))
     check_physical(spec)
     return spec
 
@@ -355,6 +409,9 @@ def check_physical(spec: ModelSpec):
         raise ModelFileError(f"model {spec.name}: {err}") from None
     if not spec.mu_s > 0:
         raise ModelFileError(f"model {spec.name}: table_i.mu_s must be positive, got {spec.mu_s}")
+    if not spec.contact.kinetic(spec.mu_s) <= spec.mu_s:
+        raise ModelFileError(f"model {spec.name}: contact.mu_k = {spec.contact.mu_k} exceeds table_i.mu_s = {spec.mu_s} "
+                             "(kinetic friction cannot exceed static)")
     if not spec.torque_limit > 0:
         raise ModelFileError(f"model {spec.name}: control.torque_limit must be positive (inf: no limit)")
     g = spec.table_ii

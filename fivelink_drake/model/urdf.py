@@ -47,14 +47,22 @@ def make_floating_plant(scene_graph=None, model=None) -> MultibodyPlant:
     plant = MultibodyPlant(time_step=0.0)
     if scene_graph is not None:
         plant.RegisterAsSourceForSceneGraph(scene_graph)
-    _parse(plant, model)
+    add_planar_walker(plant, model)
+    plant.Finalize()
+    return plant
+
+
+def add_planar_walker(plant: MultibodyPlant, model=None):
+    """Add the walker of `model` to the unfinalized `plant` on the planar joint ``torso_planar``
+    (world x-z plane → torso: hip x, z in m and the torso angle in rad, about -y); returns the
+    model instance. `make_floating_plant` and the compliant-contact engine (`sim.contact`) use it."""
+    instance = _parse(plant, model)
     # A frame whose x-y plane is the world x-z plane and whose z axis is world -y.
     R = RotationMatrix.MakeXRotation(np.pi / 2)
     F = plant.AddFrame(_offset("xz_plane_world", plant.world_frame(), R))
     M = plant.AddFrame(_offset("xz_plane_torso", plant.GetFrameByName("torso"), R))
     plant.AddJoint(PlanarJoint("torso_planar", F, M, damping=np.zeros(3)))
-    plant.Finalize()
-    return plant
+    return instance
 
 
 def make_pinned_plant(model=None) -> MultibodyPlant:
