@@ -82,6 +82,7 @@ from .policy import make_policy
 SOLVER = "similar"  # SAP with Hunt–Crossley dissipation (module docstring)
 BOX_LENGTH, BOX_DEPTH, BOX_WIDTH = 20.0, 1.0, 1.0  # m
 BOX_MARGIN = 0.03  # m: how far a box reaches past its end foot
+SLIDE_ONSET = 1e-3  # m: a stance foot that slid this far has started to slip (`ContactWalker.slides`)
 DOUBLE_SUPPORT_MAX = 0.05  # s: double support (the trailing foot still loaded) counts as the impact this long at most
 POINTS = {"stance_knee": "tip_{L}", "swing_knee": "tip_{S}", "hip": "torso", "torso_top": "torso_top"}
 
@@ -115,6 +116,7 @@ class _Step:
     min_fn: float = math.inf
     impulse: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(2))
     slide: float = 0.0
+    slide_onset: float = math.nan  # s after the step's start when the slide first exceeded SLIDE_ONSET
     scuff: float = 0.0
 
 
@@ -124,7 +126,9 @@ class ContactWalker:
     controllers: {id: ControllerParams} (default: the model's, or the shipped `CONTROLLERS`);
     model: a model file's name, path or `ModelSpec` (None: the literal model, whose Table I µs =
     0.7 is then felt); contact: `model.spec.ContactParams` overriding the model's ``[contact]``;
-    meshcat: a `Meshcat` to record the walk into (playback).
+    meshcat: a `Meshcat` to record the walk into (playback). After a walk, ``slides`` lists per
+    step (index, the stance foot's slide in m, the time in s after the step's start when it first
+    exceeded `SLIDE_ONSET`, NaN if never).
     """
 
     def __init__(self, controllers=None, model=None, contact: ContactParams | None = None, meshcat=None):
@@ -220,7 +224,7 @@ class ContactWalker:
     def _run(self, x0, steps, policy, terrain, progress=None) -> WalkLog:
         x0 = check_state(x0)
         self._terrain, self._policy, self._progress = terrain, policy, progress
-        self._log = WalkLog()
+        self._log, self.slides = WalkLog(), []
         rel = np.asarray(self.dynamics.points(x0[:5])["swing_foot"], float)
         old_foot = (-rel[0], -rel[1])  # the impacting (swing) foot of x0 is at the world origin
         hip = np.add(old_foot, self.dynamics.points(x0[:5])["hip"])
@@ -331,6 +335,8 @@ class ContactWalker:
             s.min_fn = min(s.min_fn, fn)
         if fn > 0:
             s.slide += slip[L] * self.h
+            if s.slide > SLIDE_ONSET and math.isnan(s.slide_onset):
+                s.slide_onset = t - s.t_start
         clear = {name: pos[name][1] - s.ground.height(pos[name][0]) for name in pos}
         if not s.armed:
             s.scuff = max(s.scuff, -clear["swing_foot"])
@@ -396,6 +402,7 @@ class ContactWalker:
 
     def _record(self, x_end, t_end, failure) -> StepRecord:
         s = self._cur
+        self.slides.append((s.index, s.slide, s.slide_onset))
         jn = s.impulse[1]
         diag = StepDiagnostics(duration=t_end - s.t_start, length=float(self.dynamics.points(x_end[:5])["swing_foot"][0]),
                                peak_torque=s.peak.copy(), max_friction_ratio=s.max_ratio, min_normal_force=s.min_fn,
