@@ -7,7 +7,7 @@ import pytest
 from fivelink_drake.control.params import CONTROLLERS
 from fivelink_drake.engines import ENGINES, make_walker, step_rows
 from fivelink_drake.model.spec import ContactParams, ModelFileError, load_model, parse_model, patched
-from fivelink_drake.sim.nominal import reference_guess
+from fivelink_drake.nominal import reference_guess
 
 DEG = 180 / np.pi
 

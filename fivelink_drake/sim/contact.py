@@ -75,9 +75,9 @@ from ..model.dynamics import SwingDynamics
 from ..model.spec import ContactParams, load_model
 from ..model.terrain import Level, Ramps, Terrain, check_slope, ramp
 from ..model.urdf import add_planar_walker, make_floating_plant
+from ..policy import make_policy
+from ..records import StepDiagnostics, StepRecord, WalkLog, check_state
 from .contact_roles import Roles, StanceRoles
-from .log import StepDiagnostics, StepRecord, WalkLog, check_state
-from .policy import make_policy
 
 SOLVER = "similar"  # SAP with Hunt–Crossley dissipation (module docstring)
 BOX_LENGTH, BOX_DEPTH, BOX_WIDTH = 20.0, 1.0, 1.0  # m
