@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 OUT ?= out
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test docs bench parity mesh mesh-c1 mesh-c2 mesh-paper mesh-family4 mesh-family8 validate-family4 validate-family8 how-many validate validate-c1 validate-c2 fidelity clean
+.PHONY: venv demo test docs bench parity contact-parity mesh mesh-c1 mesh-c2 mesh-paper mesh-family4 mesh-family8 validate-family4 validate-family8 how-many validate validate-c1 validate-c2 fidelity clean
 
 venv: $(STAMP)
 
@@ -42,6 +42,10 @@ bench: $(STAMP)
 
 parity: $(STAMP)
 	$(BIN)/python scripts/parity.py --rows 500 --accuracy 1e-5
+
+# the rigid-impact idealization against Drake's compliant contact (docs/contact.md; ~1 h on 2 busy cores, resumable)
+contact-parity: $(STAMP)
+	nice -n 5 $(BIN)/python scripts/contact_parity.py --rows 200 --out $(OUT)/contact_parity
 
 mesh: $(STAMP)
 	mkdir -p $(OUT)

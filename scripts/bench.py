@@ -10,7 +10,9 @@ rtol = atol = 1e-12, the same right-hand side and events) on a few rows per case
 reference is slow (~20 s a step: the |σ|^0.5 law makes explicit integrators take tiny steps),
 so it runs on a process pool after the timings. Also: first-compile and warm-start times of the
 numba cache (fresh processes), the projected time of an 800,000-step mesh, and the machine's
-load average (timings on a shared machine are noisy).
+load average (timings on a shared machine are noisy). Last, the compliant-contact engine
+(`sim.contact`, ``--engine contact``): walking steps per second of a level walk of each
+controller, by wall time and by process CPU time (``--contact-only`` runs just that line).
 
     python scripts/bench.py [--rows 4000] [--drake-steps 3] [--ref-rows 2] [--no-compile-times]
 """
@@ -76,7 +78,11 @@ def main(argv=None):
     ap.add_argument("--ref-rows", type=int, default=2, help="reference rows per case (default 2; ~20 s each)")
     ap.add_argument("--no-compile-times", action="store_true")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--contact-steps", type=int, default=10, help="steps per contact-engine walk (default 10)")
+    ap.add_argument("--contact-only", action="store_true")
     a = ap.parse_args(argv)
+    if a.contact_only:
+        return contact_bench(a.contact_steps)
 
     import numba
     from fivelink_drake.fast.stepmap import FastStepMap, walk_rows
@@ -167,6 +173,26 @@ def main(argv=None):
         for m in maps:
             print(f"{'':14s} ({m}: {r[m, 'rhs']:.0f} RHS evals/step, {100 * r[m, 'fail_frac']:.1f}% of rows fail; "
                   f"reference agrees on outcome {r[m, 'agree']})")
+    contact_bench(a.contact_steps)
+
+
+def contact_bench(steps):
+    """Walking steps/s of the contact engine (wall and CPU), a level walk per controller (mu = 10)."""
+    from fivelink_drake.control.params import CONTROLLERS
+    from fivelink_drake.model.spec import load_model, patched
+    from fivelink_drake.sim.contact import ContactWalker
+    from fivelink_drake.nominal import reference_guess
+    walker = ContactWalker(model=patched(load_model(), {"table_i.mu_s": 10.0}, "bench"))
+    c = walker.contact
+    for cid in (1, 2):
+        t, cpu = time.perf_counter(), time.process_time()
+        log = walker.walk(reference_guess(CONTROLLERS[cid]), steps, cid)
+        wall, cpu = time.perf_counter() - t, time.process_time() - cpu
+        n = len(log.records)
+        load = ", ".join(f"{v:.2f}" for v in os.getloadavg())
+        print(f"contact engine, controller {cid} (h = {c.time_step_s * 1e3:g} ms, k = {c.stiffness_N_m:g} N/m, SAP): "
+              f"{n / wall:.2f} walking steps/s wall, {n / cpu:.2f} per CPU s, "
+              f"{log.records[-1].t_end / n / c.time_step_s:.0f} plant steps per walking step (load average {load})")
 
 
 if __name__ == "__main__":

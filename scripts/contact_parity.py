@@ -8,7 +8,8 @@ states are compared (angles in deg, rates in deg/s, the largest entry of each):
 
 (a) µs = µk = 10 (no slip), point-contact stiffness k over two decades (1e5, 1e6, 1e7 N/m):
     the error against the rigid map per stiffness, and the share of rows both engines walk
-    within 1° and 10 °/s;
+    within 1° and 10 °/s; then at the stiffest k with other plant periods (--time-steps) on the
+    first --rows-h rows, beside the default period on the same rows;
 (b) µs = µk = 0.7 (Table I), k = the model's: how often the stance foot slides (> 1 mm: onset;
     > slip_distance_m = 1 cm: the ``slip`` failure), when in the step, and whether the rigid
     map's friction demand predicts it (slip predicted when max |Ft/Fn| > µs during the swing or
@@ -43,6 +44,9 @@ def parse_args(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--rows", type=int, default=200, help="pre-impact rows, half per controller")
     p.add_argument("--stiffness", type=float, nargs="+", default=[1e5, 1e6, 1e7], help="N/m, part (a)")
+    p.add_argument("--time-steps", type=float, nargs="*", default=[0.001],
+                   help="s: part (a) again at the stiffest k with these plant periods, on the first --rows-h rows")
+    p.add_argument("--rows-h", type=int, default=40)
     p.add_argument("--sigma-rows", type=float, default=1.0, help="deg: slopes of the walks the rows come from")
     p.add_argument("--lives", type=int, default=20, help="contact-engine lives per question, part (c)")
     p.add_argument("--fast-lives", type=int, default=2000, help="fast-engine lives per question, part (c)")
@@ -80,7 +84,7 @@ def level_gait(controller, steps=30):
     """The controller's level fixed point by the fast engine (the lives' start)."""
     from fivelink_drake.control.params import CONTROLLERS
     from fivelink_drake.engines import make_walker
-    from fivelink_drake.sim.nominal import reference_guess
+    from fivelink_drake.nominal import reference_guess
     return make_walker("fast").walk(reference_guess(CONTROLLERS[controller]), steps, controller).records[-1].x_pre
 
 
@@ -229,6 +233,12 @@ def main(argv=None):
         for k in args.stiffness:
             res = contact_rows(store, f"a k={k:g}", rows, model_with(mu_s=10.0, stiffness_N_m=k), rigid)
             table[f"{k:g}"] = summarize_a(res)
+        k, n = max(args.stiffness), args.rows_h
+        for h in args.time_steps:
+            res = contact_rows(store, f"a k={k:g} h={h:g}", rows[:n], model_with(mu_s=10.0, stiffness_N_m=k, time_step_s=h),
+                               rigid[:n])
+            table[f"{k:g}, h = {h:g} s, first {n} rows"] = summarize_a(res)
+            table[f"{k:g}, h = default, first {n} rows"] = summarize_a(store.data[f"a k={k:g}"][:n])
         store.data["summary_a"] = table
         store.save()
         print("(a) mu = 10: next pre-impact state, contact vs rigid (deg, deg/s)")
