@@ -53,6 +53,7 @@ def parse_args(argv=None):
     p.add_argument("--cap", type=int, default=150, help="steps at which a life is censored, part (c)")
     p.add_argument("--questions", nargs="+", default=["1:4", "2:5"],
                    help="part (c): CONTROLLER:SIGMA_DEG, fixed controller on slopes N(0, sigma)")
+    p.add_argument("--mu", type=float, default=None, help="part (c): the contact engine's µs = µk (default: the model's, 0.7)")
     p.add_argument("--parts", default="abc")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="out/contact_parity")
@@ -202,12 +203,13 @@ def part_c(store, args):
     fast = make_walker("fast")
     for question in args.questions:
         c, sigma = int(question.split(":")[0]), float(question.split(":")[1])
-        key = f"c{c} sigma{sigma:g}"
+        key = f"c{c} sigma{sigma:g}" + ("" if args.mu is None else f" mu{args.mu:g}")
         if key in res and res[key]["contact"]["lives"] >= args.lives:
             continue
         x0, t0 = level_gait(c), time.time()
         seeds = [10_000 + i for i in range(args.lives)]
-        Tc, nc = lives(ContactWalker(), x0, c, sigma, seeds, args.cap)
+        model = model_with() if args.mu is None else model_with(mu_s=args.mu)
+        Tc, nc = lives(ContactWalker(model=model), x0, c, sigma, seeds, args.cap)
         Tf, nf = lives(fast, x0, c, sigma, seeds, args.cap)
         Tm, nm = lives(fast, x0, c, sigma, range(20_000, 20_000 + args.fast_lives), args.cap)
         res[key] = {"contact": life_summary(Tc, nc, args.cap), "fast_same_seeds": life_summary(Tf, nf, args.cap),
