@@ -236,7 +236,6 @@ class ContactWalker:
         slope_old = math.degrees(math.atan2(-old_foot[1], -old_foot[0]))
         self._cur = _Step(index=-1, stance_leg="a", foot=old_foot, ground=ramp(slope_old, old_foot), controller=0,
                           phase=0, t_start=0.0, steps_left=steps + 1, body=1)
-        self._place_box(1, self._cur.ground, old_foot)
         self._begin_step(x0, (0.0, 0.0), 0.0)
         if self.visualizer is not None:
             self.meshcat.DeleteRecording()
