@@ -38,6 +38,7 @@ import math
 
 import numpy as np
 
+from ..control.sets import controller_id
 from ..model.terrain import Ground, HeightFunction, Level, SineTerrain, Terrain, check_slope
 from ..policy import make_policy
 from ..records import BatchResult, StepDiagnostics, StepRecord, WalkLog, check_state
@@ -117,7 +118,7 @@ class FastWalker:
     def step(self, x_pre, controller: int, slope_deg: float) -> StepRecord:
         """One step of the Poincaré map from pre-impact x_pre on a ramp of slope_deg through the
         stance foot (at the origin), like `Walker.step`."""
-        self._check_controller(controller)
+        controller = self._check_controller(controller)
         check_slope(slope_deg)
         return self.fast.step(x_pre, controller, slope_deg, check_liftoff=self.check_liftoff)
 
@@ -170,9 +171,8 @@ class FastWalker:
         return log
 
     # --- internals ------------------------------------------------------------------------------------
-    def _check_controller(self, cid):
-        if isinstance(cid, bool) or cid not in self.controllers:
-            raise ValueError(f"unknown controller {cid!r}: choose one of {sorted(self.controllers)}")
+    def _check_controller(self, cid) -> int:
+        return controller_id(cid, self.controllers)  # an id, "2" or a name (e.g. "c2")
 
     @staticmethod
     def _terrain_terms(terrain):

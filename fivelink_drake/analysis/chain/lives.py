@@ -35,6 +35,15 @@ class LifeTable:
     wall_s: float = math.nan
     steps: int = 0
     immortal: np.ndarray | None = None  # (chain lives) stopped in a state that cannot reach failure
+    work_per_mg: float = 0.0  # m, (simulated lives) Σ over the completed steps of work / (m g) = CoT_i d_i
+    distance: float = 0.0  # m, Σ of those steps' lengths d_i
+
+    @property
+    def mean_cost_of_transport(self) -> float:
+        """The cost of transport of the distance walked, Σ work / (m g Σ d): the length-weighted
+        mean of the completed steps' CoT (a plain mean would be ruled by the rare near-zero-length
+        steps). NaN for chain lives, which have none."""
+        return self.work_per_mg / self.distance if self.distance > 0 else math.nan
 
     @property
     def failures(self) -> int:
@@ -73,7 +82,7 @@ class LifeTable:
                 "censored": int(self.censored.sum()), "estimator": self.estimator,
                 "causes": dict(self.causes), "burn_in": int(burn_in), "residual_mean": rmean,
                 "residual_ci95": [rmean - rhw, rmean + rhw], "residual_lives": rn,
-                "steps": int(self.steps), "wall_s": self.wall_s,
+                "steps": int(self.steps), "wall_s": self.wall_s, "mean_cost_of_transport": self.mean_cost_of_transport,
                 "steps_per_s": self.steps / self.wall_s if self.wall_s and self.wall_s > 0 else math.nan}
 
 
