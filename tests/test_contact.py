@@ -61,6 +61,7 @@ def test_stiff_high_friction_row_matches_the_rigid_map(gait2):
     assert e[:5].max() < 0.5 and e[5:].max() < 5.0
     assert abs(rc.duration[0] - rf.duration[0]) < 0.02  # s
     assert 0 < rc.impulse_ratio[0] < 2 * rf.impulse_ratio[0]
+    assert abs(rc.cost_of_transport[0] / rf.cost_of_transport[0] - 1) < 0.25  # measured ~9% higher
 
 
 @pytest.mark.parametrize("key, value, words", [

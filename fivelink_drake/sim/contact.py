@@ -48,7 +48,8 @@ rigid engines' other optional failures (impact_slip, scuff, lift-off) are physic
 checks.
 
 Diagnostics per step (`sim.log.StepDiagnostics`, from the contact results): peak |u|; the
-largest |Ft/Fn| and smallest Fn of the stance foot after double support ends; impulse_ratio =
+largest |Ft/Fn| and smallest Fn of the stance foot after double support ends; the cost of
+transport ∫Σ|u_i q̇_i| dt / (m g length) (rectangle rule on the plant's samples); impulse_ratio =
 |∫Ft| / ∫Fn of the new stance foot over double support (while the trailing foot still carries
 load, at most the first 50 ms); scuff_depth: the swing foot's deepest point below the ramp before arming;
 liftoff_velocity is NaN.
@@ -118,6 +119,7 @@ class _Step:
     slide: float = 0.0
     slide_onset: float = math.nan  # s after the step's start when the slide first exceeded SLIDE_ONSET
     scuff: float = 0.0
+    work: float = 0.0  # J: ∫ Σ|u_i q̇_i| dt
 
 
 class ContactWalker:
@@ -144,6 +146,8 @@ class ContactWalker:
         self.h = float(self.contact.time_step_s)
         self.max_step_time = float(self.model.failures.timeout_s)
         self.dynamics = SwingDynamics(model=self.model)
+        p = self.model.parameters()
+        self._weight = p.total_mass * p.g  # N
         self._build(meshcat)
 
     # --- the diagram ----------------------------------------------------------------------------
@@ -323,6 +327,7 @@ class ContactWalker:
         ft, fn, fsw = float(F[L] @ tan), float(F[L] @ n), float(F[S] @ n)
         u = self.controller.GetOutputPort("torque").Eval(self.torque_context)
         s.peak = np.maximum(s.peak, np.abs(u))
+        s.work += float(np.abs(u * x[5:9]).sum()) * self.h
         landing = s.armed and fsw > 0 and not s.double_support and self._prev is not None
         if landing:  # this sample's forces are the next step's impact
             pass
@@ -403,10 +408,11 @@ class ContactWalker:
         s = self._cur
         self.slides.append((s.index, s.slide, s.slide_onset))
         jn = s.impulse[1]
-        diag = StepDiagnostics(duration=t_end - s.t_start, length=float(self.dynamics.points(x_end[:5])["swing_foot"][0]),
-                               peak_torque=s.peak.copy(), max_friction_ratio=s.max_ratio, min_normal_force=s.min_fn,
+        length = float(self.dynamics.points(x_end[:5])["swing_foot"][0])
+        diag = StepDiagnostics(duration=t_end - s.t_start, length=length, peak_torque=s.peak.copy(), max_friction_ratio=s.max_ratio, min_normal_force=s.min_fn,
                                impulse_ratio=abs(s.impulse[0]) / jn if jn > 0 else math.nan,
-                               liftoff_velocity=math.nan, scuff_depth=max(s.scuff, 0.0))
+                               liftoff_velocity=math.nan, scuff_depth=max(s.scuff, 0.0),
+                               cost_of_transport=s.work / (self._weight * length) if length > 0 else math.nan)
         return StepRecord(index=s.index, controller=s.controller, slope_deg=s.ground.slope_deg,
                           x_pre=None if failure else np.asarray(x_end), failure=failure, x_end=np.asarray(x_end),
                           t_end=t_end, foot=s.foot, diagnostics=diag)
