@@ -35,7 +35,7 @@ def test_limits_model_is_the_literal_table_i_with_the_limits(limits):
     assert limits.table_i == literal.table_i and limits.com_from == literal.com_from
     assert limits.gains() == literal.gains() and limits.table_iii == literal.table_iii
     assert limits.torque_limit == 100.0 and limits.mu_s == 0.7
-    assert limits.failures == FailureSet(friction=True, impact_friction=True, scuff=True, scuff_tolerance_m=0.0,
+    assert limits.failures == FailureSet(friction=True, impact_friction=True, scuff=True, scuff_tolerance_m=1e-6,
                                          liftoff=True)
     assert limits.digest() != literal.digest()
 
