@@ -8,7 +8,7 @@ import pytest
 
 PKG = Path(__file__).resolve().parents[1] / "fivelink_drake"
 # lowest first: a module may import only from its own layer or the layers before it
-LAYERS = ["checks", "model", "control", "sim", "fast", "engines", "gaits", "analysis.chain", "analysis.mesh",
+LAYERS = ["errors", "checks", "model", "control", "sim", "fast", "engines", "gaits", "analysis.chain", "analysis.mesh",
           "analysis.questions", "analysis.truth", "plots", "report", "cli"]
 
 

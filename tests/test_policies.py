@@ -167,7 +167,7 @@ def test_report_builds_from_the_ci_mesh_and_opens_in_chromium(ci_mesh, tmp_path)
 
 
 def test_fig9_in_forked_processes_equals_one_process(ci_mesh):
-    """The report's Fig. 9 σs computed in two forked children (`analysis.mesh.forked.Jobs`) give the
+    """The report's Fig. 9 σs computed in two forked children (`report.forked.Jobs`) give the
     numbers one process gives, simulation points included; run in a fresh interpreter, where
     no parallel kernel has run yet and the pool can fork."""
     import json
@@ -177,7 +177,7 @@ def test_fig9_in_forked_processes_equals_one_process(ci_mesh):
 import functools, json
 from fivelink_drake.analysis.questions.mesh import Mesh
 from fivelink_drake.report import sections as sec
-from fivelink_drake.analysis.mesh.forked import Jobs
+from fivelink_drake.report.forked import Jobs
 mesh = Mesh.load({str(ci_mesh)!r})
 fn = functools.partial(sec.fig9_sigma, mesh, (-4.0, 4.0), optimal=True, budget=300, seed=3)
 forked = Jobs(fn, workers=2, jobs=2)

@@ -1,5 +1,7 @@
 """Monte Carlo progress counts steps (a life can take thousands), with the lives ended as a
 second figure and a total from an estimate of the steps (issue 20, item 3)."""
+import re
+
 import pytest
 
 from fivelink_drake.analysis.truth import montecarlo as mcm
@@ -57,3 +59,52 @@ def test_chunks_on_an_executor_count_steps_too(bars):
 def test_no_bar_is_drawn_when_not_asked(bars, capsys):
     mcm.simulate_lives(_nominal(), 3, mcm.SlopeSampler(0.0, 1.0), 1, max_steps=20, seed=0, progress=False)
     assert bars[0].bar.disable and capsys.readouterr().err == ""
+
+
+# --- off a terminal: a plain line every ~10 s (issue 33, item 7) ------------------------------------
+class _Clock:
+    def __init__(self):
+        self.t = 0.0
+
+    def __call__(self):
+        return self.t
+
+
+def test_off_a_terminal_a_bar_becomes_a_plain_line_every_interval():
+    import io
+
+    from tqdm import tqdm
+
+    from fivelink_drake.cli.progress import INTERVAL, PlainProgress
+    assert INTERVAL == 10.0
+    log, clock = io.StringIO(), _Clock()
+    stream = PlainProgress(log, clock=clock)
+    bar = tqdm(total=100, unit="step", desc="iteration 1", file=stream, mininterval=0, miniters=1)
+    for _ in range(100):  # 100 updates, 0.5 s apart: 50 s
+        clock.t += 0.5
+        bar.update(1)
+    print("fivelink: warning: something else", file=stream)
+    bar.close()
+    lines = log.getvalue().splitlines()
+    assert "\r" not in log.getvalue() and "%|" not in log.getvalue()
+    progress = [line for line in lines if line.startswith("iteration 1")]
+    assert 5 <= len(progress) <= 7, lines  # the first state, one every 10 s, the last
+    assert progress[-1].startswith("iteration 1: 100% 100/100") and "step/s" in progress[-1], progress
+    assert re.search(r"\d+% \d+/100 \[\d\d:\d\d<\d\d:\d\d, ", progress[2]), progress  # done/total, eta, rate
+    assert "fivelink: warning: something else" in lines
+
+
+def test_a_long_run_into_a_log_prints_progress_lines(tmp_path):
+    import os
+    import subprocess
+    import sys
+    err = tmp_path / "stderr.log"
+    with open(err, "w") as f:
+        r = subprocess.run([sys.executable, "-m", "fivelink_drake.cli", "montecarlo", "--controller", "2", "--mu", "5",
+                            "--sigma", "1.5", "--lives", "60", "--max-steps", "1000"], stdout=subprocess.PIPE,
+                           stderr=f, text=True, env={**os.environ, "FIVELINK_PROGRESS_INTERVAL": "0"})
+    text = err.read_text()
+    assert r.returncode == 0, text
+    lines = [line for line in text.splitlines() if line.startswith("simulation: controller 2")]
+    assert len(lines) >= 2 and "\r" not in text, text
+    assert "lives 60/60 ended" in lines[-1] and "step/s" in lines[-1], lines[-1]

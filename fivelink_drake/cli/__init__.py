@@ -8,16 +8,21 @@ chain), ``montecarlo`` (the same question by full simulation, or on the chain), 
 ``report`` (the paper's results on one page), ``sensitivity`` (elasticities to the model's
 parameters). Shared options (``--model``, ``--controllers``: every subcommand) are defined once in
 `options`; argument types, path checks and
-one-line errors in `args`: bad input ends with one line ``fivelink: error: …`` on stderr and
-exit status 2.
+one-line errors in `args`: bad input (an `errors.UserError`) ends with one line ``fivelink:
+error: …`` on stderr and exit status 2; a Ctrl-C with ``fivelink: interrupted`` and status 130;
+any other exception is a bug: its traceback and `errors.BUG_LINE`, status 1.
 """
 from __future__ import annotations
 
+import logging
 import os
 import sys
+import traceback
 
-from .args import EXIT_BAD_INPUT, EXIT_CODES, CliError, Parser, add_model_option, version
+from ..errors import BUG_LINE, UserError, interrupt_handled, is_interrupt
+from .args import EXIT_BAD_INPUT, EXIT_CODES, EXIT_FAILED, Parser, add_model_option, version
 from .options import add_controllers_option
+from .progress import PlainProgress
 
 DESCRIPTION = """\
 Simulate the five-link planar biped of Saglam & Byl (ICRA 2013) walking on rough terrain with
@@ -51,6 +56,17 @@ def build_parser() -> Parser:
 
 def main(argv=None) -> int:
     """Run one subcommand; the exit status (`args.EXIT_CODES`)."""
+    logging.getLogger("drake").addFilter(_not_interrupt)
+    stderr = sys.stderr
+    if not _isatty(stderr):  # a log or a pipe: progress bars as a plain line every ~10 s
+        sys.stderr = PlainProgress(stderr)
+    try:
+        return _main(argv)
+    finally:
+        sys.stderr = stderr
+
+
+def _main(argv) -> int:
     try:
         return _run(argv)
     except BrokenPipeError:  # the reader went away (`| head`): end quietly
@@ -59,14 +75,28 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         _interrupted()
         return 130
-    except (CliError, ValueError, OSError) as err:
+    except (UserError, OSError) as err:  # OSError: a file named by the user that cannot be read or written
         print(f"fivelink: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except Exception as err:
+        if is_interrupt(err):  # e.g. an import a Ctrl-C broke (``ImportError: initialization failed``)
+            _interrupted()
+            return 130
+        traceback.print_exc()
+        print(BUG_LINE, file=sys.stderr)
+        return EXIT_FAILED
+
+
+def _not_interrupt(record) -> bool:
+    """pydrake logs a Ctrl-C during its import as CRITICAL ("Could not initialize pydrake:
+    KeyboardInterrupt"); the interrupt is reported once, by `_interrupted`."""
+    return "KeyboardInterrupt" not in record.getMessage()
 
 
 def _interrupted():
     """`fivelink: interrupted` on a line of its own: open progress bars are closed (which ends
     their line) and, on a terminal, the echoed ^C is followed by a newline."""
+    interrupt_handled()
     closed = 0
     tqdm = sys.modules.get("tqdm")
     if tqdm is not None:

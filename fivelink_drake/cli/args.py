@@ -2,9 +2,10 @@
 
 Every bad input ends in one line on stderr, ``fivelink <command>: error: …`` (argparse) or
 ``fivelink: error: …`` (checks run by the subcommands), that names the option, the value, the
-allowed range and the fix, with exit status 2 (`EXIT_BAD_INPUT`). The package's own ValueErrors
-(accuracy, slopes, states, seeds, mesh configs) are translated by `blame`, which prefixes the
-option they belong to.
+allowed range and the fix, with exit status 2 (`EXIT_BAD_INPUT`). The package's input errors
+are `errors.UserError`s; a ValueError the package raises on a value the user gave (accuracy,
+slopes, states, seeds, mesh configs) is translated by `blame`, which prefixes the option it
+belongs to. Any other exception is a bug (`errors.BUG_LINE`, exit status 1).
 """
 from __future__ import annotations
 
@@ -13,17 +14,18 @@ import contextlib
 import errno
 import math
 import os
-import sys
 import tempfile
 from importlib import metadata
 from pathlib import Path
 
+from ..errors import UserError
+
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
-EXIT_CODES = ("exit status: 0 ok; 1 the walker fell or a check failed; 2 bad input "
-              "(one line 'fivelink: error: ...' on stderr)")
+EXIT_CODES = ("exit status: 0 ok; 1 the walker fell or a check failed (or a bug: its traceback is shown); "
+              "2 bad input (one line 'fivelink: error: ...' on stderr); 130 interrupted (Ctrl-C)")
 
 
-class CliError(Exception):
+class CliError(UserError):
     """A bad input found by a subcommand; its message is printed as one line (exit 2)."""
 
 
@@ -114,12 +116,14 @@ def number(low: float = -math.inf, high: float = math.inf, unit: str = ""):
 
 
 @contextlib.contextmanager
-def blame(option: str, value):
-    """Re-raise a ValueError from the package as a `CliError` naming the option and value."""
+def blame(option: str, value=None):
+    """Re-raise a ValueError from the package, raised on the value the user gave, as a `CliError`
+    naming the option (and the value, unless None: the message names it already). Only around
+    the call that reads or checks that value: a ValueError elsewhere is a bug."""
     try:
         yield
     except ValueError as err:
-        raise CliError(f"{option} {value}: {err}") from None
+        raise CliError(f"{option}{'' if value is None else ' ' + str(value)}: {err}") from None
 
 
 def output_file(option: str, path, suffixes=()) -> Path:
@@ -189,14 +193,9 @@ def _reason(err: OSError) -> str:
 
 
 def show_progress(args) -> bool:
-    """Progress bars only on a terminal: not with --quiet, nor when stderr is a file or a pipe
-    (a log would fill with carriage returns)."""
-    if getattr(args, "quiet", False):
-        return False
-    try:
-        return sys.stderr.isatty()
-    except (AttributeError, ValueError):
-        return False
+    """Progress unless --quiet: bars on a terminal; into a file or a pipe, `cli.main` has made
+    stderr a `progress.PlainProgress`, which writes a plain line every ~10 s instead."""
+    return not getattr(args, "quiet", False)
 
 
 def finite(value, spec: str = ".4g", otherwise: str = "n/a") -> str:
@@ -207,14 +206,6 @@ def finite(value, spec: str = ".4g", otherwise: str = "n/a") -> str:
     except TypeError:
         ok = False
     return format(value, spec) if ok else otherwise
-
-
-def add_workers(parser, what: str):
-    """``--workers N``: `what` in N forked processes (`analysis.mesh.forked`; default 2 on two
-    or more cores, 1: all in this process); the results are the same for any N."""
-    parser.add_argument("--workers", type=integer(1), default=None,
-                        help=f"processes for {what} (default: 2 on two or more cores; 1: all in this process; "
-                             "the results are the same)")
 
 
 def add_model_option(parser):

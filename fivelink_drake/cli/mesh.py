@@ -8,13 +8,14 @@ import os
 import numpy as np
 
 from .args import CliError, blame, load_model_option, output_dir, output_file, show_progress
-from .options import add_executor, add_quiet, check_mesh_file, controller_set, examples, model_or_none
+from .options import add_quiet, check_mesh_file, controller_set, examples, model_or_none
 
 
 def config_help() -> str:
     from ..analysis.mesh.config import names
     return ("a config of configs/ by name, " + ", ".join(names()) + " (c1, c2: scoped to controller 1 or 2; "
             "paper: the paper's recipe; ci: a small mesh in seconds), or a TOML file")
+from .workers import add_executor, executor_of
 
 
 def add(sub):
@@ -44,7 +45,6 @@ def add(sub):
 
 def run(args):
     from ..analysis.mesh.config import MeshConfig
-    from ..analysis.mesh.executors import make_executor
     from ..analysis.mesh.build import build_mesh
 
     with blame("--config", args.config):
@@ -62,12 +62,9 @@ def run(args):
                        f"give a name ending in .npz, e.g. {os.path.splitext(args.out)[0]}.npz")
     output_file("--out", args.out, (".npz",))
     output_dir("--out", f"{args.out}.ckpt")
-    executor = make_executor(args.executor, args.workers, args.scheduler)
-    try:
+    with executor_of(args) as executor:
         result = build_mesh(config, args.out, executor, resume=args.resume, progress=show_progress(args),
                             model=model, controllers=cset)
-    finally:
-        executor.close()
     print(result.summary())
     print(f"wrote {result.path}")
     return 0

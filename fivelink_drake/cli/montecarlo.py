@@ -8,8 +8,9 @@ import numpy as np
 
 from .args import CliError, finite, show_progress
 from .gaps import add_gap_options
-from .options import (add_executor, add_json, add_question, add_quiet, controller_name, controller_spec, examples,
+from .options import (add_json, add_question, add_quiet, controller_name, controller_spec, examples,
                       json_dump, load_mesh, model_or_none, nonnegative_int, policy, positive_int, question_set)
+from .workers import add_executor, executor_of
 
 DEG = 180 / math.pi
 
@@ -79,19 +80,12 @@ def run(args):
     mesh = load_mesh(path, args, option) if path else None
     cset = question_set(args) if mesh is None else None  # with a mesh: the mesh's (load_mesh checked --controllers)
     start, what = _start_states(args, mesh)
-    executor = None
-    if args.executor != "serial":
-        from ..analysis.mesh.executors import make_executor
-        executor = make_executor(args.executor, args.workers, args.scheduler)
-    try:
+    with executor_of(args, serial=False) as executor:
         run = mcm.run_question(policy(args, mesh), args.mu, args.sigma, args.lives, start=start, mesh=mesh,
                                chain=bool(args.mesh), check_liftoff=args.check_liftoff,
                                burn_in=args.burn_in, max_steps=args.max_steps, walkers=args.walkers,
                                seed=args.seed, progress=show_progress(args), executor=executor,
                                model=model_or_none(args), controllers=cset)
-    finally:
-        if executor is not None:
-            executor.close()
     for w in run["warnings"]:
         print(f"fivelink: warning: {w}", file=sys.stderr)
     if args.json:

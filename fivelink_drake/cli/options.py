@@ -69,14 +69,6 @@ def add_policy_options(p):
                         "estimated slope among them")
 
 
-def add_executor(parser, default: str, help: str):
-    parser.add_argument("--executor", default=default, choices=["serial", "process", "dask"], help=help)
-    parser.add_argument("--workers", type=positive_int, default=None,
-                        help="processes of --executor process/dask (default: all cores)")
-    parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                        help="Dask scheduler address, e.g. tcp://HOST:8786 (--executor dask only)")
-
-
 def policy(args, mesh=None):
     """--controller as a controller id, "random" or a policy object (`policies.make_policy`; the
     mesh's own when a `Mesh` is given); a name is resolved in the controller set (`controller_spec`)."""

@@ -5,8 +5,9 @@ import sys
 
 import numpy as np
 
-from .args import CliError, add_workers, number, output_dir
+from .args import CliError, number, output_dir
 from .options import add_mesh, examples, load_mesh, nonnegative_int
+from .workers import add_workers
 
 
 

@@ -6,7 +6,7 @@ import sys
 
 import numpy as np
 
-from .args import output_file, show_progress
+from .args import blame, output_file, show_progress
 from .options import examples, model_or_none, question_set
 
 
@@ -31,13 +31,16 @@ def add(sub):
 def run(args):
     from tqdm import tqdm
 
+    from ..analysis.mesh.executors import step_map
     from ..engines import step_rows
     from ..fast.rows import read_rows, write_results
     from ..fast.failures import failure_names
 
     results = output_file("--out", args.results, (".csv", ".npy"))
     cset = question_set(args)  # the rows' controller ids are ids of --controllers' set
-    X, controllers, slopes = read_rows(args.rows)
+    with blame("--in"):  # the rows read, and their controller ids and slopes checked before any work
+        X, controllers, slopes = read_rows(args.rows)
+        step_map(model_or_none(args), cset).validate(X, controllers, slopes)
     from ..sim.plausible import far_rows_warning  # rows far from every walking state (radians for degrees?)
     far = far_rows_warning(X, model_or_none(args))
     if far:

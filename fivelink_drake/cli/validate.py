@@ -2,7 +2,8 @@
 from __future__ import annotations
 
 from .args import CliError, output_dir, show_progress
-from .options import add_executor, add_mesh, add_quiet, check_mesh_file, examples, load_mesh, nonnegative_int, positive_int
+from .options import add_mesh, add_quiet, check_mesh_file, examples, load_mesh, nonnegative_int, positive_int
+from .workers import add_executor, executor_of
 
 
 def add(sub):
@@ -73,14 +74,10 @@ def run(args):
     Path(args.out).mkdir(parents=True, exist_ok=True)
     from ..analysis.truth.validation import load_truth
     truth = load_truth(args.truth) if args.truth else None
-    from ..analysis.mesh.executors import make_executor
-    executor = make_executor(args.executor, args.workers, args.scheduler)
-    try:
+    with executor_of(args) as executor:
         rows = run_validation(mesh, args.out, cases, budget_steps=args.budget, seed=args.seed,
                               continuous=not args.no_continuous, progress=show_progress(args), truth=truth,
                               executor=executor)
-    finally:
-        executor.close()
     print((Path(args.out) / "validation.md").read_text())
     if args.convergence:
         import json

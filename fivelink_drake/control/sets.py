@@ -42,6 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import UserError
 from .params import TABLE_II, ControllerParams, controllers_digest
 
 SETS_DIR = Path(__file__).resolve().parents[2] / "configs" / "controllers"
@@ -53,7 +54,7 @@ RESERVED = ("random", "simple", "optimal")  # the CLI's policy names
 _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_-]*$")
 
 
-class ControllerSetError(ValueError):
+class ControllerSetError(UserError):
     """A controller-set file that cannot be read or breaks a rule; one line naming file and key."""
 
 

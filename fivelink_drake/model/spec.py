@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from .parameters import FIELDS as TABLE_I_FIELDS
+from ..errors import UserError
 from .parameters import MODELS_DIR, ModelParameters
 
 DEFAULT_MODEL = "literal"
@@ -53,7 +54,7 @@ PARAMETERS = TABLE_I_FIELDS + ("mu_s",) + GAINS + REFERENCES + ("torque_limit",)
 CONTROLLER_PARAMETERS = GAINS + REFERENCES
 
 
-class ModelFileError(ValueError):
+class ModelFileError(UserError):
     """A model file that cannot be read or breaks a rule; the message names the file and key."""
 
 

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from ..analysis.questions.sweeps import MUS, SIGMAS
 from . import sections as sec
-from ..analysis.mesh.forked import Jobs, one_thread
+from .forked import Jobs, one_thread
 from .page import page
 
 PAGE_ORDER = ("mesh", "fig4", "safety", "fig9", "table5", "validation", "fidelity", "how_many")  # the sections on the page
@@ -23,7 +23,7 @@ def build_report(mesh, out, mesh_name: str, mus=MUS, optimal: bool = True, budge
     """Write DIR/index.html and its PNGs for a `Mesh`; the page's path. ``progress``: called
     with a line of text as each section starts (and as each σ of Fig. 9 is done). Fig. 9's four
     σ are started first, in `workers` forked processes (default: 2 on a machine of two or more
-    cores; `analysis.mesh.forked`), and the other sections are computed meanwhile; the page is the same for
+    cores; `report.forked`), and the other sections are computed meanwhile; the page is the same for
     any number of workers. ``how_many``: a `scripts/how_many.py` how_many.json (default: the
     study shipped in docs/how_many_family8.json)."""
     out = Path(out)

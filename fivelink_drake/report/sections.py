@@ -117,7 +117,7 @@ def _safety_note(rep, validation) -> str:
 def fig9_sigma(mesh, mus, sigma: float, optimal: bool, budget: int, seed: int) -> dict:
     """One σ of Fig. 9 (`sweeps.sigma_curves`) and its simulation points (`FIG9_QUESTIONS` of
     this σ, `check_points`): {"steps": {name: [eq. 15 per µ]}, "points", "wall_s"}; independent
-    of the other σs (the report runs them in forked processes, `analysis.mesh.forked.Jobs`)."""
+    of the other σs (the report runs them in forked processes, `report.forked.Jobs`)."""
     t0 = time.perf_counter()
     steps, kept = sigma_curves(mesh, mus, sigma, optimal=optimal)
     qs = [(n, mu, sg) for mu, sg in FIG9_QUESTIONS if mu in mus and sg == sigma for n in names(optimal)]

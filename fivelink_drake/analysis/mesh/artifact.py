@@ -27,11 +27,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ...errors import UserError
+
 FORMAT_VERSION = 1
 UNCHECKED = ("meta", "iter_wall_s")
 
 
-class ArtifactError(ValueError):
+class ArtifactError(UserError):
     """A mesh file or checkpoint that cannot be used (named in the message)."""
 
 

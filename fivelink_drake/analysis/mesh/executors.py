@@ -6,6 +6,9 @@ arrays (`run(tasks, fn=...)` runs another module-level function, e.g. a chunk of
 lives). A row's result depends on that row only, so
 any executor, worker count or batch size gives identical meshes. Dask (``dask.distributed``)
 resubmits a task whose worker died; the local pool is recreated once if a worker dies.
+``close(now=True)`` (after a Ctrl-C or an error) ends the workers at once instead of letting
+them finish their tasks; the local pool's workers are started with SIGINT blocked
+(`errors.children_spared_sigint`), so that a Ctrl-C reaches only this process.
 """
 from __future__ import annotations
 
@@ -15,6 +18,7 @@ import os
 
 import numpy as np
 
+from ...errors import children_spared_sigint
 from ...fast.failures import CONTACT_FAILURES, MODEL_FAILURES, apply_failure_set, failure_names  # noqa: F401
 
 _MAPS = {}  # (model digest, set digest) -> FastStepMap, built once per process, model and set
@@ -87,7 +91,7 @@ class SerialExecutor:
         for key, args in tasks:
             yield key, fn(*args)
 
-    def close(self):
+    def close(self, now: bool = False):
         pass
 
 
@@ -107,7 +111,8 @@ class ProcessExecutor:
         fn = fn or step_rows
         tasks = list(tasks)
         for attempt in range(2):
-            futures = {self.pool.submit(fn, *args): key for key, args in tasks}
+            with children_spared_sigint():  # the workers are started by the first submits
+                futures = {self.pool.submit(fn, *args): key for key, args in tasks}
             done = set()
             try:
                 for fut in cf.as_completed(futures):
@@ -120,8 +125,18 @@ class ProcessExecutor:
                 self.pool = self._pool()
                 tasks = [(k, a) for k, a in tasks if k not in done]
 
-    def close(self):
-        self.pool.shutdown(cancel_futures=True)
+    def close(self, now: bool = False):
+        """Shut the pool down: after the running tasks (now=False), or at once (now=True: the
+        workers are terminated, SIGTERM, and joined for up to 3 s each, then the pool shut)."""
+        if not now:
+            self.pool.shutdown(cancel_futures=True)
+            return
+        workers = list((getattr(self.pool, "_processes", None) or {}).values())
+        for proc in workers:
+            proc.terminate()
+        for proc in workers:
+            proc.join(3)
+        self.pool.shutdown(cancel_futures=True)  # the workers gone, its thread ends and frees the queues
 
 
 class DaskExecutor:
@@ -149,7 +164,7 @@ class DaskExecutor:
         for fut in as_completed(list(futures)):
             yield futures[fut], fut.result()
 
-    def close(self):
+    def close(self, now: bool = False):
         self.client.close()
         if self.cluster is not None:
             self.cluster.close()

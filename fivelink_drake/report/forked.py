@@ -10,12 +10,17 @@ GNU OpenMP (numba's threading layer here) cannot survive a fork once it has star
 process has run any parallel kernel; if it already has, or fork is unavailable, or one worker is
 asked for, the jobs run here, one after the other, with the same results (BLAS on one thread
 either way, `_one_blas_thread`).
+
+The children are forked with SIGINT blocked (`errors.children_spared_sigint`): a Ctrl-C reaches
+the parent only, which ends them (`Jobs.close`, SIGTERM) before it reports the interrupt.
 """
 from __future__ import annotations
 
 import contextlib
 import multiprocessing as mp
 import os
+
+from ..errors import children_spared_sigint
 
 _JOB = None  # the function the children run, inherited through the fork (never pickled)
 
@@ -101,7 +106,9 @@ class Jobs:
         if forks(workers, jobs):
             _JOB = fn
             self.workers = min(default_workers() if workers is None else int(workers), jobs)
-            self.pool = mp.get_context("fork").Pool(self.workers, initializer=_share_cores, initargs=(self.workers,))
+            with children_spared_sigint():
+                self.pool = mp.get_context("fork").Pool(self.workers, initializer=_share_cores,
+                                                        initargs=(self.workers,))
 
     @property
     def parallel(self) -> bool:
@@ -115,6 +122,7 @@ class Jobs:
         return (self.pool.imap if ordered else self.pool.imap_unordered)(_call, items)
 
     def close(self):
+        """End the children now (SIGTERM; their unfinished jobs are dropped) and wait for them."""
         if self.pool is not None:
             self.pool.terminate()
             self.pool.join()
