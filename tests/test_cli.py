@@ -5,6 +5,7 @@ import re
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from fivelink_drake.cli import build_parser
@@ -59,7 +60,7 @@ def test_walk_with_the_simple_switching(tmp_path):
 
 def test_walk_with_the_optimal_policy_of_a_mesh(tmp_path, ci_mesh):
     path = tmp_path / "w.json"
-    r = run("walk", "--engine", "fast", "--controller", "optimal", "--mesh", str(ci_mesh), "--steps", "20",
+    r = run("walk", str(ci_mesh), "--engine", "fast", "--controller", "optimal", "--steps", "20",
             "--terrain", "slopes", "--sigma", "3", "--quiet", "--json", str(path))
     assert r.returncode in (0, 1), r.stderr
     doc = json.loads(path.read_text())
@@ -95,12 +96,12 @@ BAD_INPUTS = [
     ("walk --html {tmp}/file/w.html", ["--html", "not a directory"]),
     ("walk --plots {tmp}/file", ["--plots", "not a directory"]),
     ("walk --engine fast --plots {tmp}/file", ["--plots", "not a directory"]),
-    ("walk --controller optimal --steps 2", ["--controller optimal", "--mesh MESH", "--terrain slopes"]),
-    ("walk --controller optimal --mesh {tmp}/file --terrain flat", ["--controller optimal", "--terrain slopes"]),
-    ("walk --mesh {tmp}/file", ["--mesh", "only --controller optimal"]),
+    ("walk --controller optimal --steps 2", ["--controller optimal", "needs MESH", "--terrain slopes"]),
+    ("walk {tmp}/file --controller optimal --terrain flat", ["--controller optimal", "--terrain slopes"]),
+    ("walk {tmp}/file", ["MESH", "only --controller optimal"]),
     ("walk --controller simple --band 2 1", ["--band", "2,1", "lo <= hi"]),
     ("walk --controller simple --sigma-n -1", ["--sigma-n", "-1", "[0, 30] deg"]),
-    ("walk --controller optimal --terrain slopes --mesh {tmp}/missing.npz", ["missing.npz", "does not exist"]),
+    ("walk {tmp}/missing.npz --controller optimal --terrain slopes", ["missing.npz", "does not exist"]),
     ("walk --bogus", ["unrecognized", "--bogus"]),
     ("step --in {tmp}/far.csv --out {tmp}/r.csv", ["far.csv", "row 0", "q1 = 1e+06 deg", "[0, 360]"]),
     ("step --in {tmp}/steep.csv --out {tmp}/r.csv", ["slope", "50", "45"]),
@@ -112,7 +113,13 @@ BAD_INPUTS = [
     ("mesh --config ci --executor serial --workers 2 --out {tmp}/m.npz", ["--workers", "--executor process"]),
     ("mesh --config ci --scheduler tcp://h:8786 --out {tmp}/m.npz", ["--scheduler", "--executor dask"]),
     ("mesh --config ci --out {tmp}/file/m.npz", ["--out", "not a directory"]),
-    ("mesh-info --mesh {tmp}/missing.npz", ["missing.npz", "does not exist"]),
+    ("mesh-info {tmp}/missing.npz", ["missing.npz", "does not exist"]),
+    ("analyze {tmp}/dir", ["MESH", "is a directory", "mesh file (.npz)"]),
+    ("analyze {tmp}/other.npz", ["other.npz", "not a fivelink mesh"]),
+    ("safety {tmp}/other.npz --bounds 3 -5", ["--bounds 3 -5", "lower bound A is above the upper B"]),
+    ("montecarlo --mu 100", ["--mu", "100", "[-30, 30]"]),
+    ("walk --html {tmp}/w.png --steps 1", ["--html", "'.png'", ".html"]),
+    ("montecarlo --controller 2 --band -1 0", ["--band -1 0", "only --controller simple"]),
 ]
 
 
@@ -124,6 +131,7 @@ def bad_files(tmp_path_factory):
     (tmp / "far.csv").write_text("1,0,1e6," + ROW.split(",", 1)[1] + "\n")
     (tmp / "steep.csv").write_text("1,50," + ROW + "\n")
     (tmp / "typed.toml").write_text('[mesh]\nthreshold = "2.89"\n')
+    np.savez(tmp / "other.npz", a=np.zeros(2))  # a readable .npz that is not a mesh
     return tmp
 
 

@@ -112,7 +112,7 @@ def test_analyze_and_the_chain_in_words(ci_mesh):
     assert immortal.returncode == 0, immortal.stderr
     assert not NAN_OR_INF.search(immortal.stdout), immortal.stdout
     assert "from the nominal state infinite" in immortal.stdout
-    chain = run("montecarlo", "--mesh", str(ci_mesh), "--controller", "1", "--mu", "0", "--sigma", "0", "--lives", "5")
+    chain = run("montecarlo", str(ci_mesh), "--chain", "--controller", "1", "--mu", "0", "--sigma", "0", "--lives", "5")
     assert chain.returncode == 0, chain.stderr
     assert not NAN_OR_INF.search(chain.stdout), chain.stdout
     assert "infinite (some lives entered states of the chain from which failure is unreachable)" in chain.stdout
@@ -232,14 +232,16 @@ def test_mesh_info_takes_the_mesh_as_positional_and_names_its_model(ci_mesh):
     assert r.returncode == 0, r.stderr
     from fivelink_drake.model.spec import load_model
     assert f"model: literal ({load_model().digest()})" in r.stdout
-    old = run("mesh-info", "--mesh", str(ci_mesh))  # the former spelling still works
+    old = run("mesh-info", "--mesh", str(ci_mesh))  # the former spelling still works, deprecated
     assert old.returncode == 0 and old.stdout == r.stdout, old.stderr
+    assert "--mesh MESH is deprecated" in old.stderr
     same = run("mesh-info", str(ci_mesh), "--model", "literal")
     assert same.returncode == 0, same.stderr
     line = one_error_line(run("mesh-info", str(ci_mesh), "--model", "paper_fit"))
     assert "--model paper_fit" in line and "not the mesh's model literal" in line
     usage = run("mesh-info", "--help").stdout
-    assert "fivelink mesh-info [-h] [--model NAME|FILE] MESH" in usage and "--mesh" not in usage
+    assert "fivelink mesh-info [-h] [--model NAME|FILE] [--controllers FILE|NAME] [MESH]" in " ".join(usage.split())
+    assert "--mesh" not in usage
     assert "fivelink mesh-info out/mesh_ci.npz" in usage
     assert "MESH" in one_error_line(run("mesh-info"))
 
@@ -267,8 +269,8 @@ def test_every_option_of_every_command_has_help_and_lists_what_it_takes():
 @pytest.mark.parametrize("command", ["analyze", "safety", "validate", "report"])
 def test_an_unknown_option_points_to_the_commands_help(command, tmp_path):
     out = ["--out", str(tmp_path / "o")] if command in ("validate", "report") else []
-    line = one_error_line(run(command, "--mesh", "X", "--bogus", *out))
-    assert line.startswith(f"fivelink {command}: error: unrecognized arguments: --mesh --bogus"), line
+    line = one_error_line(run(command, "X", "--mesh", "Y", "--bogus", *out))
+    assert line.startswith(f"fivelink {command}: error: unrecognized arguments: --mesh Y --bogus"), line
     assert f"(see fivelink {command} --help)" in line and "MESH" in line
 
 
@@ -278,8 +280,8 @@ def test_a_missing_mesh_says_how_to_build_it(tmp_path):
     assert "`make mesh`" in line and "`fivelink mesh --config default --out out/mesh.npz`" in line
     line = one_error_line(run("safety", "out/mesh_c1.npz", cwd=tmp_path))
     assert "`make mesh-c1`" in line and "--config c1" in line
-    line = one_error_line(run("montecarlo", "--discrete", str(tmp_path / "m.npz"), cwd=tmp_path))
-    assert line.startswith(f"fivelink: error: --discrete {tmp_path / 'm.npz'}: does not exist")
+    line = one_error_line(run("montecarlo", str(tmp_path / "m.npz"), cwd=tmp_path))
+    assert line.startswith(f"fivelink: error: MESH {tmp_path / 'm.npz'}: does not exist")
     assert "fivelink mesh --config default --out" in line
 
 
@@ -302,3 +304,20 @@ def test_walk_help_examples_walk_all_their_steps(tmp_path):
         assert f"steps taken: {steps} of {steps}; no fall" in r.stdout, (example, r.stdout)
     assert (tmp_path / "out" / "plots_fast" / "fig4.png").is_file()
     assert (tmp_path / "out" / "walk.html").is_file()
+
+
+def test_analyze_slope_columns_of_a_policy_sum_to_one(ci_mesh):
+    """A policy's chain has (controller, slope) columns: the slope line gives each slope's
+    probability (summed over the controllers), a second line the controller's (issue 33, item 4)."""
+    for controller in (["2"], ["random"], ["simple", "--mu", "4", "--sigma", "2"]):
+        r = run("analyze", str(ci_mesh), "--controller", *controller, "--mu", "4", "--sigma", "2")
+        assert r.returncode == 0, r.stderr
+        lines = r.stdout.splitlines()
+        slopes = next(line for line in lines if line.startswith("slope columns"))
+        total = sum(float(v) for v in re.findall(r": ([\d.e-]+)(?:,|$)", slopes.split("probability): ")[1]))
+        assert abs(total - 1) < 2e-3, slopes
+        choice = [line for line in lines if line.startswith("controller of a step")]
+        assert bool(choice) == (controller[0] != "2"), lines
+        if choice:
+            shares = [float(v) for v in re.findall(r": ([\d.e-]+)(?:,|$)", choice[0].split("probability): ")[1])]
+            assert abs(sum(shares) - 1) < 2e-3, choice

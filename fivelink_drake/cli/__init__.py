@@ -22,6 +22,7 @@ import traceback
 from ..errors import BUG_LINE, UserError, interrupt_handled, is_interrupt
 from .args import EXIT_BAD_INPUT, EXIT_CODES, EXIT_FAILED, Parser, add_model_option, version
 from .options import add_controllers_option
+from .meshes import resolve_aliases
 from .progress import PlainProgress
 
 DESCRIPTION = """\
@@ -128,6 +129,7 @@ def _run(argv) -> int:
     except SystemExit as stop:  # --help, --version or a usage error (already printed)
         sys.stdout.flush()
         return stop.code if isinstance(stop.code, int) else EXIT_BAD_INPUT
+    resolve_aliases(args)
     code = args.func(args)
     sys.stdout.flush()
     return code

@@ -8,7 +8,8 @@ import numpy as np
 
 from .args import finite
 from .gaps import add_gap_options
-from .options import (add_json, add_mesh, add_question, controller_name, examples, json_dump, load_mesh,
+from .meshes import add_mesh
+from .options import (add_json, add_question, controller_name, examples, json_dump, load_mesh,
                       nonnegative_int, policy)
 
 
@@ -19,7 +20,7 @@ def add(sub):
         description="Expected steps before failure on a mesh's Markov chain for a controller (or random\n"
                     "switching) on per-step slopes ~ N(mu, sigma): eq. 15, the exact solve from the nominal\n"
                     "state and from the quasi-stationary distribution, the residual life after a burn-in.\n"
-                    "Check any answer against simulation with `fivelink montecarlo --discrete MESH`.",
+                    "Check any answer against simulation with `fivelink montecarlo MESH`.",
         epilog=examples("fivelink analyze out/mesh.npz --controller 2 --mu 5 --sigma 1",
                          "fivelink analyze out/mesh.npz --controller random --mu 0 --sigma 3 --json",
                          "fivelink analyze out/mesh.npz --controller optimal --mu 4 --sigma 2 --sigma-n 1",
@@ -52,8 +53,9 @@ def run(args):
     if "policy_uses" in r:
         print(f"{r['controller'].split('(')[0]} policy over {', '.join(map(mesh.controller_name, mesh.controllers))}: "
               + r["policy_text"])
-    print("slope columns (deg: probability): " + ", ".join(
-        f"{c[1]:g}: {p:.3g}" for c, p in zip(r["columns"], r["probabilities"]) if p > 1e-4 and c[0] == r["columns"][0][0]))
+    print("slope columns (deg: probability): " + _shares(r, 1))
+    if len({c[0] for c, p in zip(r["columns"], r["probabilities"]) if p > 1e-4}) > 1:  # a policy: its choice too
+        print("controller of a step (probability): " + _shares(r, 0, lambda c: name_of(mesh, c)))
     print(f"lambda2 = {r['lambda2']:.6f}; eq. 15 expected steps 1/(1-lambda2) = {finite(r['steps_eq15'], '.4g', 'infinite')}")
     print(f"exact mean steps before failure: from the nominal state {finite(r['steps_exact_nominal'], '.4g', 'infinite')}, "
           f"from the quasi-stationary distribution {finite(r['steps_exact_qsd'], '.4g', 'infinite')} "
@@ -63,6 +65,19 @@ def run(args):
           + (f"none: no life outlives the burn-in (the chain fails within {r['burn_in']} steps from the nominal state)"
              if math.isnan(residual) else finite(residual, ".4g", "infinite")))
     return 0
+
+
+def _shares(r, axis, label=lambda v: f"{v:g}") -> str:
+    """The columns' probabilities summed by slope (axis 1) or by controller (axis 0): a policy's
+    (controller, slope) columns share a slope's probability between the controllers."""
+    total = {}
+    for column, p in zip(r["columns"], r["probabilities"]):
+        total[column[axis]] = total.get(column[axis], 0.0) + p
+    return ", ".join(f"{label(k)}: {p:.3g}" for k, p in sorted(total.items()) if p > 1e-4)
+
+
+def name_of(mesh, controller) -> str:
+    return mesh.controller_name(int(controller)) if mesh.controller_set is not None else f"{int(controller)}"
 
 
 def set_use(chosen, mesh) -> dict:

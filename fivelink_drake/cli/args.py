@@ -130,11 +130,11 @@ def output_file(option: str, path, suffixes=()) -> Path:
     """Check, before any long work, that a file can be written at `path` (missing folders are
     created when it is written); `suffixes`, if given, are the allowed extensions."""
     path = Path(path)
+    if path.is_dir():
+        raise CliError(f"{option} {path}: is a directory; give a file name, e.g. {path / 'out'}{''.join(suffixes[:1])}")
     if suffixes and path.suffix.lower() not in suffixes:
         raise CliError(f"{option} {path}: unsupported extension {path.suffix or '(none)'!r}; "
                        f"use one of {', '.join(suffixes)}")
-    if path.is_dir():
-        raise CliError(f"{option} {path}: is a directory; give a file name, e.g. {path / 'out'}{''.join(suffixes[:1])}")
     _check_folder(option, path, path.parent)
     if path.exists() and not os.access(path, os.W_OK):
         raise CliError(f"{option} {path}: the file exists and is not writable; choose another location")

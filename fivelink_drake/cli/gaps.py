@@ -38,8 +38,7 @@ def footstep_policy(args, mesh, controller_spec, among_ids):
             raise CliError("--sigma-g: only with --gaps W,LO,HI")
         return None
     if mesh is None:
-        raise CliError("--gaps: the footstep task is asked on a mesh (analyze MESH, montecarlo --discrete MESH or "
-                       "--mesh MESH)")
+        raise CliError("--gaps: the footstep task is asked on a mesh (analyze MESH, montecarlo MESH [--chain])")
     from ..analysis.questions.footstep import Footstep, GapTask
     spec = controller if controller == "footstep" else controller_spec(args, mesh)
     if not (spec == "footstep" or spec.isdigit()):

@@ -15,6 +15,7 @@ def config_help() -> str:
     from ..analysis.mesh.config import names
     return ("a config of configs/ by name, " + ", ".join(names()) + " (c1, c2: scoped to controller 1 or 2; "
             "paper: the paper's recipe; ci: a small mesh in seconds), or a TOML file")
+from .meshes import add_mesh
 from .workers import add_executor, executor_of
 
 
@@ -36,10 +37,10 @@ def add(sub):
     mesh.set_defaults(func=run)
 
     info = sub.add_parser("mesh-info", help="size, closure, failures, model and quasi-2-D structure of a mesh",
-                          usage="fivelink mesh-info [-h] [--model NAME|FILE] MESH",
+                          description="Print a mesh's size, closure, failures by cause, model and controller set,\n"
+                                      "and the quasi-2-D structure of its points.",
                           epilog=examples("fivelink mesh-info out/mesh_ci.npz"))
-    info.add_argument("mesh", nargs="?", metavar="MESH", help="a mesh artifact (.npz) from `fivelink mesh`")
-    info.add_argument("--mesh", dest="mesh_option", metavar="FILE", help=argparse.SUPPRESS)  # the former spelling
+    add_mesh(info, aliases={"--mesh": {}})
     info.set_defaults(func=run_info)
 
 
@@ -92,12 +93,8 @@ def run_info(args):
     from ..analysis.mesh.structure import format_table, quasi_2d_spread
     from ..model.spec import load_model
 
-    if args.mesh and args.mesh_option and args.mesh != args.mesh_option:
-        raise CliError(f"--mesh {args.mesh_option}: give the mesh once, as MESH (got also {args.mesh})")
-    path = args.mesh or args.mesh_option
-    if not path:
-        raise CliError("mesh-info needs MESH, a mesh artifact (.npz): fivelink mesh-info out/mesh_ci.npz")
-    check_mesh_file("MESH" if args.mesh else "--mesh", path)
+    path = args.mesh
+    check_mesh_file("MESH", path)
     arrays, meta = load_mesh(path)
     built = mesh_model(meta) or load_model()
     if getattr(args, "model", None):

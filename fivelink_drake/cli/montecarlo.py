@@ -10,6 +10,7 @@ from .args import CliError, finite, show_progress
 from .gaps import add_gap_options
 from .options import (add_json, add_question, add_quiet, controller_name, controller_spec, examples,
                       json_dump, load_mesh, model_or_none, nonnegative_int, policy, positive_int, question_set)
+from .meshes import add_mesh
 from .workers import add_executor, executor_of
 
 DEG = 180 / math.pi
@@ -20,23 +21,24 @@ def add(sub):
         "montecarlo", help="steps before failure by full simulation (or on a mesh's chain)",
         description="Mean steps before failure by full simulation with the compiled step map: every\n"
                     "life runs to its failure (or --max-steps, then an exponential estimator for the\n"
-                    "censored lives is used and named). --discrete MESH draws the slopes from the mesh's\n"
-                    "columns and uses its failure set (like with like for `analyze`); --mesh MESH walks\n"
+                    "censored lives is used and named). With MESH the slopes are drawn from the mesh's\n"
+                    "columns and its failure set is used (like with like for `analyze`); MESH --chain walks\n"
                     "the mesh's chain instead (the mesh Monte Carlo of eq. 14).",
         epilog=examples("fivelink montecarlo --controller 2 --mu 5 --sigma 1 --lives 2000",
-                         "fivelink montecarlo --discrete out/mesh.npz --controller 2 --mu 5 --sigma 1 --json",
-                         "fivelink montecarlo --mesh out/mesh.npz --controller 1 --mu 0 --sigma 3 --start qsd",
-                         "fivelink montecarlo --discrete out/mesh.npz --controller simple --band -1 0 --mu 4 --sigma 2",
-                         "fivelink montecarlo --discrete out/mesh.npz --controller 2 --gaps 0.1,0.3,0.9 --mu 0 --sigma 2"))
-    add_question(mc, " (optimal needs --discrete or --mesh)")
+                         "fivelink montecarlo out/mesh.npz --controller 2 --mu 5 --sigma 1 --json",
+                         "fivelink montecarlo out/mesh.npz --chain --controller 1 --mu 0 --sigma 3 --start qsd",
+                         "fivelink montecarlo out/mesh.npz --controller simple --band -1 0 --mu 4 --sigma 2",
+                         "fivelink montecarlo out/mesh.npz --controller 2 --gaps 0.1,0.3,0.9 --mu 0 --sigma 2"))
+    add_mesh(mc, "simulate on its slope columns and failure set (eq. 14's slopes), or walk its chain (--chain)",
+             aliases={"--discrete": {}, "--mesh": {"chain": True}})
+    add_question(mc, " (optimal needs MESH)")
     add_gap_options(mc)
     mc.add_argument("--lives", type=positive_int, default=1000, help="lives, each run to failure")
     mc.add_argument("--start", default="nominal",
-                    help="nominal, qsd (needs --discrete or --mesh), or a state: 10 comma-separated numbers, "
+                    help="nominal, qsd (needs MESH), or a state: 10 comma-separated numbers, "
                          "q1..q5 (deg), qd1..qd5 (deg/s)")
     mc.add_argument("--burn-in", type=nonnegative_int, default=10, help="K: also report the mean residual life after K steps")
-    mc.add_argument("--discrete", metavar="MESH", help="draw slopes from this mesh's columns (eq. 14) instead of continuous")
-    mc.add_argument("--mesh", metavar="MESH", help="walk this mesh's chain instead of simulating (mesh Monte Carlo)")
+    mc.add_argument("--chain", action="store_true", help="walk MESH's chain instead of simulating (mesh Monte Carlo)")
     mc.add_argument("--check-liftoff", action="store_true",
                     help="also fail on no trailing-foot lift-off / a pulling stance foot (default: the mesh's setting)")
     mc.add_argument("--max-steps", type=positive_int, default=1_000_000, help="censor a life at this many steps")
@@ -55,7 +57,7 @@ def _start_states(args, mesh):
         return "nominal", "the nominal state"
     if args.start == "qsd":
         if mesh is None:
-            raise CliError("--start qsd needs a mesh: --discrete MESH or --mesh MESH")
+            raise CliError("--start qsd needs a mesh: fivelink montecarlo MESH --start qsd")
         return "qsd", "the chain's quasi-stationary distribution"
     try:
         vals = np.array([float(v) for v in args.start.split(",")])
@@ -73,16 +75,15 @@ def _start_states(args, mesh):
 
 def run(args):
     from ..analysis.truth import montecarlo as mcm
-    if args.mesh and args.discrete:
-        raise CliError("give either --mesh (walk the chain) or --discrete (simulate on its slopes), not both")
-    path = args.mesh or args.discrete
-    option = "--mesh" if args.mesh else "--discrete"
-    mesh = load_mesh(path, args, option) if path else None
+    if args.chain and not args.mesh:
+        raise CliError("--chain walks a mesh's chain: give the mesh, fivelink montecarlo MESH --chain")
+    path = args.mesh
+    mesh = load_mesh(path, args, "MESH") if path else None
     cset = question_set(args) if mesh is None else None  # with a mesh: the mesh's (load_mesh checked --controllers)
     start, what = _start_states(args, mesh)
     with executor_of(args, serial=False) as executor:
         run = mcm.run_question(policy(args, mesh), args.mu, args.sigma, args.lives, start=start, mesh=mesh,
-                               chain=bool(args.mesh), check_liftoff=args.check_liftoff,
+                               chain=args.chain, check_liftoff=args.check_liftoff,
                                burn_in=args.burn_in, max_steps=args.max_steps, walkers=args.walkers,
                                seed=args.seed, progress=show_progress(args), executor=executor,
                                model=model_or_none(args), controllers=cset)
@@ -91,12 +92,12 @@ def run(args):
     if args.json:
         json_dump(run)
         return 0
-    kind = "mesh chain (eq. 14)" if args.mesh else "full simulation" + (" on the mesh's slope columns" if path else "")
+    kind = "mesh chain (eq. 14)" if args.chain else "full simulation" + (" on the mesh's slope columns" if path else "")
     name = controller_name(args, mesh)
     who = args.controller if name is None else f"{name} (id {controller_spec(args, mesh)})"
     print(f"{kind}: controller {who}, slopes ~ N({args.mu:g}, {args.sigma:g}) deg, from {what}")
     # a chain life stopped in a state that cannot fail (analysis.chain.lives.chain_lives) makes the mean infinite
-    stopped = bool(args.mesh) and not math.isfinite(run["mean"]) and not (
+    stopped = args.chain and not math.isfinite(run["mean"]) and not (
         run["failures"] == 0 and run["steps"] == run["lives"] * args.max_steps)
     print(f"{run['lives']} lives, {run['failures']} failed ({run['estimator']}): mean steps before failure "
           + _mean_text(run["mean"], run["ci95"], stopped, args) + f", median {run['median']:g}")

@@ -1,6 +1,6 @@
 """Option definitions shared by the ``fivelink`` subcommands, and what they load.
 
-One place for each option name and its meaning: MESH (a positional, the mesh artifact),
+One place for each option name and its meaning (MESH, the positional mesh, is `meshes`):
 ``--controller``/``--mu``/``--sigma`` (the question), the policies' ``--sigma-n``/``--band``,
 ``--model``, ``--controllers`` (every command, `add_controllers_option`), ``--seed``,
 ``--quiet``, ``--json``; and the loaders that turn them into objects with one-line errors:
@@ -10,34 +10,28 @@ One place for each option name and its meaning: MESH (a positional, the mesh art
 from __future__ import annotations
 
 import argparse
-import os
-from pathlib import Path
 
 from .args import EXIT_CODES, CliError, blame, integer, load_model_option, number
+from .meshes import check_mesh_file  # noqa: F401 (mesh, validate)
 
 positive_int = integer(1)
 nonnegative_int = integer(0)
 finite_float = number()
 
-POLICY_HELP = ("a controller of the mesh or of --controllers, by id or name (e.g. 2, c3), random, simple (the "
-               "paper's switching on a noisy one-step slope estimate; over more than two controllers the best "
-               "fixed controller for the estimate), optimal (policy iteration on the mesh's chain) or footstep (--gaps)")
+SIMPLE_HELP = ("simple (the paper's switching on a noisy one-step slope estimate; over more than two controllers "
+               "the best fixed controller for the estimate)")
+POLICY_HELP = ("a controller of the mesh or of --controllers, by id or name (e.g. 2, c3), random, " + SIMPLE_HELP +
+               ", optimal (policy iteration on the mesh's chain) or footstep (--gaps)")
 CONTROLLERS_HELP = ("controller-set file: a name in configs/controllers/ ({names}) or a path to a .toml "
                     "(docs/controllers.md); every controller must walk on level ground (default: the mesh's "
                     "set for a mesh command, else the model's own two controllers, = paper)")
 POLICY_NAMES = ("random", "simple", "optimal", "footstep")  # footstep: with --gaps (`gaps`)
-QUIET_HELP = "no progress bar (there is none unless stderr is a terminal)"
-MAKE_TARGETS = {"mesh": "make mesh", "mesh_ci": "make demo", **{f"mesh_{n}": f"make mesh-{n}" for n in
-                                                                ("c1", "c2", "paper", "family4", "family8")}}
+QUIET_HELP = "no progress on stderr (else: a bar on a terminal, a plain line every ~10 s into a log or a pipe)"
 
 
 def examples(*lines) -> str:
     """A subcommand's epilog: its examples and the exit status."""
     return "example:\n" + "\n".join(f"  {line}" for line in lines) + f"\n\n{EXIT_CODES}"
-
-
-def add_mesh(parser):
-    parser.add_argument("mesh", metavar="MESH", help="a mesh artifact (.npz) from `fivelink mesh`")
 
 
 def add_quiet(parser):
@@ -48,21 +42,24 @@ def add_json(parser, what="print one JSON object instead of text"):
     parser.add_argument("--json", action="store_true", help=what)
 
 
-def add_question(parser, extra=""):
+def add_question(parser, extra="", policies=POLICY_HELP):
     """--controller (with the policies' options), --mu, --sigma: the question `analyze` and
-    `montecarlo` answer."""
-    parser.add_argument("--controller", default="1", help=POLICY_HELP + extra)
+    `montecarlo` answer (`policies`: the help of --controller, without a mesh: `sensitivity`)."""
+    parser.add_argument("--controller", default="1", help=policies + extra)
     add_policy_options(parser)
-    parser.add_argument("--mu", type=finite_float, default=0.0, help="mean per-step slope (deg, uphill > 0)")
-    parser.add_argument("--sigma", type=finite_float, default=1.0, help="std of the per-step slope (deg, >= 0)")
+    from ..model.terrain import CLIP_DEG
+    parser.add_argument("--mu", type=number(-CLIP_DEG, CLIP_DEG, "deg"), default=0.0,
+                        help=f"mean per-step slope (deg, uphill > 0, within ±{CLIP_DEG:g})")
+    parser.add_argument("--sigma", type=number(0, CLIP_DEG, "deg"), default=1.0, help="std of the per-step slope (deg, >= 0)")
 
 
 def add_policy_options(p):
     from ..analysis.questions.policies import BAND, SIGMA_N
-    p.add_argument("--sigma-n", type=number(0, 30, "deg"), default=SIGMA_N,
-                   help="simple/optimal: std of the noise of the one-step slope estimate (deg)")
-    p.add_argument("--band", nargs=2, type=finite_float, default=list(BAND), metavar=("LO", "HI"),
-                   help="simple: controller 1 when the estimate is within [LO, HI] deg, else controller 2")
+    p.add_argument("--sigma-n", type=number(0, 30, "deg"), default=None,
+                   help=f"simple/optimal only: std of the noise of the one-step slope estimate (deg; default {SIGMA_N:g})")
+    p.add_argument("--band", nargs=2, type=finite_float, default=None, metavar=("LO", "HI"),
+                   help="simple only: controller 1 when the estimate is within [LO, HI] deg, else controller 2 "
+                        f"(default {BAND[0]:g} {BAND[1]:g})")
     p.add_argument("--among", default=None, metavar="C1,C2,...",
                    help="simple/optimal on a mesh: choose only among these controllers (ids or names, two or more; "
                         "default: every controller of the mesh); simple is then the best fixed controller for the "
@@ -74,6 +71,7 @@ def policy(args, mesh=None):
     mesh's own when a `Mesh` is given); a name is resolved in the controller set (`controller_spec`)."""
     from ..analysis.questions.policies import make_policy
     from .gaps import footstep_policy
+    policy_defaults(args, controller_spec(args, mesh))
     gaps = footstep_policy(args, mesh, controller_spec, among_ids)
     if gaps is not None:
         return gaps
@@ -83,12 +81,29 @@ def policy(args, mesh=None):
         if cset is not None:  # the band policy is the paper's pair's; a set's is `policies.BestFixed`
             raise CliError(f"--controller simple: over the {len(cset)} controllers of set {cset.name} it is the best "
                            "fixed controller for the estimated slope, chosen on a mesh's chain: give a mesh "
-                           "(montecarlo --discrete MESH, walk --mesh MESH) or choose a controller")
+                           "(montecarlo MESH, walk MESH) or choose a controller")
     among = among_ids(args, mesh, spec)
     with blame("--controller/--sigma-n/--band", f"{args.controller}/{args.sigma_n:g}/{args.band[0]:g},{args.band[1]:g}"):
         if mesh is None:
             return make_policy(spec, None, args.mu, args.sigma, args.sigma_n, args.band)
         return mesh.policy(spec, args.mu, args.sigma, args.sigma_n, args.band, among)
+
+
+def policy_defaults(args, spec):
+    """--sigma-n and --band: refused where the policy does not use them (a fixed controller, random;
+    --band: all but simple), else their defaults filled in."""
+    from ..analysis.questions.policies import BAND, SIGMA_N
+    if getattr(args, "_policy_checked", False):  # checked once (walk checks before it builds the policy)
+        return
+    args._policy_checked = True
+    uses = {"--sigma-n": ("simple", "optimal"), "--band": ("simple",)}
+    for option, value in (("--sigma-n", args.sigma_n), ("--band", args.band)):
+        if value is not None and spec not in uses[option]:
+            shown = " ".join(f"{v:g}" for v in value) if isinstance(value, list) else f"{value:g}"
+            raise CliError(f"{option} {shown}: only --controller {' or '.join(uses[option])} uses it "
+                           f"(--controller {args.controller} does not); drop {option}")
+    args.sigma_n = SIGMA_N if args.sigma_n is None else args.sigma_n
+    args.band = list(BAND) if args.band is None else args.band
 
 
 def among_ids(args, mesh, spec):
@@ -220,19 +235,6 @@ def load_mesh(path, args=None, option="MESH"):
         with blame("--controllers", args.controllers):
             question_controllers(cset, mesh.meta)
     return mesh
-
-
-def check_mesh_file(option, path):
-    """A missing mesh file: say how to build it (out/mesh*.npz's make target; `fivelink mesh`, the config named)."""
-    from ..analysis.mesh.config import names
-    p = Path(path)
-    if p.exists():
-        return
-    stem = p.name[:-4] if p.name.endswith(".npz") else p.name
-    config = stem[5:] if stem.startswith("mesh_") and stem[5:] in names() else "default"
-    target = MAKE_TARGETS.get(stem) if os.path.normpath(p.parent) == "out" else None
-    how = (f"`{target}` or " if target else "") + f"`fivelink mesh --config {config} --out {path}`"
-    raise CliError(f"{option} {path}: does not exist; build it with {how} (see fivelink mesh --help)")
 
 
 def json_dump(obj):

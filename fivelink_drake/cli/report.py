@@ -6,7 +6,8 @@ import sys
 import numpy as np
 
 from .args import CliError, number, output_dir
-from .options import add_mesh, examples, load_mesh, nonnegative_int
+from .meshes import add_mesh
+from .options import examples, load_mesh, nonnegative_int
 from .workers import add_workers
 
 

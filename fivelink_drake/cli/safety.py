@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .args import blame, number, output_dir
-from .options import add_json, add_mesh, examples, finite_float, json_dump, load_mesh, nonnegative_int, positive_int
+from .args import CliError, blame, number, output_dir
+from .meshes import add_mesh
+from .options import add_json, examples, finite_float, json_dump, load_mesh, nonnegative_int, positive_int
 
 
 
@@ -46,6 +47,9 @@ def run(args):
     from ..analysis.truth.safety_check import check_policy
     if args.plots:
         output_dir("--plots", args.plots)
+    if args.bounds and args.bounds[0] > args.bounds[1]:
+        raise CliError(f"--bounds {args.bounds[0]:g} {args.bounds[1]:g}: the lower bound A is above the upper B; "
+                       f"give A <= B, e.g. --bounds {args.bounds[1]:g} {args.bounds[0]:g}")
     mesh = load_mesh(args.mesh, args)
     with blame("--bounds", " ".join(f"{v:g}" for v in args.bounds or ())):
         report = safety_report(mesh, args.bounds, args.margin)

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import sys
 
-from .args import CliError, blame, finite, integer, load_model_option, number, output_file
-from .options import add_json, add_question, controller_set, controller_spec, json_dump, policy
+from .args import EXIT_CODES, CliError, blame, finite, integer, load_model_option, number, output_file
+from .options import SIMPLE_HELP, add_json, add_question, controller_set, controller_spec, json_dump, policy
 
 EPILOG = """\
 examples:
@@ -17,7 +17,8 @@ NAME is a field of the model file: Table I (m_torso m_femur m_tip I_torso I_femu
 l_femur l_tip p_torso p_femur p_tip g; p_* from each link's proximal joint, the others held), mu_s,
 Table II's gains tau_q2..tau_q5, k_q2..k_q5, alpha_q2..alpha_q5 (shared by the controllers),
 Table III's q2_ref q3_ref q4_ref1 q4_ref2 q5_ref (deg, of --controller only) and torque_limit.
-"""
+
+""" + EXIT_CODES + "\n"
 
 
 def add(sub):
@@ -27,7 +28,9 @@ def add(sub):
                     "(each variant from its own nominal state, the same slopes for life i in every variant)\n"
                     "and report the elasticity ln(N+/N-)/ln((1+R)/(1-R)) with a paired-bootstrap 95% interval.",
         epilog=EPILOG)
-    add_question(p, " (optimal is not available: it needs a mesh per variant)")
+    add_question(p, " (optimal and footstep are not available: they need a mesh per variant)",
+                 policies="a controller of --controllers (default: the model's own two), by id or name (e.g. 2, "
+                          "c3), random or " + SIMPLE_HELP)
     p.add_argument("--param", metavar="NAME[,NAME...]", help="the parameters to perturb (see below)")
     p.add_argument("--all", action="store_true", help="every parameter that a relative change can move")
     p.add_argument("--rel", type=number(1e-4, 0.5), default=0.05, help="the relative change R")

@@ -2,7 +2,8 @@
 from __future__ import annotations
 
 from .args import CliError, output_dir, show_progress
-from .options import add_mesh, add_quiet, check_mesh_file, examples, load_mesh, nonnegative_int, positive_int
+from .meshes import add_mesh
+from .options import add_quiet, check_mesh_file, examples, load_mesh, nonnegative_int, positive_int
 from .workers import add_executor, executor_of
 
 

@@ -8,7 +8,8 @@ import sys
 import numpy as np
 
 from .args import CliError, blame, integer, number, output_dir, output_file, show_progress
-from .options import (add_policy_options, add_quiet, controller_spec, examples, load_mesh, policy, question_ids,
+from .meshes import add_mesh
+from .options import (add_policy_options, policy_defaults, add_quiet, controller_spec, examples, load_mesh, policy, question_ids,
                       walker_kw)
 
 DEG = 180 / math.pi
@@ -34,8 +35,8 @@ def add(sub):
                       help="controller of Table II/III (1, 2), or of --controllers by id or name (e.g. c3); "
                            "'random': drawn uniformly each step (--seed); 'simple': "
                            "the paper's switching on a noisy estimate of each step's slope (--sigma-n, --band; "
-                           "noise from --seed; over more than two controllers it needs --mesh); 'optimal': policy "
-                           "iteration on --mesh's chain for --terrain slopes --mu --sigma")
+                           "noise from --seed; over more than two controllers it needs MESH); 'optimal': policy "
+                           "iteration on MESH's chain for --terrain slopes --mu --sigma")
     walk.add_argument("--steps", type=integer(1, MAX_WALK_STEPS), default=20,
                       help=f"number of steps to walk, at most {MAX_WALK_STEPS:,} (>= 1)")
     walk.add_argument("--terrain", default="sine", choices=["flat", "sine", "slopes"],
@@ -51,8 +52,8 @@ def add(sub):
                       help=f"integrator accuracy of --engine drake, in [{ACCURACY_RANGE[0]:g}, "
                            f"{ACCURACY_RANGE[1]:g}] (default 1e-4)")
     add_policy_options(walk)
-    walk.add_argument("--mesh", metavar="MESH", help="--controller optimal (or simple over more than two controllers) "
-                                                     "only: the mesh artifact its policy is computed on")
+    add_mesh(walk, "--controller optimal (or simple over more than two controllers) only: the mesh its policy "
+                   "is computed on", aliases={"--mesh": {}})
     walk.add_argument("--json", metavar="PATH", help="write the per-step log (degrees; schema fivelink-walk/1) here")
     walk.add_argument("--html", metavar="PATH",
                       help="write a self-contained playback page here (open it in any browser; no server)")
@@ -74,7 +75,7 @@ def run(args):
 
     _check_walk_args(args)
     terrain = _walk_terrain(args)
-    mesh = load_mesh(args.mesh, args, "--mesh") if args.mesh else None
+    mesh = load_mesh(args.mesh, args, "MESH") if args.mesh else None
     controller = _walk_controller(args, mesh)
     walker, meshcat = _walk_engine(args, mesh)
     known = walker.controllers if getattr(args, "model", None) or "controllers" in walker_kw(args, mesh) else CONTROLLERS
@@ -109,21 +110,21 @@ def _check_walk_args(args):
             raise CliError(f"{' '.join(given)}: only --terrain slopes has a slope distribution "
                            f"(--terrain {args.terrain} is fixed); drop the option or use --terrain slopes")
     if args.mesh and args.controller not in ("optimal", "simple"):
-        raise CliError(f"--mesh {args.mesh}: only --controller optimal (or simple) uses a mesh; drop --mesh")
+        raise CliError(f"MESH {args.mesh}: only --controller optimal (or simple) uses a mesh; drop it")
     if args.mesh and args.controller == "simple" and args.terrain != "slopes":
-        raise CliError("--controller simple --mesh: the policy is chosen for --terrain slopes' --sigma; "
+        raise CliError("--controller simple with MESH: the policy is chosen for --terrain slopes' --sigma; "
                        "use --terrain slopes")
     if args.controller == "optimal" and not (args.mesh and args.terrain == "slopes"):
-        raise CliError("--controller optimal: needs --mesh MESH (the policy is computed on its chain) and --terrain "
+        raise CliError("--controller optimal: needs MESH (the policy is computed on its chain) and --terrain "
                        "slopes (its --mu and --sigma are the question); or use --controller simple")
     if args.engine == "fast":
         used = [o for o, v in (("--html", args.html), ("--accuracy", args.accuracy)) if v]
         if used:
             raise CliError(f"{' and '.join(used)}: only --engine drake has an integrator and a playback; "
                            "use --engine drake, or drop the option")
-    for option in ("json", "html"):
+    for option, suffixes in (("json", ()), ("html", (".html", ".htm"))):
         if getattr(args, option):
-            output_file(f"--{option}", getattr(args, option))
+            output_file(f"--{option}", getattr(args, option), suffixes)
     if args.plots:
         output_dir("--plots", args.plots)
 
@@ -131,6 +132,7 @@ def _check_walk_args(args):
 def _walk_controller(args, mesh=None):
     """--controller as an id, "random" or a policy object (simple, optimal: `analysis.questions.policies`,
     which both walkers take as a `sim.policy.Chooser`)."""
+    policy_defaults(args, args.controller if args.controller in ("random", "simple", "optimal") else "fixed")
     if args.controller == "random":
         return "random"
     if args.controller not in ("simple", "optimal"):
@@ -153,7 +155,7 @@ def _walk_terrain(args):
 
 def _walk_engine(args, mesh=None):
     """(walker, meshcat or None) for --engine, --accuracy, --html and --plots; the controllers
-    are --mesh's set, else --controllers'."""
+    are MESH's set, else --controllers'."""
     from ..engines import make_walker
     if args.engine == "fast":
         return make_walker("fast", **walker_kw(args, mesh)), None

@@ -16,6 +16,7 @@ from __future__ import annotations
 import html
 import json
 import math
+import re
 import time
 from pathlib import Path
 
@@ -48,7 +49,8 @@ def mesh_section(mesh) -> str:
             ("frontier-closed", bool(meta.get("frontier_closed"))),
             ("failing transitions", f"{int(np.sum(mesh.M == n)):,} of {n * k:,}"),
             ("model", (meta.get("model") or {}).get("name", "literal")), ("paper's mesh", f"{PAPER_POINTS:,} points")]
-    return section("mesh", "Mesh", table(["", "value"], rows) + "<p>Config:</p>" + kv_table(mesh.config))
+    config = {k: ("0 (no limit)" if v == 0 and k in NO_LIMIT_WHEN_0 else v) for k, v in mesh.config.items()}
+    return section("mesh", "Mesh", table(["", "value"], rows) + "<p>Config:</p>" + kv_table(config))
 
 
 def fig4_section(mesh, out, seed: int) -> str:
@@ -201,6 +203,7 @@ def validation_section(path) -> str:
     return section("validation", "Validation (chain against simulation, like with like)", body, note)
 
 
+NO_LIMIT_WHEN_0 = ("max_iterations", "max_points")  # the mesh config's caps: 0 means none (`MeshConfig`)
 FIDELITY_JSON = Path(__file__).resolve().parents[2] / "docs" / "fidelity.json"  # the shipped study
 
 
@@ -215,16 +218,31 @@ def fidelity_section(path=None, mesh_model_name: str = "literal") -> str:
                        "<code>python scripts/fidelity.py --out DIR</code> and pass <code>--fidelity DIR/fidelity.json</code></p>")
     results = json.loads(path.read_text())
     names = list(results)
-    header = ["claim (paper)"] + [n + (" (this mesh)" if n == mesh_model_name else "") for n in names]
-    rows = [[CLAIM_TITLES[c]] + [("✓ " if results[n]["rows"][c]["pass"] else "✗ ") + results[n]["rows"][c]["text"]
-                                 for n in names] for c in CLAIMS]
+    header = ["claim (paper)"] + [n + (" (this mesh's model)" if n == mesh_model_name else "") for n in names]
+    rows = [[CLAIM_TITLES[c]] + [("✓ " if results[n]["rows"][c]["pass"] else "✗ ")
+                                 + bounded_text(results[n]["rows"][c], results[n]["settings"]) for n in names]
+            for c in CLAIMS]
     rows.append(["claims satisfied"] + [f"{results[n]['score']} of {len(CLAIMS)}" for n in names])
     settings = results[names[0]]["settings"]
-    note = (f"Each cell is measured by full simulation on that model variant ({settings['lives']} lives per question, "
+    note = (f"From a stored study, not from this mesh: each cell is measured by full simulation on that model variant "
+            f"(continuous slopes, {settings['lives']} lives per question, "
             f"censored at {settings['max_steps']} steps with the exponential estimator; docs/fidelity.md explains "
             f"each claim and variant). Source: {path}.")
     return section("fidelity", "Fidelity to the paper: its claims on model variants", table(header, rows), note)
 
+
+
+def bounded_text(row: dict, settings: dict) -> str:
+    """A fidelity cell's text without ``inf``: a mean life no fall ended (every life censored) is
+    given as its 95% lower bound, exposure / 3.0 (zero falls in lives x max_steps steps under a
+    constant hazard: chi-square with 2 degrees of freedom), and any other infinite figure as
+    "unbounded"."""
+    text = row["text"]
+    paper, lives, cap = row.get("paper"), settings["lives"], settings["max_steps"]
+    if paper is not None and row.get("censored") == lives:  # the JSON stores the infinite mean as null
+        return (f"unbounded: none of {lives} lives fell within {cap:,} steps, mean ≥ {lives * cap / 2.996:.3g} "
+                f"(95% lower bound) vs paper {paper:g}")
+    return re.sub(r"\(infx\)", "(unbounded)", re.sub(r"(?<![\w.])inf(?![\w])", "unbounded", text))
 
 
 HOW_MANY_JSON = Path(__file__).resolve().parents[2] / "docs" / "how_many_family8.json"  # the shipped study (K = 1, 2, 4, 8)

@@ -156,11 +156,12 @@ def _read_meta(path) -> tuple[dict, list]:
     path = _existing_npz(path, "mesh file")
     try:
         with np.load(path, allow_pickle=False) as z:
-            if "meta" not in z.files:
-                raise ArtifactError(f"mesh file {path} has no metadata: not a fivelink mesh")
-            raw, names = str(z["meta"]), [k for k in z.files if k != "meta"]
+            raw = str(z["meta"]) if "meta" in z.files else None
+            names = [k for k in z.files if k != "meta"]
     except NPZ_ERRORS as err:
         raise _npz_error(path, err) from None
+    if raw is None:  # a readable .npz, but not a mesh (outside the try: not "corrupt or truncated")
+        raise ArtifactError(f"mesh file {path} has no metadata: not a fivelink mesh (a file from `fivelink mesh`?)")
     try:
         meta = json.loads(raw)
     except json.JSONDecodeError:
