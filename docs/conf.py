@@ -56,6 +56,7 @@ extensions = [
     "sphinx.ext.autosummary",
     "sphinx.ext.napoleon",
     "sphinx.ext.mathjax",
+    "sphinx-mathjax-offline",  # MathJax shipped in _static/mathjax: the maths render without network
     "sphinx.ext.viewcode",
     "sphinxarg.ext",
 ]
@@ -126,5 +127,35 @@ def _escape_bars(app, what, name, obj, options, lines):
             literal = indent
 
 
+# --- source pages (viewcode) --------------------------------------------------------------------
+# viewcode follows a documented object to the module that defines it. Two kinds would give
+# broken links: the compiled kernels `fast.kernels` re-exports (numba dispatchers, documented on
+# both pages, whose source page then linked to an anchor the kernels page does not have), and the
+# fields of a NamedTuple (their __module__ is "namedtuple_<Name>", a module that does not exist,
+# listed in _modules/index.html without a page). Both keep to the module that documents them.
+def _follow_imported(app, modname, attribute):
+    import importlib
+    import importlib.util
+    try:
+        obj = importlib.import_module(modname)
+        for part in attribute.split("."):
+            obj = getattr(obj, part)
+    except Exception:
+        return None
+    kernel = getattr(obj, "py_func", None)
+    if kernel is not None and kernel.__module__ != modname:
+        return modname
+    real = getattr(obj, "__module__", None)
+    if isinstance(real, str) and real not in sys.modules:
+        try:
+            found = importlib.util.find_spec(real) is not None
+        except (ImportError, ValueError):
+            found = False
+        if not found:
+            return modname
+    return None
+
+
 def setup(app):
     app.connect("autodoc-process-docstring", _escape_bars)
+    app.connect("viewcode-follow-imported", _follow_imported)

@@ -46,7 +46,7 @@ def run_notebook(path, out, small: bool = False, cwd=None, figures=None, timeout
     path = Path(path)
     nb = nbformat.read(path, as_version=4)
     if out is not None:
-        out = Path(out)
+        out = Path(out).resolve()  # the kernel runs in `out`: a relative FIVELINK_NB_OUT would nest in it
         out.mkdir(parents=True, exist_ok=True)
         figures = out / f"{path.stem}_files" if figures is None else figures
     env = {"FIVELINK_NB_SMALL": "1" if small else "0"}

@@ -134,3 +134,57 @@ def test_notebook_page_renders_its_figures(chromium, site, tmp_path):
     dom = rendered(chromium, site.html / "notebooks" / "02_poincare.html", tmp_path)
     assert any(h.startswith("02 — The Poincaré section") for h in headings(dom))
     assert int(re.search(r'data-images="(\d+)"', dom).group(1)) >= 2  # Fig. 4 and the surface, decoded
+
+
+def _pages(site):
+    """The site's pages (not the theme's templates copied into _static)."""
+    return sorted(p for p in site.html.rglob("*.html") if "_static" not in p.relative_to(site.html).parts)
+
+
+_REF = re.compile(r"""<(script|link|img|a|iframe|source)\b[^>]*?\b(src|href)=["']([^"']*)["']""", re.IGNORECASE)
+
+
+def test_site_loads_nothing_from_the_network(site):
+    """Scripts, styles, images and frames come with the site (MathJax in _static/mathjax): the
+    maths render offline. Links (<a>) may point outside; nothing is loaded from there."""
+    remote = []
+    for page in _pages(site):
+        text = page.read_text(encoding="utf-8")
+        for tag, _, url in _REF.findall(text):
+            if tag.lower() != "a" and re.match(r"(https?:)?//", url):
+                remote.append((page.relative_to(site.html).as_posix(), url))
+        for url in re.findall(r"""["'](https?://[^"']+\.(?:js|css))["']""", text):  # e.g. a script path set in JS
+            remote.append((page.relative_to(site.html).as_posix(), url))
+    assert not remote, remote[:10]
+    assert (site.html / "_static" / "mathjax" / "tex-chtml.js").is_file()
+    maths = [p for p in _pages(site) if 'class="math' in p.read_text(encoding="utf-8")]
+    assert maths  # pages with maths load the shipped MathJax
+    for page in maths:
+        assert "_static/mathjax/tex-chtml.js" in page.read_text(encoding="utf-8"), page
+
+
+def test_site_has_no_broken_internal_link(site):
+    """Every relative href/src of every page names a file of the site, and its #fragment an id
+    (or a name) on that page."""
+    ids, broken = {}, []
+
+    def anchors(path):
+        if path not in ids:
+            ids[path] = set(re.findall(r"""\b(?:id|name)=["']([^"']+)["']""", path.read_text(encoding="utf-8")))
+        return ids[path]
+    for page in _pages(site):
+        for tag, _, url in _REF.findall(page.read_text(encoding="utf-8")):
+            url = html_lib.unescape(url)
+            if not url or re.match(r"[a-z][a-z0-9+.-]*:|//", url, re.IGNORECASE):
+                continue  # http:, mailto:, data:, javascript:
+            target, _, fragment = url.partition("#")
+            target = target.split("?")[0]
+            path = (page.parent / target).resolve() if target else page
+            if path.is_dir():
+                path = path / "index.html"
+            where = page.relative_to(site.html).as_posix()
+            if not path.is_file():
+                broken.append((where, url))
+            elif fragment and path.suffix == ".html" and fragment not in anchors(path):
+                broken.append((where, url))
+    assert not broken, (len(broken), broken[:15])

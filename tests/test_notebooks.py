@@ -59,13 +59,16 @@ def _outputs(nb):
     return [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
 
 
-def test_run_notebooks_keeps_the_outputs(tmp_path, capfd):
-    """scripts/run_notebooks.py (docs/notebooks.md's command): the executed notebook written with
-    its outputs, its figures in OUT/NAME_files, nothing where it runs, no TCP warning."""
+def test_run_notebooks_keeps_the_outputs(tmp_path, capfd, monkeypatch):
+    """scripts/run_notebooks.py (docs/notebooks.md's command, with its relative --out): the
+    executed notebook written with its outputs, its figures in OUT/NAME_files (not nested in
+    OUT/OUT), nothing where it runs, no TCP warning."""
     path = ROOT / "notebooks" / "02_poincare.ipynb"
     cwd, out = tmp_path / "cwd", tmp_path / "out"
     cwd.mkdir()
-    run_notebooks.run_notebook(path, out, small=True, cwd=cwd)
+    monkeypatch.chdir(tmp_path)
+    run_notebooks.run_notebook(path, Path("out"), small=True, cwd=cwd)
+    assert not (out / "out").exists()
     kernel_log = capfd.readouterr().err  # the kernel's stderr is this process's
     assert TCP_WARNING not in kernel_log, kernel_log
     assert list(cwd.iterdir()) == []  # nothing written where the notebook runs
@@ -90,3 +93,29 @@ def test_a_notebook_without_fivelink_nb_out_cleans_up(tmp_path, monkeypatch):
     assert f"outputs go to {tmp}/fivelink_nb_" in printed and "removed when the kernel stops" in printed
     assert [p.name for p in tmp.iterdir() if p.name.startswith("fivelink_nb_")] == []
     assert list(cwd.iterdir()) == []
+
+
+def test_markov_notebook_numbers_are_finite_and_match_its_simulation(docs_site):
+    """Notebook 03 on small sizes (issue 33, item 2): the chain's answers are finite and within
+    the validation's tolerances of the simulation printed beside them (docs/trust.md: the exact
+    solve within 5%, the residual life within 15%), widened by the simulation's own 95%
+    half-width; no `inf` is printed and no stale reference to a README table is left."""
+    import html
+    import re
+    assert docs_site.returncode == 0, docs_site.log[-6000:]
+    text = html.unescape(re.sub(r"<[^>]+>", "", (docs_site.html / "notebooks" / "03_markov.html").read_text("utf-8")))
+    assert not re.search(r"\binf\b", text), re.findall(r".{60}\binf\b.{20}", text)[:3]
+    assert "README's validation table" not in text
+    num = r"([-+]?\d[\d.e+-]*)"
+    sim = re.search(rf"simulation from nominal: {num} \(95% {num}\.\.{num}\), residual after 10: {num}", text)
+    chain = re.search(rf"chain exact from nominal: {num}; mesh Monte Carlo {num}; eq. 15: {num}; "
+                      rf"chain residual after 10: {num}", text)
+    assert sim and chain, text[-3000:]
+    mean, low, high, residual = map(float, sim.groups())
+    exact, walked, eq15, chain_residual = map(float, chain.groups())
+    lam = float(re.search(rf"lambda2: {num}", text).group(1))
+    assert 0 < lam < 1
+    half = (high - low) / 2 / mean
+    assert abs(exact / mean - 1) <= 0.05 + half, (exact, mean, half)
+    assert abs(walked / mean - 1) <= 0.05 + half, (walked, mean, half)
+    assert abs(chain_residual / residual - 1) <= 0.15 + 1.5 * half, (chain_residual, residual, half)
