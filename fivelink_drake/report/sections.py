@@ -27,6 +27,7 @@ from ..analysis.questions.policies import SIGMA_N
 from ..analysis.questions.sweeps import names, sigma_curves
 from ..analysis.truth.montecarlo import run_question
 from ..analysis.truth.validation import TABLE_V, check_points, lives_for
+from ..resources import study_json
 from .page import fmt, img, kv_table, section, table
 
 FIG9_QUESTIONS = ((4.0, 2.0), (4.0, 3.0), (6.0, 1.0))
@@ -204,7 +205,7 @@ def validation_section(path) -> str:
 
 
 NO_LIMIT_WHEN_0 = ("max_iterations", "max_points")  # the mesh config's caps: 0 means none (`MeshConfig`)
-FIDELITY_JSON = Path(__file__).resolve().parents[2] / "docs" / "fidelity.json"  # the shipped study
+FIDELITY_JSON = study_json("fidelity.json")  # the shipped study
 
 
 def fidelity_section(path=None, mesh_model_name: str = "literal") -> str:
@@ -245,7 +246,7 @@ def bounded_text(row: dict, settings: dict) -> str:
     return re.sub(r"\(infx\)", "(unbounded)", re.sub(r"(?<![\w.])inf(?![\w])", "unbounded", text))
 
 
-HOW_MANY_JSON = Path(__file__).resolve().parents[2] / "docs" / "how_many_family8.json"  # the shipped study (K = 1, 2, 4, 8)
+HOW_MANY_JSON = study_json("how_many_family8.json")  # the shipped study (K = 1, 2, 4, 8)
 
 
 def how_many_section(out, path=None) -> str:

@@ -30,7 +30,7 @@ import numpy as np
 
 from ..chain.markov import mesh_controllers, start_controller
 from ..mesh.artifact import check_model_hash, load_mesh, mesh_controller_set, mesh_model, question_controllers, question_model
-from ..mesh.executors import settled_nominal
+from ..executors import settled_nominal
 
 
 class Mesh(Mapping):
@@ -133,7 +133,7 @@ class Mesh(Mapping):
     def nominal_state(self, controller, model=None) -> np.ndarray:
         """The nominal pre-impact state a simulation of the question starts from: the mesh's own
         point when the mesh was seeded with it (chain and simulation then start from the same
-        state), else settled with the compiled map (`sim.nominal`)."""
+        state), else settled with the compiled map (`nominal`)."""
         c = start_controller(controller, self.controllers)
         known = self.meta.get("nominal_points") or {}
         if str(c) in known:
@@ -167,7 +167,10 @@ class Mesh(Mapping):
     def question(self, controller, mu: float, sigma: float):
         """The `question.Question` of `controller` (an id, "random" or a policy object) on slopes
         ~ N(mu, sigma) deg, built (and checked) once."""
+        from ...control.sets import controller_id
         from .question import Question
+        if not (callable(controller) or (isinstance(controller, str) and controller == "random")):
+            controller = controller_id(controller, self.controller_set)  # "c2", "2", 2: the same question
         key = (controller if isinstance(controller, str) else
                str(controller) if isinstance(controller, (int, np.integer)) else id(controller), float(mu), float(sigma))
         if key not in self._questions:
