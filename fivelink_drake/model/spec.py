@@ -42,6 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from .parameters import FIELDS as TABLE_I_FIELDS
+from ..errors import UserError
 from .parameters import MODELS_DIR, ModelParameters
 
 DEFAULT_MODEL = "literal"
@@ -59,7 +60,7 @@ CONTROLLER_PARAMETERS = GAINS + REFERENCES
 MAX_STEP_TIME_S = 3.0  # s: the longest step the engines integrate (a failure set's timeout_s is at most this)
 
 
-class ModelFileError(ValueError):
+class ModelFileError(UserError):
     """A model file that cannot be read or breaks a rule; the message names the file and key."""
 
 
