@@ -95,7 +95,7 @@ def test_digests_are_computed_one_way_from_the_spec():
     from fivelink_drake.model.spec import load_model
     config, literal = MeshConfig.named("ci"), load_model("literal")
     doc = {"model": literal.digest(), "controllers": controllers_digest({c: CONTROLLERS[c] for c in config.controllers}),
-           "h": settings.DEFAULT_H, "kernel": settings.KERNEL_VERSION}
+           "h": settings.DEFAULT_H, "kernel": settings.KERNEL_VERSION, "controller_set": None}
     h = hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
     assert model_hash(config) == model_hash(config, literal) == h
     # non-default options enter both digests, each option its own way

@@ -75,9 +75,11 @@ def model_hash(config: MeshConfig, model=None, controllers=None) -> str:
     """Hash of what a mesh's transitions depend on besides its config, computed one way: the
     model's digest (`ModelSpec.digest`: Table I, gains, references, options, failure set; None:
     the literal model), the meshed controllers' parameters (`controllers_digest` of the config's
-    ids in `controllers`, a `control.sets.ControllerSet`, default the model's own) and the
+    ids in `controllers`, a `control.sets.ControllerSet`, default the model's own; a set other
+    than the model's own enters with its digest, as its ids name its controllers) and the
     compiled map's integration settings."""
     from ...control.params import controllers_digest, controllers_from_model
+    from ...control.sets import non_default
     from ...fast import settings  # not `fast.stepmap`: that imports numba (~0.25 s)
     from ...model.spec import load_model
     model = load_model(model)
@@ -87,7 +89,8 @@ def model_hash(config: MeshConfig, model=None, controllers=None) -> str:
         raise ValueError(f"mesh config: controllers {list(config.controllers)} name ids {missing} that the controller "
                          f"set does not have (ids {', '.join(map(str, sorted(known)))})")
     doc = {"model": model.digest(), "controllers": controllers_digest({c: known[c] for c in config.controllers}),
-           "h": settings.DEFAULT_H, "kernel": settings.KERNEL_VERSION}
+           "h": settings.DEFAULT_H, "kernel": settings.KERNEL_VERSION,
+           "controller_set": (non_default(controllers, model) or None) and controllers.digest()}
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
 
 
