@@ -19,17 +19,17 @@ import math
 import sys
 import time
 
-from fivelink_drake.analysis.truth.admissibility import Terrain, limits_table
+from fivelink_drake.analysis.truth.admissibility import TerrainCase, limits_table
 from fivelink_drake.control.sets import load_controller_set
 from fivelink_drake.model.spec import load_model
 
 TABLE_V = ("c1:-4:1.5", "c1:0:3", "c2:4:2", "c2:5:1")
 
 
-def terrain(text: str) -> Terrain:
+def terrain(text: str) -> TerrainCase:
     try:
         name, mu, sigma = text.split(":")
-        return Terrain(name, float(mu), float(sigma))
+        return TerrainCase(name, float(mu), float(sigma))
     except ValueError:
         raise argparse.ArgumentTypeError(f"--terrain {text!r}: give CONTROLLER:MU:SIGMA, e.g. c1:-4:1.5") from None
 
@@ -74,7 +74,7 @@ def main(argv=None) -> int:
     try:
         model = load_model(args.model)
         cset = load_controller_set(args.controllers, model=model)
-        terrains = [Terrain(cset.name_of(cset.resolve(t.controller)), t.mu, t.sigma)
+        terrains = [TerrainCase(cset.name_of(cset.resolve(t.controller)), t.mu, t.sigma)
                     for t in (args.terrain or [terrain(t) for t in TABLE_V])]
     except ValueError as err:
         print(f"limits_table: {err}", file=sys.stderr)

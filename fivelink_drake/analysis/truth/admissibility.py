@@ -122,7 +122,7 @@ def terrain_row(model, cset, name, mu: float, sigma: float, lives: int = 200, ca
 
 
 @dataclasses.dataclass(frozen=True)
-class Terrain:
+class TerrainCase:
     """A controller on a slope distribution N(mu, sigma) (deg)."""
 
     controller: str
@@ -131,7 +131,7 @@ class Terrain:
 
 
 def limits_table(model, cset, terrains, lives: int = 200, cap: int = 1000, seed: int = 0, progress=None) -> dict:
-    """{"nominal": [nominal_row per controller], "terrains": [terrain_row per Terrain]}."""
+    """{"nominal": [nominal_row per controller], "terrains": [terrain_row per TerrainCase]}."""
     out = {"model": model.summary(), "controllers": cset.summary(), "nominal": [], "terrains": []}
     starts = {}
     for name in dict.fromkeys(t.controller for t in terrains):
