@@ -9,12 +9,15 @@ STAMP := $(VENV)/.installed
 
 venv: $(STAMP)
 
-# compileall: bytecode written once (with PYTHONDONTWRITEBYTECODE set, every command would compile the package, ~0.1 s)
+# compileall: bytecode written once (with PYTHONDONTWRITEBYTECODE set, every command would compile the package, ~0.1 s);
+# fast.warmup: the step map's kernels compiled once into numba's cache (~1.5 min of CPU here), so
+# the first walk/mesh of a fresh install loads them in seconds (fivelink_drake/fast/warmup.py)
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -e '.[test]'
 	$(BIN)/python -m compileall -q fivelink_drake
+	$(BIN)/python -m fivelink_drake.fast.warmup
 	touch $(STAMP)
 
 demo: $(STAMP)
