@@ -100,6 +100,7 @@ def test_executors_agree(serial_mesh, tiny, seeds, tmp_path):
     _, (arrays, _) = serial_mesh
     for kind in ("process", "dask"):
         ex = make_executor(kind, workers=2)
+        assert ex.workers == 2  # what `simulate_many` sizes its chunks by
         try:
             build_mesh(tiny[1], tmp_path / f"{kind}.npz", ex, progress=False, seed_fn=seeds)
         finally:

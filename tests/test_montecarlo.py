@@ -170,6 +170,63 @@ def test_questions_in_one_pool_each_get_the_lives_of_their_own_run(nominal2):
         assert (alone.causes, alone.steps) == (table.causes, table.steps)
 
 
+class _InlineExecutor:
+    """Runs the tasks in this process (nothing pickled) and keeps their arguments."""
+
+    name, workers = "inline", 1
+
+    def __init__(self):
+        self.args = []
+
+    def run(self, tasks, fn):
+        for key, args in tasks:
+            self.args.append(args)
+            yield key, fn(*args)
+
+
+class _CountedPolicy:
+    """Controller 2 always; counts how often it is pickled."""
+
+    pickled = 0
+
+    def __call__(self, rng, x, slope):
+        return 2
+
+    def __reduce__(self):
+        type(self).pickled += 1
+        return (_CountedPolicy, ())
+
+
+def test_a_pooled_run_sends_the_job_question_job_builds(nominal2):
+    """`simulate_lives` on an executor and `question_job` build their jobs with one constructor:
+    the same fields, each a `simulate_lives` argument, and the pooled run's lives are the run's."""
+    import inspect
+
+    from fivelink_drake.analysis.truth.montecarlo import question_job
+    ex = _InlineExecutor()
+    pooled = simulate_lives(nominal2, 5, SlopeSampler(6.0, 1.5), 2, max_steps=30, seed=4, executor=ex, chunk=2)
+    assert len(ex.args) == 3
+    sent = ex.args[0][0]
+    job = question_job(2, 6.0, 1.5, 5, max_steps=30, seed=4)
+    assert set(sent) == set(job) <= set(inspect.signature(simulate_lives).parameters)
+    np.testing.assert_array_equal(simulate_lives(**job).lengths, pooled.lengths)
+
+
+def test_a_callable_controller_is_checked_once_however_many_jobs_share_it(nominal2):
+    """`simulate_many` pickles each distinct callable controller once to check it (not once per
+    job), and refuses an unpicklable one in one line."""
+    from fivelink_drake.analysis.truth.montecarlo import life_job, simulate_many
+    policy, other = _CountedPolicy(), _CountedPolicy()
+    jobs = [life_job(np.broadcast_to(nominal2, (3, 10)), 3, SlopeSampler(6.0, 1.5), c, (1, 2), False, 20, 8, seed,
+                     None, None, None) for seed, c in enumerate((policy, policy, policy, other))]
+    _CountedPolicy.pickled = 0
+    tables = simulate_many(_InlineExecutor(), jobs, chunk=1)
+    assert _CountedPolicy.pickled == 2 and len(tables) == 4
+    bad = dict(jobs[0], controller=lambda rng, x, slope: 2)
+    with pytest.raises(ValueError, match="not picklable"):
+        simulate_many(_InlineExecutor(), [bad])
+
+
 def test_a_chain_life_steps_where_a_search_over_all_keys_sends_it():
     """`chain_lives`' compiled step (bisection in the state's own row) sends every life where
     np.searchsorted over all the sampler's keys does: random chains with rows of tiny entries

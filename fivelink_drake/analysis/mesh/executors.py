@@ -125,9 +125,16 @@ class ProcessExecutor:
 
 
 class DaskExecutor:
-    """A Dask cluster: the scheduler at `address`, or a LocalCluster of `workers` processes."""
+    """A Dask cluster: the scheduler at `address`, or a LocalCluster of `workers` processes.
+    ``workers``: the cluster's worker threads when asked (at least 1: a remote cluster's workers
+    may join late), which `montecarlo.simulate_many` sizes its chunks by."""
 
     name = "dask"
+
+    @property
+    def workers(self) -> int:
+        info = self.client.scheduler_info().get("workers", {})
+        return max(1, sum(int(w.get("nthreads", 1)) for w in info.values()))
 
     def __init__(self, address: str | None = None, workers: int | None = None):
         from dask.distributed import Client, LocalCluster

@@ -166,9 +166,8 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
         raise ValueError(f"start states must be a finite (10,) or ({lives}, 10) array, got {starts.shape}")
     choose = controller_chooser(controller, ids)
     if executor is not None:
-        job = {"starts": starts, "lives": lives, "slopes": slopes, "controller": controller, "ids": tuple(ids),
-               "check_liftoff": check_liftoff, "max_steps": max_steps, "walkers": walkers, "seed": seed,
-               "model": model, "controller_set": controller_set, "gaps": gaps}
+        job = life_job(starts, lives, slopes, controller, ids, check_liftoff, max_steps, walkers, seed, model,
+                       controller_set, gaps)
         return simulate_many(executor, [job], progress=progress, chunk=chunk)[0]
     names = failure_names or names_fn()
     lengths = np.zeros(lives, np.int64)
@@ -218,6 +217,34 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
     return LifeTable(lengths, censored, dict(causes), time.perf_counter() - t0, steps)
 
 
+def life_job(starts, lives, slopes, controller, ids, check_liftoff, max_steps, walkers, seed, model,
+             controller_set, gaps) -> dict:
+    """A `simulate_lives` run as a dict of its arguments (a job of `simulate_many`; ``starts`` one
+    row per life): the one place the job's fields are named."""
+    return {"starts": starts, "lives": lives, "slopes": slopes, "controller": controller, "ids": tuple(ids),
+            "check_liftoff": check_liftoff, "max_steps": max_steps, "walkers": walkers, "seed": seed,
+            "model": model, "controller_set": controller_set, "gaps": gaps}
+
+
+def check_picklable(jobs, executor) -> None:
+    """Refuse, in one clear line, a callable controller that cannot be sent to `executor`'s worker
+    processes; each distinct controller is pickled once, however many jobs share it."""
+    if executor.name == "serial":
+        return
+    import pickle
+    seen = set()
+    for job in jobs:
+        spec = job["controller"]
+        if not callable(spec) or id(spec) in seen:
+            continue
+        seen.add(id(spec))
+        try:
+            pickle.dumps(spec)
+        except (pickle.PicklingError, AttributeError, TypeError):
+            raise ValueError("this policy cannot be sent to worker processes (not picklable): "
+                             "use the serial executor") from None
+
+
 def _chunk_task(job: dict, first_life: int):
     t = simulate_lives(**job, first_life=first_life)
     return {"lengths": t.lengths, "censored": t.censored, "causes": t.causes, "steps": t.steps}
@@ -234,14 +261,7 @@ def simulate_many(executor, jobs, predicted=None, progress=False, chunk: int = 2
     the `LifeTable`s are those of `simulate_lives` without an executor, on every executor (each
     table's ``wall_s`` is the pool's until its last chunk). ``done(k, table)`` is called as each
     job's last chunk ends."""
-    for job in jobs:
-        if callable(job["controller"]) and executor.name != "serial":
-            import pickle
-            try:
-                pickle.dumps(job["controller"])
-            except (pickle.PicklingError, AttributeError, TypeError):
-                raise ValueError("this policy cannot be sent to worker processes (not picklable): "
-                                 "use the serial executor") from None
+    check_picklable(jobs, executor)
     cost = [max(1.0, min(float(p), j["max_steps"])) if p is not None and math.isfinite(p) else float(j["max_steps"])
             for j, p in zip(jobs, predicted or [None] * len(jobs))]
     share = sum(c * j["lives"] for c, j in zip(cost, jobs)) / (tasks_per_worker * getattr(executor, "workers", 1))
@@ -336,9 +356,8 @@ def question_job(controller, mu: float, sigma: float, lives: int, *, start="nomi
 def _job(setup, controller, start, mesh, lives, max_steps, walkers, seed) -> dict:
     model, cset, ids, slopes, check_liftoff, q = setup
     starts = np.broadcast_to(_starts(start, controller, ids, mesh, q, lives, seed, model, cset), (lives, 10))
-    return {"starts": starts, "lives": lives, "slopes": slopes, "controller": controller, "ids": ids,
-            "check_liftoff": check_liftoff, "max_steps": max_steps, "walkers": walkers, "seed": seed, "model": model,
-            "controller_set": cset, "gaps": gap_task(controller)}
+    return life_job(starts, lives, slopes, controller, ids, check_liftoff, max_steps, walkers, seed, model, cset,
+                    gap_task(controller))
 
 
 def _question_setup(controller, mu, sigma, mesh, check_liftoff, model, controllers):
