@@ -4,7 +4,9 @@ One table, for controller 1, controller 2 and a mixed batch (random controller p
 on slopes uniform in -10…10° from realistic pre-impact states (walks of the fast map on slopes
 from N(0, 3°)): (a) `Walker.step` (the Drake diagram, default accuracy 1e-4, a few steps),
 (b) the compiled map on one core, (c) on all cores, each for the default multirate integrator
-and for the previous fixed-step RK4 (`FastStepMap(method="rk4")`) in the same run. Errors are the largest pre-impact
+and for the previous fixed-step RK4 (`FastStepMap(method="rk4")`) in the same run: steps/s (wall)
+and CPU-µs a step (process CPU time over all threads / rows, less sensitive to other load than
+wall time), and the multirate path's ratio to RK4's in both. Errors are the largest pre-impact
 differences (angles in deg, rates in deg/s) against `reference_step` (scipy DOP853,
 rtol = atol = 1e-12, the same right-hand side and events) on a few rows per case — that
 reference is slow (~20 s a step: the |σ|^0.5 law makes explicit integrators take tiny steps),
@@ -108,9 +110,10 @@ def main(argv=None):
             for threads in (1, ncores):
                 numba.set_num_threads(threads)
                 fm.step_batch(Xc[:8], C[:8], S[:8])  # warm
-                t = time.perf_counter()
+                t, cpu = time.perf_counter(), time.process_time()
                 r = fm.step_batch(Xc, C, S)
                 row[m, threads] = a.rows / (time.perf_counter() - t)
+                row[m, threads, "cpu_us"] = 1e6 * (time.process_time() - cpu) / a.rows
             numba.set_num_threads(ncores)
             row[m, "fail_frac"] = float(np.mean(r.codes != 0))
             row[m, "rhs"] = float(np.mean(r.rhs_evals))
@@ -120,10 +123,11 @@ def main(argv=None):
     drake_rows = {}
     for name, (Xc, C, S) in cases.items():
         idx = np.arange(max(a.drake_steps, a.ref_rows))
-        recs, t = [], time.perf_counter()
+        recs, t, cpu = [], time.perf_counter(), time.process_time()
         for i in idx[:a.drake_steps]:
             recs.append(walker.step(Xc[i], int(C[i]), float(S[i])))
         results[name]["drake"] = a.drake_steps / (time.perf_counter() - t)
+        results[name]["drake_cpu_us"] = 1e6 * (time.process_time() - cpu) / a.drake_steps
         for i in idx[a.drake_steps:a.ref_rows]:
             recs.append(walker.step(Xc[i], int(C[i]), float(S[i])))
         drake_rows[name] = recs
@@ -147,7 +151,7 @@ def main(argv=None):
         xd = np.array([r.x_end for r in dr])
         results[name]["drake_err"] = err(xd, xe_ref)
 
-    hdr = (f"{'case':14s} {'engine':24s} {'steps/s':>10s} {'x drake':>9s} {'800k mesh':>11s} "
+    hdr = (f"{'case':14s} {'engine':24s} {'steps/s':>10s} {'CPU us/st':>10s} {'x drake':>9s} {'800k mesh':>11s} "
            f"{'err deg':>9s} {'err deg/s':>10s}")
     load = ", ".join(f"{v:.2f}" for v in os.getloadavg())
     print(f"\nslopes uniform -10..10 deg, {a.rows} rows per batch, {ncores} cores (load average {load}); "
@@ -155,15 +159,20 @@ def main(argv=None):
     print(hdr)
     print("-" * len(hdr))
     for name, r in results.items():
-        lines = [("drake (acc 1e-4)", r["drake"], r["drake_err"])]
+        lines = [("drake (acc 1e-4)", r["drake"], r["drake_cpu_us"], r["drake_err"])]
         for m, fm in maps.items():
             label = f"{m} h={fm.h[0]:g}"
-            lines += [(f"{label}, 1 core", r[m, 1], r[m, "err"]), (f"{label}, {ncores} cores", r[m, ncores], r[m, "err"])]
-        for label, sps, e in lines:
+            lines += [(f"{label}, {n} core" + ("s" if n > 1 else ""), r[m, n], r[m, n, "cpu_us"], r[m, "err"])
+                      for n in sorted({1, ncores})]
+        for label, sps, cpu_us, e in lines:
             mesh = MESH_STEPS / sps
             mesh_s = f"{mesh / 3600:.1f} h" if mesh > 3600 else f"{mesh / 60:.1f} min"
-            print(f"{name:14s} {label:24s} {sps:10.1f} {sps / r['drake']:9.0f} {mesh_s:>11s} "
+            print(f"{name:14s} {label:24s} {sps:10.1f} {cpu_us:10.1f} {sps / r['drake']:9.0f} {mesh_s:>11s} "
                   f"{e[0]:9.1e} {e[1]:10.1e}")
+        for n in sorted({1, ncores}):
+            print(f"{'':14s} (multirate / rk4 on {n} core{'s' if n > 1 else ''}, same run: "
+                  f"{r['multirate', n] / r['rk4', n]:.2f}x the steps/s, "
+                  f"{r['rk4', n, 'cpu_us'] / r['multirate', n, 'cpu_us']:.2f}x fewer CPU-us a step)")
         for m in maps:
             print(f"{'':14s} ({m}: {r[m, 'rhs']:.0f} RHS evals/step, {100 * r[m, 'fail_frac']:.1f}% of rows fail; "
                   f"reference agrees on outcome {r[m, 'agree']})")
