@@ -10,7 +10,12 @@ clearance of a knee, the hip or the torso top over the step, and the step time v
 timeout, from a re-run of the fast engine at h/4 and a dense RK4 trace of the guards, and
 whether that re-run flips the outcome).
 
-    python scripts/parity.py [--rows 500] [--accuracy 1e-6] [--seed 0] [--workers 2]
+With ``--drake FILE`` the rows and the Drake side are kept in FILE (npz: X, C, S, outcomes,
+x_end, the arguments that made them): written by the first run, read by later runs with the
+same arguments, so two versions of the compiled map are compared on the same rows against the
+same Drake steps (the Drake side is most of parity's time).
+
+    python scripts/parity.py [--rows 500] [--accuracy 1e-6] [--seed 0] [--workers 2] [--drake FILE]
 """
 from __future__ import annotations
 
@@ -78,6 +83,17 @@ def min_clearances(fast_h, x, c, s, n_sub=4):
     return mins, int(r.codes[0]), float(r.duration[0])
 
 
+def _load_drake(path, key):
+    """(X, C, S, Drake outcomes, Drake x_end) kept in `path` for these arguments, or None."""
+    import os
+    if not path or not os.path.exists(path):
+        return None
+    with np.load(path) as d:
+        if not np.array_equal(d["key"], key):
+            raise SystemExit(f"{path} holds rows for other arguments (rows, accuracy, sigma, seed = {d['key']})")
+        return d["X"], d["C"], d["S"], d["outcomes"], d["x_end"]
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rows", type=int, default=500)
@@ -85,22 +101,33 @@ def main(argv=None):
     ap.add_argument("--sigma", type=float, default=3.0, help="slope std (deg) of the walks (default 3)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--drake", metavar="FILE", help="keep the rows and Drake's steps in FILE (npz; module docstring)")
     a = ap.parse_args(argv)
     if a.rows < 1:
         ap.error("--rows must be positive")
 
     from fivelink_drake.fast.stepmap import FAILURE_NAMES, FastStepMap, walk_rows
     fast = FastStepMap()
-    X, C, S = walk_rows(a.rows, fast, seed=a.seed, sigma_deg=a.sigma, walkers=min(64, a.rows))
+    key = np.array([a.rows, a.accuracy, a.sigma, a.seed])
+    kept = _load_drake(a.drake, key)
+    if kept is None:
+        X, C, S = walk_rows(a.rows, fast, seed=a.seed, sigma_deg=a.sigma, walkers=min(64, a.rows))
+    else:
+        X, C, S, d_out, d_x = kept
     t = time.perf_counter()
     fr = fast.step_batch(X, C, S)
     t_fast = time.perf_counter() - t
     t = time.perf_counter()
-    with Pool(a.workers, initializer=_init, initargs=(a.accuracy,)) as pool:
-        dr = pool.map(_drake, list(zip(X, C, S)), chunksize=4)
+    if kept is None:
+        with Pool(a.workers, initializer=_init, initargs=(a.accuracy,)) as pool:
+            dr = pool.map(_drake, list(zip(X, C, S)), chunksize=4)
+        d_out = np.array([o for o, _, _ in dr])
+        d_x = np.array([x for _, x, _ in dr])
+        if a.drake:
+            np.savez(a.drake, key=key, X=X, C=C, S=S, outcomes=d_out, x_end=d_x)
     t_drake = time.perf_counter() - t
-    d_out = np.array([o for o, _, _ in dr])
-    d_x = np.array([x for _, x, _ in dr])
+    if kept is not None:
+        print(f"rows and Drake steps read from {a.drake}")
     f_out = np.array([FAILURE_NAMES[c] for c in fr.codes])
     agree = d_out == f_out
     both_ok = agree & (f_out == "ok")
