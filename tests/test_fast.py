@@ -371,3 +371,32 @@ def test_carried_terms_are_the_recomputed_ones(fast, nominal):
         assert guards_h(xa, K, 0.05, 0.0, 0.0, np.zeros((0, 2)), 0, True, ga) == \
             guards_trig(xb, s, c, K, 0.05, 0.0, 0.0, np.zeros((0, 2)), 0, True, gb)
         assert np.array_equal(ga, gb)
+
+
+@pytest.mark.parametrize("e, s", [(-0.4966, -1.457),  # σ crosses zero (σ̇ ≈ 96 rad/s² there)
+                                  (0.01, 0.05),       # σ reaches zero in finite time (σ̇ small there)
+                                  (0.55, 0.36)])
+def test_a_zero_of_sigma_is_located_on_the_output_ode(e, s):
+    """`outputs.locate_zero` (time_to_zero's prediction, then the secant method) returns a zero
+    of the σ it computes (`sqrt_segment` from the start to t0) and e there, and that zero is where
+    a tight DOP853 solution of the output's planar ODE (p = 1/2) has it, to the SDIRK4's error."""
+    from scipy.integrate import solve_ivp
+
+    from fivelink_drake.fast.outputs import locate_zero, sqrt_segment, time_to_zero
+    k, tau = 50.0, 1 / 15
+
+    def f(_t, y):
+        return [y[1] - y[0] / tau, -k * np.sign(y[1]) * np.sqrt(abs(y[1])) + (y[1] - y[0] / tau) / tau]
+
+    def zero(_t, y):
+        return y[1]
+    zero.terminal = True
+    ref = solve_ivp(f, (0, 0.1), [e, s], method="DOP853", rtol=1e-13, atol=1e-15, events=zero)
+    t_ref, e_ref = ref.t_events[0][0], ref.y_events[0][0][0]
+    assert 0.0 < time_to_zero(e, s, k, tau) < 2 * t_ref  # the frozen-c prediction is of the right size
+    t0, ez = locate_zero(e, s, 0.0, 1.5 * t_ref, 0.5 * t_ref, k, tau, 0.5)
+    e_at, s_at = sqrt_segment(e, s, np.sqrt(t0), 0.0, k, tau, 0.5)
+    assert abs(s_at) < 1e-10 * abs(s) and abs(ez - e_at) < 1e-12
+    # the same zero as the ODE's, to the error of 3 SDIRK4 steps over the whole interval (one case
+    # 1.2e-4 t0, 7e-6 rad in e: a zero 11 ms ahead; the map's zeros are within 4.5 ms of a sub-step)
+    assert abs(t0 - t_ref) < 1e-3 * t_ref and abs(ez - e_ref) < 1e-4, (t0 - t_ref, ez - e_ref)

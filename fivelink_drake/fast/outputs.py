@@ -15,7 +15,7 @@ Two features set the method:
   solution is smooth again (σ ≈ ±σ̇0 u², so φ(σ) ∝ u for p = 1/2) and d/du = 2u d/dt, so the
   sub-step holding a zero is taken in u on both sides of it, and the one before a zero predicted
   within `LOOKAHEAD` sub-steps in u toward it (`sqrt_segment`, stage scaling m = 2|u|; the zero
-  located by Newton on σ(t0) = 0, `locate_zero`).
+  located by `time_to_zero`'s prediction and the secant method on the computed σ(t0), `locate_zero`).
 """
 from __future__ import annotations
 
@@ -37,7 +37,10 @@ _GAMMA = 1 / 4
 SQRT_STEPS = 3  # SDIRK steps in u per sub-step near a zero of σ
 LOOKAHEAD = 3.0  # sub-steps: a zero predicted this close ahead is approached in u
 NW4 = 13  # rows of `sdirk_step4`'s work array (`outputs_substep` uses two more)
-ZERO_ITERS = 12  # at most, Newton iterations locating a zero of σ
+ZERO_ITERS = 12  # at most, iterations locating a zero of σ (`locate_zero`)
+# s: a last correction of a zero's time this small is applied to first order (e += ė Δt), not
+# integrated again: σ's branch term there, ~k |σ̇|^(1/2) Δt^(3/2), is below 1e-12 rad/s
+ZERO_TOL = 1e-10
 
 
 @njit(cache=True)
@@ -139,24 +142,78 @@ def sigma_rate(e, s, k, tau, p):
     return -k * signed_power(s, p) + (s - e / tau) / tau
 
 
+@njit(cache=True, inline="always")
+def _x_log1p(x):
+    """x + log(1 - x) for x < 1, without the cancellation at small |x| (series below 1e-2)."""
+    if abs(x) < 1e-2:
+        return -x * x * (0.5 + x * (1.0 / 3.0 + x * (0.25 + x * (0.2 + x / 6.0))))
+    return x + math.log1p(-x)
+
+
+@njit(cache=True, inline="always")
+def time_to_zero(e, s, k, tau):
+    """Δt (s) from the state (e, σ) to σ's zero under σ̇ = -k φ(σ) + c with p = 1/2 and
+    c = ė/τ = (σ - e/τ)/τ frozen: signed (> 0: ahead, < 0: behind), NaN when that model has no
+    zero. In w = √|σ| (σ's sign taken as +, a = c sign σ / k): dt = 2w dw / (c - k w), so
+    Δt = (2/k) a (x + ln(1 - x)), x = w/a, for a < 0 (ahead) or a > w (behind; 2w/k at a = 0);
+    exact for constant c, so Newton's iterates on it converge fast both where σ reaches zero in
+    finite time (|σ| ∝ (t0 - t)², c → 0) and where it crosses it (σ ∝ c (t - t0))."""
+    g = 1.0 if s > 0.0 else -1.0
+    w = math.sqrt(abs(s))
+    a = g * (s - e / tau) / (tau * k)
+    if a == 0.0:
+        return 2.0 * w / k
+    x = w / a
+    if x >= 1.0:  # 0 < a <= w: σ settles at (c/k)² on its side, no zero
+        return math.nan
+    return 2.0 * a * _x_log1p(x) / k
+
+
+@njit(cache=True, inline="always")
+def _zero_step(e, s, k, tau, p):
+    """The Newton-type correction (s) toward σ's zero from (e, σ): `time_to_zero` for p = 1/2 where
+    it has a zero, else Newton's -σ/σ̇ (NaN if σ̇ = 0)."""
+    if p == 0.5:
+        dt = time_to_zero(e, s, k, tau)
+        if math.isfinite(dt):
+            return dt
+    rate = sigma_rate(e, s, k, tau, p)
+    return -s / rate if rate != 0.0 else math.nan
+
+
 @njit(cache=True)
 def locate_zero(e, s, lo, hi, t0, k, tau, p):
     """(t0, e(t0)) of the zero of σ in (lo, hi) (s, from the state (e, σ); σ keeps its sign at lo
-    and has the opposite one at hi) by Newton from t0 on F(t0) = σ(t0), F' = σ̇, each F reached in u
-    toward t0 (`sqrt_segment`), kept in the bracket."""
+    and has the opposite one at hi): from t0, or `time_to_zero`'s prediction from the start when
+    that lies in the bracket, by one `_zero_step` at σ(t0) and then the secant method on the
+    computed σ(t0) (whose slope differs from σ̇'s by a few % at this sub-step size, which would cap
+    Newton's convergence at that ratio per iteration), each σ(t0) reached in u toward t0
+    (`sqrt_segment`), kept in the bracket (bisection otherwise)."""
+    guess = _zero_step(e, s, k, tau, p) if p == 0.5 else math.nan  # (e, σ) is at time 0
+    if lo < guess < hi:
+        t0 = guess
     ez = e
+    tp = sp = math.nan
     for _ in range(ZERO_ITERS):
         ez, sz = sqrt_segment(e, s, math.sqrt(t0), 0.0, k, tau, p)
         if (sz > 0.0) == (s > 0.0):
             lo = t0
         else:
             hi = t0
-        rate = sigma_rate(ez, sz, k, tau, p)
-        tn = t0 - sz / rate if rate != 0.0 else 0.5 * (lo + hi)
+        slope = (sz - sp) / (t0 - tp)  # the secant of the computed σ(t0): NaN on the first trial
+        if sz == 0.0:
+            tn = t0
+        elif slope * s < 0.0:  # σ(t0) falls toward the zero along the secant
+            tn = t0 - sz / slope
+        else:
+            tn = t0 + _zero_step(ez, sz, k, tau, p)
+        tp, sp = t0, sz
         if not (lo < tn < hi):
             tn = 0.5 * (lo + hi)
-        if abs(tn - t0) <= 1e-13 * hi:
+        if abs(tn - t0) <= 1e-13 * hi or sz == 0.0:
             break
+        if abs(tn - t0) <= ZERO_TOL:  # applied to first order, not integrated again (ZERO_TOL)
+            return tn, ez + (tn - t0) * (sz - ez / tau)
         t0 = tn
     return t0, ez
 

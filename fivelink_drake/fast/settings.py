@@ -8,4 +8,4 @@ runs. The methods themselves are in `fast.integrate`; their accuracy per step is
 DEFAULT_METHOD = "multirate"
 DEFAULT_STEPS = {"rk4": 5e-4, "multirate": 6e-3}  # s, each method's default step (`fast.stepmap`)
 DEFAULT_H = DEFAULT_STEPS[DEFAULT_METHOD]  # s, the default method's step (in `analysis.mesh.model_hash`)
-KERNEL_VERSION = f"2-{DEFAULT_METHOD}"  # in `analysis.mesh.model_hash`: bump when results change
+KERNEL_VERSION = f"3-{DEFAULT_METHOD}"  # in `analysis.mesh.model_hash`: bump when results change (3: σ zeros by secant)
