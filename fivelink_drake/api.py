@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
+from .errors import UserError
 
 POLICIES = ("random", "simple", "optimal")
 
@@ -143,7 +144,7 @@ def _walk_controller(controller, known, sigma):
         return controller
     if isinstance(controller, str) and controller in ("simple", "optimal"):
         if controller == "optimal" or sorted(known) != [1, 2]:
-            raise ValueError(f"controller {controller!r}: that policy is computed on a mesh's chain: pass "
+            raise UserError(f"controller {controller!r}: that policy is computed on a mesh's chain: pass "
                              f"mesh.policy({controller!r}, mu, sigma) (a Mesh of build_mesh or Mesh.load)")
         from .analysis.questions.policies import make_policy
         return make_policy("simple", None, 0.0, sigma)
@@ -186,7 +187,7 @@ def build_mesh(config, out, *, executor: str = "serial", workers=None, resume: b
     from .analysis.mesh.config import MeshConfig
     from .analysis.mesh.executors import make_executor
     if not str(out).lower().endswith(".npz"):
-        raise ValueError(f"out={str(out)!r}: the mesh artifact is a .npz file (a numpy archive)")
+        raise UserError(f"out={str(out)!r}: the mesh artifact is a .npz file (a numpy archive)")
     model = load_model(model)
     cset = _controllers(controllers, model)
     config = config if isinstance(config, MeshConfig) else MeshConfig.named(str(config))

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import math
 
+from .errors import UserError
+
 import numpy as np
 
 
@@ -19,7 +21,7 @@ def is_real(value) -> bool:
 def check_seed(seed) -> int:
     """seed as an int, or a ValueError: random streams (numpy's default_rng) take integers >= 0."""
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+        raise UserError(f"seed must be an integer >= 0, got {seed!r}")
     return int(seed)
 
 
@@ -31,6 +33,6 @@ def check_accuracy(accuracy) -> float:
     hours per step, 0 never ends, coarser is not a simulation)."""
     low, high = ACCURACY_RANGE
     if not is_real(accuracy) or not low <= accuracy <= high:
-        raise ValueError(f"accuracy {accuracy!r} is outside [{low:g}, {high:g}] "
+        raise UserError(f"accuracy {accuracy!r} is outside [{low:g}, {high:g}] "
                          "(1e-4 is the default, 1e-5 the parity check's)")
     return float(accuracy)

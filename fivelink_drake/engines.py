@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .errors import UserError
+
 ENGINES = ("drake", "fast", "contact")
 
 
@@ -41,7 +43,7 @@ def make_walker(engine: str = "drake", model=None, **kwargs):
     if engine == "contact":
         from .sim.contact import ContactWalker
         return ContactWalker(**kwargs)
-    raise ValueError(f"unknown engine {engine!r}: choose one of {ENGINES}")
+    raise UserError(f"unknown engine {engine!r}: choose one of {ENGINES}")
 
 
 def walker_controllers(controllers, model=None):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .errors import UserError
 from .checks import check_seed
 from .control.sets import controller_id
 
@@ -37,7 +38,7 @@ def checked_choice(cid, ids):
     """`cid` (a numpy integer as an int) if it is one of `ids`, else the one-line error a
     policy's bad answer gets."""
     if isinstance(cid, bool) or cid not in ids:
-        raise ValueError(f"policy returned unknown controller {cid!r}: choose one of {sorted(ids)}")
+        raise UserError(f"policy returned unknown controller {cid!r}: choose one of {sorted(ids)}")
     return int(cid) if isinstance(cid, np.integer) else cid
 
 

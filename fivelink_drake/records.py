@@ -23,6 +23,7 @@ import math
 
 import numpy as np
 
+from .errors import UserError
 from .model.coordinates import state_range_error
 
 DEG = 180.0 / math.pi
@@ -41,14 +42,14 @@ def check_state(x) -> np.ndarray:
     try:
         x = np.asarray(x, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(f"state must be 10 numbers [q1..q5, q̇1..q̇5], got {x!r}") from None
+        raise UserError(f"state must be 10 numbers [q1..q5, q̇1..q̇5], got {x!r}") from None
     if x.shape != (10,):
-        raise ValueError(f"state must have 10 entries [q1..q5, q̇1..q̇5], got shape {x.shape}")
+        raise UserError(f"state must have 10 entries [q1..q5, q̇1..q̇5], got shape {x.shape}")
     if not np.all(np.isfinite(x)):
-        raise ValueError(f"state has non-finite entries at indices {np.flatnonzero(~np.isfinite(x)).tolist()}")
+        raise UserError(f"state has non-finite entries at indices {np.flatnonzero(~np.isfinite(x)).tolist()}")
     problem = state_range_error(x)
     if problem:
-        raise ValueError(f"state: {problem}")
+        raise UserError(f"state: {problem}")
     return x
 
 

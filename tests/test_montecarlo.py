@@ -110,7 +110,7 @@ def test_analyze_cli_json_and_bad_input(ci_mesh):
     assert r.returncode == 0 and "Warning" not in r.stderr, r.stderr
     zero = json.loads(r.stdout)
     assert zero["lambda2"] <= 1 and (zero["steps_exact_nominal"] is None or zero["steps_exact_nominal"] >= 1)
-    for args, needle in ((("--sigma", "-1"), "--sigma must be >= 0"), (("--mu", "50"), "outside the mesh's slopes"),
+    for args, needle in ((("--sigma", "-1"), "--sigma: -1 is outside the allowed range"), (("--mu", "20"), "outside the mesh's slopes"),
                          (("--controller", "3"), "not in this mesh")):
         r = run("analyze", str(ci_mesh), *args)
         assert r.returncode == 2 and needle in r.stderr and "Traceback" not in r.stderr, r.stderr
@@ -128,7 +128,7 @@ def test_montecarlo_cli(ci_mesh):
     r = run("montecarlo", "--controller", "2", "--mu", "6", "--sigma", "1.5", "--lives", "20", "--json", "--quiet")
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout)["failures"] == 20
-    for args, needle in ((("--sigma", "-2"), "sigma >= 0"), (("--controller", "7"), "unknown controller"),
+    for args, needle in ((("--sigma", "-2"), "--sigma: -2 is outside the allowed range"), (("--controller", "7"), "unknown controller"),
                          (("--start", "qsd"), "needs a mesh"), (("--start", "1,2"), "10 comma-separated"),
                          (("--mesh", str(ci_mesh), "--controller", "9"), "not in this mesh")):
         r = run("montecarlo", "--lives", "5", "--quiet", *args)

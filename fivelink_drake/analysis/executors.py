@@ -18,6 +18,7 @@ import os
 
 import numpy as np
 
+from ..errors import UserError
 from ..errors import children_spared_sigint
 from ..records import FAILURE_NAMES, SCALAR_DIAGNOSTICS
 
@@ -176,4 +177,4 @@ def make_executor(kind: str = "process", workers: int | None = None, scheduler: 
         return ProcessExecutor(workers)
     if kind == "dask":
         return DaskExecutor(scheduler, workers)
-    raise ValueError(f"unknown executor {kind!r}: choose serial, process or dask")
+    raise UserError(f"unknown executor {kind!r}: choose serial, process or dask")

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import UserError
 from .sets import REFERENCES, controller_set_from_data
 
 BASE = {"q3_ref": 0.0, "q4_ref1": -45.0, "q4_ref2": 0.0}  # deg
@@ -35,9 +36,9 @@ def lhs_family(ranges: dict, n: int, seed: int = 0, *, base=None, step: float = 
     (`numpy.random.default_rng(seed)`)."""
     keys = _check_ranges(ranges)
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise ValueError(f"n must be a positive integer, got {n!r}")
+        raise UserError(f"n must be a positive integer, got {n!r}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+        raise UserError(f"seed must be an integer >= 0, got {seed!r}")
     rng = np.random.default_rng(int(seed))
     u = (np.stack([rng.permutation(n) for _ in keys], 1) + rng.random((n, len(keys)))) / n
     lo = np.array([ranges[k][0] for k in keys]); hi = np.array([ranges[k][1] for k in keys])
@@ -47,12 +48,12 @@ def lhs_family(ranges: dict, n: int, seed: int = 0, *, base=None, step: float = 
 
 def _check_ranges(ranges) -> list:
     if not ranges:
-        raise ValueError("ranges must name at least one reference")
+        raise UserError("ranges must name at least one reference")
     for k, r in ranges.items():
         if k not in REFERENCES:
-            raise ValueError(f"unknown reference {k!r}: choose among {', '.join(REFERENCES)}")
+            raise UserError(f"unknown reference {k!r}: choose among {', '.join(REFERENCES)}")
         if len(r) != 2 or not np.all(np.isfinite(r)) or r[0] > r[1]:
-            raise ValueError(f"range of {k} must be (lo, hi) in deg with lo <= hi, got {r!r}")
+            raise UserError(f"range of {k} must be (lo, hi) in deg with lo <= hi, got {r!r}")
     return list(ranges)
 
 

@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from ..errors import UserError
 from ..model.spec import load_model
 
 LITERAL = load_model()  # models/literal.toml: Tables I-III of the paper's literal reading
@@ -54,16 +55,16 @@ class ControllerParams:
         for field, n in (("q_ref", 4), ("tau", 4), ("k", 4), ("alpha", 4)):
             value = np.asarray(getattr(self, field), dtype=float)
             if value.shape != (n,) or not np.all(np.isfinite(value)):
-                raise ValueError(f"controller {self.name!r}: {field} must be {n} finite numbers, got {getattr(self, field)!r}")
+                raise UserError(f"controller {self.name!r}: {field} must be {n} finite numbers, got {getattr(self, field)!r}")
             object.__setattr__(self, field, tuple(float(v) for v in value))
         if not np.isfinite(self.q4_ref2):
-            raise ValueError(f"controller {self.name!r}: q4_ref2 must be finite")
+            raise UserError(f"controller {self.name!r}: q4_ref2 must be finite")
         if min(self.tau) <= 0 or min(self.k) <= 0:
-            raise ValueError(f"controller {self.name!r}: tau and k must be positive")
+            raise UserError(f"controller {self.name!r}: tau and k must be positive")
         if not all(0.5 <= a < 1 for a in self.alpha):
-            raise ValueError(f"controller {self.name!r}: alpha must lie in [0.5, 1), got {self.alpha}")
+            raise UserError(f"controller {self.name!r}: alpha must lie in [0.5, 1), got {self.alpha}")
         if not isinstance(self.q4_switch, str) or self.q4_switch not in self.Q4_SWITCHES:
-            raise ValueError(f"controller {self.name!r}: unknown q4_switch {self.q4_switch!r}: "
+            raise UserError(f"controller {self.name!r}: unknown q4_switch {self.q4_switch!r}: "
                              f"choose one of {self.Q4_SWITCHES}")
         limit = self.torque_limit
         try:
@@ -71,7 +72,7 @@ class ControllerParams:
         except (TypeError, ValueError):
             ok = False
         if not ok:
-            raise ValueError(f"controller {self.name!r}: torque_limit must be a number > 0 N m "
+            raise UserError(f"controller {self.name!r}: torque_limit must be a number > 0 N m "
                              f"(inf for no limit), got {limit!r}")
         object.__setattr__(self, "torque_limit", float(limit))
 
@@ -110,7 +111,7 @@ def get_controller(cid) -> ControllerParams:
     try:
         return CONTROLLERS[int(cid)]
     except (KeyError, ValueError, TypeError):
-        raise ValueError(f"unknown controller {cid!r}: choose one of {sorted(CONTROLLERS)}") from None
+        raise UserError(f"unknown controller {cid!r}: choose one of {sorted(CONTROLLERS)}") from None
 
 
 def controllers_digest(controllers=None) -> str:

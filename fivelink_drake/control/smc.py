@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from ..errors import UserError
 from ..model.dynamics import SwingDynamics
 from .law import computed_torque, saturate, sliding_mode_v
 from .params import CONTROLLERS
@@ -34,7 +35,7 @@ class SlidingModeController(LeafSystem):
     def params(self, cid):
         cid = int(round(cid))
         if cid not in self.controllers:
-            raise ValueError(f"unknown controller {cid!r}: choose one of {sorted(self.controllers)}")
+            raise UserError(f"unknown controller {cid!r}: choose one of {sorted(self.controllers)}")
         return self.controllers[cid]
 
     def torque(self, x, cid, phase) -> np.ndarray:

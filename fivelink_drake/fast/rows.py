@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import UserError
 from ..model.coordinates import state_range_error
 from ..records import DIAG_FIELDS, DIAG_NAMES, FAILURE_NAMES
 
@@ -48,7 +49,7 @@ def _parse_float(text, where):
     try:
         return float(text)
     except ValueError:
-        raise ValueError(f"{where}: {text!r} is not a number") from None
+        raise UserError(f"{where}: {text!r} is not a number") from None
 
 
 def _read_csv(path: Path) -> np.ndarray:
@@ -64,7 +65,7 @@ def _read_csv(path: Path) -> np.ndarray:
                 except ValueError:
                     continue  # header
             if len(fields) != len(ROW_COLUMNS):
-                raise ValueError(f"{path}:{lineno}: expected {len(ROW_COLUMNS)} fields "
+                raise UserError(f"{path}:{lineno}: expected {len(ROW_COLUMNS)} fields "
                                  f"({', '.join(ROW_COLUMNS)}), got {len(fields)}")
             rows.append([_parse_float(x, f"{path}:{lineno}") for x in fields])
     return np.array(rows, dtype=float).reshape(-1, len(ROW_COLUMNS))
@@ -83,7 +84,7 @@ def read_rows(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(X (N, 10) in rad and rad/s, controllers (N,) int, slopes_deg (N,)) from a ROWS file."""
     path = Path(path)
     if not path.is_file():
-        raise ValueError(f"rows file {str(path)!r} does not exist")
+        raise UserError(f"rows file {str(path)!r} does not exist")
     ext = path.suffix.lower()
     if ext == ".csv":
         A = _read_csv(path)
@@ -91,31 +92,31 @@ def read_rows(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         try:
             A = np.load(path, allow_pickle=False)
         except Exception as err:  # noqa: BLE001 - any unreadable file is a bad input
-            raise ValueError(f"{path}: not a readable .npy file ({err})") from None
+            raise UserError(f"{path}: not a readable .npy file ({err})") from None
         if A.dtype.kind not in "fiu":
-            raise ValueError(f"{path}: expected a numeric array, got dtype {A.dtype}")
+            raise UserError(f"{path}: expected a numeric array, got dtype {A.dtype}")
         A = np.asarray(A, dtype=float)
         if A.ndim == 1 and A.shape[0] == len(ROW_COLUMNS):
             A = A[None]
         if A.ndim != 2 or A.shape[1] != len(ROW_COLUMNS):
-            raise ValueError(f"{path}: expected an (N, {len(ROW_COLUMNS)}) array "
+            raise UserError(f"{path}: expected an (N, {len(ROW_COLUMNS)}) array "
                              f"({', '.join(ROW_COLUMNS)}), got shape {A.shape}")
     else:
-        raise ValueError(f"rows file {str(path)!r}: unsupported extension {ext!r} (use .csv or .npy)")
+        raise UserError(f"rows file {str(path)!r}: unsupported extension {ext!r} (use .csv or .npy)")
     if A.shape[0] == 0:
-        raise ValueError(f"{path}: no rows")
+        raise UserError(f"{path}: no rows")
     c, s = A[:, 0], A[:, 1]
     bad = ~np.isfinite(c) | (c != np.round(c))
     if np.any(bad):
-        raise ValueError(f"{path}: controller must be an integer (rows {np.flatnonzero(bad)[:5].tolist()})")
+        raise UserError(f"{path}: controller must be an integer (rows {np.flatnonzero(bad)[:5].tolist()})")
     bad = ~np.isfinite(s)
     if np.any(bad):
-        raise ValueError(f"{path}: slope_deg must be finite (rows {np.flatnonzero(bad)[:5].tolist()})")
+        raise UserError(f"{path}: slope_deg must be finite (rows {np.flatnonzero(bad)[:5].tolist()})")
     X = np.deg2rad(A[:, 2:])
     for i, x in enumerate(X):
         problem = state_range_error(x)
         if problem:
-            raise ValueError(f"{path}: row {i}: {problem}")
+            raise UserError(f"{path}: row {i}: {problem}")
     return X, c.astype(np.int64), s.copy()
 
 
@@ -132,7 +133,7 @@ def write_results(path, result) -> None:
     path = Path(path)
     ext = path.suffix.lower()
     if ext not in (".csv", ".npy"):
-        raise ValueError(f"results file {str(path)!r}: unsupported extension {ext!r} (use .csv or .npy)")
+        raise UserError(f"results file {str(path)!r}: unsupported extension {ext!r} (use .csv or .npy)")
     T = result_table(result)
     if ext == ".npy":
         np.save(path, T)

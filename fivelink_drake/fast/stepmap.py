@@ -67,6 +67,7 @@ import time
 
 import numpy as np
 
+from ..errors import UserError
 from ..control.params import ControllerParams
 from ..model.terrain import MAX_SLOPE_DEG
 from .. import records
@@ -104,7 +105,7 @@ class FastStepMap:
             controllers = controllers_from_model(self.model)
         self.method = DEFAULT_METHOD if method is None else method
         if self.method not in METHODS:
-            raise ValueError(f"unknown method {self.method!r}: choose among {METHODS}")
+            raise UserError(f"unknown method {self.method!r}: choose among {METHODS}")
         self.method_code = METHODS.index(self.method)
         if h is None:
             h = DEFAULT_STEPS[self.method]
@@ -115,16 +116,16 @@ class FastStepMap:
         self.K = kn.model_constants(self.P)
         self.controllers = dict(controllers)
         if not self.controllers:
-            raise ValueError("FastStepMap needs at least one controller")
+            raise UserError("FastStepMap needs at least one controller")
         self.ids = sorted(self.controllers)
         for cid in self.ids:
             if not isinstance(self.controllers[cid], ControllerParams):
-                raise ValueError(f"controller {cid!r} must be a ControllerParams")
+                raise UserError(f"controller {cid!r} must be a ControllerParams")
         self.CP = np.ascontiguousarray([self.controllers[c].as_array() for c in self.ids], dtype=np.float64)
         hs = h if isinstance(h, dict) else {c: h for c in self.ids}
         self.h = np.array([float(hs[c]) for c in self.ids])
         if not np.all((self.h > 0) & (self.h <= 0.01)):
-            raise ValueError(f"step h must lie in (0, 0.01] s, got {self.h}")
+            raise UserError(f"step h must lie in (0, 0.01] s, got {self.h}")
         self._row = {c: i for i, c in enumerate(self.ids)}
 
     # --- validation ---------------------------------------------------------------------------
@@ -133,31 +134,31 @@ class FastStepMap:
         try:
             X = np.asarray(X, dtype=np.float64)
         except (TypeError, ValueError):
-            raise ValueError("states must be a numeric (N, 10) array") from None
+            raise UserError("states must be a numeric (N, 10) array") from None
         if X.ndim != 2 or X.shape[1] != 10:
-            raise ValueError(f"states must have shape (N, 10) [q1..q5, q̇1..q̇5] in rad, rad/s; got {X.shape}")
+            raise UserError(f"states must have shape (N, 10) [q1..q5, q̇1..q̇5] in rad, rad/s; got {X.shape}")
         n = X.shape[0]
         c = np.asarray(controllers)
         if c.ndim == 0:
             c = np.full(n, c.item())
         if c.shape != (n,):
-            raise ValueError(f"controllers must have shape ({n},), got {c.shape}")
+            raise UserError(f"controllers must have shape ({n},), got {c.shape}")
         try:
             cf = c.astype(np.float64)
         except (TypeError, ValueError):
-            raise ValueError(f"controller ids must be integers among {self.ids}") from None
+            raise UserError(f"controller ids must be integers among {self.ids}") from None
         bad = ~np.isin(cf, self.ids) | (c.dtype == bool)
         if np.any(bad):
-            raise ValueError(f"unknown controller id(s) {sorted(set(c[bad].tolist()))!r}: choose among {self.ids}")
+            raise UserError(f"unknown controller id(s) {sorted(set(c[bad].tolist()))!r}: choose among {self.ids}")
         cidx = np.array([self._row[int(v)] for v in cf], dtype=np.int64) if n else np.zeros(0, np.int64)
         s = np.asarray(slopes_deg, dtype=np.float64)
         if s.ndim == 0:
             s = np.full(n, float(s))
         if s.shape != (n,):
-            raise ValueError(f"slopes_deg must have shape ({n},), got {s.shape}")
+            raise UserError(f"slopes_deg must have shape ({n},), got {s.shape}")
         bad = ~np.isfinite(s) | (np.abs(s) >= MAX_SLOPE_DEG)
         if np.any(bad):
-            raise ValueError(f"slope(s) {s[bad][:5].tolist()} deg (rows {np.flatnonzero(bad)[:5].tolist()}) "
+            raise UserError(f"slope(s) {s[bad][:5].tolist()} deg (rows {np.flatnonzero(bad)[:5].tolist()}) "
                              f"are outside the supported range (-{MAX_SLOPE_DEG}, {MAX_SLOPE_DEG})")
         return np.ascontiguousarray(X), cidx, np.ascontiguousarray(s), cf.astype(np.int64)
 
@@ -169,13 +170,13 @@ class FastStepMap:
             try:
                 ST = np.asarray(sine_terms, dtype=np.float64)
             except (TypeError, ValueError):
-                raise ValueError("sine_terms must be a numeric (K, 2) array of (amplitude m, wavenumber rad/m)") from None
+                raise UserError("sine_terms must be a numeric (K, 2) array of (amplitude m, wavenumber rad/m)") from None
             if ST.size == 0:
                 ST = _NO_TERMS
             if ST.ndim != 2 or ST.shape[1] != 2:
-                raise ValueError(f"sine_terms must have shape (K, 2) [(amplitude m, wavenumber rad/m)], got {ST.shape}")
+                raise UserError(f"sine_terms must have shape (K, 2) [(amplitude m, wavenumber rad/m)], got {ST.shape}")
             if not np.all(np.isfinite(ST)):
-                raise ValueError("sine_terms must be finite")
+                raise UserError("sine_terms must be finite")
             ST = np.ascontiguousarray(ST)
         if foot_world is None:
             F = np.zeros((n, 2))
@@ -183,13 +184,13 @@ class FastStepMap:
             try:
                 F = np.asarray(foot_world, dtype=np.float64)
             except (TypeError, ValueError):
-                raise ValueError("foot_world must be a numeric (N, 2) array") from None
+                raise UserError("foot_world must be a numeric (N, 2) array") from None
             if F.shape == (2,):
                 F = np.broadcast_to(F, (n, 2))
             if F.shape != (n, 2):
-                raise ValueError(f"foot_world must have shape ({n}, 2) [stance foot world x, z in m], got {F.shape}")
+                raise UserError(f"foot_world must have shape ({n}, 2) [stance foot world x, z in m], got {F.shape}")
             if not np.all(np.isfinite(F)):
-                raise ValueError("foot_world must be finite")
+                raise UserError("foot_world must be finite")
         GX = np.ascontiguousarray(F[:, 0], dtype=np.float64)
         if ground_z is None:
             # the ground passes through the stance foot
@@ -199,9 +200,9 @@ class FastStepMap:
             if z.ndim == 0:
                 z = np.full(n, float(z))
             if z.shape != (n,):
-                raise ValueError(f"ground_z must have shape ({n},), got {z.shape}")
+                raise UserError(f"ground_z must have shape ({n},), got {z.shape}")
             if not np.all(np.isfinite(z)):
-                raise ValueError("ground_z must be finite")
+                raise UserError("ground_z must be finite")
             GC = F[:, 1] - z
         return GX, np.ascontiguousarray(GC, dtype=np.float64), ST
 

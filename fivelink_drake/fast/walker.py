@@ -38,6 +38,7 @@ import math
 
 import numpy as np
 
+from ..errors import UserError
 from ..control.sets import controller_id
 from ..model.terrain import Ground, HeightFunction, Level, SineTerrain, Terrain, check_slope
 from ..policy import make_policy
@@ -81,19 +82,19 @@ class FastWalker:
             if getattr(options, "friction_limit", None) is not None:
                 friction_limit = options.friction_limit
             if getattr(options, "record_trajectory", False):
-                raise ValueError("record_trajectory is not supported by the fast engine: use engine='drake'")
+                raise UserError("record_trajectory is not supported by the fast engine: use engine='drake'")
             mst = getattr(options, "max_step_time", kn.MAX_STEP_TIME)
             if mst != kn.MAX_STEP_TIME:
-                raise ValueError(f"max_step_time={mst!r} is not supported by the fast engine "
+                raise UserError(f"max_step_time={mst!r} is not supported by the fast engine "
                                  f"(fixed at {kn.MAX_STEP_TIME} s): use engine='drake'")
             for name in ("impact_friction_limit", "scuff_tolerance"):
                 if getattr(options, name, None) is not None:
-                    raise ValueError(f"{name} is not supported by the fast engine: use a model file's [failures] "
+                    raise UserError(f"{name} is not supported by the fast engine: use a model file's [failures] "
                                      "(model=...) or engine='drake'")
             if check_liftoff is None and getattr(options, "check_liftoff", False):
                 check_liftoff = True
         if friction_limit is not None:
-            raise ValueError("friction_limit is not supported by the fast engine: use engine='drake'")
+            raise UserError("friction_limit is not supported by the fast engine: use engine='drake'")
         if fast is None:
             fast = FastStepMap(controllers, params=params, h=h, method=method, model=model)
         self.fast, self.model, self.failures = fast, fast.model, fast.failures
@@ -117,7 +118,7 @@ class FastWalker:
         """Walk up to `steps` steps from pre-impact x0 (see `Walker.walk`); progress, if given, is
         called with a `FastImpactEvent` at each touchdown."""
         if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
-            raise ValueError(f"steps must be a positive integer, got {steps!r}")
+            raise UserError(f"steps must be a positive integer, got {steps!r}")
         policy = make_policy(controller, self.controllers, seed)
         terrain = terrain if terrain is not None else Level()
         terms = self._terrain_terms(terrain)
@@ -168,16 +169,16 @@ class FastWalker:
     def _terrain_terms(terrain):
         """The sine terms (K, 2) of a height-field terrain, None for per-step-ramp terrains."""
         if not isinstance(terrain, Terrain):
-            raise ValueError(f"terrain must be a Terrain, got {terrain!r}")
+            raise UserError(f"terrain must be a Terrain, got {terrain!r}")
         if isinstance(terrain, SineTerrain):
             terms = np.ascontiguousarray(np.asarray(terrain.terms, dtype=np.float64).reshape(-1, 2))
             if not np.all(np.isfinite(terms)):
-                raise ValueError("SineTerrain terms must be finite")
+                raise UserError("SineTerrain terms must be finite")
             return terms if len(terms) else _NO_TERMS
         if isinstance(terrain, Level):
             return _NO_TERMS
         if isinstance(terrain, HeightFunction):
-            raise ValueError(f"the fast engine supports level, sine and ramp terrains, not an arbitrary "
+            raise UserError(f"the fast engine supports level, sine and ramp terrains, not an arbitrary "
                              f"height function ({type(terrain).__name__}): use engine='drake'")
         return None
 
@@ -187,7 +188,7 @@ class FastWalker:
         if terms is not None:  # a height field h(x) = Σ a sin(w x): ramp part 0 through z = 0
             return 0.0, foot[1], terms
         if not ground.is_ramp:
-            raise ValueError(f"the fast engine supports level, sine and ramp terrains; step {k}'s ground from "
+            raise UserError(f"the fast engine supports level, sine and ramp terrains; step {k}'s ground from "
                              f"{type(terrain).__name__} is not a ramp: use engine='drake'")
         s = ground.slope_deg
         ax, az = ground.anchor

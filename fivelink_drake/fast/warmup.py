@@ -28,7 +28,7 @@ def warm() -> float:
     """Call every entry point above once (a few rows, a few steps); returns the seconds taken."""
     t0 = time.perf_counter()
     from ..model.terrain import SineTerrain
-    from ..sim.nominal import reference_guess
+    from ..nominal import reference_guess
     from . import kernels as kn
     from .guards import swing_foot_x_rows
     from .stepmap import FastStepMap

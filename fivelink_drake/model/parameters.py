@@ -16,6 +16,7 @@ import hashlib
 
 import numpy as np
 
+from ..errors import UserError
 from ..resources import models_dir
 
 MODELS_DIR = models_dir()
@@ -44,15 +45,15 @@ class ModelParameters:
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
             if not (isinstance(v, (int, float, np.floating)) and np.isfinite(v)):
-                raise ValueError(f"model parameter {f.name} must be a finite number, got {v!r}")
+                raise UserError(f"model parameter {f.name} must be a finite number, got {v!r}")
             object.__setattr__(self, f.name, float(v))
         bad = [f.name for f in dataclasses.fields(self) if getattr(self, f.name) <= 0
                and not f.name.startswith("p_")]
         if bad:
-            raise ValueError(f"model parameter(s) {', '.join(bad)} must be positive")
+            raise UserError(f"model parameter(s) {', '.join(bad)} must be positive")
         for name, link in (("p_torso", "l_torso"), ("p_femur", "l_femur"), ("p_tip", "l_tip")):
             if not 0 <= getattr(self, name) <= getattr(self, link):
-                raise ValueError(f"model parameter {name} = {getattr(self, name):g} m must lie on its link "
+                raise UserError(f"model parameter {name} = {getattr(self, name):g} m must lie on its link "
                                  f"(0 … {link} = {getattr(self, link):g} m)")
 
     @property

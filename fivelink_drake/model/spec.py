@@ -85,9 +85,9 @@ class FailureSet:
 
     def __post_init__(self):
         if not 0 < self.timeout_s <= MAX_STEP_TIME_S:
-            raise ValueError(f"failures.timeout_s must lie in (0, {MAX_STEP_TIME_S:g}] s, got {self.timeout_s}")
+            raise UserError(f"failures.timeout_s must lie in (0, {MAX_STEP_TIME_S:g}] s, got {self.timeout_s}")
         if not self.scuff_tolerance_m >= 0:
-            raise ValueError(f"failures.scuff_tolerance_m must be >= 0 m, got {self.scuff_tolerance_m}")
+            raise UserError(f"failures.scuff_tolerance_m must be >= 0 m, got {self.scuff_tolerance_m}")
 
     @property
     def is_default_but_liftoff(self) -> bool:
@@ -122,9 +122,9 @@ class ContactParams:
                                ("time_step_s", 0 < self.time_step_s <= 0.005, "in (0, 0.005] s"),
                                ("slip_distance_m", 0 < self.slip_distance_m < math.inf, "> 0 m")):
             if not ok:
-                raise ValueError(f"contact.{name} must be {rule}, got {getattr(self, name)}")
+                raise UserError(f"contact.{name} must be {rule}, got {getattr(self, name)}")
         if self.mu_k is not None and not 0 < self.mu_k < math.inf:
-            raise ValueError(f"contact.mu_k must be > 0, got {self.mu_k}")
+            raise UserError(f"contact.mu_k must be > 0, got {self.mu_k}")
 
     def kinetic(self, mu_s: float) -> float:
         """µk given Table I's µs (None: µs)."""
@@ -472,7 +472,7 @@ def variant_model(name: str, base=None):
     """The ModelSpec of study variant `name` (on the literal model, or `base`)."""
     from .variants import VARIANTS
     if name not in VARIANTS:
-        raise ValueError(f"unknown variant {name!r}: choose among {', '.join(VARIANTS)}")
+        raise UserError(f"unknown variant {name!r}: choose among {', '.join(VARIANTS)}")
     changes, why = VARIANTS[name]
     base = base or load_model()
     return base if not changes else patched(base, changes, name, why)

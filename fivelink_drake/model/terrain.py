@@ -21,6 +21,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from ..errors import UserError
 from ..checks import check_seed, is_real
 
 MAX_SLOPE_DEG = 45.0
@@ -63,7 +64,7 @@ def ramp(slope_deg: float, anchor=(0.0, 0.0)) -> Ground:
 def check_slope(slope_deg) -> float:
     """slope_deg as a float, or a ValueError if it is not a number within ±`MAX_SLOPE_DEG`."""
     if not is_real(slope_deg) or abs(slope_deg) >= MAX_SLOPE_DEG:
-        raise ValueError(f"slope {slope_deg!r} deg is outside the supported range (-{MAX_SLOPE_DEG}, {MAX_SLOPE_DEG})")
+        raise UserError(f"slope {slope_deg!r} deg is outside the supported range (-{MAX_SLOPE_DEG}, {MAX_SLOPE_DEG})")
     return float(slope_deg)
 
 
@@ -119,7 +120,7 @@ class Ramps(Terrain):
 
     def __init__(self, slopes_deg: Sequence[float]):
         if len(slopes_deg) == 0:
-            raise ValueError("Ramps needs at least one slope")
+            raise UserError("Ramps needs at least one slope")
         self.slopes = [check_slope(s) for s in slopes_deg]
 
     def ground_for_step(self, step, stance_foot) -> Ground:
@@ -137,12 +138,12 @@ class RandomSlopes(Terrain):
 
     def __init__(self, mu: float = 0.0, sigma: float = 1.0, seed: int = 0, clip_deg: float = CLIP_DEG):
         if not (is_real(clip_deg) and 0 < clip_deg < MAX_SLOPE_DEG):
-            raise ValueError(f"clip_deg {clip_deg!r} is outside (0, {MAX_SLOPE_DEG:g}) deg")
+            raise UserError(f"clip_deg {clip_deg!r} is outside (0, {MAX_SLOPE_DEG:g}) deg")
         if not (is_real(mu) and abs(mu) <= clip_deg):
-            raise ValueError(f"mean slope mu {mu!r} deg is outside [-{clip_deg:g}, {clip_deg:g}] "
+            raise UserError(f"mean slope mu {mu!r} deg is outside [-{clip_deg:g}, {clip_deg:g}] "
                              f"(slopes are clipped to ±{clip_deg:g} deg)")
         if not (is_real(sigma) and sigma >= 0):
-            raise ValueError(f"slope std sigma {sigma!r} deg must be a finite number >= 0")
+            raise UserError(f"slope std sigma {sigma!r} deg must be a finite number >= 0")
         self.mu, self.sigma, self.seed, self.clip = float(mu), float(sigma), check_seed(seed), float(clip_deg)
 
     def slope(self, step: int) -> float:
@@ -159,5 +160,5 @@ TERRAINS = {"flat": Level, "sine": SineTerrain, "slopes": RandomSlopes}
 def make_terrain(name: str, **kwargs) -> Terrain:
     """Terrain by CLI name: flat, sine, or slopes (kwargs mu, sigma, seed)."""
     if name not in TERRAINS:
-        raise ValueError(f"unknown terrain {name!r}: choose one of {sorted(TERRAINS)}")
+        raise UserError(f"unknown terrain {name!r}: choose one of {sorted(TERRAINS)}")
     return TERRAINS[name](**kwargs) if name == "slopes" else TERRAINS[name]()

@@ -25,6 +25,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import PlanarJoint, RevoluteJoint, WeldJoint
 
+from ..errors import UserError
 from .parameters import ModelParameters
 from .spec import load_model
 
@@ -133,7 +134,7 @@ def parameters_from_plant(plant: MultibodyPlant | None = None) -> ModelParameter
     mt, It, ct = inertia("tip_a")
     for leg in LEGS[1:]:
         if (inertia(f"femur_{leg}"), inertia(f"tip_{leg}")) != ((mf, If, cf), (mt, It, ct)):
-            raise ValueError(f"leg {leg} differs from leg a; the model needs identical legs")
+            raise UserError(f"leg {leg} differs from leg a; the model needs identical legs")
     g = float(np.linalg.norm(plant.gravity_field().gravity_vector()))
     return ModelParameters(mT, mf, mt, IT, If, It, length("torso", "torso_top"), length("femur_a", "tip_a"),
                            length("tip_a", "foot_a"), cT, -cf, -ct, g)

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from ..errors import UserError
 
 import matplotlib
 
@@ -46,7 +47,7 @@ def _step_samples(log, step=None):
     """(step index, samples of that step) — a middle completed step by default."""
     samples = getattr(log, "samples", None) or []
     if not samples:
-        raise ValueError("fig3 needs a log recorded with WalkerOptions(record_trajectory=True)")
+        raise UserError("fig3 needs a log recorded with WalkerOptions(record_trajectory=True)")
     recorded = sorted({s[2] for s in samples if s[2] >= 0})
     if step is None:
         done = {r.index for r in log.records if r.failure is None}
@@ -54,7 +55,7 @@ def _step_samples(log, step=None):
         step = complete[len(complete) // 2]
     chosen = [s for s in samples if s[2] == step]
     if len(chosen) < 2:
-        raise ValueError(f"step {step} has {len(chosen)} trajectory samples; recorded steps: {recorded}")
+        raise UserError(f"step {step} has {len(chosen)} trajectory samples; recorded steps: {recorded}")
     return step, chosen
 
 
@@ -149,7 +150,7 @@ def fig4(states, controllers, path) -> Path:
     """
     X = np.asarray(states, dtype=float).reshape(-1, 10)
     if len(X) == 0:
-        raise ValueError("fig4 needs at least one pre-impact state")
+        raise UserError("fig4 needs at least one pre-impact state")
     c = np.broadcast_to(np.asarray(controllers), (len(X),))
     Xd = X * DEG
     styles = _controller_styles(sorted(set(c.tolist())))
@@ -188,7 +189,7 @@ def write_walk_plots(log, directory, step_log=None, note: str = "") -> list[Path
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     if not log.steps:
-        raise ValueError("the walk has no completed step to plot")
+        raise UserError("the walk has no completed step to plot")
     return [fig3(log if step_log is None else step_log, directory / "fig3.png", note=note),
             walk_fig4(log, directory / "fig4.png")]
 

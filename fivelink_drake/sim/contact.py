@@ -68,6 +68,7 @@ from pydrake.multibody.tree import FixedOffsetFrame, PlanarJoint, SpatialInertia
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 
+from ..errors import UserError
 from ..control.law import phase_of
 from ..control.params import controllers_from_model
 from ..control.smc import SlidingModeController
@@ -140,7 +141,7 @@ class ContactWalker:
         self.mu_s = float(self.model.mu_s)
         self.mu_k = self.contact.kinetic(self.mu_s)
         if not self.mu_k <= self.mu_s:
-            raise ValueError(f"contact mu_k = {self.mu_k} exceeds mu_s = {self.mu_s}")
+            raise UserError(f"contact mu_k = {self.mu_k} exceeds mu_s = {self.mu_s}")
         self.h = float(self.contact.time_step_s)
         self.max_step_time = float(self.model.failures.timeout_s)
         self.dynamics = SwingDynamics(model=self.model)
@@ -214,14 +215,14 @@ class ContactWalker:
         """Walk up to `steps` steps from pre-impact x0 (as `sim.walker.Walker.walk`; terrains whose
         grounds are ramps, and `Level`); progress is called with a `ContactEvent` per touchdown."""
         if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
-            raise ValueError(f"steps must be a positive integer, got {steps!r}")
+            raise UserError(f"steps must be a positive integer, got {steps!r}")
         policy = make_policy(controller, self.controllers, seed)
         return self._run(x0, int(steps), policy, terrain if terrain is not None else Level(), progress)
 
     # --- a walk ---------------------------------------------------------------------------------------
     def _check_controller(self, cid):
         if isinstance(cid, bool) or cid not in self.controllers:
-            raise ValueError(f"unknown controller {cid!r}: choose one of {sorted(self.controllers)}")
+            raise UserError(f"unknown controller {cid!r}: choose one of {sorted(self.controllers)}")
 
     def _run(self, x0, steps, policy, terrain, progress=None) -> WalkLog:
         x0 = check_state(x0)
@@ -268,7 +269,7 @@ class ContactWalker:
         ground = self._terrain.ground_for_step(index, foot)
         if not ground.is_ramp:
             if not isinstance(self._terrain, Level):
-                raise ValueError(f"the contact engine walks per-step ramps and level ground, not "
+                raise UserError(f"the contact engine walks per-step ramps and level ground, not "
                                  f"{type(self._terrain).__name__}: use engine='drake'")
             ground = ramp(0.0, foot)
         cid = int(self._policy(np.asarray(x_pre), ground, index))

@@ -39,6 +39,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
+from ..errors import UserError
 from ..model.urdf import make_floating_plant
 from .overlay import decorate_html, walk_title
 
@@ -98,7 +99,7 @@ def draw_ground(meshcat, samples, depth: float = GROUND_DEPTH, rgba: Rgba = GROU
     pts = np.asarray(samples, dtype=float).reshape(-1, 2)
     pts = pts[np.all(np.isfinite(pts), axis=1)]
     if len(pts) < 2:
-        raise ValueError("draw_ground needs at least two finite (x, z) samples")
+        raise UserError("draw_ground needs at least two finite (x, z) samples")
     pts = pts[np.argsort(pts[:, 0], kind="stable")]
     n = len(pts)
     # Vertices: top row (surface) then bottom row, in the plane y = 0.

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 
+from ..errors import UserError
 from ..model.terrain import Ground, Terrain, ramp
 from ..records import WalkLog, check_state
 
@@ -25,7 +26,7 @@ def middle_step(log: WalkLog) -> int:
     """The index of the middle completed step of `log` (the step Fig. 3 shows by default)."""
     done = log.steps
     if not done:
-        raise ValueError("the walk has no completed step to plot")
+        raise UserError("the walk has no completed step to plot")
     return done[len(done) // 2].index
 
 
@@ -36,7 +37,7 @@ def resimulate_step(log: WalkLog, x0, terrain: Terrain, step: int | None = None,
     k = middle_step(log) if step is None else int(step)
     by_index = {r.index: r for r in log.records}
     if k not in by_index or (k > 0 and by_index.get(k - 1) is None):
-        raise ValueError(f"step {k} is not in the walk (steps 0..{len(log.records) - 1})")
+        raise UserError(f"step {k} is not in the walk (steps 0..{len(log.records) - 1})")
     before = by_index.get(k - 1)
     start = check_state(x0) if k == 0 else before.x_pre
     t0 = 0.0 if k == 0 else before.t_end
@@ -45,7 +46,7 @@ def resimulate_step(log: WalkLog, x0, terrain: Terrain, step: int | None = None,
         from .walker import Walker, WalkerOptions
         walker = Walker(options=WalkerOptions(record_trajectory=True))
     if not walker.options.record_trajectory:
-        raise ValueError("resimulate_step needs a Walker with WalkerOptions(record_trajectory=True)")
+        raise UserError("resimulate_step needs a Walker with WalkerOptions(record_trajectory=True)")
     ground = terrain.ground_for_step(k, rec.foot)
     local = walker.walk(start, 1, rec.controller, _FootFrame(ground, rec.foot))
     return _in_walk_frame(local, k, rec.foot, t0, ground)

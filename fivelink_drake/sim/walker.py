@@ -36,6 +36,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator, ApplySimulatorConfig, SimulatorConfig
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 
+from ..errors import UserError
 from ..checks import check_accuracy, is_real
 from ..control.params import controllers_from_model
 from ..control.sets import controller_id
@@ -89,21 +90,21 @@ class WalkerOptions:
         from pydrake.systems.analysis import GetIntegrationSchemes
         schemes = GetIntegrationSchemes()
         if self.integrator not in schemes:
-            raise ValueError(f"integrator {self.integrator!r} is not a Drake scheme: choose one of {schemes}")
+            raise UserError(f"integrator {self.integrator!r} is not a Drake scheme: choose one of {schemes}")
         check_accuracy(self.accuracy)
         for name in ("max_step_size", "max_step_time"):
             value = getattr(self, name)
             if not is_real(value) or value <= 0:
-                raise ValueError(f"{name} must be a positive number of seconds, got {value!r}")
+                raise UserError(f"{name} must be a positive number of seconds, got {value!r}")
         if self.friction_limit is not None and (not is_real(self.friction_limit) or self.friction_limit <= 0):
-            raise ValueError(f"friction_limit must be a positive number (Table I: 0.7) or None, "
+            raise UserError(f"friction_limit must be a positive number (Table I: 0.7) or None, "
                              f"got {self.friction_limit!r}")
         if self.impact_friction_limit is not None and (not _real_or_inf(self.impact_friction_limit)
                                                        or self.impact_friction_limit <= 0):
-            raise ValueError(f"impact_friction_limit must be a positive number (Table I: 0.7), inf (no impact "
+            raise UserError(f"impact_friction_limit must be a positive number (Table I: 0.7), inf (no impact "
                              f"check) or None (friction_limit's), got {self.impact_friction_limit!r}")
         if self.scuff_tolerance is not None and (not is_real(self.scuff_tolerance) or self.scuff_tolerance < 0):
-            raise ValueError(f"scuff_tolerance must be a number of metres >= 0 or None, got {self.scuff_tolerance!r}")
+            raise UserError(f"scuff_tolerance must be a number of metres >= 0 or None, got {self.scuff_tolerance!r}")
 
     @property
     def impact_limit(self) -> float | None:
@@ -204,7 +205,7 @@ class Walker:
         progress: optional callable, called with each touchdown's `ImpactEvent`.
         """
         if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
-            raise ValueError(f"steps must be a positive integer, got {steps!r}")
+            raise UserError(f"steps must be a positive integer, got {steps!r}")
         policy = make_policy(controller, self.controllers, seed)
         return self._run(x0, int(steps), policy, terrain if terrain is not None else Level(), progress)
 

@@ -22,6 +22,7 @@ import numpy as np
 from numba import njit
 from scipy.special import ndtr  # the standard normal CDF
 
+from ...errors import UserError
 from .markov import (SOLVE_RTOL, chain_from_weights, column_weights, expected_steps, mesh_controllers,
                      slope_probabilities, solve)
 from .table_chain import table_transient
@@ -42,7 +43,7 @@ def slope_grid(columns) -> tuple[np.ndarray, dict]:
         idx[c] = mine[np.argsort(cols[mine, 1])]
     s = cols[next(iter(idx.values())), 1]
     if any(not np.array_equal(cols[i, 1], s) for i in idx.values()):
-        raise ValueError("the mesh's controllers have different slope columns; a switching policy needs one grid")
+        raise UserError("the mesh's controllers have different slope columns; a switching policy needs one grid")
     return s, idx
 
 
@@ -67,7 +68,7 @@ def choosable(idx, among=None) -> list:
     chosen = sorted({int(c) for c in among})
     missing = [c for c in chosen if c not in idx]
     if missing or len(chosen) < 2:
-        raise ValueError(f"a switching policy chooses among two or more of the mesh's controllers {ids}, "
+        raise UserError(f"a switching policy chooses among two or more of the mesh's controllers {ids}, "
                          f"got {chosen}" + (f" ({missing} not on the mesh)" if missing else ""))
     return chosen
 
@@ -149,7 +150,7 @@ def policy_iteration(M, columns, mu: float, sigma: float, sigma_n: float = SIGMA
     _, P_bin = estimate_bins(s, sigma_n)
     p = slope_probabilities(s, mu, sigma) if prior is None else np.asarray(prior, float)
     if p.shape != s.shape or not (np.all(p >= 0) and abs(p.sum() - 1) < 1e-9):
-        raise ValueError(f"a slope prior is {len(s)} probabilities summing to 1, one per mesh slope")
+        raise UserError(f"a slope prior is {len(s)} probabilities summing to 1, one per mesh slope")
     joint = p[:, None] * P_bin
     cols = np.array([idx[c] for c in ids])
     if table is None:  # the better fixed controller at each point

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from ...errors import UserError
 
 import numpy as np
 import scipy.sparse as sp
@@ -32,7 +33,7 @@ def slope_probabilities(slopes_deg, mu: float, sigma: float) -> np.ndarray:
     """p_k for the slope columns (sorted, evenly spaced) under N(mu, sigma), tails at the ends."""
     s = np.asarray(slopes_deg, float)
     if sigma < 0 or not (math.isfinite(mu) and math.isfinite(sigma)):
-        raise ValueError(f"slope distribution needs finite mu and sigma >= 0, got {mu}, {sigma}")
+        raise UserError(f"slope distribution needs finite mu and sigma >= 0, got {mu}, {sigma}")
     edges = np.r_[-np.inf, (s[1:] + s[:-1]) / 2, np.inf]
     if sigma == 0:
         p = np.histogram([mu], edges)[0].astype(float)
@@ -43,7 +44,7 @@ def slope_probabilities(slopes_deg, mu: float, sigma: float) -> np.ndarray:
 
 def _check_closed(M, n):
     if np.any(M < 0):
-        raise ValueError("the mesh is not closed (some points were never expanded): rebuild it "
+        raise UserError("the mesh is not closed (some points were never expanded): rebuild it "
                          "with max_iterations = 0, or with frontier_closure = true")
 
 
@@ -58,7 +59,7 @@ def column_weights(columns, controller, mu: float, sigma: float) -> np.ndarray:
     ids = mesh_controllers(cols)
     if isinstance(controller, str) and controller == "random":
         if len(ids) < 2:
-            raise ValueError(f"random switching needs a mesh with two controllers; this one has only {ids} "
+            raise UserError(f"random switching needs a mesh with two controllers; this one has only {ids} "
                              "(a scoped mesh: ask for that controller, or use the default mesh)")
         chosen = ids
     else:
@@ -67,7 +68,7 @@ def column_weights(columns, controller, mu: float, sigma: float) -> np.ndarray:
         except (TypeError, ValueError):
             chosen = [None]
         if chosen[0] not in ids:
-            raise ValueError(f"controller {controller!r} is not in this mesh (it has {ids}"
+            raise UserError(f"controller {controller!r} is not in this mesh (it has {ids}"
                              + ("; or use 'random')" if len(ids) > 1 else ": a scoped mesh)"))
     w = np.zeros(len(cols))
     for c in chosen:

@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 from numba import njit
+from ...errors import UserError
 
 
 @njit(cache=True)
@@ -72,10 +73,10 @@ def table_transient(M, table, cols, ids, p, P_bin) -> sp.csr_matrix:
     n = len(M)
     table = np.ascontiguousarray(table, np.int64)
     if table.shape[0] != n:
-        raise ValueError(f"the table has {table.shape[0]} rows for a mesh of {n} points")
+        raise UserError(f"the table has {table.shape[0]} rows for a mesh of {n} points")
     ids = np.ascontiguousarray(ids, np.int64)
     if not np.all(np.isin(table, ids)):
-        raise ValueError(f"the table chooses controllers outside {ids.tolist()}")
+        raise UserError(f"the table chooses controllers outside {ids.tolist()}")
     C = np.zeros((P_bin.shape[0], P_bin.shape[1] + 1))
     np.cumsum(P_bin, axis=1, out=C[:, 1:])
     indptr, indices, data = _rows(M, table, np.ascontiguousarray(cols, np.int64), ids,

@@ -252,7 +252,7 @@ def question_model(model, meta: dict | None):
         return built if model is None else given
     if (given and given.digest()) != (built and built.digest()):
         name = (built.name if built else "literal")
-        raise ValueError(f"model {model.name} ({model.digest()}) is not the mesh's model {name}: pass --model {name} "
+        raise UserError(f"model {model.name} ({model.digest()}) is not the mesh's model {name}: pass --model {name} "
                          "or build a mesh for this model (fivelink mesh --model ...)")
     return built
 
@@ -294,7 +294,7 @@ def question_controllers(controllers, meta: dict | None):
             shipped = Path(source).parent == SETS_DIR and Path(source).stem == built.name
             mine = (f"{built.name} ({built.digest()}): drop --controllers, or pass --controllers "
                     f"{built.name if shipped else source}")
-        raise ValueError(f"controller set {controllers.name} ({controllers.digest()}) is not the mesh's set, {mine}; "
+        raise UserError(f"controller set {controllers.name} ({controllers.digest()}) is not the mesh's set, {mine}; "
                          "or build a mesh for this set (fivelink mesh --controllers ...)")
     return built
 

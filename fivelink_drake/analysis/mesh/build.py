@@ -60,6 +60,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ...errors import UserError
 from .artifact import atomic_savez, load_npz, save_mesh
 from .config import MeshConfig
 from .checkpoint import Checkpoints
@@ -86,7 +87,7 @@ def model_hash(config: MeshConfig, model=None, controllers=None) -> str:
     known = controllers_from_model(model) if controllers is None else controllers.by_id()
     missing = [c for c in config.controllers if c not in known]
     if missing:
-        raise ValueError(f"mesh config: controllers {list(config.controllers)} name ids {missing} that the controller "
+        raise UserError(f"mesh config: controllers {list(config.controllers)} name ids {missing} that the controller "
                          f"set does not have (ids {', '.join(map(str, sorted(known)))})")
     doc = {"model": model.digest(), "controllers": controllers_digest({c: known[c] for c in config.controllers}),
            "h": settings.DEFAULT_H, "kernel": settings.KERNEL_VERSION,
@@ -116,7 +117,7 @@ def observe_seed_states(config: MeshConfig, engine: str = "fast", model=None, co
     found, falls = [], []
     while sum(map(len, found)) < config.seed_states:  # a walk that falls is followed by another
         if len(falls) == SEED_WALKS:
-            raise ValueError(f"mesh seeding: {SEED_WALKS} walks on the eq. 11 terrain with the controller drawn at "
+            raise UserError(f"mesh seeding: {SEED_WALKS} walks on the eq. 11 terrain with the controller drawn at "
                              f"random each step fell ({', '.join(falls[:3])}, ...) before {config.seed_states} "
                              "pre-impact states were seen: the set's controllers do not walk on each other's states; "
                              "lower seed_states or leave the controller that falls out of the set")

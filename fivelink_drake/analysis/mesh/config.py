@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ...errors import UserError
 from ...checks import is_real
 from ...resources import configs_dir
 
@@ -71,64 +72,64 @@ class MeshConfig:
         for field in dataclasses.fields(self):
             problem = _type_problem(getattr(self, field.name), field.default)
             if problem:
-                raise ValueError(f"setting {field.name} must be {problem}, got {getattr(self, field.name)!r}")
+                raise UserError(f"setting {field.name} must be {problem}, got {getattr(self, field.name)!r}")
         object.__setattr__(self, "controllers", tuple(int(c) for c in self.controllers))
         for name in ("radii_e3", "guide_mu_deg", "guide_sigma_deg"):
             object.__setattr__(self, name, tuple(float(r) for r in getattr(self, name)))
         if not self.controllers or len(set(self.controllers)) != len(self.controllers):
-            raise ValueError(f"mesh config: controllers must be distinct ids, got {self.controllers}")
+            raise UserError(f"mesh config: controllers must be distinct ids, got {self.controllers}")
         if len(self.radii_e3) != 10 or min(self.radii_e3) <= 0:
-            raise ValueError("mesh config: radii_e3 must be 10 positive numbers (Table IV)")
+            raise UserError("mesh config: radii_e3 must be 10 positive numbers (Table IV)")
         if not (self.slope_step_deg > 0 and self.slope_max_deg >= self.slope_min_deg):
-            raise ValueError("mesh config: need slope_step_deg > 0 and slope_max_deg >= slope_min_deg")
+            raise UserError("mesh config: need slope_step_deg > 0 and slope_max_deg >= slope_min_deg")
         if max(abs(self.slope_min_deg), abs(self.slope_max_deg)) >= 45:
-            raise ValueError("mesh config: slopes must lie within (-45, 45) deg")
+            raise UserError("mesh config: slopes must lie within (-45, 45) deg")
         from .metric import METRICS
         if self.metric not in METRICS:
-            raise ValueError(f"mesh config: metric must be one of {METRICS}, got {self.metric!r}")
+            raise UserError(f"mesh config: metric must be one of {METRICS}, got {self.metric!r}")
         if self.metric_clip and not self.metric_clip >= 1:
-            raise ValueError(f"mesh config: metric_clip must be 0 (off) or >= 1 (a multiple of the median), "
+            raise UserError(f"mesh config: metric_clip must be 0 (off) or >= 1 (a multiple of the median), "
                              f"got {self.metric_clip:g}")
         for name in ("threshold", "radius_scale", "metric_regularization"):
             if not getattr(self, name) > 0:
-                raise ValueError(f"mesh config: {name} must be positive")
+                raise UserError(f"mesh config: {name} must be positive")
         for name, low in (("seed_states", 1), ("max_iterations", 0), ("max_points", 0), ("batch_rows", 1),
                           ("metric_samples", 10), ("metric_walkers", 1), ("metric_steps", 1),
                           ("metric_columns_per_state", 1), ("metric_horizon", 1)):
             if int(getattr(self, name)) < low:
-                raise ValueError(f"mesh config: {name} must be >= {low}")
+                raise UserError(f"mesh config: {name} must be >= {low}")
         if self.max_points_strict and not self.max_points:
-            raise ValueError("mesh config: max_points_strict caps the breadth-first growth at max_points, "
+            raise UserError("mesh config: max_points_strict caps the breadth-first growth at max_points, "
                              "so it needs max_points > 0")
         self._check_guide()
 
     def _check_guide(self):
         if self.guide_tolerance < 0 or self.guide_max_points < 0 or self.frontier_far < 0:
-            raise ValueError("mesh config: guide_tolerance, guide_max_points and frontier_far must be >= 0")
+            raise UserError("mesh config: guide_tolerance, guide_max_points and frontier_far must be >= 0")
         if self.frontier_far and self.frontier_far <= self.threshold:
-            raise ValueError(f"mesh config: frontier_far ({self.frontier_far:g}) must exceed the threshold "
+            raise UserError(f"mesh config: frontier_far ({self.frontier_far:g}) must exceed the threshold "
                              f"({self.threshold:g}), or be 0 (off)")
         if not self.guided:
             return
         if not (self.nominal_seeds and self.frontier_closure):
-            raise ValueError("mesh config: guided growth (guide_tolerance > 0) needs nominal_seeds = true "
+            raise UserError("mesh config: guided growth (guide_tolerance > 0) needs nominal_seeds = true "
                              "(the probes start at the nominal points) and frontier_closure = true")
         if not (self.guide_mu_deg and self.guide_sigma_deg and min(self.guide_sigma_deg) > 0):
-            raise ValueError("mesh config: guided growth needs guide_mu_deg and guide_sigma_deg "
+            raise UserError("mesh config: guided growth needs guide_mu_deg and guide_sigma_deg "
                              "(lists of probe slopes, deg; sigmas > 0)")
         if not 0 < self.guide_coverage <= 1:
-            raise ValueError(f"mesh config: guide_coverage must lie in (0, 1], got {self.guide_coverage}")
+            raise UserError(f"mesh config: guide_coverage must lie in (0, 1], got {self.guide_coverage}")
         if self.guide_repair_points < 0 or (self.guide_repair_points and not self.guide_max_points):
-            raise ValueError("mesh config: guide_repair_points must be >= 0, and needs guide_max_points (the "
+            raise UserError("mesh config: guide_repair_points must be >= 0, and needs guide_max_points (the "
                              f"repair rounds come after that budget), got {self.guide_repair_points}")
         if not 0 <= self.guide_column_weight < 1:
-            raise ValueError("mesh config: guide_column_weight must lie in [0, 1) (0: every guided point is "
+            raise UserError("mesh config: guide_column_weight must lie in [0, 1) (0: every guided point is "
                              f"stepped on every column), got {self.guide_column_weight:g}")
         if self.guide_walk_lives < 0 or self.guide_walk_steps < 1:
-            raise ValueError("mesh config: guide_walk_lives must be >= 0 and guide_walk_steps >= 1, got "
+            raise UserError("mesh config: guide_walk_lives must be >= 0 and guide_walk_steps >= 1, got "
                              f"{self.guide_walk_lives}, {self.guide_walk_steps}")
         if self.guide_refine_points < 0 or not 0 < self.guide_refine_threshold < self.threshold:
-            raise ValueError("mesh config: guide_refine_points must be >= 0 and guide_refine_threshold in "
+            raise UserError("mesh config: guide_refine_points must be >= 0 and guide_refine_threshold in "
                              f"(0, threshold = {self.threshold:g}), got {self.guide_refine_points}, "
                              f"{self.guide_refine_threshold:g}")
 
@@ -175,20 +176,20 @@ class MeshConfig:
         try:
             doc = tomllib.loads(path.read_text())
         except (OSError, tomllib.TOMLDecodeError) as err:
-            raise ValueError(f"cannot read mesh config {path}: {err}") from None
+            raise UserError(f"cannot read mesh config {path}: {err}") from None
         fields = {**doc.get("mesh", {}), **doc.get("run", {})}
         unknown = set(fields) - {f.name for f in dataclasses.fields(cls)}
         if unknown:
-            raise ValueError(f"mesh config {path}: unknown setting(s) {sorted(unknown)}")
+            raise UserError(f"mesh config {path}: unknown setting(s) {sorted(unknown)}")
         if "extends" in doc:
             base = doc["extends"]
             if not isinstance(base, str) or base in _seen or len(_seen) > 8:
-                raise ValueError(f"mesh config {path}: extends must name another config (not in a loop), got {base!r}")
+                raise UserError(f"mesh config {path}: extends must name another config (not in a loop), got {base!r}")
             fields = {**dataclasses.asdict(cls.named(base, (*_seen, base))), **fields}
         try:
             return cls(**fields)
         except (TypeError, ValueError) as err:
-            raise ValueError(f"mesh config {path}: {err}") from None
+            raise UserError(f"mesh config {path}: {err}") from None
 
     @classmethod
     def named(cls, name: str, _seen=()) -> "MeshConfig":
@@ -197,7 +198,7 @@ class MeshConfig:
         if path.exists():
             return cls.load(path, _seen)
         if not Path(name).is_file():
-            raise ValueError(f"mesh config {name!r} is neither a config name ({', '.join(names())}) "
+            raise UserError(f"mesh config {name!r} is neither a config name ({', '.join(names())}) "
                              "nor an existing TOML file")
         return cls.load(name, _seen)
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...errors import UserError
 from ..chain.lives import capped_life
 from ..chain.markov import slope_probabilities, transient
 
@@ -34,7 +35,7 @@ def alternating_within(mesh, policy, mu: float, sigma: float, stretch: int, hori
     (module docstring), H = `horizon`, the first stretch uphill (+µ)."""
     stretch, horizon = int(stretch), int(horizon)
     if stretch < 1 or horizon < 1:
-        raise ValueError(f"an alternating terrain needs a stretch and a horizon of >= 1 steps, got {stretch}, {horizon}")
+        raise UserError(f"an alternating terrain needs a stretch and a horizon of >= 1 steps, got {stretch}, {horizon}")
     halves = [mesh.question(policy, m, sigma) for m in (mu, -mu)]
     start = halves[0].start
     steps = [transient(q.T_mesh).T.tocsr() for q in halves]  # p ↦ p Q as Qᵀ p

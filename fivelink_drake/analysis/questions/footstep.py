@@ -37,6 +37,7 @@ import math
 import numpy as np
 from scipy.special import ndtr
 
+from ...errors import UserError
 from ..chain.markov import slope_probabilities
 from ..chain.howard import choosable, slope_grid
 from .policies import Policy
@@ -60,10 +61,10 @@ class GapTask:
         values = (self.width, self.lo, self.hi, self.sigma_g)
         if not all(math.isfinite(v) for v in values) or not (self.width > 0 and 0 <= self.lo <= self.hi
                                                                and self.sigma_g >= 0):
-            raise ValueError(f"gaps need width > 0, 0 <= lo <= hi and sigma_g >= 0 (m), got width={self.width:g}, "
+            raise UserError(f"gaps need width > 0, 0 <= lo <= hi and sigma_g >= 0 (m), got width={self.width:g}, "
                              f"lo={self.lo:g}, hi={self.hi:g}, sigma_g={self.sigma_g:g}")
         if self.hi > 3.0 or self.width > 3.0:
-            raise ValueError(f"gaps are in metres (a step is ~0.5-0.7 m): width {self.width:g} and hi {self.hi:g} "
+            raise UserError(f"gaps are in metres (a step is ~0.5-0.7 m): width {self.width:g} and hi {self.hi:g} "
                              "must be at most 3")
 
     def draw(self, rng: np.random.Generator) -> float:
@@ -106,7 +107,7 @@ class Footstep(Policy):
         if one is not None and len(one) == 1:  # a fixed controller under the gaps
             self.ids = sorted(one)
             if self.ids[0] not in idx:
-                raise ValueError(f"controller {self.ids[0]} is not on the mesh (controllers {sorted(idx)})")
+                raise UserError(f"controller {self.ids[0]} is not on the mesh (controllers {sorted(idx)})")
         else:
             self.ids = choosable(idx, among)
         self.task, self.mu, self.sigma = task, float(mu), float(sigma)
@@ -196,7 +197,7 @@ class Footstep(Policy):
 
     def _check(self, mu, sigma):
         if (float(mu), float(sigma)) != (self.mu, self.sigma):
-            raise ValueError(f"this footstep policy was built for slopes N({self.mu:g}, {self.sigma:g}), "
+            raise UserError(f"this footstep policy was built for slopes N({self.mu:g}, {self.sigma:g}), "
                              f"not N({mu:g}, {sigma:g})")
 
     @functools.cached_property
@@ -206,7 +207,7 @@ class Footstep(Policy):
 
     def __call__(self, rng, x, slope_deg, gap=None):
         if gap is None:
-            raise ValueError("the footstep policy needs the step's gap: simulate with gaps")
+            raise UserError("the footstep policy needs the step's gap: simulate with gaps")
         g = gap + self.task.sigma_g * rng.standard_normal()
         if len(self.ids) == 1:
             return self.ids[0]

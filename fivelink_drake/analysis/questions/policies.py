@@ -33,6 +33,7 @@ import functools
 import numpy as np
 from scipy.special import ndtr  # the standard normal CDF
 
+from ...errors import UserError
 from ...policy import Chooser
 from ..chain.howard import (DISCOUNT, SIGMA_N, best_start, choice_weights, choosable, estimate_bins,  # noqa: F401
                             policy_iteration, slope_grid, table_weights)
@@ -105,7 +106,7 @@ class SimpleSwitching(Policy):
     def __init__(self, sigma_n: float = SIGMA_N, band=BAND, near=1, far=2):
         lo, hi = (float(v) for v in band)
         if not (sigma_n >= 0 and lo <= hi):
-            raise ValueError(f"simple switching needs sigma_n >= 0 and band lo <= hi, got {sigma_n}, {band}")
+            raise UserError(f"simple switching needs sigma_n >= 0 and band lo <= hi, got {sigma_n}, {band}")
         self.sigma_n, self.band, self.near, self.far = float(sigma_n), (lo, hi), int(near), int(far)
         self.start = self.near
         self.name = f"simple(band {lo:g}..{hi:g}, sigma_n {sigma_n:g})"
@@ -200,10 +201,10 @@ class BestFixed(Policy):
         self.table = np.asarray(table, int)
         self.sigma_n, self.sigma = float(sigma_n), float(sigma)
         if not self.sigma_n >= 0:
-            raise ValueError(f"the simple switching needs sigma_n >= 0, got {sigma_n}")
+            raise UserError(f"the simple switching needs sigma_n >= 0, got {sigma_n}")
         self.slopes, _ = slope_grid(mesh["columns"])
         if self.table.shape != self.slopes.shape:
-            raise ValueError(f"a best-fixed table has one controller per mesh slope ({len(self.slopes)}), "
+            raise UserError(f"a best-fixed table has one controller per mesh slope ({len(self.slopes)}), "
                              f"got {self.table.shape}")
         self.edges, self.P_bin = estimate_bins(self.slopes, self.sigma_n)
         self.lives = lives  # {controller: (nb,) the exact lives the table was chosen from}
@@ -270,18 +271,18 @@ def make_policy(spec, mesh=None, mu: float = 0.0, sigma: float = 1.0, sigma_n: f
     controller ids "simple" (over a set) and "optimal" may choose (`choosable`; default all)."""
     ids = None if mesh is None else mesh_controllers(mesh["columns"])
     if among is not None and spec not in ("simple", "optimal"):
-        raise ValueError(f"a choice among controllers {sorted(among)} is for the simple and optimal policies, "
+        raise UserError(f"a choice among controllers {sorted(among)} is for the simple and optimal policies, "
                          f"not {spec}")
     if among is not None and ids is None:
-        raise ValueError("a choice among controllers is made on a mesh's chain: give a mesh")
+        raise UserError("a choice among controllers is made on a mesh's chain: give a mesh")
     if spec in ("simple", "optimal") and ids is not None and len(ids) < 2:
-        raise ValueError(f"the {spec} switching policy chooses among two or more controllers (controllers 1 and 2 "
+        raise UserError(f"the {spec} switching policy chooses among two or more controllers (controllers 1 and 2 "
                          f"on the paper's meshes); this mesh has only {ids} (a scoped mesh: use the default mesh)")
     if spec == "simple":
         if ids is None or (ids == [1, 2] and getattr(mesh, "controller_set", None) is None and among is None):
             return SimpleSwitching(sigma_n, band)
         if not hasattr(mesh, "nominal_point"):
-            raise ValueError("the simple switching over more than two controllers is chosen on a mesh's chain: "
+            raise UserError("the simple switching over more than two controllers is chosen on a mesh's chain: "
                              "give a mesh.Mesh")
         from .question import check_question
         check_question(mesh["columns"], SimpleSwitching(sigma_n), mu, sigma)  # refuse before the work
@@ -289,7 +290,7 @@ def make_policy(spec, mesh=None, mu: float = 0.0, sigma: float = 1.0, sigma_n: f
         return BestFixed(mesh, table, sigma_n, sigma, lives)
     if spec == "optimal":
         if mesh is None:
-            raise ValueError("the optimal policy is computed on a mesh's chain: give a mesh (--discrete or --mesh)")
+            raise UserError("the optimal policy is computed on a mesh's chain: give a mesh (--discrete or --mesh)")
         from .question import check_question
         check_question(mesh["columns"], SimpleSwitching(sigma_n, band), mu, sigma)  # refuse before the work
         starts = mesh.nominal_points() if hasattr(mesh, "nominal_points") else None

@@ -52,6 +52,7 @@ import time
 
 import numpy as np
 
+from ...errors import UserError
 from ..chain.lives import LifeTable, capped_life, chain_lives
 from ..chain.markov import (chain_from_weights, column_weights, eq15_steps, expected_steps, immortal_reachable,
                             mass_outside, perron, point_weights, quasi_stationary, reachable_points, transient)
@@ -65,16 +66,16 @@ REFUSE_OUTSIDE = 0.5  # refuse when most of it does: the chain would answer anot
 def check_question(columns, controller, mu: float, sigma: float) -> list:
     """Warnings for a question on this mesh; ValueError when it cannot be answered here."""
     if not (math.isfinite(mu) and math.isfinite(sigma)):
-        raise ValueError(f"--mu and --sigma must be finite numbers (deg), got {mu}, {sigma}")
+        raise UserError(f"--mu and --sigma must be finite numbers (deg), got {mu}, {sigma}")
     if sigma < 0:
-        raise ValueError(f"--sigma must be >= 0 deg (the std of the per-step slope), got {sigma:g}")
+        raise UserError(f"--sigma must be >= 0 deg (the std of the per-step slope), got {sigma:g}")
     if not hasattr(controller, "column_weights"):  # a policy object checks itself
         column_weights(columns, controller, mu, sigma)  # raises for a controller not in the mesh
     s = np.unique(np.asarray(columns)[:, 1])
     out = mass_outside(columns, mu, sigma)
     where = f"the mesh's slopes {s[0]:g}…{s[-1]:g} deg"
     if out > REFUSE_OUTSIDE:
-        raise ValueError(f"N({mu:g}, {sigma:g}) puts {out:.0%} of its slopes outside {where}: "
+        raise UserError(f"N({mu:g}, {sigma:g}) puts {out:.0%} of its slopes outside {where}: "
                          "choose --mu inside that range or build a mesh that covers it")
     return [f"{out:.1%} of the slopes of N({mu:g}, {sigma:g}) lie outside {where}; eq. 14 clips "
             "them to the end columns"] if out > WARN_OUTSIDE else []
@@ -223,7 +224,7 @@ class Question:
         censoring estimator (the sample mean of its capped lengths, its fraction of failures)."""
         horizon = int(horizon)
         if horizon < 1:
-            raise ValueError(f"a horizon is a positive number of steps, got {horizon}")
+            raise UserError(f"a horizon is a positive number of steps, got {horizon}")
         key = ("within", horizon)
         if key not in self._residual:
             self._residual[key] = self._timed(lambda: capped_life([self.Q.T.tocsr()], self.i0, horizon))

@@ -40,6 +40,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
 
+from ...errors import UserError
 from ..chain.markov import _check_closed, failure_distance, mesh_controllers
 
 PAPER_BOUNDS = {"1": (-7.0, 4.0), "2": (-10.0, 3.0), "switching": (-5.0, 3.0)}
@@ -65,9 +66,9 @@ def check_bounds(columns, bounds) -> tuple[float, float]:
     grid = f"the mesh's slopes {s[0]:g}…{s[-1]:g} deg" + (f" in steps of {s[1] - s[0]:g}" if len(s) > 1 else "")
     for name, v in (("lower", a), ("upper", b)):
         if not (math.isfinite(v) and np.any(np.isclose(s, v, atol=1e-9))):
-            raise ValueError(f"the {name} bound {v:g} deg is not one of {grid}")
+            raise UserError(f"the {name} bound {v:g} deg is not one of {grid}")
     if a > b:
-        raise ValueError(f"the lower bound {a:g} deg is above the upper bound {b:g} deg: give A <= B")
+        raise UserError(f"the lower bound {a:g} deg is above the upper bound {b:g} deg: give A <= B")
     return a, b
 
 
@@ -211,7 +212,7 @@ def safety_report(mesh: dict, bounds=None, margin: float = 0.0) -> dict:
     paper's bounds beside); `bounds` (a, b) replaces the widest for the safe points; `margin`
     (metric units, ≥ 0) is the model error of `levels`."""
     if not (math.isfinite(margin) and margin >= 0):
-        raise ValueError(f"the safety margin must be a finite number >= 0 (mesh metric units), got {margin}")
+        raise UserError(f"the safety margin must be a finite number >= 0 (mesh metric units), got {margin}")
     if bounds is not None:
         bounds = check_bounds(mesh["columns"], bounds)
     out = {}

@@ -31,6 +31,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
+from ...errors import UserError
+
 import numpy as np
 
 NO_FAILURES = {"failures.friction": False, "failures.impact_friction": False, "failures.scuff": False,
@@ -57,7 +59,7 @@ def start_state(model, cset, name):
         gaits, refused = level_gaits((cset if limit else unlimited(cset)).subset([name]), without_failures(model, limit))
         if name in gaits:
             return gaits[name].x, how
-    raise ValueError(f"controller {name}: no level-ground gait under {model.name}, with or without its limit "
+    raise UserError(f"controller {name}: no level-ground gait under {model.name}, with or without its limit "
                      f"({refused[name]})")
 
 

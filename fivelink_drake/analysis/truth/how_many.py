@@ -29,6 +29,7 @@ import math
 
 import numpy as np
 
+from ...errors import UserError
 from ..chain.lives import Z95
 from ..questions.alternating import alternating_within, mixture_prior
 from .montecarlo import mesh_lives
@@ -47,7 +48,7 @@ def policy_for(mesh, k: int, mu: float, sigma: float, sigma_n: float | None = No
     (`questions.alternating.mixture_prior`)."""
     ids = sorted(mesh.controllers)
     if not 1 <= k <= len(ids):
-        raise ValueError(f"K = {k}: the mesh has {len(ids)} controllers")
+        raise UserError(f"K = {k}: the mesh has {len(ids)} controllers")
     if k == 1:
         lives = {c: _fixed_life(mesh, c, mu, sigma, stretch, horizon) for c in ids}
         best = max(ids, key=lambda c: (lives[c], -c))

@@ -32,64 +32,9 @@ from collections import Counter
 
 import numpy as np
 
+from ...errors import UserError
 from ..chain.lives import LifeTable
-
-
-
-# --- slope and controller choice ----------------------------------------------------------------
-@dataclasses.dataclass(frozen=True)
-class SlopeSampler:
-    """Per-step slopes (deg) ~ N(mu, sigma); with ``columns`` (sorted slopes of a mesh) each draw
-    is rounded to the nearest column slope and clipped to the set (eq. 14). With ``stretch`` L > 0
-    the terrain alternates: steps 0..L-1 of a life ~ N(+mu, sigma), the next L ~ N(-mu, sigma),
-    and so on (long uphill and downhill stretches for mu > 0)."""
-
-    mu: float
-    sigma: float
-    columns: tuple | None = None
-    stretch: int = 0
-
-    def __post_init__(self):
-        if not (math.isfinite(self.mu) and math.isfinite(self.sigma)) or self.sigma < 0:
-            raise ValueError(f"slope distribution needs finite mu and sigma >= 0 (deg), got "
-                             f"mu={self.mu}, sigma={self.sigma}")
-        if int(self.stretch) != self.stretch or self.stretch < 0:
-            raise ValueError(f"an alternating terrain's stretch is a number of steps >= 1 (0: i.i.d.), "
-                             f"got {self.stretch}")
-
-    def mean(self, step: int = 0) -> float:
-        """The mean slope (deg) of a life's step `step` (0-based)."""
-        return self.mu if not self.stretch or (step // self.stretch) % 2 == 0 else -self.mu
-
-    def draw(self, rng: np.random.Generator, n: int = 1, step: int = 0) -> np.ndarray:
-        s = self.mean(step) + self.sigma * rng.standard_normal(n)
-        if self.columns is None:
-            return s
-        c = np.asarray(self.columns, float)
-        return c[np.abs(s[:, None] - c[None, :]).argmin(axis=1)]
-
-
-def controller_chooser(spec, ids):
-    """``f(rng, x, slope_deg, gap=None) -> id``: the controller for the coming step, given the
-    life's generator, the pre-impact state (rad, rad/s), the coming step's true slope (deg; a
-    policy with a look-ahead sees it only through its own noisy estimate) and, on the footstep
-    task, its gap's near edge (m; only a policy with ``sees_gap`` is given it). `spec`: a fixed controller
-    id, ``"random"`` (uniform each step), or such a callable (checked at each call)."""
-    from ...policy import checked_choice
-    ids = sorted(int(i) for i in ids)
-    if callable(spec) and getattr(spec, "sees_gap", False):  # the footstep task's policies see the gap too
-        return lambda rng, x, slope, gap=None: checked_choice(spec(rng, x, slope, gap), ids)
-    if callable(spec):
-        return lambda rng, x, slope, gap=None: checked_choice(spec(rng, x, slope), ids)
-    if isinstance(spec, str) and spec == "random":
-        return lambda rng, x, slope, gap=None: ids[int(rng.integers(len(ids)))]
-    try:
-        cid = int(spec)
-    except (TypeError, ValueError):
-        raise ValueError(f"unknown controller {spec!r}: choose one of {ids} or 'random'") from None
-    if cid not in ids:
-        raise ValueError(f"unknown controller {spec!r}: choose one of {ids} or 'random'")
-    return lambda rng, x, slope, gap=None: cid
+from .sampling import SlopeSampler, controller_chooser  # noqa: F401 - re-exported (callers import them from here)
 
 
 # --- full simulation ----------------------------------------------------------------------------
@@ -164,14 +109,14 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
     from ..executors import failure_names as names_fn, step_rows
     lives, walkers, max_steps = int(lives), int(walkers), int(max_steps)
     if lives < 1 or walkers < 1 or max_steps < 1:
-        raise ValueError("lives, walkers and max_steps must be positive integers")
+        raise UserError("lives, walkers and max_steps must be positive integers")
     starts = np.asarray(starts, float)
     starts = np.broadcast_to(starts, (lives, 10)) if starts.shape == (10,) else starts
     if starts.shape != (lives, 10) or not np.all(np.isfinite(starts)):
-        raise ValueError(f"start states must be a finite (10,) or ({lives}, 10) array, got {starts.shape}")
+        raise UserError(f"start states must be a finite (10,) or ({lives}, 10) array, got {starts.shape}")
     choose = controller_chooser(controller, ids)
     if executor is not None and observe is not None:
-        raise ValueError("simulate_lives: observe runs in this process only (executor=None)")
+        raise UserError("simulate_lives: observe runs in this process only (executor=None)")
     if executor is not None:
         job = life_job(starts, lives, slopes, controller, ids, check_liftoff, max_steps, walkers, seed, model,
                        controller_set, gaps)
@@ -255,7 +200,7 @@ def check_picklable(jobs, executor) -> None:
         try:
             pickle.dumps(spec)
         except (pickle.PicklingError, AttributeError, TypeError):
-            raise ValueError("this policy cannot be sent to worker processes (not picklable): "
+            raise UserError("this policy cannot be sent to worker processes (not picklable): "
                              "use the serial executor") from None
 
 
@@ -337,9 +282,9 @@ def run_question(controller, mu: float, sigma: float, lives: int, *, start="nomi
     warnings = [] if q is None else list(q.checks)
     if chain:
         if mesh is None:
-            raise ValueError("the chain Monte Carlo needs a mesh")
+            raise UserError("the chain Monte Carlo needs a mesh")
         if not (isinstance(start, str) and start in ("nominal", "qsd")):
-            raise ValueError("on a mesh's chain, --start must be nominal or qsd")
+            raise UserError("on a mesh's chain, --start must be nominal or qsd")
         table = q.chain_lives(lives, seed=seed, max_steps=max_steps, start=start)
     else:
         table = simulate_lives(**_job((model, cset, ids, slopes, check_liftoff, q), controller, start, mesh, lives,

@@ -13,6 +13,7 @@ from collections import Counter
 
 import numpy as np
 
+from ...errors import UserError
 from ..chain.nearest import NearestPoint
 from ..executors import failure_names, step_rows
 from ..questions.safety import admissible, adversary_scores, bounds_pair, levels
@@ -26,7 +27,7 @@ def simulate_bounded(mesh, controllers, bounds, start_points, steps: int,
     the steps on which the nearest mesh point of the true state was unsafe. ``score``:
     `adversary_scores` for these arguments, if at hand."""
     if mode not in ("adversarial", "random"):
-        raise ValueError(f"mode must be adversarial or random, got {mode!r}")
+        raise UserError(f"mode must be adversarial or random, got {mode!r}")
     cols = np.asarray(mesh["columns"], float)
     adm = admissible(cols, controllers, bounds)
     score = adversary_scores(mesh, controllers, bounds, margin) if score is None else score

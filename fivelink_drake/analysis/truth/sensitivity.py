@@ -27,6 +27,7 @@ import math
 
 import numpy as np
 
+from ...errors import UserError
 from ...model.spec import CONTROLLER_PARAMETERS, GAINS, PARAMETERS, REFERENCES, ModelFileError
 from ..chain.lives import Z95, LifeTable
 from .montecarlo import SlopeSampler, simulate_lives
@@ -133,7 +134,7 @@ def sensitivity(model, controller, mu: float, sigma: float, names, rel: float, l
     `controller` names (read again under every variant, `variant_set`; its Table III references
     are the file's, so they are not perturbed); default the model's own controllers."""
     if not 0 < rel < 1:
-        raise ValueError(f"the relative change R must lie in (0, 1), got {rel}")
+        raise UserError(f"the relative change R must lie in (0, 1), got {rel}")
     controller_set = variant_set(controller_set, model)  # None for the model's own controllers
     for name in names:
         why = ("with --controllers the Table III references are the controller file's: edit the file instead"

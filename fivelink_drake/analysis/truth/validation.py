@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ...errors import UserError
 from ..mesh.artifact import json_ready
 from ..executors import SerialExecutor
 from .montecarlo import question_job, run_question, simulate_many
@@ -153,7 +154,7 @@ def load_truth(path) -> dict:
     try:
         rows = json.loads(path.read_text())["rows"]
     except (OSError, ValueError, KeyError, TypeError):
-        raise ValueError(f"{path} is not a validation.json written by `fivelink validate`") from None
+        raise UserError(f"{path} is not a validation.json written by `fivelink validate`") from None
     return {r["truth_key"]: {k: _unnull(r[k]) for k in SIM_KEYS if k in r} for r in rows if "truth_key" in r}
 
 
