@@ -32,7 +32,7 @@ examples:
 
 {EXIT_CODES}
 """
-COMMANDS = ("walk", "step", "mesh", "analyze", "montecarlo", "validate", "safety", "report", "sensitivity")
+COMMANDS = ("walk", "step", "mesh", "analyze", "montecarlo", "validate", "safety", "report", "sensitivity", "design")
 
 
 def build_parser() -> Parser:
