@@ -145,14 +145,15 @@ def _design(out, *extra, executor="serial"):
 
 
 def test_killed_design_resumes_to_the_same_result(tmp_path):
-    """Uninterrupted (on the process executor) and killed with SIGKILL after generation 1 then
-    resumed (serial): the same output file, byte for byte."""
+    """Uninterrupted (3 generations, on the process executor) and killed with SIGKILL after its
+    first checkpoint, then resumed (serial) and extended from 2 to 3 generations: the same output
+    file, byte for byte."""
     whole = subprocess.run(_design(tmp_path / "whole.toml", "--workers", "2", executor="process"), cwd=ROOT,
                            capture_output=True, text=True, timeout=900)
     assert whole.returncode == 0, whole.stderr
     ckpt = tmp_path / "cut.ckpt"
-    proc = subprocess.Popen(_design(tmp_path / "cut.toml"), cwd=ROOT, stderr=subprocess.DEVNULL,
-                            stdout=subprocess.DEVNULL)
+    proc = subprocess.Popen(_design(tmp_path / "cut.toml") + ["--generations", "2"], cwd=ROOT,
+                            stderr=subprocess.DEVNULL, stdout=subprocess.DEVNULL)
     t0 = time.time()
     while not ckpt.exists() and proc.poll() is None and time.time() - t0 < 600:
         time.sleep(0.05)
@@ -168,6 +169,16 @@ def test_killed_design_resumes_to_the_same_result(tmp_path):
     assert "objective history" in text and "re-measured on fresh seeds" in text
     cset = load_controller_set(tmp_path / "whole.toml")
     assert cset.names == ("designed",) and len(cset.gains[0]["k"]) == 4
+
+
+def test_lives_without_rough_scuff_keep_the_nominal_rule(paper_box, limits_model):
+    cfg = DesignConfig(rough_scuff=False)
+    walk = cfg.life_model(limits_model)
+    assert not walk.failures.scuff and walk.failures.friction and walk.torque_limit == limits_model.torque_limit
+    assert walk.digest() != limits_model.digest() and DesignConfig().life_model(limits_model) is limits_model
+    box, u0 = paper_box
+    c = nominal_check(box.entry(u0), "d", limits_model, 0.03)
+    assert c["terms"]["scuff"] > 0  # the nominal check is made under the model as given
 
 
 def test_bad_input_is_one_line(tmp_path):

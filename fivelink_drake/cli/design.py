@@ -52,12 +52,15 @@ def add(sub):
                                                    "or names such as q2_ref,k_q3")
     p.add_argument("--name", default="designed", help="the designed controller's name")
     p.add_argument("--popsize", type=positive_int, default=12, help="candidates per generation (CMA's lambda)")
-    p.add_argument("--generations", type=positive_int, default=20, help="generations")
-    p.add_argument("--lives", type=positive_int, default=24, help="lives per candidate and terrain")
-    p.add_argument("--horizon", type=positive_int, default=300, help="cap of a candidate's life (steps)")
-    p.add_argument("--sigma0", type=float, default=0.15, help="CMA's initial step size (box units, 0..1)")
+    p.add_argument("--generations", type=positive_int, default=40, help="generations")
+    p.add_argument("--lives", type=positive_int, default=16, help="lives per candidate and terrain")
+    p.add_argument("--horizon", type=positive_int, default=200, help="cap of a candidate's life (steps)")
+    p.add_argument("--sigma0", type=float, default=0.06, help="CMA's initial step size (box units, 0..1)")
     p.add_argument("--margin", type=_fraction, default=0.03,
                    help="admissibility margin: the nominal step within (1 - margin) of the torque and friction limits")
+    p.add_argument("--no-rough-scuff", action="store_true",
+                   help="lives do not fail on scuffing (the nominal level step still must not scuff): the "
+                        "ramp terrain puts the trailing foot below each lower ramp (docs/design.md)")
     p.add_argument("--seed", type=nonnegative_int, default=0, help="seeds CMA and the slopes")
     p.add_argument("--out", default=None, help="the output controller-set file (default out/design/NAME.toml)")
     p.add_argument("--checkpoint", default=None, help="checkpoint file (default OUT with .ckpt)")
@@ -105,7 +108,8 @@ def run(args):
     start = f"{cset.name}:{cset.name_of(cset.resolve(args.start))}"
     config = search.DesignConfig(name=args.name, params=params, terrains=terrains, lives=args.lives,
                                  horizon=args.horizon, popsize=args.popsize, generations=args.generations,
-                                 sigma0=args.sigma0, seed=args.seed, margin=args.margin)
+                                 sigma0=args.sigma0, seed=args.seed, margin=args.margin,
+                                 rough_scuff=not args.no_rough_scuff)
     executor = make_executor(args.executor, args.workers, args.scheduler)
     try:
         try:
@@ -117,8 +121,11 @@ def run(args):
             print(f"fivelink design: no admissible candidate found; the best misses by {-best['score']:.4g} "
                   f"({best['check']['reason']})", file=sys.stderr)
         elif args.remeasure_lives:
-            remeasured = search.remeasure(best, model, config, args.remeasure_lives, args.remeasure_cap, executor,
-                                          progress=not args.quiet and sys.stderr.isatty())
+            show = not args.quiet and sys.stderr.isatty()
+            remeasured = search.remeasure(best, model, config, args.remeasure_lives, args.remeasure_cap, executor, show)
+            if not config.rough_scuff:
+                remeasured += search.remeasure(best, config.life_model(model), config, args.remeasure_lives,
+                                               args.remeasure_cap, executor, show)
     finally:
         executor.close()
     out.parent.mkdir(parents=True, exist_ok=True)

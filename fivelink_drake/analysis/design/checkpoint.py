@@ -12,6 +12,7 @@ import pickle
 from pathlib import Path
 
 FORMAT = 1
+IGNORED = ("generations",)  # settings a resume may change (a checkpoint of an older version recorded them)
 
 
 class CheckpointError(ValueError):
@@ -40,8 +41,8 @@ def load(path, config: dict) -> dict:
         raise CheckpointError(f"checkpoint {path}: cannot be read ({type(err).__name__}: {err})") from None
     if not isinstance(state, dict) or state.get("format") != FORMAT:
         raise CheckpointError(f"checkpoint {path}: not a design checkpoint (format {FORMAT})")
-    if state.get("config") != config:
-        diff = sorted(k for k in set(config) | set(state.get("config", {}))
-                      if config.get(k) != state.get("config", {}).get(k))
+    stored = {k: v for k, v in (state.get("config") or {}).items() if k in config or k not in IGNORED}
+    if stored != config:
+        diff = sorted(k for k in set(config) | set(stored) if config.get(k) != stored.get(k))
         raise CheckpointError(f"checkpoint {path}: made by another design (differs in {', '.join(diff)})")
     return state

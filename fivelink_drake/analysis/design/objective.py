@@ -59,6 +59,16 @@ def unsaturated(model):
     return dataclasses.replace(model, torque_limit=math.inf, name=model.name + "-unsaturated")
 
 
+def without_rough_scuff(model):
+    """`model` without the scuffing failure in its lives (``design --no-rough-scuff``). Under the
+    ramp-through-the-stance-foot terrain the trailing foot starts each step on the previous
+    ramp, so whenever the slope decreases it starts L sin(Δs) below the new one (≈ 0.9 cm per
+    degree for a 0.5 m step) and the no-tolerance rule fails about every second step of any
+    controller on any rough terrain (docs/design.md); the nominal check keeps the rule."""
+    return dataclasses.replace(model, failures=dataclasses.replace(model.failures, scuff=False),
+                               name=model.name + "-no-rough-scuff")
+
+
 def _over(value, bound) -> float:
     return max(0.0, value / bound - 1.0)
 

@@ -28,6 +28,9 @@ def provenance(state: dict, model, config, start: str, remeasured=None) -> list:
              f"budget: {config.generations} generations x {config.popsize} candidates, {config.lives} lives capped "
              f"at {config.horizon} steps per candidate and terrain; sigma0 {config.sigma0:g}; margin {config.margin:g}",
              f"start: {start}; searched: {', '.join(config.params)}",
+             "lives fail on scuffing" if config.rough_scuff else
+             "lives do not fail on scuffing (--no-rough-scuff: the ramp terrain's trailing-foot artifact); "
+             "the nominal level step does not scuff",
              f"search best (generation {b['generation'] + 1}, biased upward by selection): score {b['score']:.6g}",
              "objective history (generation: best, median, admissible/candidates):"]
     lines += [f"  {h['generation'] + 1}: {h['best']:.6g}, {h['median']:.6g}, {h['admissible']}/{h['candidates']}"
@@ -38,7 +41,7 @@ def provenance(state: dict, model, config, start: str, remeasured=None) -> list:
                      f"impact |Ft/Fn| {d['impulse_ratio']:.4g}, scuff depth {d['scuff_depth']:.3g} m, "
                      f"speed {d['speed']:.4g} m/s")
     for r in remeasured or ():
-        lines.append(f"re-measured on fresh seeds, {r['terrain']} deg: mean life {r['mean']:.5g} steps "
+        lines.append(f"re-measured on fresh seeds, {r['terrain']} deg, model {r['model']}: mean life {r['mean']:.5g} steps "
                      f"(95% {r['ci95'][0]:.5g}..{r['ci95'][1]:.5g}; {r['lives']} lives capped at {r['cap']}, "
                      f"{r['failures']} failures, {r['estimator']})")
     return lines

@@ -39,13 +39,20 @@ class DesignConfig:
     name: str = "designed"
     params: tuple = PARAMETERS
     terrains: tuple = (Terrain(0.0, 2.0),)
-    lives: int = 24
-    horizon: int = 300
+    lives: int = 16
+    horizon: int = 200
     popsize: int = 12
-    generations: int = 20
-    sigma0: float = 0.15
+    generations: int = 40
+    sigma0: float = 0.06
     seed: int = 0
     margin: float = 0.03
+    rough_scuff: bool = True
+
+    def life_model(self, model):
+        """The model the lives walk under: `model`, or with ``rough_scuff`` False the same without
+        its scuffing failure (`objective.without_rough_scuff`; the nominal check keeps it)."""
+        from .objective import without_rough_scuff
+        return model if self.rough_scuff else without_rough_scuff(model)
 
     def record(self) -> dict:
         """Plain data of every setting (what a checkpoint must match and the output records)."""
@@ -64,7 +71,8 @@ def evaluate(U, box: Box, model, config: DesignConfig, generation: int, executor
     for i, res in executor.run(tasks, fn=nominal_check):
         checks[i] = res
     ok = [i for i, c in enumerate(checks) if c["violation"] == 0.0]
-    jobs = [life_job(checks[i]["x"], entries[i], config.name, model, t, config.lives, config.horizon,
+    walk = config.life_model(model)
+    jobs = [life_job(checks[i]["x"], entries[i], config.name, walk, t, config.lives, config.horizon,
                      generation_seed(config.seed, generation, j)) for i in ok for j, t in enumerate(config.terrains)]
     workers = getattr(executor, "workers", 1)
     tables = simulate_many(executor, jobs, chunk=max(1, math.ceil(config.lives / workers))) if jobs else []
@@ -90,10 +98,17 @@ def _summary(generation: int, records: list, wall: float) -> dict:
             "wall_s": wall}
 
 
+def _record(box, model, config) -> dict:
+    """What a checkpoint must match to be resumed: every setting but the number of generations
+    (a resume may extend a finished design: generation k's candidates do not depend on it)."""
+    return {k: v for k, v in config.record().items() if k != "generations"} | {
+        "box": list(box.params), "base": box.base, "model": model.digest()}
+
+
 def _new_state(u0, config: DesignConfig) -> dict:
     import cma
     opts = {"bounds": [0.0, 1.0], "popsize": config.popsize, "seed": config.seed + 1, "verbose": -9,
-            "maxiter": config.generations, "tolfun": 0.0, "tolx": 0.0, "tolflatfitness": 10**9,
+            "maxiter": 10**9, "tolfun": 0.0, "tolx": 0.0, "tolflatfitness": 10**9,
             "tolfunhist": 0.0, "tolstagnation": 10**9}
     es = cma.CMAEvolutionStrategy(list(u0), config.sigma0, opts)  # seeds numpy's global generator
     return {"es": es, "np_state": np.random.get_state(), "generation": 0, "history": [], "best": None,
@@ -106,7 +121,7 @@ def design(box: Box, u0, model, config: DesignConfig, executor, checkpoint_path=
 
     evaluated: per admissible candidate (score, its nominal diagnostics) for the figures; best:
     the best record ({u, entry, score, check, lives, generation})."""
-    record = config.record() | {"box": list(box.params), "base": box.base, "model": model.digest()}
+    record = _record(box, model, config)
     if resume:
         state = checkpoint.load(checkpoint_path, record)
     else:
@@ -136,12 +151,15 @@ def design(box: Box, u0, model, config: DesignConfig, executor, checkpoint_path=
     return state
 
 
-def remeasure(best: dict, model, config: DesignConfig, lives: int, cap: int, executor=None, progress=False) -> list:
-    """The winner's lives on fresh seeds: per terrain {terrain, mean, ci95, failures, steps,
-    lives, censored, median} (geometric MLE; every life run to failure or to `cap` steps)."""
+def remeasure(best: dict, model, config: DesignConfig, lives: int, cap: int, executor=None, progress=False,
+              terrains=None) -> list:
+    """The winner's lives on fresh seeds under `model` as given (its full failure set): per
+    terrain (default the design's) {terrain, mean, ci95, failures, steps, lives, censored,
+    median, causes} (geometric MLE; every life run to failure or to `cap` steps)."""
     from ..truth.montecarlo import simulate_many, simulate_lives
+    terrains = config.terrains if terrains is None else terrains
     jobs = [life_job(best["check"]["x_start"], best["entry"], config.name, model, t, lives, cap,
-                     generation_seed(config.seed, REMEASURE_TAG, j)) for j, t in enumerate(config.terrains)]
+                     generation_seed(config.seed, REMEASURE_TAG, j)) for j, t in enumerate(terrains)]
     for job in jobs:
         job["walkers"] = min(512, lives)
     if executor is None:
@@ -149,8 +167,8 @@ def remeasure(best: dict, model, config: DesignConfig, lives: int, cap: int, exe
     else:
         tables = simulate_many(executor, jobs, progress=progress, chunk=max(1, math.ceil(lives / (4 * getattr(executor, "workers", 1)))))
     out = []
-    for t, table in zip(config.terrains, tables):
+    for t, table in zip(terrains, tables):
         T, F = table_totals(table)
-        out.append({"terrain": t.label(), "lives": int(lives), "cap": int(cap), "censored": int(table.censored.sum()),
+        out.append({"terrain": t.label(), "model": model.name, "lives": int(lives), "cap": int(cap), "censored": int(table.censored.sum()),
                     "median": float(np.median(table.lengths)), "causes": dict(table.causes), **geometric_mle(T, F)})
     return out
