@@ -81,7 +81,7 @@ def test_candidate_entry_is_the_start_controller(paper_box):
     assert np.allclose(mine.as_array(), c1.as_array(), atol=1e-8)
     sub = space.Box(("q2_ref", "k_q3"), box.base)
     e = sub.entry([0.0, 1.0])
-    assert e["q2_ref"] == 200.0 and e["k"][1] == 200.0 and e["q5_ref"] == -60.0 and e["k"][0] == 50.0
+    assert e["q2_ref"] == 200.0 and e["k_q3"] == 200.0 and e["q5_ref"] == -60.0 and e["k_q2"] == 50.0
 
 
 # --- admissibility ------------------------------------------------------------------------------
@@ -168,7 +168,7 @@ def test_killed_design_resumes_to_the_same_result(tmp_path):
     assert (tmp_path / "cut.toml").read_text() == text
     assert "objective history" in text and "re-measured on fresh seeds" in text
     cset = load_controller_set(tmp_path / "whole.toml")
-    assert cset.names == ("designed",) and len(cset.gains[0]["k"]) == 4
+    assert cset.names == ("designed",) and set(cset.gains[0]) == set(space.PARAMETERS[5:])
 
 
 def test_lives_without_rough_scuff_keep_the_nominal_rule(paper_box, limits_model):

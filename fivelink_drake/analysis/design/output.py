@@ -61,7 +61,7 @@ def combine(out, paths, name="designed", description="") -> str:
     for p in paths:
         cset = load_controller_set(p)
         for i, n in enumerate(cset.names):
-            data["controllers"][n] = {**cset.references[i], **{g: list(v) for g, v in cset.gains[i].items()}}
+            data["controllers"][n] = {**cset.references[i], **cset.gains[i]}
         header += [f"--- {', '.join(cset.names)} ({Path(p).name}) ---"]
         header += [line[2:] if line.startswith("# ") else line.lstrip("#") for line in Path(p).read_text().splitlines()
                    if line.startswith("#")]

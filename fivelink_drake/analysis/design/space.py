@@ -35,10 +35,9 @@ import math
 
 import numpy as np
 
-from ...control.sets import GAINS, REFERENCES, controller_set_from_data
+from ...control.sets import GAIN_KEYS, GAINS, OUTPUTS, REFERENCES, controller_set_from_data
 
-OUTPUTS = ("q2", "q3", "q4", "q5")  # Table II's columns, the gains' order in a controller-set file
-PARAMETERS = REFERENCES + tuple(f"{g}_{o}" for g in GAINS for o in OUTPUTS)
+PARAMETERS = REFERENCES + GAIN_KEYS  # the names of a controller-set file's keys
 _GAIN_BOUNDS = {"tau": (0.02, 0.6, True), "k": (2.0, 200.0, True), "alpha": (0.5, 0.95, False)}
 BOUNDS = {"q2_ref": (200.0, 290.0, False), "q3_ref": (-30.0, 5.0, False), "q4_ref1": (-90.0, -10.0, False),
           "q4_ref2": (-20.0, 5.0, False), "q5_ref": (-70.0, 10.0, False),
@@ -106,10 +105,10 @@ class Box:
         return out
 
     def entry(self, u) -> dict:
-        """The ``[controllers.NAME]`` table of u (references deg, tau/k/alpha lists), rounded to
-        1e-9 so the file's text reads back to the same numbers."""
-        v = {k: round(x, 9) for k, x in self.values(u).items()}
-        return {**{k: v[k] for k in REFERENCES}, **{g: [v[f"{g}_{o}"] for o in OUTPUTS] for g in GAINS}}
+        """The ``[controllers.NAME]`` table of u (references in deg, the 12 per-output gain keys),
+        rounded to 1e-9 so the file's text reads back to the same numbers."""
+        v = self.values(u)
+        return {k: round(v[k], 9) for k in PARAMETERS}
 
 
 def candidate_set(entry: dict, name: str, model, description: str = ""):
