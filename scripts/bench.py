@@ -167,6 +167,31 @@ def main(argv=None):
         for m in maps:
             print(f"{'':14s} ({m}: {r[m, 'rhs']:.0f} RHS evals/step, {100 * r[m, 'fail_frac']:.1f}% of rows fail; "
                   f"reference agrees on outcome {r[m, 'agree']})")
+    print(design_cost())
+
+
+def design_cost() -> str:
+    """`fivelink design`'s cost per candidate: the nominal check of an inadmissible one (the
+    paper's controller 1 under --model limits) and of an admissible one (designed.toml's level)
+    with the default 16 lives capped at 200 steps on N(0, 2) deg (scuffing off in the lives)."""
+    from fivelink_drake.analysis.design.objective import Terrain, life_job, nominal_check, without_rough_scuff
+    from fivelink_drake.analysis.design.space import PARAMETERS, start_box
+    from fivelink_drake.analysis.truth.montecarlo import simulate_lives
+    from fivelink_drake.control.sets import load_controller_set
+    from fivelink_drake.model.spec import load_model
+    model = load_model("limits")
+    times = []
+    for name, cid in (("paper", "c1"), ("designed", "level")):
+        box, u0 = start_box(load_controller_set(name, model=model), cid, PARAMETERS)
+        t = time.perf_counter()
+        check = nominal_check(box.entry(u0), "x", model, 0.03)
+        times.append(time.perf_counter() - t)
+    job = life_job(check["x"], box.entry(u0), "x", without_rough_scuff(model), Terrain(0.0, 2.0), 16, 200, 0)
+    t = time.perf_counter()
+    table = simulate_lives(**job)
+    lives = time.perf_counter() - t
+    return (f"design, one candidate: nominal check {times[0]:.2f} s (paper c1, inadmissible); {times[1]:.2f} s + "
+            f"16 lives capped at 200 on N(0, 2) {lives:.1f} s ({table.steps} steps, designed level, admissible)")
 
 
 if __name__ == "__main__":

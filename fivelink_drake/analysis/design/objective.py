@@ -15,7 +15,9 @@ read off that step's diagnostics with a margin m (`--margin`, default 0.03). The
 limit) is 0 for an admissible candidate. One that has no gait gets V = 100 + 1 − k/100 (k: the
 settling steps it walked before falling) and one whose diagnostics are not finite V = 100 (a
 gait's own V is capped at 99, so having a gait always ranks above having none); one
-with V = 0 whose nominal step still fails under the full model (e.g. a timeout) V = 1e-3. An
+with V = 0 whose nominal step still fails under the full model (e.g. a timeout), or that falls
+when settled from its reference guess under the saturating model (as ``--controllers FILE``
+settles it), V = 1e-3. An
 inadmissible candidate scores −V, below every admissible one (whose score is ≥ 1 step): CMA-ES
 ranks candidates only, so the grading leads the search from the paper's inadmissible
 controllers towards the admissible region. With a gait under the limit (peak ≤ u_max) the
@@ -115,9 +117,12 @@ def nominal_check(entry: dict, name: str, model, margin: float) -> dict:
     v, terms = violation(diag, model, margin)
     reason = ", ".join(f"{k} {t:.3g}" for k, t in terms.items() if t > 0)
     if v == 0.0:
-        code = int(step_rows(gait.x[None], [1], [0.0], False, model, candidate_set(entry, name, model))["codes"][0])
+        mine = candidate_set(entry, name, model)
+        code = int(step_rows(gait.x[None], [1], [0.0], False, model, mine)["codes"][0])
         if code:
             v, reason = 1e-3, f"nominal step fails under the model (code {code})"
+        elif name not in level_gaits(mine, model)[0]:  # what `--controllers FILE --model M` settles
+            v, reason = 1e-3, "no level-ground gait when settled under the saturating model"
     d = {"peak_torque": float(np.max(np.abs(diag.peak_torque))), "max_friction_ratio": diag.max_friction_ratio,
          "impulse_ratio": diag.impulse_ratio, "scuff_depth": diag.scuff_depth, "min_normal_force": diag.min_normal_force,
          "liftoff_velocity": diag.liftoff_velocity, "step_length": gait.step_length, "step_time": gait.step_time,
