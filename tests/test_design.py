@@ -187,3 +187,12 @@ def test_bad_input_is_one_line(tmp_path):
     (tmp_path / "y.ckpt").write_bytes(b"not a pickle")
     bad = subprocess.run(_design(tmp_path / "y.toml", "--resume"), cwd=ROOT, capture_output=True, text=True)
     assert bad.returncode == 2 and "cannot be read" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_nominal_row_and_cost_of_transport(limits_model):
+    """The table's row of the paper's controller 1: inadmissible under the limits, its commanded
+    torque (not the clipped one) and a positive finite cost of transport."""
+    from fivelink_drake.analysis.design.measure import nominal_row
+    row = nominal_row(load_controller_set("paper", model=limits_model), "c1", limits_model)
+    assert not row["admissible"] and row["peak_torque"] > 300 and row["friction"] > 2
+    assert 0 < row["cot"] < 10 and row["speed"] == pytest.approx(0.874, rel=0.03)
