@@ -118,18 +118,20 @@ fidelity: $(STAMP)
 # configs/controllers/designed.toml (docs/design.md): three `fivelink design` runs under the limits
 # model (scuffing off in the lives: the ramp terrain's trailing-foot artifact, docs/design.md),
 # each resumable; down starts from the level design's best after 50 generations. Then joined.
+LEVEL_GENERATIONS ?= 62
+UP_GENERATIONS ?= 81
 DESIGN = $(BIN)/fivelink design --model limits --no-rough-scuff --executor process --remeasure-lives 1000
 design: $(STAMP)
 	mkdir -p $(OUT)/design
 	$(DESIGN) --mu 0 --sigma 2 --name level --generations 50 --workers 2 --remeasure-lives 0 \
 		--out $(OUT)/design/level.toml $(if $(wildcard $(OUT)/design/level.ckpt),--resume,)
 	cp $(OUT)/design/level.toml $(OUT)/design/level50.toml
-	$(DESIGN) --mu 0 --sigma 2 --name level --generations $(LEVEL_GENERATIONS) --workers 2 --remeasure-cap 1000 \
+	$(DESIGN) --mu 0 --sigma 2 --name level --generations $(LEVEL_GENERATIONS) --workers 2 --remeasure-cap 30 \
 		--out $(OUT)/design/level.toml --resume
-	$(DESIGN) --mu 4 --sigma 2 --name up --start 2 --generations $(UP_GENERATIONS) --workers 2 --remeasure-cap 1000 \
+	$(DESIGN) --mu 4 --sigma 2 --name up --start 2 --generations $(UP_GENERATIONS) --workers 2 --remeasure-cap 30 \
 		--out $(OUT)/design/up.toml $(if $(wildcard $(OUT)/design/up.ckpt),--resume,)
 	$(DESIGN) --mu -4 --sigma 1.5 --name down --controllers $(OUT)/design/level50.toml --start level --lives 12 \
-		--horizon 120 --generations 6 --workers 2 --remeasure-cap 200 \
+		--horizon 120 --generations 6 --workers 2 --remeasure-cap 30 \
 		--out $(OUT)/design/down.toml $(if $(wildcard $(OUT)/design/down.ckpt),--resume,)
 	$(BIN)/python -m fivelink_drake.analysis.design.output configs/controllers/designed.toml \
 		$(OUT)/design/level.toml $(OUT)/design/up.toml $(OUT)/design/down.toml
