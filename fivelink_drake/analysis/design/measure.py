@@ -8,7 +8,9 @@ the commanded ones), and the mechanical cost of transport of that step,
     CoT = ∫ Σ_i |u_i q̇_i| dt / (m g d)     (i = the four actuated joints q1..q4, m the total mass,
                                              d the step length)
 
-integrated (trapezoid) over the Drake walker's samples of one step from the nominal state.
+integrated (trapezoid) over the Drake walker's samples of one step from the nominal state, walked
+without the torque limit and without the optional failures (so the paper's controllers, which
+break the limits, still have a step to measure).
 """
 from __future__ import annotations
 
@@ -17,9 +19,12 @@ import numpy as np
 
 def cost_of_transport(cset, cid: int, x0, model) -> float:
     """CoT of one Drake-walker step of controller `cid` of `cset` from pre-impact x0 on level ground."""
+    import dataclasses
+
+    from ...model.spec import FailureSet
     from ...sim.walker import Walker, WalkerOptions
     from .objective import unsaturated
-    free = unsaturated(model)
+    free = dataclasses.replace(unsaturated(model), failures=FailureSet())  # the step walked to its touchdown
     log = Walker(controllers=cset.by_id(), options=WalkerOptions(record_trajectory=True), model=free).walk(x0, 1, cid)
     t = np.array([s[0] for s in log.samples])
     x = np.array([s[1] for s in log.samples])
