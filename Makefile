@@ -5,16 +5,19 @@ BIN := $(VENV)/bin
 OUT ?= out
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test docs bench parity mesh mesh-c1 mesh-c2 mesh-paper mesh-family4 mesh-family8 validate-family4 validate-family8 how-many validate validate-c1 validate-c2 fidelity design clean
+.PHONY: venv demo test docs bench parity contact-parity mesh mesh-c1 mesh-c2 mesh-paper mesh-family4 mesh-family8 validate-family4 validate-family8 how-many validate validate-c1 validate-c2 fidelity design clean
 
 venv: $(STAMP)
 
-# compileall: bytecode written once (with PYTHONDONTWRITEBYTECODE set, every command would compile the package, ~0.1 s)
+# compileall: bytecode written once (with PYTHONDONTWRITEBYTECODE set, every command would compile the package, ~0.1 s);
+# fast.warmup: the step map's kernels compiled once into numba's cache (~1.5 min of CPU here), so
+# the first walk/mesh of a fresh install loads them in seconds (fivelink_drake/fast/warmup.py)
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -e '.[test]'
 	$(BIN)/python -m compileall -q fivelink_drake
+	$(BIN)/python -m fivelink_drake.fast.warmup
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -42,6 +45,10 @@ bench: $(STAMP)
 
 parity: $(STAMP)
 	$(BIN)/python scripts/parity.py --rows 500 --accuracy 1e-5
+
+# the rigid-impact idealization against Drake's compliant contact (docs/contact.md; ~1 h on 2 busy cores, resumable)
+contact-parity: $(STAMP)
+	nice -n 5 $(BIN)/python scripts/contact_parity.py --rows 200 --out $(OUT)/contact_parity
 
 mesh: $(STAMP)
 	mkdir -p $(OUT)

@@ -39,11 +39,13 @@ def test_shipped_urdf_is_the_literal_models(literal):
     assert URDF_PATH.read_text() == literal.urdf()
 
 
-def test_literal_model_is_bit_identical_to_the_shipped_reading(literal):
+def test_the_default_model_is_the_literal_file(literal):
+    """No argument, None and the literal ModelSpec are one model: the same Table I, controllers
+    and step map, bit for bit (the model is always a ModelSpec, read from models/literal.toml)."""
     from fivelink_drake.control.params import CONTROLLERS, controllers_digest, controllers_from_model
     from fivelink_drake.fast.stepmap import FastStepMap, walk_rows
-    from fivelink_drake.model.table import table_i
-    np.testing.assert_array_equal(table_i(literal), table_i())
+    assert FastStepMap().model == FastStepMap(model=None).model == literal
+    np.testing.assert_array_equal(FastStepMap().P, literal.parameters().as_array())
     assert controllers_digest(controllers_from_model(literal)) == controllers_digest(CONTROLLERS)
     old, new = FastStepMap(), FastStepMap(model=literal)
     X, c, s = walk_rows(60, old, seed=3, walkers=12)
@@ -101,8 +103,8 @@ def test_with_value_sets_one_parameter(literal):
 def test_friction_failure_set_fails_the_nominal_gait(literal):
     """The literal gait needs |Ft/Fn| ~ 2.8 at the stance foot: with friction as a failure the
     nominal level step slips; without, it walks."""
-    from fivelink_drake.analysis.mesh.executors import failure_names, step_rows
-    from fivelink_drake.analysis.mesh.executors import settled_nominal
+    from fivelink_drake.analysis.executors import failure_names, step_rows
+    from fivelink_drake.analysis.executors import settled_nominal
     x0 = settled_nominal(1)
     strict = patched(literal, {"failures.friction": True}, "friction")
     free = step_rows(x0[None], [1], [0.0], model=literal)
@@ -145,7 +147,7 @@ def test_cli_refuses_bad_models_and_parameters(args, words):
 def test_a_mesh_records_its_model_and_refuses_another(literal, tip_foot, tmp_path):
     from fivelink_drake.analysis.mesh.artifact import load_mesh, mesh_model
     from fivelink_drake.analysis.mesh.config import MeshConfig
-    from fivelink_drake.analysis.mesh.executors import make_executor
+    from fivelink_drake.analysis.executors import make_executor
     from fivelink_drake.analysis.mesh.build import build_mesh, model_hash, observe_seed_states
     cfg = tmp_path / "tiny.toml"
     cfg.write_text("[mesh]\ncontrollers = [2]\nslope_min_deg = 0.0\nslope_max_deg = 2.0\nslope_step_deg = 2.0\n"

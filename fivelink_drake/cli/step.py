@@ -6,7 +6,7 @@ import sys
 
 import numpy as np
 
-from .args import output_file, show_progress
+from .args import blame, output_file, show_progress
 from .options import examples, model_or_none, question_set
 
 
@@ -19,8 +19,9 @@ def add(sub):
         epilog=examples("fivelink step --in rows.csv --out results.csv",
                          "rows.csv: controller,slope_deg,q1,q2,q3,q4,q5,qd1,qd2,qd3,qd4,qd5 (deg, deg/s)",
                          "          1,0,212.73,267.5,0,0,-60.1,-130.8,0,0.24,0.05,0.5"))
-    step.add_argument("--engine", default="fast", choices=["fast", "drake"],
-                      help="fast (compiled, batched) or drake (reference, about 1 row a second)")
+    step.add_argument("--engine", default="fast", choices=["fast", "drake", "contact"],
+                      help="fast (compiled, batched), drake (reference, about 1 row a second) or contact "
+                           "(compliant contact, about 2 rows a second; the model file's [contact] keys)")
     step.add_argument("--in", dest="rows", required=True, metavar="ROWS",
                       help="CSV or .npy rows: controller, slope_deg, q1..q5 (deg), qd1..qd5 (deg/s)")
     step.add_argument("--out", dest="results", required=True, metavar="RESULTS",
@@ -31,13 +32,16 @@ def add(sub):
 def run(args):
     from tqdm import tqdm
 
+    from ..analysis.mesh.executors import step_map
     from ..engines import step_rows
     from ..fast.rows import read_rows, write_results
     from ..fast.failures import failure_names
 
     results = output_file("--out", args.results, (".csv", ".npy"))
     cset = question_set(args)  # the rows' controller ids are ids of --controllers' set
-    X, controllers, slopes = read_rows(args.rows)
+    with blame("--in"):  # the rows read, and their controller ids and slopes checked before any work
+        X, controllers, slopes = read_rows(args.rows)
+        step_map(model_or_none(args), cset).validate(X, controllers, slopes)
     from ..sim.plausible import far_rows_warning  # rows far from every walking state (radians for degrees?)
     far = far_rows_warning(X, model_or_none(args))
     if far:

@@ -25,17 +25,17 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import PlanarJoint, RevoluteJoint, WeldJoint
 
-from .parameters import URDF_PATH, ModelParameters
+from .parameters import ModelParameters
+from .spec import load_model
 
 AXIS = np.array([0.0, -1.0, 0.0])  # every joint turns about -y: counterclockwise in the x-z view
 LEGS = ("a", "b")
 
 
 def _parse(plant: MultibodyPlant, model=None):
-    """Add the walker of `model` (a `model.spec.ModelSpec`; None: models/rabbit.urdf, the
-    literal reading) to `plant`, with the model's gravity."""
-    if model is None:
-        return Parser(plant).AddModels(str(URDF_PATH))[0]
+    """Add the walker of `model` (a `model.spec.ModelSpec`; None: the literal model) to
+    `plant`, from its URDF text, with the model's gravity."""
+    model = load_model(model)  # None: the literal model (models/rabbit.urdf is its rendering)
     instance = Parser(plant).AddModelsFromString(model.urdf(), "urdf")[0]
     plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -model.parameters().g])
     return instance
@@ -47,14 +47,22 @@ def make_floating_plant(scene_graph=None, model=None) -> MultibodyPlant:
     plant = MultibodyPlant(time_step=0.0)
     if scene_graph is not None:
         plant.RegisterAsSourceForSceneGraph(scene_graph)
-    _parse(plant, model)
+    add_planar_walker(plant, model)
+    plant.Finalize()
+    return plant
+
+
+def add_planar_walker(plant: MultibodyPlant, model=None):
+    """Add the walker of `model` to the unfinalized `plant` on the planar joint ``torso_planar``
+    (world x-z plane → torso: hip x, z in m and the torso angle in rad, about -y); returns the
+    model instance. `make_floating_plant` and the compliant-contact engine (`sim.contact`) use it."""
+    instance = _parse(plant, model)
     # A frame whose x-y plane is the world x-z plane and whose z axis is world -y.
     R = RotationMatrix.MakeXRotation(np.pi / 2)
     F = plant.AddFrame(_offset("xz_plane_world", plant.world_frame(), R))
     M = plant.AddFrame(_offset("xz_plane_torso", plant.GetFrameByName("torso"), R))
     plant.AddJoint(PlanarJoint("torso_planar", F, M, damping=np.zeros(3)))
-    plant.Finalize()
-    return plant
+    return instance
 
 
 def make_pinned_plant(model=None) -> MultibodyPlant:

@@ -9,7 +9,7 @@ SceneGraph drawn by Drake's `MeshcatVisualizer` (`visualize=True`).
   foot, stopped at the next touchdown: a `StepRecord` with the next pre-impact state or a
   failure cause, and the step's diagnostics.
 * ``walker.walk(x0, steps, controller_or_policy, terrain, seed)``: many steps in one
-  ``Simulator.AdvanceTo``; a `WalkLog`. The policy may be a `sim.policy.Chooser` (the analysis
+  ``Simulator.AdvanceTo``; a `WalkLog`. The policy may be a `policy.Chooser` (the analysis
   policies are), choosing each step's controller from the state and the step's slope.
 
 ``Walker(model=spec)`` runs a model file (`model.spec.ModelSpec`, e.g. ``load_model("literal")``)
@@ -23,7 +23,9 @@ Per-step diagnostics are sampled after every integrator step (peak |u| per joint
 largest |Ft/Fn| and the smallest Fn in N of the ground reaction at the stance foot, the deepest
 penetration of the swing foot below the ground before touchdown is armed, in m) or computed at
 the impact that starts the step (|Ft/Fn| of the impulse, lift-off velocity of the trailing foot
-along the ground normal in m/s).
+along the ground normal in m/s). The cost of transport ∫Σ|u_i q̇_i| dt / (m g length) (u_i on the
+actuated relative joints q1..q4; m the total mass) is the trapezoid rule on those samples, the
+step's post-impact state its first (`fast.step` accumulates the same integral on its own samples).
 """
 from __future__ import annotations
 
@@ -35,14 +37,16 @@ from pydrake.systems.analysis import Simulator, ApplySimulatorConfig, SimulatorC
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 
 from ..checks import check_accuracy, is_real
-from ..control.params import CONTROLLERS, controllers_from_model
+from ..control.params import controllers_from_model
+from ..control.sets import controller_id
 from ..control.smc import SlidingModeController
 from ..model.dynamics import SwingDynamics
 from ..model.impact import ImpactModel
+from ..model.spec import MAX_STEP_TIME_S, load_model
 from ..model.terrain import Level, Terrain, check_slope, ramp
 from .hybrid import FiveLinkHybrid, ImpactEvent, Mode
-from .log import StepDiagnostics, StepRecord, WalkLog, check_state
-from .policy import make_policy
+from ..records import StepDiagnostics, StepRecord, WalkLog, check_state
+from ..policy import make_policy
 
 
 @dataclasses.dataclass(frozen=True)
@@ -74,7 +78,7 @@ class WalkerOptions:
     integrator: str = "runge_kutta3"
     accuracy: float = 1e-4
     max_step_size: float = 1e-2
-    max_step_time: float = 3.0
+    max_step_time: float = MAX_STEP_TIME_S
     friction_limit: float | None = None
     check_liftoff: bool = False
     record_trajectory: bool = False
@@ -124,8 +128,6 @@ def options_for_model(options: WalkerOptions | None, model) -> WalkerOptions:
     ``no_liftoff``), at the same thresholds.
     """
     base = options if options is not None else WalkerOptions()
-    if model is None:
-        return base
     f, mu = model.failures, float(model.mu_s)
     implied = {"friction_limit": mu if f.friction else None,
                "impact_friction_limit": None if f.impact_friction == f.friction else (mu if f.impact_friction else math.inf),
@@ -143,26 +145,18 @@ class Walker:
 
     controllers: {id: ControllerParams} (default: the model's, or the shipped `CONTROLLERS`);
     options: `WalkerOptions`; meshcat: a `Meshcat` to draw into (playback); model: a model
-    file's name, path or `model.spec.ModelSpec` (None: models/rabbit.urdf and the shipped
-    controllers, no optional failures), its failure set merged into options by
-    `options_for_model`.
+    file's name, path or `model.spec.ModelSpec` (default: the literal model,
+    models/literal.toml), its failure set merged into options by `options_for_model`.
     """
 
     def __init__(self, controllers=None, options: WalkerOptions | None = None, meshcat=None, model=None):
-        if model is not None:
-            from ..model.spec import load_model
-            model = load_model(model)
-        self.model = model
+        self.model = model = load_model(model)
         if controllers is None:
-            controllers = CONTROLLERS if model is None else controllers_from_model(model)
+            controllers = controllers_from_model(model)
         self.controllers = dict(controllers)
-        self.options = options_for_model(options, model) if model is not None else (options or WalkerOptions())
-        if model is None:
-            self.dynamics = SwingDynamics()
-            self.impact = ImpactModel(self.dynamics)
-        else:
-            self.dynamics = SwingDynamics(model=model)
-            self.impact = ImpactModel(self.dynamics, model=model)
+        self.options = options_for_model(options, model)
+        self.dynamics = SwingDynamics(model=model)
+        self.impact = ImpactModel(self.dynamics, model=model)
         self._terrain, self._policy = Level(), make_policy(1, self.controllers)
         self._events: list[ImpactEvent] = []
         self._progress = None
@@ -171,15 +165,14 @@ class Walker:
             _Delegate(self, "_terrain"), lambda *a: self._policy(*a), self.dynamics, self.impact,
             self.options.max_step_time, self._on_event, self._impact_failure, controllers=self.controllers))
         self.controller = builder.AddSystem(SlidingModeController(
-            self.controllers, SwingDynamics() if model is None else SwingDynamics(model=model)))
+            self.controllers, SwingDynamics(model=model)))
         builder.Connect(self.hybrid.GetOutputPort("state"), self.controller.state_port)
         builder.Connect(self.hybrid.GetOutputPort("mode"), self.controller.mode_port)
         builder.Connect(self.controller.GetOutputPort("torque"), self.hybrid.torque_port)
         self.meshcat, self.visualizer = meshcat, None
         if meshcat is not None:
             from .playback import add_visualization
-            self.visualizer = (add_visualization(builder, self.hybrid, meshcat) if model is None
-                               else add_visualization(builder, self.hybrid, meshcat, model=model))
+            self.visualizer = add_visualization(builder, self.hybrid, meshcat, model=model)
         self.diagram = builder.Build()
         self.simulator = Simulator(self.diagram)
         ApplySimulatorConfig(SimulatorConfig(
@@ -195,7 +188,7 @@ class Walker:
     # --- public API ---------------------------------------------------------------------------------
     def step(self, x_pre, controller: int, slope_deg: float) -> StepRecord:
         """One step of the Poincaré map from pre-impact x_pre on a ramp of slope_deg."""
-        self._check_controller(controller)
+        controller = self._check_controller(controller)
         check_slope(slope_deg)
         log = self._run(x_pre, 1, make_policy(controller, self.controllers), _SingleRamp(slope_deg))
         return log.records[0]
@@ -205,7 +198,7 @@ class Walker:
         """Walk up to `steps` steps from pre-impact x0.
 
         controller: an id (1, 2), ``"random"`` (uniform each step, seeded), a policy
-        ``f(x_pre, ground, step) -> id``, or a `sim.policy.Chooser` such as the analysis
+        ``f(x_pre, ground, step) -> id``, or a `policy.Chooser` such as the analysis
         policies (`analysis.questions.policies`: Fixed, Random, SimpleSwitching, Optimal), called with
         ``chooser_rng(seed, step)``, the state and the step's slope. terrain: a `Terrain` (default level).
         progress: optional callable, called with each touchdown's `ImpactEvent`.
@@ -221,9 +214,8 @@ class Walker:
         if self._progress is not None:
             self._progress(event)
 
-    def _check_controller(self, cid):
-        if isinstance(cid, bool) or cid not in self.controllers:
-            raise ValueError(f"unknown controller {cid!r}: choose one of {sorted(self.controllers)}")
+    def _check_controller(self, cid) -> int:
+        return controller_id(cid, self.controllers)  # an id, "2" or a name (e.g. "c2")
 
     def _impact_failure(self, result, ground, foot_world) -> str | None:
         """Failure cause of an impact under the feasibility options, or None: ``no_liftoff``
@@ -303,8 +295,14 @@ class Walker:
         F = self.dynamics.ground_reaction(x[:5], x[5:], qdd)
         t, n = m.ground.frame(m.foot[0])
         ft, fn = float(F @ t), float(F @ n)
-        scuff = None if m.armed else -m.clearance(self.hybrid.points(x[:5])["swing_foot"])
-        self._acc.setdefault(m.step, _Accumulator()).add(u, ft, fn, scuff)
+        scuff = None if m.armed else -m.trailing_clearance(self.hybrid.points(x[:5])["swing_foot"])
+        t = root_context.get_time()
+        if m.step not in self._acc:
+            self._acc[m.step] = _Accumulator()
+            if t > m.t_start:  # the step's first sample is its post-impact state
+                self._acc[m.step].add_power(m.t_start, self._post_impact_power(m))
+        self._acc[m.step].add(u, ft, fn, scuff)
+        self._acc[m.step].add_power(t, _power(u, x))
         if self.options.record_trajectory:
             self._log.add_sample(root_context.get_time(), x, m, u)
         o = self.options
@@ -314,6 +312,13 @@ class Walker:
                 self._fail_now(cause)
                 return EventStatus.ReachedTermination(self.hybrid, cause)
         return EventStatus.Succeeded()
+
+    def _post_impact_power(self, m) -> float:
+        impact = self._first_impact if m.step == 0 else next(
+            (ev.impact for ev in reversed(self._events) if ev.step == m.step - 1), None)
+        if impact is None or not np.all(np.isfinite(impact.x_plus)):
+            return math.nan
+        return _power(self.controller.torque(impact.x_plus, m.controller, m.phase), impact.x_plus)
 
     def _finish(self):
         """Turn touchdown events, accumulators and the final mode into step records."""
@@ -338,10 +343,17 @@ class Walker:
         diag = StepDiagnostics(duration=t_end - mode.t_start, length=length,
                                peak_torque=acc.peak.copy(), max_friction_ratio=acc.max_ratio,
                                min_normal_force=acc.min_fn, impulse_ratio=impulse_ratio,
-                               liftoff_velocity=liftoff, scuff_depth=max(acc.scuff, 0.0))
+                               liftoff_velocity=liftoff, scuff_depth=max(acc.scuff, 0.0),
+                               cost_of_transport=(acc.work / (self.dynamics.total_mass * self.dynamics.g * length)
+                                                  if length > 0 else math.nan))
         return StepRecord(index=mode.step, controller=mode.controller, slope_deg=mode.ground.slope_deg,
                           x_pre=None if failure else np.asarray(x_end), failure=failure,
                           x_end=np.asarray(x_end), t_end=t_end, foot=mode.foot, diagnostics=diag)
+
+
+def _power(u, x) -> float:
+    """Σ|u_i q̇_i| (W): the actuators' absolute power, u on the relative joints q1..q4."""
+    return float(np.abs(np.asarray(u) * np.asarray(x)[5:9]).sum())
 
 
 def _ratio(F, t, n) -> float:
@@ -353,6 +365,12 @@ class _Accumulator:
     def __init__(self):
         self.peak = np.zeros(4)
         self.max_ratio, self.min_fn, self.scuff = 0.0, math.inf, 0.0
+        self.work, self._t, self._p = 0.0, None, 0.0  # J, by the trapezoid rule; the last sample
+
+    def add_power(self, t, p):
+        if self._t is not None and t > self._t:
+            self.work += 0.5 * (p + self._p) * (t - self._t)
+        self._t, self._p = t, p
 
     def add(self, u, ft, fn, scuff):
         self.peak = np.maximum(self.peak, np.abs(u))

@@ -15,7 +15,9 @@ Two kinds, one life-length bookkeeping (`LifeTable`):
 
 Every launched life is run to its end (no bias from stopping at a time limit). A life that
 reaches `max_steps` is *censored*; `LifeTable` then reports the exponential (constant hazard)
-maximum-likelihood mean Σ lengths / failures and says so in `estimator`.
+maximum-likelihood mean Σ lengths / failures and says so in `estimator`. A simulated
+`LifeTable` also holds the cost of transport of the distance walked (the completed steps,
+`fast.step`): ``mean_cost_of_transport`` = Σ work / (m g Σ length).
 
 Reproducibility: life i draws its slopes and controllers from ``default_rng([seed, i])``, so
 results do not depend on the batch size.
@@ -73,7 +75,7 @@ def controller_chooser(spec, ids):
     policy with a look-ahead sees it only through its own noisy estimate) and, on the footstep
     task, its gap's near edge (m; only a policy with ``sees_gap`` is given it). `spec`: a fixed controller
     id, ``"random"`` (uniform each step), or such a callable (checked at each call)."""
-    from ...sim.policy import checked_choice
+    from ...policy import checked_choice
     ids = sorted(int(i) for i in ids)
     if callable(spec) and getattr(spec, "sees_gap", False):  # the footstep task's policies see the gap too
         return lambda rng, x, slope, gap=None: checked_choice(spec(rng, x, slope, gap), ids)
@@ -141,7 +143,8 @@ class LifeProgress:
 def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, ids=(1, 2),
                    check_liftoff: bool = False, max_steps: int = 1_000_000, walkers: int = 512,
                    seed: int = 0, progress: bool = False, failure_names=None, first_life: int = 0,
-                   executor=None, chunk: int = 256, model=None, controller_set=None, gaps=None) -> LifeTable:
+                   executor=None, chunk: int = 256, model=None, controller_set=None, gaps=None,
+                   observe=None) -> LifeTable:
     """Run `lives` lives of the compiled step map, each to failure (or `max_steps`).
 
     With an `executor` (`analysis.mesh.executors`: process pool or Dask) the lives run in chunks of
@@ -155,8 +158,10 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
     `control.sets.ControllerSet` whose ids `ids` and the policy's choices are (default the
     model's own controllers). gaps: a `questions.footstep.GapTask`: each step also draws its gap
     (after the slope, before the choice), and a step whose length lands in it fails as ``gap``.
+    observe: optional ``observe(rows)`` called with each batch's `step_rows` dict (serial only;
+    e.g. `truth.admissibility`'s per-step maxima).
     """
-    from ..mesh.executors import failure_names as names_fn, step_rows
+    from ..executors import failure_names as names_fn, step_rows
     lives, walkers, max_steps = int(lives), int(walkers), int(max_steps)
     if lives < 1 or walkers < 1 or max_steps < 1:
         raise ValueError("lives, walkers and max_steps must be positive integers")
@@ -165,10 +170,11 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
     if starts.shape != (lives, 10) or not np.all(np.isfinite(starts)):
         raise ValueError(f"start states must be a finite (10,) or ({lives}, 10) array, got {starts.shape}")
     choose = controller_chooser(controller, ids)
+    if executor is not None and observe is not None:
+        raise ValueError("simulate_lives: observe runs in this process only (executor=None)")
     if executor is not None:
-        job = {"starts": starts, "lives": lives, "slopes": slopes, "controller": controller, "ids": tuple(ids),
-               "check_liftoff": check_liftoff, "max_steps": max_steps, "walkers": walkers, "seed": seed,
-               "model": model, "controller_set": controller_set, "gaps": gaps}
+        job = life_job(starts, lives, slopes, controller, ids, check_liftoff, max_steps, walkers, seed, model,
+                       controller_set, gaps)
         return simulate_many(executor, [job], progress=progress, chunk=chunk)[0]
     names = failure_names or names_fn()
     lengths = np.zeros(lives, np.int64)
@@ -178,6 +184,7 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
     rngs = [None] * walkers
     X = np.zeros((walkers, 10))
     nxt, steps, t0 = 0, 0, time.perf_counter()
+    work_per_mg, distance = 0.0, 0.0
     bar = LifeProgress(lives, max_steps, progress)
 
     def launch(slot):
@@ -199,6 +206,11 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
         if gaps is not None:  # a step that lands in its gap fails (code -1)
             res["codes"] = np.where((res["codes"] == 0) & gaps.in_gap(res["length"], d), -1, res["codes"])
         steps += len(act)
+        if observe is not None:
+            observe(res)
+        walked = (res["codes"] == 0) & np.isfinite(res["cost_of_transport"])
+        work_per_mg += float(np.sum(res["cost_of_transport"][walked] * res["length"][walked]))
+        distance += float(np.sum(res["length"][walked]))
         lengths[slot_life[act]] += 1
         ended = []
         for j, i in enumerate(act):
@@ -215,12 +227,42 @@ def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, 
         running = slot_life[slot_life >= 0]
         bar.update(len(act), ended, lengths[running])
     bar.close()
-    return LifeTable(lengths, censored, dict(causes), time.perf_counter() - t0, steps)
+    return LifeTable(lengths, censored, dict(causes), time.perf_counter() - t0, steps,
+                     work_per_mg=work_per_mg, distance=distance)
+
+
+def life_job(starts, lives, slopes, controller, ids, check_liftoff, max_steps, walkers, seed, model,
+             controller_set, gaps) -> dict:
+    """A `simulate_lives` run as a dict of its arguments (a job of `simulate_many`; ``starts`` one
+    row per life): the one place the job's fields are named."""
+    return {"starts": starts, "lives": lives, "slopes": slopes, "controller": controller, "ids": tuple(ids),
+            "check_liftoff": check_liftoff, "max_steps": max_steps, "walkers": walkers, "seed": seed,
+            "model": model, "controller_set": controller_set, "gaps": gaps}
+
+
+def check_picklable(jobs, executor) -> None:
+    """Refuse, in one clear line, a callable controller that cannot be sent to `executor`'s worker
+    processes; each distinct controller is pickled once, however many jobs share it."""
+    if executor.name == "serial":
+        return
+    import pickle
+    seen = set()
+    for job in jobs:
+        spec = job["controller"]
+        if not callable(spec) or id(spec) in seen:
+            continue
+        seen.add(id(spec))
+        try:
+            pickle.dumps(spec)
+        except (pickle.PicklingError, AttributeError, TypeError):
+            raise ValueError("this policy cannot be sent to worker processes (not picklable): "
+                             "use the serial executor") from None
 
 
 def _chunk_task(job: dict, first_life: int):
     t = simulate_lives(**job, first_life=first_life)
-    return {"lengths": t.lengths, "censored": t.censored, "causes": t.causes, "steps": t.steps}
+    return {"lengths": t.lengths, "censored": t.censored, "causes": t.causes, "steps": t.steps,
+            "work_per_mg": t.work_per_mg, "distance": t.distance}
 
 
 def simulate_many(executor, jobs, predicted=None, progress=False, chunk: int = 256, tasks_per_worker: int = 8,
@@ -234,14 +276,7 @@ def simulate_many(executor, jobs, predicted=None, progress=False, chunk: int = 2
     the `LifeTable`s are those of `simulate_lives` without an executor, on every executor (each
     table's ``wall_s`` is the pool's until its last chunk). ``done(k, table)`` is called as each
     job's last chunk ends."""
-    for job in jobs:
-        if callable(job["controller"]) and executor.name != "serial":
-            import pickle
-            try:
-                pickle.dumps(job["controller"])
-            except (pickle.PicklingError, AttributeError, TypeError):
-                raise ValueError("this policy cannot be sent to worker processes (not picklable): "
-                                 "use the serial executor") from None
+    check_picklable(jobs, executor)
     cost = [max(1.0, min(float(p), j["max_steps"])) if p is not None and math.isfinite(p) else float(j["max_steps"])
             for j, p in zip(jobs, predicted or [None] * len(jobs))]
     share = sum(c * j["lives"] for c, j in zip(cost, jobs)) / (tasks_per_worker * getattr(executor, "workers", 1))
@@ -274,7 +309,9 @@ def _joined(chunks, wall) -> LifeTable:
     for res in chunks:
         causes.update(res["causes"])
     return LifeTable(np.concatenate([r["lengths"] for r in chunks]), np.concatenate([r["censored"] for r in chunks]),
-                     dict(causes), wall, int(sum(r["steps"] for r in chunks)))
+                     dict(causes), wall, int(sum(r["steps"] for r in chunks)),
+                     work_per_mg=float(sum(r["work_per_mg"] for r in chunks)),
+                     distance=float(sum(r["distance"] for r in chunks)))
 
 
 # --- one question, as `fivelink montecarlo` asks it -------------------------------------------------
@@ -336,9 +373,8 @@ def question_job(controller, mu: float, sigma: float, lives: int, *, start="nomi
 def _job(setup, controller, start, mesh, lives, max_steps, walkers, seed) -> dict:
     model, cset, ids, slopes, check_liftoff, q = setup
     starts = np.broadcast_to(_starts(start, controller, ids, mesh, q, lives, seed, model, cset), (lives, 10))
-    return {"starts": starts, "lives": lives, "slopes": slopes, "controller": controller, "ids": ids,
-            "check_liftoff": check_liftoff, "max_steps": max_steps, "walkers": walkers, "seed": seed, "model": model,
-            "controller_set": cset, "gaps": gap_task(controller)}
+    return life_job(starts, lives, slopes, controller, ids, check_liftoff, max_steps, walkers, seed, model, cset,
+                    gap_task(controller))
 
 
 def _question_setup(controller, mu, sigma, mesh, check_liftoff, model, controllers):
@@ -395,6 +431,6 @@ def _starts(start, controller, ids, mesh, q, lives, seed, model=None, cset=None)
         if mesh is not None:
             return mesh.nominal_state(controller, model)
         from ..chain.markov import start_controller
-        from ..mesh.executors import settled_nominal
+        from ..executors import settled_nominal
         return settled_nominal(start_controller(controller, ids), model, cset)
     return np.asarray(start, float)
