@@ -7,7 +7,8 @@ import sys
 from pathlib import Path
 
 from .args import CliError, finite, load_model_option
-from .options import add_executor, add_json, add_quiet, examples, nonnegative_int, positive_int
+from .options import add_json, add_quiet, examples, nonnegative_int, positive_int
+from .workers import add_executor
 
 
 def _terrain(text):
