@@ -60,8 +60,9 @@ def add(sub):
     p.add_argument("--margin", type=_fraction, default=0.03,
                    help="admissibility margin: the nominal step within (1 - margin) of the torque and friction limits")
     p.add_argument("--no-rough-scuff", action="store_true",
-                   help="lives do not fail on scuffing (the nominal level step still must not scuff): the "
-                        "ramp terrain puts the trailing foot below each lower ramp (docs/design.md)")
+                   help="lives do not fail on scuffing (the nominal level step still must not scuff): what "
+                        "the shipped designs used before scuffing was measured over the trailing ground "
+                        "(docs/design.md)")
     p.add_argument("--seed", type=nonnegative_int, default=0, help="seeds CMA and the slopes")
     p.add_argument("--out", default=None, help="the output controller-set file (default out/design/NAME.toml)")
     p.add_argument("--checkpoint", default=None, help="checkpoint file (default OUT with .ckpt)")

@@ -62,11 +62,10 @@ def unsaturated(model):
 
 
 def without_rough_scuff(model):
-    """`model` without the scuffing failure in its lives (``design --no-rough-scuff``). Under the
-    ramp-through-the-stance-foot terrain the trailing foot starts each step on the previous
-    ramp, so whenever the slope decreases it starts L sin(Δs) below the new one (≈ 0.9 cm per
-    degree for a 0.5 m step) and the no-tolerance rule fails about every second step of any
-    controller on any rough terrain (docs/design.md); the nominal check keeps the rule."""
+    """`model` without the scuffing failure in its lives (``design --no-rough-scuff``), the nominal
+    check keeping the rule: what the shipped designs used while the engines measured scuffing
+    against each step's own ramp, below which the trailing foot starts whenever the slope
+    decreases (docs/design.md; fixed since: scuffing is measured over the trailing ground)."""
     return dataclasses.replace(model, failures=dataclasses.replace(model.failures, scuff=False),
                                name=model.name + "-no-rough-scuff")
 
@@ -126,7 +125,7 @@ def nominal_check(entry: dict, name: str, model, margin: float) -> dict:
     d = {"peak_torque": float(np.max(np.abs(diag.peak_torque))), "max_friction_ratio": diag.max_friction_ratio,
          "impulse_ratio": diag.impulse_ratio, "scuff_depth": diag.scuff_depth, "min_normal_force": diag.min_normal_force,
          "liftoff_velocity": diag.liftoff_velocity, "step_length": gait.step_length, "step_time": gait.step_time,
-         "speed": gait.speed, **({"cot": float(diag.cot)} if hasattr(diag, "cot") else {})}
+         "speed": gait.speed, **({"cot": float(diag.cost_of_transport)} if hasattr(diag, "cost_of_transport") else {})}
     return {"violation": v, "terms": terms, "reason": reason or "admissible", "x": gait.x, "diagnostics": d}
 
 
