@@ -94,7 +94,7 @@ def test_violation_is_zero_inside_and_grows_with_the_excess(limits_model):
     assert violation(_diag(), limits_model, 0.03)[0] == 0.0
     terms = violation(_diag(peak=-194.0, ratio=1.358, scuff=0.02), limits_model, 0.03)[1]
     assert terms["torque"] == pytest.approx(1.0) and terms["friction"] == pytest.approx(1.0)
-    assert terms["scuff"] == pytest.approx(2.0) and terms["impact_friction"] == 0.0
+    assert terms["scuff"] == pytest.approx(2.0, abs=1e-3) and terms["impact_friction"] == 0.0  # less a 1 µm tolerance
     vs = [violation(_diag(ratio=r), limits_model, 0.03)[0] for r in (0.6, 0.8, 1.0, 2.0)]
     assert vs[0] == 0 and 0 < vs[1] < vs[2] < vs[3]
     assert violation(_diag(fn=-5.0), limits_model, 0.0)[1]["stance_liftoff"] >= 1

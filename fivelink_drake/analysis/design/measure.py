@@ -19,12 +19,9 @@ import numpy as np
 
 def cost_of_transport(cset, cid: int, x0, model) -> float:
     """CoT of one Drake-walker step of controller `cid` of `cset` from pre-impact x0 on level ground."""
-    import dataclasses
-
-    from ...model.spec import FailureSet
     from ...sim.walker import Walker, WalkerOptions
     from .objective import unsaturated
-    free = dataclasses.replace(unsaturated(model), failures=FailureSet())  # the step walked to its touchdown
+    free = unsaturated(model)  # the step walked to its touchdown
     log = Walker(controllers=cset.by_id(), options=WalkerOptions(record_trajectory=True), model=free).walk(x0, 1, cid)
     t = np.array([s[0] for s in log.samples])
     x = np.array([s[1] for s in log.samples])

@@ -57,8 +57,11 @@ class Terrain:
 
 
 def unsaturated(model):
-    """`model` without its actuator limit (the commanded torques are then the applied ones)."""
-    return dataclasses.replace(model, torque_limit=math.inf, name=model.name + "-unsaturated")
+    """`model` without its actuator limit (the commanded torques are then the applied ones) and
+    without its optional failures (the step map applies a model's failure set itself: the gait
+    is settled, and its step's diagnostics read, whatever limits it breaks)."""
+    from ...model.spec import FailureSet
+    return dataclasses.replace(model, torque_limit=math.inf, failures=FailureSet(), name=model.name + "-unsaturated")
 
 
 def without_rough_scuff(model):
@@ -125,7 +128,7 @@ def nominal_check(entry: dict, name: str, model, margin: float) -> dict:
     d = {"peak_torque": float(np.max(np.abs(diag.peak_torque))), "max_friction_ratio": diag.max_friction_ratio,
          "impulse_ratio": diag.impulse_ratio, "scuff_depth": diag.scuff_depth, "min_normal_force": diag.min_normal_force,
          "liftoff_velocity": diag.liftoff_velocity, "step_length": gait.step_length, "step_time": gait.step_time,
-         "speed": gait.speed, **({"cot": float(diag.cost_of_transport)} if hasattr(diag, "cost_of_transport") else {})}
+         "speed": gait.step_length / gait.step_time, **({"cot": float(diag.cost_of_transport)} if hasattr(diag, "cost_of_transport") else {})}
     return {"violation": v, "terms": terms, "reason": reason or "admissible", "x": gait.x, "diagnostics": d}
 
 
