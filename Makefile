@@ -124,7 +124,8 @@ fidelity: $(STAMP)
 
 # configs/controllers/designed.toml (docs/design.md): three `fivelink design` runs under the limits
 # model (scuffing off in the lives: the ramp terrain's trailing-foot artifact, docs/design.md),
-# each resumable; down starts from the level design's best after 50 generations. Then joined.
+# each resumable; down starts from the level design's best after 50 generations. Then joined
+# (level and down: up does not settle under the limits as merged, docs/design.md).
 LEVEL_GENERATIONS ?= 62
 UP_GENERATIONS ?= 81
 DESIGN = $(BIN)/fivelink design --model limits --no-rough-scuff --executor process --remeasure-lives 1000
@@ -141,7 +142,7 @@ design: $(STAMP)
 		--horizon 120 --generations 6 --workers 2 --remeasure-cap 30 \
 		--out $(OUT)/design/down.toml $(if $(wildcard $(OUT)/design/down.ckpt),--resume,)
 	$(BIN)/python -m fivelink_drake.analysis.design.output configs/controllers/designed.toml \
-		$(OUT)/design/level.toml $(OUT)/design/up.toml $(OUT)/design/down.toml
+		$(OUT)/design/level.toml $(OUT)/design/down.toml  # up: docs/design.md
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache
