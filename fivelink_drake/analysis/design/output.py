@@ -74,4 +74,4 @@ def combine(out, paths, name="designed", description="") -> str:
 
 if __name__ == "__main__":
     combine(sys.argv[1], sys.argv[2:], description="designed under the limits model by `fivelink design`: "
-            "level for N(0, 2) deg, up for N(4, 2) deg, down for N(-4, 1.5) deg")
+            "level for N(0, 2) deg, down for N(-4, 1.5) deg (up: docs/design.md)")
