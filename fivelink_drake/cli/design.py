@@ -100,9 +100,13 @@ def run(args):
     terrains = tuple(_terrain(t) for t in args.terrain) if args.terrain else (Terrain(args.mu, args.sigma),)
     if not args.terrain and not (math.isfinite(args.mu) and math.isfinite(args.sigma) and args.sigma >= 0):
         raise CliError("--mu must be finite and --sigma >= 0 (deg)")
-    params = space.parse_params(args.params)
-    cset = _start(args, model)
-    box, u0 = space.start_box(cset, args.start, params)
+    from ..control.sets import ControllerSetError
+    try:
+        params = space.parse_params(args.params)
+        cset = _start(args, model)
+        box, u0 = space.start_box(cset, args.start, params)
+    except (space.DesignError, ControllerSetError) as err:
+        raise CliError(str(err)) from None
     if len(params) < 2:
         raise CliError("--params: CMA-ES needs at least 2 parameters")
     out = Path(args.out or f"out/design/{args.name}.toml")
