@@ -134,5 +134,6 @@ class SimulationResult(_Result):
     gaps: dict | None = None            # the footstep task's gaps, for its policies
     controller_set: dict | None = None  # a set other than the model's own controllers,
     controller_name: str | None = None  # and the controller's name in it
+    mean_cost_of_transport: float | None = None  # Σ work / (m g Σ length) of the steps walked (simulation)
 
-    OPTIONAL = ("gaps", "controller_set", "controller_name")
+    OPTIONAL = ("gaps", "controller_set", "controller_name", "mean_cost_of_transport")

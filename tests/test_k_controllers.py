@@ -420,18 +420,22 @@ def test_an_explicit_slope_prior_is_the_question_s_own(mesh3):
 
 
 def test_a_seeding_walk_that_falls_is_followed_by_another(monkeypatch):
-    """family8's random-controller walk falls at step 61 on the eq. 11 terrain: the seeds are
-    gathered from further walks (the default meshes' single walk, which does not fall, is
-    unchanged); with no walk left the refusal is one line."""
+    """A seeding walk that falls keeps its states and is followed by another (seed + SEED_STRIDE);
+    with no walk left the refusal is one line. The fall is constructed: the eq. 11 terrain of the
+    seeding walks made 100 times rougher (30 cm, 60 cm sines), on which every walk falls."""
     import dataclasses
     from fivelink_drake.analysis.mesh import build
     from fivelink_drake.analysis.mesh.config import MeshConfig
     from fivelink_drake.gaits import load_walking_set
+    from fivelink_drake.model import terrain
     cset, _ = load_walking_set("family8")
     cfg = dataclasses.replace(MeshConfig.named("family"), controllers=tuple(range(1, 9)))
     seeds = build.observe_seed_states(cfg, controllers=cset)
     assert seeds.shape == (100 + 8, 10) and np.all(np.isfinite(seeds))
-    monkeypatch.setattr(build, "SEED_WALKS", 1)
-    with pytest.raises(ValueError, match="mesh seeding: 1 walks .* fell") as err:
+    rough = tuple((100 * a, w) for a, w in terrain.SINE_TERMS)
+    sine = terrain.SineTerrain
+    monkeypatch.setattr(terrain, "SineTerrain", lambda: sine(rough))
+    monkeypatch.setattr(build, "SEED_WALKS", 3)
+    with pytest.raises(ValueError, match="mesh seeding: 3 walks .* fell") as err:
         build.observe_seed_states(cfg, controllers=cset)
-    assert "\n" not in str(err.value)
+    assert "\n" not in str(err.value) and str(err.value).count(" at step ") == 3, str(err.value)

@@ -94,7 +94,7 @@ def test_zero_torque_conserves_energy():
     assert np.max(np.abs(hybrid.x(ctx) - x0)) > 0.1  # it really moved
 
 
-@pytest.mark.parametrize("name", ["literal", "tip_from_foot", "rabbit_com"])
+@pytest.mark.parametrize("name", ["literal", "tip_from_foot", "recalled_com"])
 def test_the_plant_reads_back_the_model_files_table_i(name):
     """The Drake plant parsed from a model's URDF text gives back the Table I the compiled map
     reads from the model file (`ModelSpec.parameters`), to the URDF text's rounding (an ulp)."""

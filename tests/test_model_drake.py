@@ -90,7 +90,7 @@ def test_friction_failure_is_slip_on_both_engines(literal, x_literal, default_wa
     assert FastWalker(model=friction).step(x_literal, 1, 0.0).failure == "slip"
     assert FastWalker(model=friction).walk(x_literal, 3, 1).failure == "slip"
     slip = failure_codes()["slip"]
-    for engine in engines.ENGINES:
+    for engine in ("drake", "fast"):  # the rigid engines check the failure set; the contact engine feels friction
         assert engines.step_rows(engine, x_literal[None], [1], [0.0], model=friction).codes.tolist() == [slip]
         assert engines.make_walker(engine, model=friction).step(x_literal, 1, 0.0).failure == "slip"
 

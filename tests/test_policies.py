@@ -139,7 +139,7 @@ def test_policies_on_the_command_line(ci_mesh):
     assert json.loads(r.stdout)["controller"].startswith("simple")
     for args, needle in ((("analyze", str(ci_mesh), "--controller", "simple", "--band", "3", "-3"), "lo <= hi"),
                          (("montecarlo", "--controller", "optimal", "--lives", "3"), "give a mesh"),
-                         (("analyze", str(ci_mesh), "--controller", "optimal", "--mu", "50"), "outside the mesh's slopes")):
+                         (("analyze", str(ci_mesh), "--controller", "optimal", "--mu", "20"), "outside the mesh's slopes")):
         r = run(*args)
         assert r.returncode == 2 and needle in r.stderr and "Traceback" not in r.stderr, (args, r.stderr)
 

@@ -18,7 +18,8 @@ stance knee, the swing knee, the hip and the torso top.
 Scuffing (the diagnostic scuff_depth and the failure ``scuff``) is the swing foot's depth before
 touchdown is armed, i.e. while it is behind the stance foot, over the ground it is above: on a
 height field the field itself; on per-step ramps the previous step's ramp, the line through both
-feet at the impact (`trailing_ground`). A step's own ramp would put the trailing foot L sin(Δs)
+feet at the impact (`trailing_ground`: this step's ground tilted about the stance foot through the
+trailing foot, which is either). A step's own ramp would put the trailing foot L sin(Δs)
 below it whenever the slope decreases (about 0.9 cm a degree for a 0.5 m step): a scuff of the
 terrain model, not of the gait. G_PHASE is the default q4_switch rule
 ("q2_lt_q1"); for a controller with "swing_foot_passes" `fast.step` ignores it and latches the
@@ -109,19 +110,18 @@ def guards(x, K, tan_s, phase, armed, gv):
 
 
 @njit(cache=True)
-def trailing_ground(x, K, tan_s, gc0, ST, clr):
-    """tan_s - tan_p, where tan_p is the slope of the ground under the trailing foot (the scuff
-    diagnostic's ground, module docstring), at the post-impact state x whose swing-foot clearance
-    over this step's ground is clr. On a ramp row (gc0 = 0, no sine terms) the trailing foot stands
-    on the previous step's ramp, the line through both feet at the impact: tan_p = z_f / x_f of the
-    swing foot (x_f < 0). On a height field the ground is one surface and this is 0. The scuff
-    clearance before arming is then clr + (tan_s - tan_p) x_f = clr - (tan_s - tan_p) g_arm."""
-    if gc0 != 0.0 or ST.shape[0] > 0:
-        return 0.0
+def trailing_ground(x, K, clr):
+    """d = tan_s - tan_p, the tilt about the stance foot that takes this step's ground to the ground
+    under the trailing foot (the scuff diagnostic's ground, module docstring), at the post-impact
+    state x whose swing-foot clearance over this step's ground is clr: the tilted ground passes
+    through the trailing foot, which stood on it at the impact. On per-step ramps it is the previous
+    step's ramp (the line through both feet); on a height field whose ramp part did not change the
+    foot is on the ground (clr = 0) and d = 0. The scuff clearance before arming is then
+    clr + d x_f = clr - d g_arm (x_f the swing foot's x relative to the stance foot)."""
     fx = swing_foot_x(x, K)
     if not fx < -1e-9:
         return 0.0
-    return tan_s - (clr + tan_s * fx) / fx
+    return -clr / fx
 
 
 @njit(cache=True)

@@ -200,7 +200,7 @@ def swing_step(x_pre, K, cp, slope_deg, gx, gc0, ST, h, method, x_next, x_end, d
     # the state and read by every later evaluation at it (`closed_loop.store_terms`)
     tcx = no_terms(); tcn = np.empty(NTERMS); tcs = np.empty(NTERMS)
     clr = guards_at(x, tcx, K, tan_s, gx, gc0, ST, phase, armed, gv)
-    dtan = trailing_ground(x, K, tan_s, gc0, ST, clr)
+    dtan = trailing_ground(x, K, clr)
     t = 0.0
     nrhs = 0
     nev = 0

@@ -28,7 +28,6 @@ Witness functions (each guarded by the mode, so an inactive guard is a constant 
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Callable
 
 import numpy as np
@@ -57,7 +56,7 @@ class Mode:
     controller: int = 1
     phase: int = 0
     armed: bool = False
-    trail: Ground | None = None  # the previous step's ramp, the line through both feet at the impact
+    tilt: float = 0.0  # tan_s - tan_p: this step's ground to the trailing foot's (`trailing_clearance`)
     failure: str | None = None
     done: bool = False
     steps_left: int = 1
@@ -74,10 +73,9 @@ class Mode:
     def trailing_clearance(self, p) -> float:
         """Height (m) of a point (relative to the stance foot) over the ground behind the stance
         foot, where the swing foot is until touchdown is armed (the scuff diagnostic's ground,
-        `fast.guards.trailing_ground`): the previous step's ramp on per-step ramps, else this
-        step's ground."""
-        x, z = self.local(p)
-        return z - (self.trail or self.ground).height(x)
+        `fast.guards.trailing_ground`): this step's ground tilted about the stance foot by `tilt`
+        so that it passes through the trailing foot (the previous ramp on per-step ramps)."""
+        return self.clearance(p) + self.tilt * p[0]
 
 
 @dataclasses.dataclass
@@ -246,17 +244,17 @@ class FiveLinkHybrid(LeafSystem):
             dx = self._foot_dx(q)
             phase, armed = phase_of(q, self.controllers.get(controller), dx), dx > 0
         mode = Mode(step=step, t_start=t, foot=foot, stance_leg="b" if m.stance_leg == "a" else "a",
-                    ground=ground, trail=_trailing_ramp(m.foot, foot) if ground.is_ramp else None,
+                    ground=ground, tilt=_tilt(m.foot, foot, ground),
                     controller=controller, phase=phase,
                     armed=bool(armed), steps_left=m.steps_left - 1,
                     failure=failure, done=failure is not None)
         return result.x_plus, mode, result
 
 
-def _trailing_ramp(old_foot, new_foot) -> Ground | None:
-    """The previous step's ramp: the line through the trailing foot and the new stance foot, both
-    on it at the impact (None if the step did not move the foot forward)."""
-    dx, dz = new_foot[0] - old_foot[0], new_foot[1] - old_foot[1]
-    if not dx > 1e-9:
-        return None
-    return Ground(slope_deg=math.degrees(math.atan2(dz, dx)), anchor=tuple(new_foot), is_ramp=True)
+def _tilt(old_foot, new_foot, ground) -> float:
+    """-c / x of the trailing foot (world old_foot) relative to the new stance foot, c its clearance
+    over the new step's ground: the tilt `Mode.tilt` (0 if the foot did not move forward)."""
+    x = old_foot[0] - new_foot[0]
+    if not x < -1e-9:
+        return 0.0
+    return -(old_foot[1] - ground.height(old_foot[0])) / x
