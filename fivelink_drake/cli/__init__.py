@@ -55,9 +55,16 @@ def build_parser() -> Parser:
     return parser
 
 
+TRACKER_QUIET = "ignore:resource_tracker:UserWarning"
+
+
 def main(argv=None) -> int:
     """Run one subcommand; the exit status (`args.EXIT_CODES`)."""
     logging.getLogger("drake").addFilter(_not_interrupt)
+    # multiprocessing's resource tracker (a process of its own, started with this environment)
+    # warns at exit about the semaphores of a pool ended by Ctrl-C, after `fivelink: interrupted`:
+    # it cleans them up itself, so that warning is not the user's business
+    os.environ.setdefault("PYTHONWARNINGS", TRACKER_QUIET)
     stderr = sys.stderr
     if not _isatty(stderr):  # a log or a pipe: progress bars as a plain line every ~10 s
         sys.stderr = PlainProgress(stderr)
