@@ -27,7 +27,7 @@ demo: $(STAMP)
 	rm -rf $(OUT)/mesh_ci.npz.ckpt
 	$(BIN)/fivelink mesh --config ci --out $(OUT)/mesh_ci.npz --executor serial --quiet
 	$(BIN)/fivelink analyze $(OUT)/mesh_ci.npz --controller 2 --mu 5 --sigma 1.5
-	$(BIN)/fivelink montecarlo --discrete $(OUT)/mesh_ci.npz --controller 2 --mu 5 --sigma 1.5 --lives 200 --quiet
+	$(BIN)/fivelink montecarlo $(OUT)/mesh_ci.npz --controller 2 --mu 5 --sigma 1.5 --lives 200 --quiet
 
 test: $(STAMP)
 	$(BIN)/python -m pytest

@@ -377,7 +377,7 @@ class Question:
 
     def simulate(self, lives: int = 1000, *, seed: int = 0, **kwargs):
         """The same question by full simulation on the mesh's slope columns and failure set
-        (``fivelink montecarlo --discrete MESH``): `simulate` with this mesh and question.
+        (``fivelink montecarlo MESH``): `simulate` with this mesh and question.
 
         Parameters
         ----------
@@ -419,7 +419,7 @@ def simulate(controller, mu: float, sigma: float, lives: int = 1000, *, mesh=Non
         Number of lives.
     mesh : Mesh, str or pathlib.Path, optional
         With a mesh: slopes rounded to its columns (eq. 14) and its failure set, like the
-        chain's answer (``--discrete``); without: continuous slopes.
+        chain's answer (``fivelink montecarlo MESH``); without: continuous slopes.
     start : str or array_like
         ``"nominal"`` (the controller's level-ground pre-impact state), ``"qsd"`` (drawn from the
         chain's quasi-stationary distribution; needs `mesh`) or a (10,) state (rad, rad/s).

@@ -290,7 +290,7 @@ def make_policy(spec, mesh=None, mu: float = 0.0, sigma: float = 1.0, sigma_n: f
         return BestFixed(mesh, table, sigma_n, sigma, lives)
     if spec == "optimal":
         if mesh is None:
-            raise UserError("the optimal policy is computed on a mesh's chain: give a mesh (--discrete or --mesh)")
+            raise UserError("the optimal policy is computed on a mesh's chain: give a mesh (montecarlo MESH)")
         from .question import check_question
         check_question(mesh["columns"], SimpleSwitching(sigma_n, band), mu, sigma)  # refuse before the work
         starts = mesh.nominal_points() if hasattr(mesh, "nominal_points") else None

@@ -291,7 +291,7 @@ class Question:
             out.append(f"{100 * self.frontier_share:.0f}% of the steps of a long life are frontier transitions: the "
                        "chain's mean life is not to be trusted here (a policy optimized on the chain steers into the "
                        "mesh's gaps; such questions were overrated 1.3–7.7×, docs/trust.md): take it from simulation, "
-                       "fivelink montecarlo --discrete MESH with the same question")
+                       "fivelink montecarlo MESH with the same question")
         return out
 
     def answer(self, burn_in: int = 10) -> dict:
