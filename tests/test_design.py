@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from fivelink_drake.analysis.design import objective, space
-from fivelink_drake.analysis.design.objective import Terrain, geometric_mle, nominal_check, violation
+from fivelink_drake.analysis.design.objective import WeightedTerrain, geometric_mle, nominal_check, violation
 from fivelink_drake.analysis.design.search import DesignConfig, evaluate
 from fivelink_drake.analysis.mesh.executors import SerialExecutor
 from fivelink_drake.control.sets import load_controller_set
@@ -129,7 +129,7 @@ def test_a_generation_shares_its_slopes(paper_box):
     next generation draws new slopes; an inadmissible candidate scores below both."""
     box, u0 = paper_box
     literal = load_model("literal")
-    cfg = DesignConfig(lives=3, horizon=12, terrains=(Terrain(0.0, 4.0),))
+    cfg = DesignConfig(lives=3, horizon=12, terrains=(WeightedTerrain(0.0, 4.0),))
     bad = np.r_[u0[:4], 1.0, u0[5:]]
     recs = evaluate(np.array([u0, u0, bad]), box, literal, cfg, 0, SerialExecutor())
     assert recs[0]["lives"] == recs[1]["lives"] and recs[0]["score"] == recs[1]["score"] >= 1

@@ -12,14 +12,14 @@ from .workers import add_executor
 
 
 def _terrain(text):
-    from ..analysis.design.objective import Terrain
+    from ..analysis.design.objective import WeightedTerrain
     try:
         w, mu, sigma = (float(v) for v in text.split(":"))
     except ValueError:
         raise CliError(f"--terrain {text!r}: give WEIGHT:MU:SIGMA (deg), e.g. 0.5:4:2") from None
     if not (w > 0 and math.isfinite(mu) and sigma >= 0 and math.isfinite(sigma)):
         raise CliError(f"--terrain {text!r}: the weight must be > 0, mu finite and sigma >= 0 (deg)")
-    return Terrain(mu, sigma, w)
+    return WeightedTerrain(mu, sigma, w)
 
 
 def _fraction(text):
@@ -92,12 +92,12 @@ def _start(args, model):
 def run(args):
     from ..analysis.design import output, search, space
     from ..analysis.design.checkpoint import CheckpointError
-    from ..analysis.design.objective import Terrain
+    from ..analysis.design.objective import WeightedTerrain
     from ..analysis.mesh.executors import make_executor
     model = load_model_option(args)
     if not (0 < args.sigma0 <= 1):
         raise CliError(f"--sigma0 {args.sigma0}: must lie in (0, 1] (box units)")
-    terrains = tuple(_terrain(t) for t in args.terrain) if args.terrain else (Terrain(args.mu, args.sigma),)
+    terrains = tuple(_terrain(t) for t in args.terrain) if args.terrain else (WeightedTerrain(args.mu, args.sigma),)
     if not args.terrain and not (math.isfinite(args.mu) and math.isfinite(args.sigma) and args.sigma >= 0):
         raise CliError("--mu must be finite and --sigma >= 0 (deg)")
     from ..control.sets import ControllerSetError

@@ -45,7 +45,7 @@ NO_GAIT = 100.0  # a candidate without a gait: V in [100, 101], worse than any g
 
 
 @dataclasses.dataclass(frozen=True)
-class Terrain:
+class WeightedTerrain:
     """Slopes ~ N(mu, sigma) (deg) per step, weighted `weight` in the design's score."""
 
     mu: float
@@ -137,7 +137,7 @@ def generation_seed(seed: int, generation: int, terrain: int) -> int:
     return int(np.random.SeedSequence([int(seed), int(generation), int(terrain)]).generate_state(1)[0])
 
 
-def life_job(x, entry: dict, name: str, model, terrain: Terrain, lives: int, horizon: int, seed: int) -> dict:
+def life_job(x, entry: dict, name: str, model, terrain: WeightedTerrain, lives: int, horizon: int, seed: int) -> dict:
     """`truth.montecarlo.simulate_lives`'s arguments for `lives` lives of the candidate from x."""
     from ..truth.montecarlo import SlopeSampler
     from .space import candidate_set
@@ -164,6 +164,6 @@ def table_totals(table) -> tuple:
 
 
 def life_score(tables, terrains) -> float:
-    """Σ_j w_j T_j / (F_j + 1) over the terrains' `LifeTable`s (module docstring)."""
+    """Σ_j w_j T_j / (F_j + 1) over the terrains' life tables (`LifeTable` each; module docstring)."""
     total = sum(t.weight for t in terrains)
     return float(sum(t.weight / total * T / (F + 1) for t, (T, F) in zip(terrains, map(table_totals, tables))))

@@ -24,7 +24,7 @@ import time
 import numpy as np
 
 from . import checkpoint
-from .objective import Terrain, generation_seed, geometric_mle, life_job, life_score, nominal_check, table_totals
+from .objective import WeightedTerrain, generation_seed, geometric_mle, life_job, life_score, nominal_check, table_totals
 from .space import PARAMETERS, Box
 
 REMEASURE_TAG = 2**31 - 1  # the re-measure's seeds: generation index never reached by a search
@@ -38,7 +38,7 @@ class DesignConfig:
 
     name: str = "designed"
     params: tuple = PARAMETERS
-    terrains: tuple = (Terrain(0.0, 2.0),)
+    terrains: tuple = (WeightedTerrain(0.0, 2.0),)
     lives: int = 16
     horizon: int = 200
     popsize: int = 12
