@@ -33,12 +33,14 @@ def test_a_slope_change_is_not_a_scuff(walkers, controller):
     assert down[0] < level + 0.01, (down, level)
 
 
-def test_a_real_dip_behind_the_stance_foot_still_scuffs(walkers):
-    """Onto a ramp 5° higher, the new ramp is below the trailing ground: the depth is the foot's
-    own dip under the ground it is above, the same on both engines (no slope change hides a scuff
-    either: the depth is never below the level step's by more than the dynamics' change)."""
+def test_the_depth_before_arming_does_not_depend_on_the_new_slope(walkers):
+    """Before arming the swing dynamics do not see the ground and the trailing ground is the one the
+    feet left, so on ramps the depth is the level step's whatever the new slope: controller 1's own
+    2 cm dip stays a scuff onto a ramp 5° higher or lower, on both engines alike."""
     fast, drake = walkers
     x = settled_nominal(1)
-    up = [w.step(x, 1, 5.0).diagnostics.scuff_depth for w in walkers]
-    assert abs(up[0] - up[1]) < 1e-3, up
-    assert up[0] >= 0.0
+    level = fast.step(x, 1, 0.0).diagnostics.scuff_depth
+    assert level > 0.01  # controller 1 dips its swing foot behind the stance foot
+    for slope in (-5.0, 5.0):
+        depths = [w.step(x, 1, slope).diagnostics.scuff_depth for w in walkers]
+        assert depths == pytest.approx([level, level], abs=1e-3), (slope, depths, level)
