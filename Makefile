@@ -128,7 +128,7 @@ fidelity: $(STAMP)
 # (level and down: up does not settle under the limits as merged, docs/design.md).
 LEVEL_GENERATIONS ?= 62
 UP_GENERATIONS ?= 81
-DESIGN = $(BIN)/fivelink design --model limits --no-rough-scuff --executor process --remeasure-lives 1000
+DESIGN = $(BIN)/fivelink design --model limits --executor process --remeasure-lives 1000
 design: $(STAMP)
 	mkdir -p $(OUT)/design
 	$(DESIGN) --mu 0 --sigma 2 --name level --generations 50 --workers 2 --remeasure-lives 0 \

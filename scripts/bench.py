@@ -208,8 +208,8 @@ def contact_bench(steps):
 def design_cost() -> str:
     """`fivelink design`'s cost per candidate: the nominal check of an inadmissible one (the
     paper's controller 1 under --model limits) and of an admissible one (designed.toml's level)
-    with the default 16 lives capped at 200 steps on N(0, 2) deg (scuffing off in the lives)."""
-    from fivelink_drake.analysis.design.objective import Terrain, life_job, nominal_check, without_rough_scuff
+    with the default 16 lives capped at 200 steps on N(0, 2) deg under the model as shipped."""
+    from fivelink_drake.analysis.design.objective import WeightedTerrain, life_job, nominal_check
     from fivelink_drake.analysis.design.space import PARAMETERS, start_box
     from fivelink_drake.analysis.truth.montecarlo import simulate_lives
     from fivelink_drake.control.sets import load_controller_set
@@ -221,7 +221,7 @@ def design_cost() -> str:
         t = time.perf_counter()
         check = nominal_check(box.entry(u0), "x", model, 0.03)
         times.append(time.perf_counter() - t)
-    job = life_job(check["x"], box.entry(u0), "x", without_rough_scuff(model), Terrain(0.0, 2.0), 16, 200, 0)
+    job = life_job(check["x"], box.entry(u0), "x", model, WeightedTerrain(0.0, 2.0), 16, 200, 0)
     t = time.perf_counter()
     table = simulate_lives(**job)
     lives = time.perf_counter() - t

@@ -1,5 +1,6 @@
 """`fivelink design` (analysis.design): the box, the graded admissibility, the estimator, common
 random numbers, the output file, and a design killed with SIGKILL and resumed."""
+import dataclasses
 import math
 import os
 import signal
@@ -12,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fivelink_drake.analysis.design import objective, space
+from fivelink_drake.analysis.design import objective, search, space
 from fivelink_drake.analysis.design.objective import WeightedTerrain, geometric_mle, nominal_check, violation
 from fivelink_drake.analysis.design.search import DesignConfig, evaluate
 from fivelink_drake.analysis.mesh.executors import SerialExecutor
@@ -115,6 +116,32 @@ def test_paper_controller_is_inadmissible_under_the_limits(paper_box, limits_mod
     assert falls["x"] is None and falls["violation"] >= objective.NO_GAIT and "no level-ground gait" in falls["reason"]
 
 
+def test_impact_margin_is_its_own(limits_model):
+    """--impact-margin tightens only the impact impulse's bound: 0.5 |Pt/Pn| passes 3 % of µs 0.7,
+    fails 30 %, and the step's friction ratio keeps the general margin."""
+    assert violation(_diag(impulse=0.5), limits_model, 0.03)[0] == 0.0
+    terms = violation(_diag(impulse=0.5, ratio=0.6), limits_model, 0.03, impact_margin=0.3)[1]
+    assert terms["impact_friction"] == pytest.approx(0.5 / 0.49 - 1) and terms["friction"] == 0.0
+    assert "impact_margin" not in DesignConfig().record() and DesignConfig(impact_margin=0.0).record()["impact_margin"] == 0.0
+
+
+def test_energy_score_weighs_the_cost_of_transport():
+    """S / (1 + w c): the life score at w = 0, lower for the costlier gait of two equal lives,
+    and a ratio (a gait twice as costly needs more than twice the life at a large w)."""
+    es = objective.energy_score
+    assert es(300.0, 0.5, 0.0) == 300.0 and es(300.0, math.nan, 2.0) == 300.0
+    assert es(300.0, 0.3, 2.0) > es(300.0, 0.6, 2.0) > 0
+    assert es(300.0, 0.3, 1e6) / es(300.0, 0.6, 1e6) == pytest.approx(2.0, rel=1e-5)
+    assert es(1.0, 10.0, 100.0) > 0  # an admissible candidate stays above every inadmissible one (-V < 0)
+    assert "cot_weight" not in DesignConfig().record() and DesignConfig(cot_weight=0.5).record()["cot_weight"] == 0.5
+
+
+def test_pareto_front_of_life_and_cost():
+    from fivelink_drake.plots.design import pareto_front
+    cost, life = np.array([0.3, 0.2, 0.5, 0.25, 0.45]), np.array([10.0, 5.0, 20.0, 4.0, 12.0])
+    assert pareto_front(cost, life).tolist() == [1, 0, 4, 2]  # (0.25, 4) is dominated by (0.2, 5)
+
+
 # --- the estimator and common random numbers --------------------------------------------------------
 def test_geometric_mle_and_interval():
     r = geometric_mle(1000, 10)
@@ -135,6 +162,13 @@ def test_a_generation_shares_its_slopes(paper_box):
     assert recs[0]["lives"] == recs[1]["lives"] and recs[0]["score"] == recs[1]["score"] >= 1
     assert recs[2]["lives"] is None and recs[2]["score"] < 0
     assert objective.generation_seed(0, 0, 0) != objective.generation_seed(0, 1, 0)
+    rows = [search.evaluated_row(0, r) for r in recs]  # the record of every candidate (the trade-off figure)
+    assert rows[0]["admissible"] and rows[0]["life"] == rows[0]["score"] and rows[0]["cot"] > 0
+    assert rows[0]["peak_torque"] > 0 and rows[0]["impulse_ratio"] > 0 and rows[0]["violation"] == 0.0
+    assert not rows[2]["admissible"] and rows[2]["life"] is None and rows[2]["violation"] > 0
+    weighted = evaluate(np.array([u0]), box, literal, dataclasses.replace(cfg, cot_weight=2.0), 0, SerialExecutor())[0]
+    assert weighted["life"] == recs[0]["score"]  # same lives (same generation's slopes), the score divided
+    assert weighted["score"] == pytest.approx(recs[0]["score"] / (1 + 2.0 * rows[0]["cot"]))
 
 
 # --- the command: output, bad input, kill -9 and resume -----------------------------------------
@@ -169,16 +203,6 @@ def test_killed_design_resumes_to_the_same_result(tmp_path):
     assert "objective history" in text and "re-measured on fresh seeds" in text
     cset = load_controller_set(tmp_path / "whole.toml")
     assert cset.names == ("designed",) and set(cset.gains[0]) == set(space.PARAMETERS[5:])
-
-
-def test_lives_without_rough_scuff_keep_the_nominal_rule(paper_box, limits_model):
-    cfg = DesignConfig(rough_scuff=False)
-    walk = cfg.life_model(limits_model)
-    assert not walk.failures.scuff and walk.failures.friction and walk.torque_limit == limits_model.torque_limit
-    assert walk.digest() != limits_model.digest() and DesignConfig().life_model(limits_model) is limits_model
-    box, u0 = paper_box
-    c = nominal_check(box.entry(u0), "d", limits_model, 0.03)
-    assert c["terms"]["scuff"] > 0  # the nominal check is made under the model as given
 
 
 def test_bad_input_is_one_line(tmp_path):

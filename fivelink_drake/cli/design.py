@@ -29,6 +29,13 @@ def _fraction(text):
     return v
 
 
+def _nonnegative(text):
+    v = float(text)
+    if not (v >= 0 and math.isfinite(v)):
+        raise ValueError
+    return v
+
+
 def add(sub):
     p = sub.add_parser(
         "design", help="design a controller's references and gains by CMA-ES for steps before failure",
@@ -59,10 +66,11 @@ def add(sub):
     p.add_argument("--sigma0", type=float, default=0.06, help="CMA's initial step size (box units, 0..1)")
     p.add_argument("--margin", type=_fraction, default=0.03,
                    help="admissibility margin: the nominal step within (1 - margin) of the torque and friction limits")
-    p.add_argument("--no-rough-scuff", action="store_true",
-                   help="lives do not fail on scuffing (the nominal level step still must not scuff): what "
-                        "the shipped designs used before scuffing was measured over the trailing ground "
-                        "(docs/design.md)")
+    p.add_argument("--impact-margin", type=_fraction, default=None,
+                   help="the nominal impact impulse's |Pt/Pn| within (1 - this) of the friction limit (default --margin)")
+    p.add_argument("--cot-weight", type=_nonnegative, default=0.0, metavar="W",
+                   help="weigh the nominal step's cost of transport c: score = life score / (1 + W c) "
+                        "(docs/design.md; 0: the life score alone)")
     p.add_argument("--seed", type=nonnegative_int, default=0, help="seeds CMA and the slopes")
     p.add_argument("--out", default=None, help="the output controller-set file (default out/design/NAME.toml)")
     p.add_argument("--checkpoint", default=None, help="checkpoint file (default OUT with .ckpt)")
@@ -115,7 +123,7 @@ def run(args):
     config = search.DesignConfig(name=args.name, params=params, terrains=terrains, lives=args.lives,
                                  horizon=args.horizon, popsize=args.popsize, generations=args.generations,
                                  sigma0=args.sigma0, seed=args.seed, margin=args.margin,
-                                 rough_scuff=not args.no_rough_scuff)
+                                 cot_weight=args.cot_weight, impact_margin=args.impact_margin)
     executor = make_executor(args.executor, args.workers, args.scheduler)
     try:
         try:
@@ -129,9 +137,6 @@ def run(args):
         elif args.remeasure_lives:
             show = not args.quiet and sys.stderr.isatty()
             remeasured = search.remeasure(best, model, config, args.remeasure_lives, args.remeasure_cap, executor, show)
-            if not config.rough_scuff:
-                remeasured += search.remeasure(best, config.life_model(model), config, args.remeasure_lives,
-                                               args.remeasure_cap, executor, show)
     finally:
         executor.close()
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -7,11 +7,12 @@ read off that step's diagnostics with a margin m (`--margin`, default 0.03). The
 
     V = max(0, max_i |u_i| / ((1 − m) u_max) − 1)                  torque (u_max: torque_limit)
       + max(0, max |Ft/Fn| / ((1 − m) µs) − 1)                    friction during the step
-      + max(0, |Ft/Fn|_impact / ((1 − m) µs) − 1)                 friction of the impact impulse
+      + max(0, |Ft/Fn|_impact / ((1 − m_i) µs) − 1)               friction of the impact impulse
       + max(0, scuff depth − tolerance) / 1 cm                     swing foot below ground
       + [Fn_min ≤ 0] (1 + |Fn_min| / 100 N) + [v_liftoff ≤ 0] (1 + |v| / 0.1 m/s)   lift-off
 
-(each term only when the model's failure set has it, and the torque term only with a finite
+(m_i: `--impact-margin`, default m; a larger one keeps the nominal impulse ratio further from
+µs, since the impact's friction ends most lives on rough ground; each term only when the model's failure set has it, and the torque term only with a finite
 limit) is 0 for an admissible candidate. One that has no gait gets V = 100 + 1 − k/100 (k: the
 settling steps it walked before falling) and one whose diagnostics are not finite V = 100 (a
 gait's own V is capped at 99, so having a gait always ranks above having none); one
@@ -33,6 +34,19 @@ the mean life is T / F, with the 95 % interval [2T / χ²(0.975; 2F + 2), 2T / �
 (`geometric_mle`; exact for a Poisson count of failures in T steps, ∞ above when F = 0). The
 score ranks by T / (F + 1): the MLE shrunk by one pseudo-failure, finite when no life failed.
 With several weighted terrains the score is Σ w_j T_j / (F_j + 1) (weights summing to 1).
+
+**Energy** (`energy_score`, ``design --cot-weight w``). An admissible candidate's score may weigh
+its nominal level step's mechanical cost of transport c = ∫ Σ|u_i q̇_i| dt / (m g d):
+
+    score = S / (1 + w c)        (S: the life score above; w ≥ 0, default 0: S alone)
+
+A ratio rather than S − w c because S spans 1 to 10⁴ steps while c is O(0.1–1): a difference
+would weigh energy only where S is small. At w = 0 it is the life score; as w grows it tends
+to S / (w c), mean steps per unit cost of transport, so at a large w a 10 % lower CoT is worth
+10 % more life, and at w = 1 / c₀ (c₀ a gait's CoT) a 10 % lower CoT is worth about 5 % more
+life. It stays ≥ 1 / (1 + w c) > 0 for an admissible candidate, above every inadmissible one
+(−V), so the admissibility grading is unchanged. Nominal (not per-life) CoT: one number of the
+gait, free from the nominal check, the same for every candidate's lives of a generation.
 """
 from __future__ import annotations
 
@@ -64,21 +78,13 @@ def unsaturated(model):
     return dataclasses.replace(model, torque_limit=math.inf, failures=FailureSet(), name=model.name + "-unsaturated")
 
 
-def without_rough_scuff(model):
-    """`model` without the scuffing failure in its lives (``design --no-rough-scuff``), the nominal
-    check keeping the rule: what the shipped designs used while the engines measured scuffing
-    against each step's own ramp, below which the trailing foot starts whenever the slope
-    decreases (docs/design.md; fixed since: scuffing is measured over the trailing ground)."""
-    return dataclasses.replace(model, failures=dataclasses.replace(model.failures, scuff=False),
-                               name=model.name + "-no-rough-scuff")
-
-
 def _over(value, bound) -> float:
     return max(0.0, value / bound - 1.0)
 
 
-def violation(diag, model, margin: float) -> tuple:
-    """(V, {term: value}) of a nominal step's `StepDiagnostics` under `model` (module docstring)."""
+def violation(diag, model, margin: float, impact_margin=None) -> tuple:
+    """(V, {term: value}) of a nominal step's `StepDiagnostics` under `model` (module docstring;
+    `impact_margin` None: `margin`)."""
     f, mu = model.failures, model.mu_s
     values = [float(np.max(np.abs(diag.peak_torque))), diag.max_friction_ratio, diag.impulse_ratio,
               diag.scuff_depth, diag.min_normal_force, diag.liftoff_velocity]
@@ -90,7 +96,7 @@ def violation(diag, model, margin: float) -> tuple:
     if f.friction:
         terms["friction"] = _over(values[1], (1 - margin) * mu)
     if f.impact_friction:
-        terms["impact_friction"] = _over(values[2], (1 - margin) * mu)
+        terms["impact_friction"] = _over(values[2], (1 - (margin if impact_margin is None else impact_margin)) * mu)
     if f.scuff:
         terms["scuff"] = max(0.0, values[3] - f.scuff_tolerance_m) / 0.01
     if f.liftoff:
@@ -99,7 +105,7 @@ def violation(diag, model, margin: float) -> tuple:
     return min(float(sum(terms.values())), NO_GAIT - 1.0), terms
 
 
-def nominal_check(entry: dict, name: str, model, margin: float) -> dict:
+def nominal_check(entry: dict, name: str, model, margin: float, impact_margin=None) -> dict:
     """A candidate's level-ground gait and its violation (module docstring), as plain data:
     {violation, terms, reason, x (pre-impact state, rad; None without a gait), diagnostics}."""
     from ...gaits import SETTLE_STEPS, level_gaits, step_map
@@ -116,7 +122,7 @@ def nominal_check(entry: dict, name: str, model, margin: float) -> dict:
                 "x": None, "diagnostics": None}
     gait = gaits[name]
     diag = fast.step(gait.x, 1, 0.0).diagnostics
-    v, terms = violation(diag, model, margin)
+    v, terms = violation(diag, model, margin, impact_margin)
     reason = ", ".join(f"{k} {t:.3g}" for k, t in terms.items() if t > 0)
     if v == 0.0:
         mine = candidate_set(entry, name, model)
@@ -156,6 +162,14 @@ def geometric_mle(steps: float, failures: int) -> dict:
     lo = 2 * T / chi2.ppf(0.975, 2 * F + 2)
     hi = 2 * T / chi2.ppf(0.025, 2 * F) if F else math.inf
     return {"mean": mean, "ci95": [lo, hi], "failures": F, "steps": T, "estimator": "geometric MLE T/F"}
+
+
+def energy_score(life: float, cot: float, weight: float) -> float:
+    """S / (1 + w c) (module docstring); S itself when w is 0, or when c is not finite and w > 0: −∞
+    would rank an admissible candidate below the inadmissible, so an unknown c counts as 0."""
+    if not weight:
+        return float(life)
+    return float(life) / (1.0 + float(weight) * (float(cot) if math.isfinite(cot) else 0.0))
 
 
 def table_totals(table) -> tuple:

@@ -26,11 +26,10 @@ def provenance(state: dict, model, config, start: str, remeasured=None) -> list:
     lines = [f"fivelink design: controller {config.name!r}, designed by CMA-ES (cma package)",
              f"model: {model.name} (digest {model.digest()}); terrain: {terr}; seed {config.seed}",
              f"budget: {config.generations} generations x {config.popsize} candidates, {config.lives} lives capped "
-             f"at {config.horizon} steps per candidate and terrain; sigma0 {config.sigma0:g}; margin {config.margin:g}",
+             f"at {config.horizon} steps per candidate and terrain; sigma0 {config.sigma0:g}; margin {config.margin:g}"
+             + (f", impact margin {config.impact_margin:g}" if config.impact_margin is not None else ""),
              f"start: {start}; searched: {', '.join(config.params)}",
-             "lives fail on scuffing" if config.rough_scuff else
-             "lives do not fail on scuffing (--no-rough-scuff: the ramp terrain's trailing-foot artifact); "
-             "the nominal level step does not scuff",
+             *([f"score: life score / (1 + {config.cot_weight:g} x nominal cost of transport)"] if config.cot_weight else []),
              f"search best (generation {b['generation'] + 1}, biased upward by selection): score {b['score']:.6g}",
              "objective history (generation: best, median, admissible/candidates):"]
     lines += [f"  {h['generation'] + 1}: {h['best']:.6g}, {h['median']:.6g}, {h['admissible']}/{h['candidates']}"

@@ -24,7 +24,8 @@ import time
 import numpy as np
 
 from . import checkpoint
-from .objective import WeightedTerrain, generation_seed, geometric_mle, life_job, life_score, nominal_check, table_totals
+from .objective import (WeightedTerrain, energy_score, generation_seed, geometric_mle, life_job, life_score,
+                        nominal_check, table_totals)
 from .space import PARAMETERS, Box
 
 REMEASURE_TAG = 2**31 - 1  # the re-measure's seeds: generation index never reached by a search
@@ -34,7 +35,9 @@ REMEASURE_TAG = 2**31 - 1  # the re-measure's seeds: generation index never reac
 class DesignConfig:
     """A design's settings: the name of the designed controller, the searched `params`, the
     `terrains`, L `lives` capped at `horizon` steps per candidate and terrain, CMA's `popsize`
-    λ and initial step `sigma0` (in box units), `generations`, `seed`, the admissibility `margin`."""
+    λ and initial step `sigma0` (in box units), `generations`, `seed`, the admissibility `margin`,
+    the impact friction's own margin `impact_margin` (None: `margin`), the weight `cot_weight` w of the nominal cost of transport in the score
+    (`objective.energy_score`; 0: the life score alone)."""
 
     name: str = "designed"
     params: tuple = PARAMETERS
@@ -46,17 +49,17 @@ class DesignConfig:
     sigma0: float = 0.06
     seed: int = 0
     margin: float = 0.03
-    rough_scuff: bool = True
-
-    def life_model(self, model):
-        """The model the lives walk under: `model`, or with ``rough_scuff`` False the same without
-        its scuffing failure (`objective.without_rough_scuff`; the nominal check keeps it)."""
-        from .objective import without_rough_scuff
-        return model if self.rough_scuff else without_rough_scuff(model)
+    cot_weight: float = 0.0
+    impact_margin: float = None
 
     def record(self) -> dict:
-        """Plain data of every setting (what a checkpoint must match and the output records)."""
+        """Plain data of every setting (what a checkpoint must match and the output records);
+        `cot_weight` and `impact_margin` only when set (a checkpoint of a design before them
+        stays resumable)."""
         d = dataclasses.asdict(self)
+        for key, unset in (("cot_weight", 0.0), ("impact_margin", None)):
+            if d[key] == unset:
+                del d[key]
         d["params"] = list(self.params)
         d["terrains"] = [[t.mu, t.sigma, t.weight] for t in self.terrains]
         return d
@@ -67,12 +70,11 @@ def evaluate(U, box: Box, model, config: DesignConfig, generation: int, executor
     from ..truth.montecarlo import simulate_many
     entries = [box.entry(u) for u in U]
     checks = [None] * len(U)
-    tasks = ((i, (e, config.name, model, config.margin)) for i, e in enumerate(entries))
+    tasks = ((i, (e, config.name, model, config.margin, config.impact_margin)) for i, e in enumerate(entries))
     for i, res in executor.run(tasks, fn=nominal_check):
         checks[i] = res
     ok = [i for i, c in enumerate(checks) if c["violation"] == 0.0]
-    walk = config.life_model(model)
-    jobs = [life_job(checks[i]["x"], entries[i], config.name, walk, t, config.lives, config.horizon,
+    jobs = [life_job(checks[i]["x"], entries[i], config.name, model, t, config.lives, config.horizon,
                      generation_seed(config.seed, generation, j)) for i in ok for j, t in enumerate(config.terrains)]
     workers = getattr(executor, "workers", 1)
     tables = simulate_many(executor, jobs, chunk=max(1, math.ceil(config.lives / workers))) if jobs else []
@@ -85,10 +87,21 @@ def evaluate(U, box: Box, model, config: DesignConfig, generation: int, executor
         if i in ok:
             k = ok.index(i)
             mine = tables[k * nt:(k + 1) * nt]
-            rec["score"] = life_score(mine, config.terrains)
+            rec["life"] = life_score(mine, config.terrains)
+            rec["score"] = energy_score(rec["life"], c["diagnostics"].get("cot", math.nan), config.cot_weight)
             rec["lives"] = [dict(zip(("steps", "failures"), table_totals(t))) for t in mine]
         out.append(rec)
     return out
+
+
+def evaluated_row(generation: int, r: dict) -> dict:
+    """A candidate's row of the design's record of every evaluated candidate: generation, score,
+    life (its life score; None when inadmissible), admissible, violation (0 when admissible) and
+    its nominal step's diagnostics when it has a gait (peak_torque N m, max_friction_ratio and
+    impulse_ratio |Ft/Fn|, scuff_depth m, speed m/s, cot, ...)."""
+    c = r["check"]
+    return {"generation": generation, "score": r["score"], "life": r.get("life"), "admissible": r["lives"] is not None,
+            "violation": c["violation"], **(c["diagnostics"] or {})}
 
 
 def _summary(generation: int, records: list, wall: float) -> dict:
@@ -137,8 +150,7 @@ def design(box: Box, u0, model, config: DesignConfig, executor, checkpoint_path=
         for r in records:
             if state["best"] is None or r["score"] > state["best"]["score"]:
                 state["best"] = dict(r, generation=g)
-            if r["lives"] is not None:
-                state["evaluated"].append({"generation": g, "score": r["score"], **r["check"]["diagnostics"]})
+            state["evaluated"].append(evaluated_row(g, r))
         state["history"].append(_summary(g, records, time.perf_counter() - t0))
         state["np_state"], state["generation"] = np.random.get_state(), g + 1
         if checkpoint_path is not None:
