@@ -98,10 +98,10 @@ def evaluated_row(generation: int, r: dict) -> dict:
     """A candidate's row of the design's record of every evaluated candidate: generation, score,
     life (its life score; None when inadmissible), admissible, violation (0 when admissible) and
     its nominal step's diagnostics when it has a gait (peak_torque N m, max_friction_ratio and
-    impulse_ratio |Ft/Fn|, scuff_depth m, speed m/s, cot, ...)."""
+    impulse_ratio |Ft/Fn|, scuff_depth m, speed m/s, cot, ...), and its `entry` (the controller)."""
     c = r["check"]
     return {"generation": generation, "score": r["score"], "life": r.get("life"), "admissible": r["lives"] is not None,
-            "violation": c["violation"], **(c["diagnostics"] or {})}
+            "violation": c["violation"], **(c["diagnostics"] or {}), "entry": r["entry"]}
 
 
 def _summary(generation: int, records: list, wall: float) -> dict:
