@@ -220,3 +220,15 @@ def test_nominal_row_and_cost_of_transport(limits_model):
     row = nominal_row(load_controller_set("paper", model=limits_model), "c1", limits_model)
     assert not row["admissible"] and row["peak_torque"] > 300 and row["friction"] > 2
     assert 0 < row["cot"] < 10 and row["speed"] == pytest.approx(0.874, rel=0.03)
+
+
+def test_combine_takes_one_controller_of_a_set(tmp_path):
+    """output.combine: FILE:NAME takes controller NAME of FILE and its own header section only."""
+    from fivelink_drake.analysis.design.output import combine
+    starts = ROOT / "configs" / "controllers" / "design_starts.toml"
+    text = combine(tmp_path / "one.toml", [f"{starts}:down"], name="one")
+    cset = load_controller_set(tmp_path / "one.toml")
+    whole = load_controller_set(starts)
+    i = whole.names.index("down")
+    assert cset.names == ("down",) and cset.references[0] == whole.references[i] and cset.gains[0] == whole.gains[i]
+    assert "controller 'down'" in text and "controller 'level'" not in text

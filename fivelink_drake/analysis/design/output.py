@@ -8,8 +8,9 @@ the search's best score and the objective's history (best, median, admissible sh
 generation), and the re-measure on fresh seeds when one was made. Wall times are left out, so
 a resumed design writes the same bytes as an uninterrupted one.
 
-``python -m fivelink_drake.analysis.design.output OUT IN...`` joins one-controller design
-outputs into one set (each input's header kept under its controller's name).
+``python -m fivelink_drake.analysis.design.output OUT IN...`` joins design outputs into one set
+(each input's header kept under its controller's name; ``IN`` may be ``FILE:NAME``, one
+controller of a set).
 """
 from __future__ import annotations
 
@@ -54,16 +55,36 @@ def design_toml(state: dict, model, config, start: str, remeasured=None) -> str:
     return cset.to_toml("\n".join(provenance(state, model, config, start, remeasured)))
 
 
+def _header(path, name=None) -> list:
+    """The ``#`` lines of file `path`, without the ``# ``; with `name`, of a combined file only
+    those of controller `name`'s section (``--- name (...) ---`` to the next ``--- ``)."""
+    lines = [line[2:] if line.startswith("# ") else line.lstrip("#") for line in Path(path).read_text().splitlines()
+             if line.startswith("#")]
+    starts = [i for i, line in enumerate(lines) if line.startswith("--- ")]
+    mine = [i for i in starts if name is not None and line_names(lines[i]) and name in line_names(lines[i])]
+    if not mine:
+        return lines
+    end = next((i for i in starts if i > mine[0]), len(lines))
+    return lines[mine[0] + 1:end]
+
+
+def line_names(marker: str) -> tuple:
+    """The controller names of a combined file's section marker ``--- a, b (file) ---``."""
+    return tuple(n.strip() for n in marker[4:].split(" (")[0].split(","))
+
+
 def combine(out, paths, name="designed", description="") -> str:
-    """Join one-controller files `paths` into one set at `out` (headers kept); its text."""
+    """Join controller-set files `paths` into one set at `out` (headers kept); its text. A path
+    ``FILE:NAME`` takes only controller NAME of FILE (and its section of FILE's header)."""
     data, header = {"name": name, "controllers": {}}, []
-    for p in paths:
+    for item in map(str, paths):
+        p, _, pick = item.rpartition(":") if item.rpartition(":")[2] and not item.endswith(".toml") else (item, "", "")
         cset = load_controller_set(p)
-        for i, n in enumerate(cset.names):
+        names = [pick] if pick else list(cset.names)
+        for n in names:
+            i = cset.names.index(n)
             data["controllers"][n] = {**cset.references[i], **cset.gains[i]}
-        header += [f"--- {', '.join(cset.names)} ({Path(p).name}) ---"]
-        header += [line[2:] if line.startswith("# ") else line.lstrip("#") for line in Path(p).read_text().splitlines()
-                   if line.startswith("#")]
+        header += [f"--- {', '.join(names)} ({Path(p).name}) ---"] + _header(p, pick or None)
     if description:
         data["description"] = description
     text = controller_set_from_data(data, str(out)).to_toml("\n".join(header))
@@ -73,4 +94,4 @@ def combine(out, paths, name="designed", description="") -> str:
 
 if __name__ == "__main__":
     combine(sys.argv[1], sys.argv[2:], description="designed under the limits model by `fivelink design`: "
-            "level for N(0, 2) deg, down for N(-4, 1.5) deg (up: docs/design.md)")
+            "level for N(0, 2) deg, up for N(4, 2) deg, down for N(-4, 1.5) deg (docs/design.md)")
