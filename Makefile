@@ -122,27 +122,29 @@ fidelity: $(STAMP)
 	$(BIN)/python scripts/fidelity.py --out $(OUT)/fidelity --lives 100 --max-steps 1000
 	$(BIN)/python scripts/fidelity_search.py --out $(OUT)/fidelity_search
 
-# configs/controllers/designed.toml (docs/design.md): three `fivelink design` runs under the limits
-# model (scuffing off in the lives: the ramp terrain's trailing-foot artifact, docs/design.md),
-# each resumable; down starts from the level design's best after 50 generations. Then joined
-# (level and down: up does not settle under the limits as merged, docs/design.md).
-LEVEL_GENERATIONS ?= 62
-UP_GENERATIONS ?= 81
-DESIGN = $(BIN)/fivelink design --model limits --executor process --remeasure-lives 1000
+# configs/controllers/designed.toml (docs/design.md): `fivelink design` runs under the limits model as
+# shipped, each resumable, warm-started from the previous round's designs (configs/controllers/
+# design_starts.toml); up in two stages (the second from the first's best with more lives), down
+# not re-searched (it settles and walks under the current engines). Then joined.
+UP_GENERATIONS ?= 40
+UP2_GENERATIONS ?= 25
+LEVEL_GENERATIONS ?= 14
+STARTS = configs/controllers/design_starts.toml
+DESIGN = $(BIN)/fivelink design --model limits --executor process --workers 1
+resume = $(if $(wildcard $(OUT)/design/$(1).ckpt),--resume,)
 design: $(STAMP)
 	mkdir -p $(OUT)/design
-	$(DESIGN) --mu 0 --sigma 2 --name level --generations 50 --workers 2 --remeasure-lives 0 \
-		--out $(OUT)/design/level.toml $(if $(wildcard $(OUT)/design/level.ckpt),--resume,)
-	cp $(OUT)/design/level.toml $(OUT)/design/level50.toml
-	$(DESIGN) --mu 0 --sigma 2 --name level --generations $(LEVEL_GENERATIONS) --workers 2 --remeasure-cap 30 \
-		--out $(OUT)/design/level.toml --resume
-	$(DESIGN) --mu 4 --sigma 2 --name up --start 2 --generations $(UP_GENERATIONS) --workers 2 --remeasure-cap 30 \
-		--out $(OUT)/design/up.toml $(if $(wildcard $(OUT)/design/up.ckpt),--resume,)
-	$(DESIGN) --mu -4 --sigma 1.5 --name down --controllers $(OUT)/design/level50.toml --start level --lives 12 \
-		--horizon 120 --generations 6 --workers 2 --remeasure-cap 30 \
-		--out $(OUT)/design/down.toml $(if $(wildcard $(OUT)/design/down.ckpt),--resume,)
+	$(DESIGN) --mu 4 --sigma 2 --name up --controllers $(STARTS) --start up --sigma0 0.04 \
+		--generations $(UP_GENERATIONS) --remeasure-lives 1000 --remeasure-cap 1000 \
+		--out $(OUT)/design/up1.toml $(call resume,up1)
+	$(DESIGN) --mu 4 --sigma 2 --name up --controllers $(OUT)/design/up1.toml --start up --lives 24 --horizon 300 \
+		--sigma0 0.025 --generations $(UP2_GENERATIONS) --remeasure-lives 1000 --remeasure-cap 1000 \
+		--out $(OUT)/design/up.toml $(call resume,up)
+	$(DESIGN) --mu 0 --sigma 2 --name level --controllers $(STARTS) --start level --lives 32 --horizon 600 \
+		--sigma0 0.03 --impact-margin 0.3 --generations $(LEVEL_GENERATIONS) --remeasure-lives 300 \
+		--remeasure-cap 1000 --out $(OUT)/design/level.toml $(call resume,level)
 	$(BIN)/python -m fivelink_drake.analysis.design.output configs/controllers/designed.toml \
-		$(OUT)/design/level.toml $(OUT)/design/down.toml  # up: docs/design.md
+		$(OUT)/design/level.toml $(OUT)/design/up.toml $(STARTS):down
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache
