@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 OUT ?= out
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test docs bench parity contact-parity mesh mesh-c1 mesh-c2 mesh-paper mesh-family4 mesh-family8 validate-family4 validate-family8 how-many validate validate-c1 validate-c2 fidelity design clean
+.PHONY: venv demo test docs bench parity contact-parity mesh mesh-c1 mesh-c2 mesh-paper mesh-family4 mesh-family8 validate-family4 validate-family8 mesh-designed validate-designed fig9-designed how-many validate validate-c1 validate-c2 fidelity design clean
 
 venv: $(STAMP)
 
@@ -88,6 +88,26 @@ validate-family8: $(STAMP)
 	test -f $(OUT)/mesh_family8.npz || $(MAKE) mesh-family8
 	$(BIN)/fivelink validate $(OUT)/mesh_family8.npz --out $(OUT)/validate_family8 --cases $(FAMILY8_CASES) \
 		--budget 300000 --no-continuous
+
+# the designed set (configs/controllers/designed.toml) under the physical limits (models/limits.toml):
+# its mesh (configs/designed.toml: family.toml's method, probes on Table V's four terrains), the
+# chain against simulation on Table V's terrains (each designed controller on its own and the
+# others, the optimal policy over the set) and Fig. 9 over the set (docs/design.md), resuming if interrupted
+DESIGNED = --model limits --controllers designed
+DESIGNED_CASES ?= level:0:2,level:0:3,level:-4:1.5,level:4:2,level:5:1,down:-4:1.5,down:0:3,up:4:2,up:5:1,up:0:3,optimal:-4:1.5,optimal:0:3,optimal:4:2,optimal:5:1
+mesh-designed: $(STAMP)
+	mkdir -p $(OUT)
+	$(BIN)/fivelink mesh --config designed $(DESIGNED) --out $(OUT)/mesh_designed.npz \
+		$(if $(wildcard $(OUT)/mesh_designed.npz.ckpt),--resume,)
+
+validate-designed: $(STAMP)
+	test -f $(OUT)/mesh_designed.npz || $(MAKE) mesh-designed
+	$(BIN)/fivelink validate $(OUT)/mesh_designed.npz $(DESIGNED) --out $(OUT)/validate_designed \
+		--cases $(DESIGNED_CASES) --budget 300000 --no-continuous
+
+fig9-designed: $(STAMP)
+	test -f $(OUT)/mesh_designed.npz || $(MAKE) mesh-designed
+	$(BIN)/python scripts/fig9.py $(OUT)/mesh_designed.npz $(OUT)/fig9_designed --questions=-4:1.5,0:3,4:2,5:1
 
 HOW_MANY_MESH ?= $(OUT)/mesh_family8.npz
 how-many: $(STAMP)

@@ -1,7 +1,8 @@
 """Fig. 9: expected steps before failure (log scale) against the mean slope (deg), one panel per
-σ (deg), one curve per policy (eq. 15 on the mesh's chain, `analysis.questions.sweeps.curves`), with full
-simulation points (mean from the nominal state, 95% interval) where given
-(`analysis.truth.validation.check_points`)."""
+σ (deg), one curve per policy (eq. 15 on the mesh's chain, `analysis.questions.sweeps.curves`:
+the fixed controllers, by their set's names on a mesh of a controller set, the simple switching
+and the optimal policy), with full simulation points (mean from the nominal state, 95% interval)
+where given (`analysis.truth.validation.check_points`)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -22,13 +23,15 @@ CAP = 1e9  # steps drawn at most (eq. 15 is inf where failure is unreachable fro
 def fig9(data: dict, path, points=()) -> Path:
     sigmas = data["sigmas"]
     fig, axes = plt.subplots(2, 2, figsize=(10, 7.5), sharex=True)
+    others = [n for n in data["steps"] if n not in STYLE]  # a controller set's names: the colour cycle
+    style = {**STYLE, **{n: (f"C{4 + k}", "-") for k, n in enumerate(others)}}
     for ax, sg in zip(axes.ravel(), sigmas):
         for name, by_sigma in data["steps"].items():
-            colour, ls = STYLE.get(name, ("gray", "-"))
+            colour, ls = style[name]
             y = np.minimum(np.asarray(by_sigma[sg], float), CAP)
             ax.plot(data["mus"], y, ls, color=colour, label=name)
         for p in (p for p in points if p["sigma"] == sg):
-            colour = STYLE.get(p["policy"], ("gray", "-"))[0]
+            colour = style.get(p["policy"], ("gray", "-"))[0]
             lo, hi = p["sim_ci95"]
             ax.errorbar([p["mu"]], [p["sim_mean"]], yerr=[[p["sim_mean"] - lo], [hi - p["sim_mean"]]], fmt="o",
                         color=colour, mfc="white", capsize=3)

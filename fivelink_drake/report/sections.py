@@ -123,7 +123,7 @@ def fig9_sigma(mesh, mus, sigma: float, optimal: bool, budget: int, seed: int) -
     of the other σs (the report runs them in forked processes, `report.forked.Jobs`)."""
     t0 = time.perf_counter()
     steps, kept = sigma_curves(mesh, mus, sigma, optimal=optimal)
-    qs = [(n, mu, sg) for mu, sg in FIG9_QUESTIONS if mu in mus and sg == sigma for n in names(optimal)]
+    qs = [(n, mu, sg) for mu, sg in FIG9_QUESTIONS if mu in mus and sg == sigma for n in names(optimal, mesh)]
     points = check_points(mesh, qs, kept, budget, seed) if budget > 0 else []
     return {"steps": steps, "points": points, "wall_s": time.perf_counter() - t0}
 
@@ -146,12 +146,18 @@ def fig9_section(out, mus, parts: dict, wall_s: float) -> str:
 
 def _fig9_note(data, points) -> str:
     steps = {n: np.array([data["steps"][n][sg] for sg in data["sigmas"]], float) for n in data["steps"]}
-    c1, c2, simple = steps["controller 1"], steps["controller 2"], steps["simple switching"]
-    note = (f"On this mesh controller 1 outlives controller 2 (eq. 15) on {np.mean(c1 > c2):.0%} of the (µ, σ) drawn "
-            f"(the paper: near level ground); the simple switching beats both fixed controllers on "
-            f"{np.mean(simple > np.maximum(c1, c2) * (1 + 1e-9)):.0%}")
+    fixed = [n for n in steps if n not in ("simple switching", "optimal")]
+    best = np.max([steps[n] for n in fixed], axis=0) * (1 + 1e-9)
+    if fixed == ["controller 1", "controller 2"]:
+        c1, c2 = steps["controller 1"], steps["controller 2"]
+        note = (f"On this mesh controller 1 outlives controller 2 (eq. 15) on {np.mean(c1 > c2):.0%} of the (µ, σ) "
+                f"drawn (the paper: near level ground); the simple switching beats both fixed controllers on ")
+    else:
+        note = (f"Over this mesh's {len(fixed)} controllers ({', '.join(fixed)}), the simple switching (the best "
+                f"fixed controller for the estimated slope) beats every fixed controller (eq. 15) on ")
+    note += f"{np.mean(steps['simple switching'] > best):.0%}"
     if "optimal" in steps:
-        note += f", the optimal policy on {np.mean(steps['optimal'] > np.maximum(c1, c2) * (1 + 1e-9)):.0%}"
+        note += f", the optimal policy on {np.mean(steps['optimal'] > best):.0%}"
     note += "."
     if points:
         worst = max(abs(p["err"]) for p in points if math.isfinite(p["err"]))

@@ -87,6 +87,14 @@ def truth_key(mesh, case, seed: int, burn_in: int) -> str:
     return json.dumps(key)
 
 
+def paper_case(mesh, case) -> bool:
+    """Whether `case` is one of Table V's rows of the paper: its controller ids name the paper's
+    controllers (a mesh of the model's own pair or of the `paper` set), not another set's (on
+    the designed set, id 1 is `level`)."""
+    cset = getattr(mesh, "controller_set", None)
+    return case in TABLE_V and (cset is None or cset.name == "paper")
+
+
 def question(mesh, case):
     """The `Question` of a case (controller, mu, sigma) on a `Mesh`: the policies "simple" and
     "optimal" (default σn and band) are the mesh's own (`Mesh.policy`)."""
@@ -141,7 +149,7 @@ def _chain_row(q, case, a, truth_row, seed, burn_in) -> dict:
     row["err_exact"] = _rel(row["exact_nominal"], row["sim_nominal"])
     row["err_eq15"] = _rel(row["eq15"], row["sim_residual"])
     row["err_residual"] = _rel(row["chain_residual"], row["sim_residual"])
-    if case in TABLE_V:
+    if paper_case(q.mesh, case):
         row["paper"] = dict(zip(("eq15", "mesh_mc", "full_simulation"), TABLE_V[case]))
     return row
 
@@ -225,7 +233,7 @@ def run_validation(mesh, out_dir, cases=None, budget_steps: int = 200_000, seed:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     cases = sorted(cases or CASES, key=lambda c: question(mesh, c).steps_exact_nominal)  # cheap ones first
-    plans = [plan_case(mesh, c, budget_steps, seed, burn_in, continuous and c in TABLE_V, truth) for c in cases]
+    plans = [plan_case(mesh, c, budget_steps, seed, burn_in, continuous and paper_case(mesh, c), truth) for c in cases]
     rows = {}
 
     def finish(i, truth_row):
@@ -315,11 +323,11 @@ def plot_convergence(table: list, path):
 def check_points(mesh, questions, policies: dict, budget_steps: int = 4000, seed: int = 0) -> list:
     """For each (name, µ, σ) of `questions` on a `Mesh`: the chain's exact mean from the nominal
     state and a full simulation of it with lives = budget / prediction (at least 30). `policies`
-    maps the names to policies and (µ, σ) to optimal ones (`questions.sweeps.curves`'s; the
-    mesh's own optimal policy when missing)."""
+    maps (name, σ) or the names to policies and (µ, σ) to optimal ones (`questions.sweeps.curves`'s;
+    the mesh's own optimal policy when missing)."""
     out = []
     for name, mu, sg in questions:
-        pol = policies.get(name) or policies.get((mu, sg)) or mesh.policy("optimal", mu, sg)
+        pol = policies.get((name, sg)) or policies.get(name) or policies.get((mu, sg)) or mesh.policy("optimal", mu, sg)
         q = mesh.question(pol, mu, sg)
         chain = q.steps_exact_nominal
         sim = run_question(pol, mu, sg, lives_for(chain, budget_steps, floor=30), mesh=mesh, seed=seed)
