@@ -55,8 +55,9 @@ def test_the_shipped_config_is_family_s_method_on_table_v_s_terrains():
     from fivelink_drake.analysis.mesh.config import MeshConfig
     designed, family = MeshConfig.named("designed"), MeshConfig.named("family")
     assert designed.guided and designed.frontier_self_fails and designed.check_liftoff
-    assert (designed.metric, designed.max_points, designed.radius_scale) == (family.metric, family.max_points,
-                                                                              family.radius_scale)
+    assert (designed.metric, designed.radius_scale, designed.radii_e3) == (family.metric, family.radius_scale,
+                                                                            family.radii_e3)
+    assert designed.max_points < designed.guide_max_points
     for mu, sigma in ((-4.0, 1.5), (0.0, 3.0), (4.0, 2.0), (5.0, 1.0)):  # Table V's four
         assert mu in designed.guide_mu_deg and sigma in designed.guide_sigma_deg
 
