@@ -14,6 +14,11 @@ states are compared (angles in deg, rates in deg/s, the largest entry of each):
     > slip_distance_m = 1 cm: the ``slip`` failure), when in the step, and whether the rigid
     map's friction demand predicts it (slip predicted when max |Ft/Fn| > µs during the swing or
     the impact impulse's |Ft/Fn| > µs);
+(d) the slip prediction made discriminating: each row gets its own µs = µk, the row's rigid friction
+    demand D (the larger of max |Ft/Fn| during the swing and the impact impulse's |Ft/Fn|) times
+    a factor cycling over --factors (some below 1, some above), rounded to 0.05; predicted
+    "slides" when D > µ; checked against the contact engine's slide > --slide-mm (1 mm) within the
+    step; the confusion table, overall and per factor;
 (c) mean steps before failure of fixed controllers on slopes N(0, σ) from the controller's level
     gait, by the contact engine (µs = 0.7, the literal model's [contact]) and by the fast engine on
     the same slopes (same seeds) and on more lives; every life runs to its failure or to
@@ -54,7 +59,10 @@ def parse_args(argv=None):
     p.add_argument("--questions", nargs="+", default=["1:4", "2:5"],
                    help="part (c): CONTROLLER:SIGMA_DEG, fixed controller on slopes N(0, sigma)")
     p.add_argument("--mu", type=float, default=None, help="part (c): the contact engine's µs = µk (default: the model's, 0.7)")
-    p.add_argument("--parts", default="abc")
+    p.add_argument("--factors", type=float, nargs="+", default=[0.5, 0.7, 0.9, 1.1, 1.4, 2.0],
+                   help="part (d): µ of row i = D_i x factors[i mod len], D_i the rigid demand")
+    p.add_argument("--slide-mm", type=float, default=1.0, help="part (d): a slide beyond this (mm) counts as slipping")
+    p.add_argument("--parts", default="abc", help="any of a, b, c, d")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="out/contact_parity")
     return p.parse_args(argv)
@@ -177,6 +185,62 @@ def summarize_b(res, rigid, mu):
     return out
 
 
+def demand(record):
+    """The rigid map's friction demand of a step: max(max |Ft/Fn| in the swing, impulse |Ft/Fn|)."""
+    d = record.diagnostics
+    return float(np.nanmax([d.max_friction_ratio, d.impulse_ratio]))
+
+
+def row_mu(D, i, factors):
+    """Row i's µ: D x factors[i mod len], rounded to 0.05 (so that walkers are shared), at least 0.05
+    (10 where D is not finite: a pulling stance foot, predicted to slide at any µ)."""
+    if not math.isfinite(D):
+        return 10.0
+    return max(0.05, round(D * factors[i % len(factors)] / 0.05) * 0.05)
+
+
+def part_d(store, rows, rigid, factors, slide_mm, log_every=20):
+    """Per row at its own µ: the contact engine's slide against the prediction D > µ."""
+    from fivelink_drake.sim.contact import ContactWalker
+    key = "d " + ",".join(f"{f:g}" for f in factors)
+    done, walkers, t0 = store.data.setdefault(key, []), {}, time.time()
+    for i in range(len(done), len(rows)):
+        x, c, s = rows[i]
+        D = demand(rigid[i])
+        mu = row_mu(D, i, factors)
+        if mu not in walkers:
+            walkers[mu] = ContactWalker(model=model_with(mu_s=mu))
+        w = walkers[mu]
+        r = w.step(np.array(x), c, s)
+        _, slide, onset = w.slides[-1]
+        done.append({"controller": c, "demand": D, "mu": mu, "factor": factors[i % len(factors)],
+                     "slide": slide, "onset": onset, "failure": r.failure})
+        if (i + 1) % log_every == 0 or i + 1 == len(rows):
+            store.save()
+            print(f"  {key}: {i + 1}/{len(rows)} rows, {time.time() - t0:.0f} s", flush=True)
+    return summarize_d(done, slide_mm)
+
+
+def summarize_d(res, slide_mm):
+    """Confusion of "D > µ" against "slid > slide_mm", overall, per controller and per factor."""
+    def table(sel):
+        pred = np.array([r["demand"] > r["mu"] for r in sel], bool)
+        slid = np.array([r["slide"] > slide_mm * 1e-3 for r in sel], bool)
+        return {"rows": len(sel), "predicted_and_slid": int(np.sum(pred & slid)),
+                "predicted_not_slid": int(np.sum(pred & ~slid)), "not_predicted_slid": int(np.sum(~pred & slid)),
+                "not_predicted_not_slid": int(np.sum(~pred & ~slid)),
+                "agree": float(np.mean(pred == slid)) if len(sel) else math.nan,
+                "slide_mm_median": float(np.median([r["slide"] * 1e3 for r in sel])) if sel else math.nan,
+                "slide_mm_max": float(np.max([r["slide"] * 1e3 for r in sel])) if sel else math.nan,
+                "slip_failures": int(sum(r["failure"] == "slip" for r in sel))}
+    out = {"slide_mm": slide_mm, "all": table(res)}
+    for c in (1, 2):
+        out[f"c{c}"] = table([r for r in res if r["controller"] == c])
+    for f in sorted({r["factor"] for r in res}):
+        out[f"factor {f:g}"] = table([r for r in res if r["factor"] == f])
+    return out
+
+
 def lives(engine_walker, x0, c, sigma, seeds, cap):
     """Steps walked before failure (censored at cap) and the failure names, one life per seed."""
     from fivelink_drake.model.terrain import RandomSlopes
@@ -251,6 +315,10 @@ def main(argv=None):
         store.data["summary_b"] = summarize_b(res, rigid, 0.7)
         store.save()
         print("(b) mu_s = mu_k = 0.7:", json.dumps(store.data["summary_b"], indent=1))
+    if "d" in args.parts:
+        store.data["summary_d"] = part_d(store, rows, rigid, args.factors, args.slide_mm)
+        store.save()
+        print("(d) per-row mu around the rigid demand:", json.dumps(store.data["summary_d"], indent=1))
     if "c" in args.parts:
         part_c(store, args)
     print(f"done in {time.time() - t0:.0f} s; {store.path}")

@@ -44,6 +44,12 @@ def add(sub):
     mc.add_argument("--max-steps", type=positive_int, default=1_000_000, help="censor a life at this many steps")
     mc.add_argument("--walkers", type=positive_int, default=512, help="lives stepped together as one batch")
     mc.add_argument("--seed", type=nonnegative_int, default=0, help="life i draws from the generator [seed, i]")
+    mc.add_argument("--engine", default="fast", choices=["fast", "contact"],
+                    help="fast: the compiled rigid step map; contact: Drake's compliant contact (sim.contact), the "
+                         "same lives and slope streams for the same seed, one life after another (a few steps per "
+                         "CPU second), failures including slip")
+    mc.add_argument("--checkpoint", default=None, metavar="FILE",
+                    help="--engine contact: keep every finished life in FILE (JSON) and resume from it")
     add_executor(mc, "serial", "serial: one process, all cores through the compiled map's threads; process/dask: "
                                "chunks of 256 lives as tasks (same result)")
     add_json(mc)
@@ -81,18 +87,21 @@ def run(args):
     mesh = load_mesh(path, args, "MESH") if path else None
     cset = question_set(args) if mesh is None else None  # with a mesh: the mesh's (load_mesh checked --controllers)
     start, what = _start_states(args, mesh)
+    _check_engine(args)
     with executor_of(args, serial=False) as executor:
         run = mcm.run_question(policy(args, mesh), args.mu, args.sigma, args.lives, start=start, mesh=mesh,
                                chain=args.chain, check_liftoff=args.check_liftoff,
                                burn_in=args.burn_in, max_steps=args.max_steps, walkers=args.walkers,
                                seed=args.seed, progress=show_progress(args), executor=executor,
-                               model=model_or_none(args), controllers=cset)
+                               model=model_or_none(args), controllers=cset, engine=args.engine,
+                               checkpoint=args.checkpoint)
     for w in run["warnings"]:
         print(f"fivelink: warning: {w}", file=sys.stderr)
     if args.json:
         json_dump(run)
         return 0
-    kind = "mesh chain (eq. 14)" if args.chain else "full simulation" + (" on the mesh's slope columns" if path else "")
+    kind = "mesh chain (eq. 14)" if args.chain else ("full simulation" + (" (contact engine)" if args.engine == "contact"
+                                                                          else "") + (" on the mesh's slope columns" if path else ""))
     name = controller_name(args, mesh)
     who = args.controller if name is None else f"{name} (id {controller_spec(args, mesh)})"
     print(f"{kind}: controller {who}, slopes ~ N({args.mu:g}, {args.sigma:g}) deg, from {what}")
@@ -112,12 +121,28 @@ def run(args):
     causes = {k: v for k, v in sorted(run["causes"].items()) if v}
     if causes:
         print("causes: " + ", ".join(f"{k} {v}" for k, v in causes.items()))
+    if run.get("short_steps"):
+        print(f"completed steps shorter than 10 cm (a stumbling walker's shuffles, counted): {run['short_steps']}")
     cot = run.get("mean_cost_of_transport", math.nan)
     if cot is not None and math.isfinite(cot):
         print(f"cost of transport of the distance walked: {cot:.3f}")
     rate = finite(run["steps_per_s"], ".0f", "")
     print(f"{run['steps']} steps in {run['wall_s']:.1f} s" + (f" ({rate} steps/s)" if rate else ""))
     return 0
+
+
+def _check_engine(args):
+    """--engine contact's refusals, one line each: what only the compiled map's Monte Carlo does."""
+    if args.engine != "contact":
+        if args.checkpoint:
+            raise CliError("--checkpoint is for --engine contact's slow lives; the compiled map's run needs none")
+        return
+    refused = {"--chain": args.chain, "--check-liftoff (lift-off is physics on the contact engine)": args.check_liftoff,
+               f"--executor {args.executor} (its lives run one after another in this process)": args.executor != "serial",
+               "--gaps (the footstep task is the rigid engines')": getattr(args, "gaps", None)}
+    for option, given in refused.items():
+        if given:
+            raise CliError(f"--engine contact does not take {option}: drop it or use --engine fast")
 
 
 def _mean_text(mean, ci95, stopped, args) -> str:

@@ -263,7 +263,7 @@ def _joined(chunks, wall) -> LifeTable:
 def run_question(controller, mu: float, sigma: float, lives: int, *, start="nominal", mesh=None,
                  chain: bool = False, check_liftoff: bool = False, burn_in: int = 10,
                  max_steps: int = 1_000_000, walkers: int = 512, seed: int = 0, progress: bool = False,
-                 executor=None, model=None, controllers=None) -> dict:
+                 executor=None, model=None, controllers=None, engine: str = "fast", checkpoint=None) -> dict:
     """Mean steps before failure for `controller` on slopes ~ N(mu, sigma), as a summary dict.
 
     Without a mesh: full simulation on continuous slopes from `start` ("nominal": the
@@ -276,6 +276,8 @@ def run_question(controller, mu: float, sigma: float, lives: int, *, start="nomi
     a `control.sets.ControllerSet` whose ids `controller` names (default: the mesh's set, else
     the model's own controllers; a set other than the mesh's is refused); when it is not the
     model's own, the summary records it (``controller_set``) and the controller's name.
+    engine: "fast" (the compiled map) or "contact" (`contact_lives`: the same lives and slope
+    streams on Drake's compliant contact, serially, resumable from `checkpoint`).
     """
     model, cset, ids, slopes, check_liftoff, q = _question_setup(controller, mu, sigma, mesh, check_liftoff, model,
                                                                  controllers)
@@ -286,18 +288,25 @@ def run_question(controller, mu: float, sigma: float, lives: int, *, start="nomi
         if not (isinstance(start, str) and start in ("nominal", "qsd")):
             raise UserError("on a mesh's chain, --start must be nominal or qsd")
         table = q.chain_lives(lives, seed=seed, max_steps=max_steps, start=start)
+    elif engine == "contact":
+        from .contact_lives import contact_lives
+        table = contact_lives(**_job((model, cset, ids, slopes, check_liftoff, q), controller, start, mesh, lives,
+                                     max_steps, walkers, seed), checkpoint=checkpoint,
+                              progress=progress and f"contact engine: controller {controller}, N({mu:g}, {sigma:g}) deg")
     else:
         table = simulate_lives(**_job((model, cset, ids, slopes, check_liftoff, q), controller, start, mesh, lives,
                                       max_steps, walkers, seed), executor=executor,
                                progress=progress and (f"simulation: controller {controller}, N({mu:g}, {sigma:g}) deg, "
                                                       + ("mesh columns" if mesh is not None else "continuous")))
     out = table.summary(burn_in)
+    if engine == "contact":
+        out["short_steps"] = table.short_steps
     if gap_task(controller) is not None:
         out["gaps"] = gap_task(controller).summary()
     out.update({"controller": str(controller), "mu_deg": mu, "sigma_deg": sigma, "kind": "chain" if chain else
                 "simulation", "slopes": "mesh columns" if mesh is not None else "continuous",
                 "start": start if isinstance(start, str) else np.rad2deg(start).tolist(),
-                "check_liftoff": bool(check_liftoff), "seed": int(seed), "warnings": warnings,
+                "check_liftoff": bool(check_liftoff), "seed": int(seed), "warnings": warnings, "engine": engine,
                 "model": (model or _literal()).summary()})
     if cset is not None:
         out["controller_set"] = cset.summary()
