@@ -18,7 +18,10 @@ states are compared (angles in deg, rates in deg/s, the largest entry of each):
     demand D (the larger of max |Ft/Fn| during the swing and the impact impulse's |Ft/Fn|) times
     a factor cycling over --factors (some below 1, some above), rounded to 0.05; predicted
     "slides" when D > µ; checked against the contact engine's slide > --slide-mm (1 mm) within the
-    step; the confusion table, overall and per factor;
+    step; the confusion table, overall and per factor. The first run (factors 0.5 … 2) slid only
+    at factor 0.5 (the compliant walker's own peak |Ft/Fn| is ~20% below the rigid map's, and a
+    brief excess slides < 1 mm), so the scaled prediction alpha D > µ with alpha = 0.5 was fixed
+    from it and is checked on the second run's factors (0.25 … 1.3);
 (c) mean steps before failure of fixed controllers on slopes N(0, σ) from the controller's level
     gait, by the contact engine (µs = 0.7, the literal model's [contact]) and by the fast engine on
     the same slopes (same seeds) and on more lives; every life runs to its failure or to
@@ -62,6 +65,8 @@ def parse_args(argv=None):
     p.add_argument("--factors", type=float, nargs="+", default=[0.5, 0.7, 0.9, 1.1, 1.4, 2.0],
                    help="part (d): µ of row i = D_i x factors[i mod len], D_i the rigid demand")
     p.add_argument("--slide-mm", type=float, default=1.0, help="part (d): a slide beyond this (mm) counts as slipping")
+    p.add_argument("--alpha", type=float, default=0.5,
+                   help="part (d): also predict a slide when alpha D > µ (0.5: fixed from the first run's factors 0.5-2)")
     p.add_argument("--parts", default="abc", help="any of a, b, c, d")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="out/contact_parity")
@@ -199,7 +204,7 @@ def row_mu(D, i, factors):
     return max(0.05, round(D * factors[i % len(factors)] / 0.05) * 0.05)
 
 
-def part_d(store, rows, rigid, factors, slide_mm, log_every=20):
+def part_d(store, rows, rigid, factors, slide_mm, alpha, log_every=20):
     """Per row at its own µ: the contact engine's slide against the prediction D > µ."""
     from fivelink_drake.sim.contact import ContactWalker
     key = "d " + ",".join(f"{f:g}" for f in factors)
@@ -218,22 +223,27 @@ def part_d(store, rows, rigid, factors, slide_mm, log_every=20):
         if (i + 1) % log_every == 0 or i + 1 == len(rows):
             store.save()
             print(f"  {key}: {i + 1}/{len(rows)} rows, {time.time() - t0:.0f} s", flush=True)
-    return summarize_d(done, slide_mm)
+    return summarize_d(done, slide_mm, alpha)
 
 
-def summarize_d(res, slide_mm):
-    """Confusion of "D > µ" against "slid > slide_mm", overall, per controller and per factor."""
+def summarize_d(res, slide_mm, alpha=0.5):
+    """Confusion of "D > µ" against "slid > slide_mm", overall, per controller and per factor; and
+    of the scaled prediction "alpha D > µ" (``scaled_*``; alpha fixed from an earlier run, module docstring)."""
+    def confusion(pred, slid, prefix=""):
+        return {prefix + "predicted_and_slid": int(np.sum(pred & slid)), prefix + "predicted_not_slid": int(np.sum(pred & ~slid)),
+                prefix + "not_predicted_slid": int(np.sum(~pred & slid)),
+                prefix + "not_predicted_not_slid": int(np.sum(~pred & ~slid)),
+                prefix + "agree": float(np.mean(pred == slid)) if len(pred) else math.nan}
+
     def table(sel):
         pred = np.array([r["demand"] > r["mu"] for r in sel], bool)
+        scaled = np.array([alpha * r["demand"] > r["mu"] for r in sel], bool)
         slid = np.array([r["slide"] > slide_mm * 1e-3 for r in sel], bool)
-        return {"rows": len(sel), "predicted_and_slid": int(np.sum(pred & slid)),
-                "predicted_not_slid": int(np.sum(pred & ~slid)), "not_predicted_slid": int(np.sum(~pred & slid)),
-                "not_predicted_not_slid": int(np.sum(~pred & ~slid)),
-                "agree": float(np.mean(pred == slid)) if len(sel) else math.nan,
+        return {"rows": len(sel), **confusion(pred, slid), **confusion(scaled, slid, f"scaled {alpha:g}: "),
                 "slide_mm_median": float(np.median([r["slide"] * 1e3 for r in sel])) if sel else math.nan,
                 "slide_mm_max": float(np.max([r["slide"] * 1e3 for r in sel])) if sel else math.nan,
                 "slip_failures": int(sum(r["failure"] == "slip" for r in sel))}
-    out = {"slide_mm": slide_mm, "all": table(res)}
+    out = {"slide_mm": slide_mm, "alpha": alpha, "all": table(res)}
     for c in (1, 2):
         out[f"c{c}"] = table([r for r in res if r["controller"] == c])
     for f in sorted({r["factor"] for r in res}):
@@ -316,7 +326,7 @@ def main(argv=None):
         store.save()
         print("(b) mu_s = mu_k = 0.7:", json.dumps(store.data["summary_b"], indent=1))
     if "d" in args.parts:
-        store.data["summary_d"] = part_d(store, rows, rigid, args.factors, args.slide_mm)
+        store.data["summary_d"] = part_d(store, rows, rigid, args.factors, args.slide_mm, args.alpha)
         store.save()
         print("(d) per-row mu around the rigid demand:", json.dumps(store.data["summary_d"], indent=1))
     if "c" in args.parts:

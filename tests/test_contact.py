@@ -95,3 +95,13 @@ def test_contact_keys_round_trip_and_keep_the_default_digest():
     assert again.contact == tuned.contact and again.contact.kinetic(again.mu_s) == 0.5
     assert tuned.digest() != spec.digest()
     assert patched(spec, {}, spec.name).digest() == spec.digest()
+
+
+def test_the_controllers_one_call_dynamics_are_the_two_calls(gait2):
+    """`SwingDynamics.mass_matrix_and_bias` (the controller's per-sample call, state set once) gives
+    exactly D(q) and C q̇ + G of the separate calls."""
+    from fivelink_drake.model.dynamics import SwingDynamics
+    d = SwingDynamics()
+    q, qd = gait2[:5], gait2[5:] + np.array([0.3, -0.2, 0.1, 0.5, -0.4])
+    D, H = d.mass_matrix_and_bias(q, qd)
+    assert np.array_equal(D, d.mass_matrix(q)) and np.array_equal(H, d.bias(q, qd))

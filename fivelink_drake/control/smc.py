@@ -42,8 +42,8 @@ class SlidingModeController(LeafSystem):
         q, qd = np.asarray(x[:5]), np.asarray(x[5:])
         params = self.params(cid)
         v = sliding_mode_v(params, int(round(phase)), q, qd)
-        d = self.dynamics
-        return saturate(params, computed_torque(d.mass_matrix(q), d.bias(q, qd), d.B, v))
+        D, H = self.dynamics.mass_matrix_and_bias(q, qd)
+        return saturate(params, computed_torque(D, H, self.dynamics.B, v))
 
     def _calc_torque(self, context, output):
         x = self.state_port.Eval(context)

@@ -63,6 +63,14 @@ class SwingDynamics:
         tau_g = self.plant.CalcGravityGeneralizedForces(self.context)
         return self.A.T @ (Cv - tau_g)
 
+    def mass_matrix_and_bias(self, q, qd) -> tuple[np.ndarray, np.ndarray]:
+        """(D(q), H = C q̇ + G) with the state set once (the controller's per-sample call)."""
+        self.set_state(q, qd)
+        M = self.plant.CalcMassMatrix(self.context)
+        Cv = self.plant.CalcBiasTerm(self.context)
+        tau_g = self.plant.CalcGravityGeneralizedForces(self.context)
+        return self.A.T @ M @ self.A, self.A.T @ (Cv - tau_g)
+
     def accelerations(self, q, qd, u) -> np.ndarray:
         """q̈ = D⁻¹ (B u - H) (rad/s²)."""
         return np.linalg.solve(self.mass_matrix(q), self.B @ np.asarray(u, float) - self.bias(q, qd))
