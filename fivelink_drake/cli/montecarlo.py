@@ -19,7 +19,8 @@ DEG = 180 / math.pi
 def add(sub):
     mc = sub.add_parser(
         "montecarlo", help="steps before failure by full simulation (or on a mesh's chain)",
-        description="Mean steps before failure by full simulation with the compiled step map: every\n"
+        description="Mean steps before failure by full simulation with the compiled step map (or Drake's\n"
+                    "compliant contact, --engine contact, the same lives and slope streams): every\n"
                     "life runs to its failure (or --max-steps, then an exponential estimator for the\n"
                     "censored lives is used and named). With MESH the slopes are drawn from the mesh's\n"
                     "columns and its failure set is used (like with like for `analyze`); MESH --chain walks\n"
@@ -28,7 +29,9 @@ def add(sub):
                          "fivelink montecarlo out/mesh.npz --controller 2 --mu 5 --sigma 1 --json",
                          "fivelink montecarlo out/mesh.npz --chain --controller 1 --mu 0 --sigma 3 --start qsd",
                          "fivelink montecarlo out/mesh.npz --controller simple --band -1 0 --mu 4 --sigma 2",
-                         "fivelink montecarlo out/mesh.npz --controller 2 --gaps 0.1,0.3,0.9 --mu 0 --sigma 2"))
+                         "fivelink montecarlo out/mesh.npz --controller 2 --gaps 0.1,0.3,0.9 --mu 0 --sigma 2",
+                         "fivelink montecarlo --engine contact --controller 2 --mu 6 --sigma 1.5 --lives 100 "
+                         "--checkpoint out/c2.ckpt.json"))
     add_mesh(mc, "simulate on its slope columns and failure set (eq. 14's slopes), or walk its chain (--chain)",
              aliases={"--discrete": {}, "--mesh": {"chain": True}})
     add_question(mc, " (optimal needs MESH)")

@@ -22,9 +22,8 @@ def sliding_mode_v(params, phase: int, q, qd) -> np.ndarray:
 
 def computed_torque(D, H, B, v) -> np.ndarray:
     """u (N m) of eq. 4."""
-    Dinv_B = np.linalg.solve(D, B)
-    Dinv_H = np.linalg.solve(D, H)
-    return np.linalg.solve(S @ Dinv_B, v + S @ Dinv_H)
+    X = np.linalg.solve(D, np.column_stack([B, H]))  # [D⁻¹B, D⁻¹H] from one factorization of D
+    return np.linalg.solve(S @ X[:, :-1], v + S @ X[:, -1])
 
 
 def saturate(params, u) -> np.ndarray:

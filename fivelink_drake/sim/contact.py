@@ -197,6 +197,7 @@ class ContactWalker:
         self.plant_context = plant.GetMyMutableContextFromRoot(self.context)
         self.roles_context = self.roles.GetMyMutableContextFromRoot(self.context)
         self.torque_context = self.controller.GetMyContextFromRoot(self.context)
+        self._state_port, self._torque_port = self.roles.GetOutputPort("state"), self.controller.GetOutputPort("torque")
         for joint in self._ground_joints:
             joint.Lock(self.plant_context)
         self._bodies = {leg: {name: plant.GetBodyByName(b.format(L=leg, S=_other(leg))) for name, b in
@@ -315,16 +316,16 @@ class ContactWalker:
         s, t = self._cur, root_context.get_time()
         if s.steps_left <= 0 or self._event is not None:
             return EventStatus.Succeeded()
-        x = self._x_now()
-        if not np.all(np.isfinite(x)):
+        x = self._state_port.Eval(self.roles_context)  # cached: the controller's input reads it below
+        if not np.isfinite(x).all():
             return self._stop(("fail", "non_finite", x))
+        u = self._torque_port.Eval(self.torque_context)
         pos = {name: self.plant.EvalBodyPoseInWorld(self.plant_context, body).translation()[[0, 2]]
                for name, body in self._bodies[s.stance_leg].items()}
         F, slip = self._foot_forces()
         tan, n = s.ground.frame(s.foot[0])
         L, S = s.stance_leg, _other(s.stance_leg)
         ft, fn, fsw = float(F[L] @ tan), float(F[L] @ n), float(F[S] @ n)
-        u = self.controller.GetOutputPort("torque").Eval(self.torque_context)
         s.peak = np.maximum(s.peak, np.abs(u))
         s.work += float(np.abs(u * x[5:9]).sum()) * self.h
         landing = s.armed and fsw > 0 and not s.double_support and self._prev is not None

@@ -39,6 +39,7 @@ import numpy as np
 from ...errors import UserError
 from ...model.terrain import Terrain, ramp
 from ..chain.lives import LifeTable
+from .life_progress import LifeProgress
 from .sampling import SlopeSampler, controller_chooser
 
 
@@ -92,7 +93,6 @@ def contact_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, i
     rigid engines'). checkpoint: a path (module docstring). progress: a tqdm bar of steps when
     true (a string is its label)."""
     from ...engines import make_walker
-    from .montecarlo import LifeProgress
     if gaps is not None:
         raise UserError("the contact engine does not walk the footstep task's gaps: use --engine fast")
     lives, max_steps = int(lives), int(max_steps)
