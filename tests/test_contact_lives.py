@@ -82,3 +82,11 @@ def test_cli_contact_lives(tmp_path):
     assert out["engine"] == "contact" and out["lives"] == 1 and 1 <= out["steps"] <= 2
     r = _cli("--controller", "2", "--lives", "1", "--checkpoint", str(tmp_path / "c.json"))
     assert r.returncode == 2 and "--checkpoint" in r.stderr
+
+
+def test_drake_engine_lives_walk_the_same_slopes_as_the_compiled_map():
+    """--engine drake: the reference diagram's lives, paired with the compiled map's (same seed,
+    same slopes): two capped steps from the level gait on gentle slopes are censored on both."""
+    drake = run_question("2", 0.0, 0.5, 1, max_steps=2, seed=4, engine="drake")
+    fast = run_question("2", 0.0, 0.5, 1, max_steps=2, seed=4)
+    assert drake["engine"] == "drake" and drake["steps"] == fast["steps"] == 2 and drake["censored"] == 1

@@ -47,12 +47,12 @@ def add(sub):
     mc.add_argument("--max-steps", type=positive_int, default=1_000_000, help="censor a life at this many steps")
     mc.add_argument("--walkers", type=positive_int, default=512, help="lives stepped together as one batch")
     mc.add_argument("--seed", type=nonnegative_int, default=0, help="life i draws from the generator [seed, i]")
-    mc.add_argument("--engine", default="fast", choices=["fast", "contact"],
+    mc.add_argument("--engine", default="fast", choices=["drake", "fast", "contact"],
                     help="fast: the compiled rigid step map; contact: Drake's compliant contact (sim.contact), the "
                          "same lives and slope streams for the same seed, one life after another (a few steps per "
-                         "CPU second), failures including slip")
+                         "CPU second), failures including slip; drake: the same on the reference Drake diagram")
     mc.add_argument("--checkpoint", default=None, metavar="FILE",
-                    help="--engine contact: keep every finished life in FILE (JSON) and resume from it")
+                    help="--engine contact or drake: keep every finished life in FILE (JSON) and resume from it")
     add_executor(mc, "serial", "serial: one process, all cores through the compiled map's threads; process/dask: "
                                "chunks of 256 lives as tasks (same result)")
     add_json(mc)
@@ -103,7 +103,7 @@ def run(args):
     if args.json:
         json_dump(run)
         return 0
-    kind = "mesh chain (eq. 14)" if args.chain else ("full simulation" + (" (contact engine)" if args.engine == "contact"
+    kind = "mesh chain (eq. 14)" if args.chain else ("full simulation" + (f" ({args.engine} engine)" if args.engine != "fast"
                                                                           else "") + (" on the mesh's slope columns" if path else ""))
     name = controller_name(args, mesh)
     who = args.controller if name is None else f"{name} (id {controller_spec(args, mesh)})"
@@ -135,17 +135,17 @@ def run(args):
 
 
 def _check_engine(args):
-    """--engine contact's refusals, one line each: what only the compiled map's Monte Carlo does."""
-    if args.engine != "contact":
+    """--engine contact's and drake's refusals, one line each: what only the compiled map's Monte Carlo does."""
+    if args.engine == "fast":
         if args.checkpoint:
-            raise CliError("--checkpoint is for --engine contact's slow lives; the compiled map's run needs none")
+            raise CliError("--checkpoint is for --engine contact's or drake's slow lives; the compiled map's run needs none")
         return
-    refused = {"--chain": args.chain, "--check-liftoff (lift-off is physics on the contact engine)": args.check_liftoff,
+    refused = {"--chain": args.chain, "--check-liftoff (use a model file's failure set)": args.check_liftoff,
                f"--executor {args.executor} (its lives run one after another in this process)": args.executor != "serial",
                "--gaps (the footstep task is the rigid engines')": getattr(args, "gaps", None)}
     for option, given in refused.items():
         if given:
-            raise CliError(f"--engine contact does not take {option}: drop it or use --engine fast")
+            raise CliError(f"--engine {args.engine} does not take {option}: drop it or use --engine fast")
 
 
 def _mean_text(mean, ci95, stopped, args) -> str:

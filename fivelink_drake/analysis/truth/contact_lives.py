@@ -48,7 +48,8 @@ SHORT_STEP_M = 0.1  # m: a completed "step" shorter than this is a shuffle (the 
 
 class LifeSlopes(Terrain):
     """A life's ramps: step k's slope is the k-th draw of the life's generator from `slopes`,
-    taken when the walker asks for step k's ground (the steps come in order)."""
+    taken when the walker first asks for step k's ground (the steps come in order; asking again
+    gives the same slope)."""
 
     name = "life slopes"
 
@@ -56,14 +57,15 @@ class LifeSlopes(Terrain):
         self.slopes, self.rng, self.drawn = slopes, rng, []
 
     def ground_for_step(self, step, stance_foot):
-        if step != len(self.drawn):
+        if step > len(self.drawn):
             raise RuntimeError(f"life slopes are drawn in step order: asked for step {step} after {len(self.drawn)}")
-        self.drawn.append(float(self.slopes.draw(self.rng, 1, step)[0]))
-        return ramp(self.drawn[-1], stance_foot)
+        if step == len(self.drawn):
+            self.drawn.append(float(self.slopes.draw(self.rng, 1, step)[0]))
+        return ramp(self.drawn[step], stance_foot)
 
 
 def contact_life(walker, x0, slopes: SlopeSampler, choose, rng, max_steps: int, progress=None):
-    """One life of `walker` (a `ContactWalker`) from x0: (length including the failing step,
+    """One life of `walker` (a `ContactWalker`, or the Drake diagram's `sim.walker.Walker`) from x0: (length including the failing step,
     censored, failure name or None, Σ work/(m g) of the completed steps in m, their Σ length in m,
     the number of completed steps shorter than `SHORT_STEP_M`)."""
     terrain = LifeSlopes(slopes, rng)
@@ -84,8 +86,10 @@ def contact_life(walker, x0, slopes: SlopeSampler, choose, rng, max_steps: int, 
 
 def contact_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, ids=(1, 2), max_steps: int = 1_000_000,
                   seed: int = 0, model=None, controller_set=None, progress=False, checkpoint=None, gaps=None,
-                  check_liftoff=False, walkers=None) -> LifeTable:
-    """`lives` lives of the contact engine of `model` (module docstring), as a `LifeTable`.
+                  check_liftoff=False, walkers=None, engine: str = "contact") -> LifeTable:
+    """`lives` lives of the contact engine of `model` (module docstring), as a `LifeTable`;
+    engine="drake": the same lives on the reference Drake diagram (`sim.walker.Walker`, the
+    model's failure set), as slowly.
 
     starts, lives, slopes, controller, ids, max_steps, seed, model, controller_set: as
     `montecarlo.simulate_lives` (a `montecarlo.life_job` dict fits; its ``walkers`` is unused and
@@ -94,12 +98,12 @@ def contact_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, i
     true (a string is its label)."""
     from ...engines import make_walker
     if gaps is not None:
-        raise UserError("the contact engine does not walk the footstep task's gaps: use --engine fast")
+        raise UserError(f"the {engine} engine's lives do not walk the footstep task's gaps: use --engine fast")
     lives, max_steps = int(lives), int(max_steps)
     starts = np.broadcast_to(np.asarray(starts, float), (lives, 10))
     choose = controller_chooser(controller, ids)
-    walker = make_walker("contact", model=model, controllers=controller_set)
-    store = _Checkpoint(checkpoint, _question(starts, lives, slopes, controller, max_steps, seed, walker))
+    walker = make_walker(engine, model=model, controllers=controller_set)
+    store = _Checkpoint(checkpoint, _question(starts, lives, slopes, controller, max_steps, seed, walker, engine))
     bar, t0, steps = LifeProgress(lives, max_steps, progress), time.perf_counter(), 0
     for i in range(lives):
         resumed = i in store.lives
@@ -122,13 +126,15 @@ def contact_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, i
     return table
 
 
-def _question(starts, lives, slopes, controller, max_steps, seed, walker) -> dict:
+def _question(starts, lives, slopes, controller, max_steps, seed, walker, engine) -> dict:
     """What a checkpoint's lives depend on (a resumed run must ask the same)."""
     from dataclasses import asdict
     spec = controller if isinstance(controller, (str, int, np.integer)) else type(controller).__name__
-    return {"controller": str(spec), "slopes": [slopes.mu, slopes.sigma, list(slopes.columns or []), slopes.stretch],
+    contact = getattr(walker, "contact", None)
+    engine_key = {} if engine == "contact" else {"engine": engine}  # (contact checkpoints predate the key)
+    return {**engine_key, "controller": str(spec), "slopes": [slopes.mu, slopes.sigma, list(slopes.columns or []), slopes.stretch],
             "seed": int(seed), "max_steps": max_steps, "model": walker.model.digest(),
-            "contact": asdict(walker.contact), "controllers": sorted(str(c) for c in walker.controllers),
+            "contact": None if contact is None else asdict(contact), "controllers": sorted(str(c) for c in walker.controllers),
             "starts": np.round(starts[: min(lives, 1)], 12).tolist()}
 
 

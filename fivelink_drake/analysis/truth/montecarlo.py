@@ -229,8 +229,9 @@ def run_question(controller, mu: float, sigma: float, lives: int, *, start="nomi
     a `control.sets.ControllerSet` whose ids `controller` names (default: the mesh's set, else
     the model's own controllers; a set other than the mesh's is refused); when it is not the
     model's own, the summary records it (``controller_set``) and the controller's name.
-    engine: "fast" (the compiled map) or "contact" (`contact_lives`: the same lives and slope
-    streams on Drake's compliant contact, serially, resumable from `checkpoint`).
+    engine: "fast" (the compiled map), "contact" (`contact_lives`: the same lives and slope
+    streams on Drake's compliant contact, serially, resumable from `checkpoint`) or "drake" (the
+    same on the reference Drake diagram).
     """
     model, cset, ids, slopes, check_liftoff, q = _question_setup(controller, mu, sigma, mesh, check_liftoff, model,
                                                                  controllers)
@@ -241,18 +242,18 @@ def run_question(controller, mu: float, sigma: float, lives: int, *, start="nomi
         if not (isinstance(start, str) and start in ("nominal", "qsd")):
             raise UserError("on a mesh's chain, --start must be nominal or qsd")
         table = q.chain_lives(lives, seed=seed, max_steps=max_steps, start=start)
-    elif engine == "contact":
+    elif engine in ("contact", "drake"):
         from .contact_lives import contact_lives
         table = contact_lives(**_job((model, cset, ids, slopes, check_liftoff, q), controller, start, mesh, lives,
-                                     max_steps, walkers, seed), checkpoint=checkpoint,
-                              progress=progress and f"contact engine: controller {controller}, N({mu:g}, {sigma:g}) deg")
+                                     max_steps, walkers, seed), checkpoint=checkpoint, engine=engine,
+                              progress=progress and f"{engine} engine: controller {controller}, N({mu:g}, {sigma:g}) deg")
     else:
         table = simulate_lives(**_job((model, cset, ids, slopes, check_liftoff, q), controller, start, mesh, lives,
                                       max_steps, walkers, seed), executor=executor,
                                progress=progress and (f"simulation: controller {controller}, N({mu:g}, {sigma:g}) deg, "
                                                       + ("mesh columns" if mesh is not None else "continuous")))
     out = table.summary(burn_in)
-    if engine == "contact":
+    if engine != "fast":
         out["short_steps"] = table.short_steps
     if gap_task(controller) is not None:
         out["gaps"] = gap_task(controller).summary()
