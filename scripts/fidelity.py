@@ -11,7 +11,8 @@ import sys
 import time
 from pathlib import Path
 
-from fivelink_drake.analysis.truth.fidelity import markdown_table, study
+from fivelink_drake.analysis.truth.fidelity import study
+from fivelink_drake.analysis.truth.fidelity_table import markdown_table
 from fivelink_drake.model.variants import VARIANTS
 
 

@@ -20,7 +20,8 @@ CAP = 1e12  # steps drawn at most (the chain's life is infinite where failure is
 def how_many(rows, path) -> Path:
     key = lambda r: (r["mu"], r["sigma"], r.get("stretch", 0), (r.get("gaps") or {}).get("width", 0))  # noqa: E731
     terrains = sorted({key(r) for r in rows}, key=lambda t: (t[3], t[2], t[1], t[0]))
-    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.5))
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 5.2))
+    handles = []
     for i, (mu, sigma, stretch, gap) in enumerate(terrains):
         mine = sorted((r for r in rows if key(r) == (mu, sigma, stretch, gap)), key=lambda r: r["K"])
         k = [r["K"] for r in mine]
@@ -30,7 +31,7 @@ def how_many(rows, path) -> Path:
         if not stretch:  # the periodic chain has no exact life: within the horizon only (right)
             left.plot(k, [min(r["chain_exact"], CAP) if math.isfinite(r["chain_exact"]) else CAP for r in mine], "o-",
                       color=colour, label=label)
-        right.plot(k, [r["chain_within"] for r in mine], "-", color=colour, label=label + " chain")
+        handles += right.plot(k, [r["chain_within"] for r in mine], "o-", color=colour, mfc="none", ms=0, label=label)
         mid = [r["sim_within"] for r in mine]
         err = [[m - r["sim_within_ci95"][0] for m, r in zip(mid, mine)],
                [r["sim_within_ci95"][1] - m for m, r in zip(mid, mine)]]
@@ -44,8 +45,9 @@ def how_many(rows, path) -> Path:
     for ax in (left, right):
         ax.minorticks_off()
         ax.grid(True, which="major", alpha=0.3)
-    left.legend(fontsize=8, title="terrain (deg)", title_fontsize=8)
-    right.legend(fontsize=7, ncol=2)
+    # one legend for both panels, below them: inside an axes it covered a curve
+    fig.legend(handles=handles, loc="lower center", ncol=min(4, len(handles)), fontsize=8, title="terrain (deg)",
+               title_fontsize=8, frameon=False)
     fig.suptitle("How many controllers: K = 1 best fixed, K ≥ 2 the optimal (on gaps: footstep) policy among the first K")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.06 + 0.035 * math.ceil(len(handles) / 4), 1, 1))
     return _save(fig, path)

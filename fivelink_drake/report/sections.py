@@ -16,7 +16,6 @@ from __future__ import annotations
 import html
 import json
 import math
-import re
 import time
 from pathlib import Path
 
@@ -192,8 +191,9 @@ def _table5_note(mesh, rows) -> str:
 
 def validation_section(path) -> str:
     if path is None:
-        return section("validation", "Validation", "<p>not given: run <code>fivelink validate MESH --out DIR</code> "
-                       "and pass <code>--validation DIR</code></p>")
+        return section("validation", "Validation", "<p>not included: this report was given no "
+                       "<code>--validation DIR</code>. Run <code>fivelink validate MESH --out DIR</code> (the chain "
+                       "against full simulation on the same questions) and pass that folder.</p>")
     rows = json.loads((Path(path) / "validation.json").read_text())["rows"]
     body = table(["controller", "µ", "σ", "exact from nominal", "simulation from nominal", "error"],
                  [(r["controller"], r["mu"], r["sigma"], r["exact_nominal"], r["sim_nominal"],
@@ -210,40 +210,26 @@ FIDELITY_JSON = study_json("fidelity.json")  # the shipped study
 
 def fidelity_section(path=None, mesh_model_name: str = "literal") -> str:
     """The fidelity study's table (`truth.fidelity`: the paper's claims, measured by full
-    simulation on model variants): `path` (a `scripts/fidelity.py` output), else the study
-    shipped in docs/fidelity.json."""
-    from ..analysis.truth.fidelity import CLAIM_TITLES, CLAIMS
+    simulation on model variants; `fidelity_table.matrix`, short cells, each not-measurable
+    reason once below it): `path` (a `scripts/fidelity.py` output), else the study shipped in
+    docs/fidelity.json. The row of this mesh's model is marked, its values the study's."""
+    from ..analysis.truth.fidelity_table import CELL_LEGEND, matrix
     path = Path(path) if path else FIDELITY_JSON
     if not path.is_file():
         return section("fidelity", "Fidelity to the paper", f"<p>no study at {html.escape(str(path))}: run "
                        "<code>python scripts/fidelity.py --out DIR</code> and pass <code>--fidelity DIR/fidelity.json</code></p>")
     results = json.loads(path.read_text())
-    names = list(results)
-    header = ["claim (paper)"] + [n + (" (this mesh's model)" if n == mesh_model_name else "") for n in names]
-    rows = [[CLAIM_TITLES[c]] + [("✓ " if results[n]["rows"][c]["pass"] else "✗ ")
-                                 + bounded_text(results[n]["rows"][c], results[n]["settings"]) for n in names]
-            for c in CLAIMS]
-    rows.append(["claims satisfied"] + [f"{results[n]['score']} of {len(CLAIMS)}" for n in names])
-    settings = results[names[0]]["settings"]
-    note = (f"From a stored study, not from this mesh: each cell is measured by full simulation on that model variant "
-            f"(continuous slopes, {settings['lives']} lives per question, "
-            f"censored at {settings['max_steps']} steps with the exponential estimator; docs/fidelity.md explains "
-            f"each claim and variant). Source: {path}.")
-    return section("fidelity", "Fidelity to the paper: its claims on model variants", table(header, rows), note)
-
-
-
-def bounded_text(row: dict, settings: dict) -> str:
-    """A fidelity cell's text without ``inf``: a mean life no fall ended (every life censored) is
-    given as its 95% lower bound, exposure / 3.0 (zero falls in lives x max_steps steps under a
-    constant hazard: chi-square with 2 degrees of freedom), and any other infinite figure as
-    "unbounded"."""
-    text = row["text"]
-    paper, lives, cap = row.get("paper"), settings["lives"], settings["max_steps"]
-    if paper is not None and row.get("censored") == lives:  # the JSON stores the infinite mean as null
-        return (f"unbounded: none of {lives} lives fell within {cap:,} steps, mean ≥ {lives * cap / 2.996:.3g} "
-                f"(95% lower bound) vs paper {paper:g}")
-    return re.sub(r"\(infx\)", "(unbounded)", re.sub(r"(?<![\w.])inf(?![\w])", "unbounded", text))
+    header, rows, notes = matrix(results, label=lambda n: n + (" *" if n == mesh_model_name else ""))
+    settings = results[next(iter(results))]["settings"]
+    foot = "".join(f"<li>[{k}] {html.escape(why)}</li>" for k, why in notes)
+    mark = (f"* {mesh_model_name}: the model of this mesh; its row is the stored study's full simulation, not this "
+            f"mesh's chain (this mesh's answers are Table V's above). " if mesh_model_name in results else "")
+    body = table(header, rows) + f"<p class=meta>{html.escape(CELL_LEGEND)}</p>" + (f"<ul class=meta>{foot}</ul>" if foot else "")
+    note = (f"From a stored study, not from this mesh: {mark}Each cell is measured by full simulation on that model "
+            f"variant (continuous slopes, {settings['lives']} lives per question, censored at {settings['max_steps']:,} "
+            f"steps, the exponential estimator; docs/fidelity.md explains each claim and variant and lists every "
+            f"measurement). Source: {path}.")
+    return section("fidelity", "Fidelity to the paper: its claims on model variants", body, note)
 
 
 HOW_MANY_JSON = study_json("how_many_family8.json")  # the shipped study (K = 1, 2, 4, 8)

@@ -264,23 +264,3 @@ SHORT_TITLES = {"table5_c1_m4": "V: C1 N(−4,1.5)", "table5_c1_0": "V: C1 N(0,3
                 "table5_c2_5": "V: C2 N(5,1)", "c1_level": "C1 > C2 level", "simple_wins": "simple wins",
                 "c1_faster": "C1 faster", "clearance": "clearance", "friction": "friction", "fig4_ranges": "Fig. 4",
                 "safe_bounds": "Figs. 7–8"}
-
-
-def markdown_table(results: dict) -> str:
-    """Variants as rows, claims as columns (✓ / ✗), then each cell's measurement by claim."""
-    head = "| variant | " + " | ".join(SHORT_TITLES[c] for c in CLAIMS) + " | claims |"
-    lines = [head, "|---|" + "---|" * (len(CLAIMS) + 1)]
-    for n, r in results.items():
-        lines.append(f"| `{n}` | " + " | ".join("✓" if r["rows"][c]["pass"] else "✗" for c in CLAIMS)
-                     + f" | **{r['score']}** |")
-    for c in CLAIMS:
-        lines += ["", f"**{CLAIM_TITLES[c]}**", ""]
-        lines += [f"* `{n}`: {'✓' if r['rows'][c]['pass'] else '✗'} {_short(r['rows'][c]['text'], 160)}"
-                  for n, r in results.items()]
-    return "\n".join(lines)
-
-
-def _short(text: str, n: int = 90) -> str:
-    """A cell's text for the table: a missing gait's reason cut to its first clause."""
-    text = text.split(" (states are")[0].replace("not measurable: ", "")
-    return text if len(text) <= n else text[:n - 1] + "…"
