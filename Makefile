@@ -22,8 +22,8 @@ $(STAMP): pyproject.toml
 
 demo: $(STAMP)
 	mkdir -p $(OUT)
-	$(BIN)/fivelink walk --controller 1 --steps 8 --terrain sine --json $(OUT)/walk1.json --html $(OUT)/walk1.html --plots $(OUT)/plots1
-	$(BIN)/fivelink walk --controller 2 --steps 8 --terrain sine --json $(OUT)/walk2.json --html $(OUT)/walk2.html --plots $(OUT)/plots2
+	$(BIN)/fivelink walk --controller 1 --steps 8 --terrain sine --log $(OUT)/walk1.json --html $(OUT)/walk1.html --plots $(OUT)/plots1
+	$(BIN)/fivelink walk --controller 2 --steps 8 --terrain sine --log $(OUT)/walk2.json --html $(OUT)/walk2.html --plots $(OUT)/plots2
 	rm -rf $(OUT)/mesh_ci.npz.ckpt
 	$(BIN)/fivelink mesh --config ci --out $(OUT)/mesh_ci.npz --executor serial --quiet
 	$(BIN)/fivelink analyze $(OUT)/mesh_ci.npz --controller 2 --mu 5 --sigma 1.5

@@ -107,6 +107,19 @@ html_theme_options = {
 html_show_sourcelink = False
 
 
+def _pages_without_sections() -> list[str]:
+    """The index's top-level pages that have no sub-pages (no toctree of their own): their
+    primary sidebar would show a "Section Navigation" heading over nothing, so they have none."""
+    here = Path(__file__).resolve().parent
+    block = re.search(r"```\{toctree\}(.*?)```", (here / "index.md").read_text(), re.S).group(1)
+    names = [re.sub(r".*<(.+)>", r"\1", line).strip() for line in block.splitlines()
+             if line.strip() and not line.strip().startswith(":")]
+    return [n for n in names if "toctree" not in (here / f"{n}.md").read_text()]  # {toctree}, autosummary :toctree:
+
+
+html_sidebars = {name: [] for name in _pages_without_sections()}
+
+
 # --- docstrings ----------------------------------------------------------------------------------
 # The package's docstrings write absolute values and norms as |x| (|Ft/Fn|, |L (x - p)|), which
 # reStructuredText would read as substitution references (none is ever meant): every "|" outside

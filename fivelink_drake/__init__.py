@@ -16,13 +16,11 @@ Importing the package is light: every name is imported when first used (PEP 562)
 """
 from __future__ import annotations
 
-from importlib import import_module
-from importlib.metadata import PackageNotFoundError, version
+from .errors import catch_early_interrupts as _catch_early_interrupts
 
-try:
-    __version__ = version("fivelink-drake")  # the installed metadata: pyproject.toml's version
-except PackageNotFoundError:  # imported from a source tree that was never installed
-    __version__ = "0+unknown"
+_catch_early_interrupts()  # first: a Ctrl-C while the ``fivelink`` command imports is its clean exit (errors.py)
+
+from importlib import import_module  # noqa: E402
 
 _NAMES = {  # public name -> the module that defines it
     "load_model": "api", "load_controllers": "api", "walk": "api", "build_mesh": "api", "simulate": "api",
@@ -36,6 +34,8 @@ _NAMES = {  # public name -> the module that defines it
 
 
 def __getattr__(name):
+    if name == "__version__":  # read when asked: importlib.metadata is slow to import (the CLI starts here)
+        return _version()
     if name in _NAMES:
         value = getattr(import_module(f"{__name__}.{_NAMES[name]}"), name)
         globals()[name] = value  # imported once
@@ -43,5 +43,13 @@ def __getattr__(name):
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+    try:
+        return version("fivelink-drake")  # the installed metadata: pyproject.toml's version
+    except PackageNotFoundError:  # imported from a source tree that was never installed
+        return "0+unknown"
+
+
 def __dir__():
-    return sorted(set(globals()) | set(_NAMES))
+    return sorted(set(globals()) | set(_NAMES) | {"__version__"})

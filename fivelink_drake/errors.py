@@ -15,6 +15,7 @@ its workers, prints ``fivelink: interrupted``, exit status 130).
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
 import sys
 import threading
@@ -37,6 +38,33 @@ def is_interrupt(err: BaseException) -> bool:
         seen.add(id(err))
         err = err.__cause__ or err.__context__
     return False
+
+
+def redeliver_swallowed_interrupts():
+    """A Ctrl-C that lands in Python code called back from C that swallows exceptions (ctypes
+    callbacks: llvmlite's, while numba compiles; ``__del__``) is printed as "Exception ignored
+    ..." and lost: the command went on as if never interrupted. From this call on, such a
+    KeyboardInterrupt is delivered again to the main thread (`_thread.interrupt_main`, from a
+    thread, 10 ms later; again if a callback swallows that one too), where the command handles
+    it; other unraisable exceptions are printed as before."""
+    previous = sys.unraisablehook
+    if getattr(previous, "redelivers", False):  # already installed (`cli.main` run again in one process)
+        return
+
+    def hook(unraisable):
+        if isinstance(unraisable.exc_value, KeyboardInterrupt):  # from another thread, once this hook returned
+            threading.Thread(target=_interrupt_main_soon, daemon=True).start()
+        else:
+            previous(unraisable)
+    hook.redelivers = True
+    sys.unraisablehook = hook
+
+
+def _interrupt_main_soon(delay_s: float = 0.01):
+    import _thread
+    import time
+    time.sleep(delay_s)  # the main thread leaves the callback (else it would swallow this one too)
+    _thread.interrupt_main()
 
 
 def interrupt_handled():
@@ -74,3 +102,34 @@ def children_spared_sigint():
         yield
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, before)
+
+
+# --- Ctrl-C before and after the command's own handling (`cli.main`) ------------------------------
+def end_now(signum=None, frame=None, line: bool = True):
+    """SIGINT outside `main`'s handling: while the command still imports its modules (nothing has
+    started) or after its work ended (the interpreter shutting down). It ends at once with the
+    promised line and status: no import traceback, no death by the signal (status -2)."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except Exception:  # noqa: BLE001 - a closed pipe: nothing more to say on it
+            pass
+    if line:
+        os.write(2, b"\nfivelink: interrupted\n" if os.isatty(2) else b"fivelink: interrupted\n")
+    os._exit(130)
+
+
+def started_as_command() -> bool:
+    """Whether this process is the ``fivelink`` command (the console script, or ``python -m
+    fivelink_drake.cli``: argv[0] is "-m" while runpy locates it, then this package's __main__),
+    not a program that imported the package (its Ctrl-C is its own)."""
+    argv0 = (getattr(sys, "argv", None) or [""])[0]
+    return os.path.basename(argv0) == "fivelink" or argv0 == "-m" or argv0.endswith(os.path.join("cli", "__main__.py"))
+
+
+def catch_early_interrupts():
+    """When this process is the ``fivelink`` command, a Ctrl-C from now until `cli.main` handles
+    it (the package's imports) ends the process at once with the promised line (`end_now`);
+    run as the package's first statement. Elsewhere (a program importing the package) nothing."""
+    if started_as_command():
+        signal.signal(signal.SIGINT, end_now)

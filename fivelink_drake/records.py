@@ -10,7 +10,7 @@ defined once here and every engine, batch and log derives from it.
   optional failures of a model's failure set (`MODEL_FAILURES`), appended only so a stored code
   keeps its meaning.
 * `StepRecord` (one step), `BatchResult` (N rows of the map: the diagnostics as arrays),
-  `WalkLog` (a walk, its summary and the JSON schema of ``fivelink walk --json``).
+  `WalkLog` (a walk, its summary and the JSON schema of ``fivelink walk --log PATH`` and ``--json``).
 
 State vectors are x = [q1..q5, q̇1..q̇5] in rad and rad/s inside; `WalkLog.to_json` converts
 to degrees and deg/s (the schema is documented in the README).

@@ -18,7 +18,7 @@ def run(*args):
 def test_walk_json(tmp_path):
     path = tmp_path / "w.json"
     r = run("walk", "--controller", "2", "--steps", "2", "--terrain", "flat", "--quiet", "--accuracy", "1e-3",
-            "--json", str(path))
+            "--log", str(path))
     assert r.returncode == 0, r.stderr
     assert "steps taken: 2 of 2" in r.stdout
     doc = json.loads(path.read_text())
@@ -48,7 +48,7 @@ def test_walk_fast_plots(tmp_path):
 def test_walk_with_the_simple_switching(tmp_path):
     path = tmp_path / "w.json"
     r = run("walk", "--engine", "fast", "--controller", "simple", "--band", "-1", "1", "--steps", "30", "--terrain",
-            "slopes", "--sigma", "2", "--seed", "1", "--quiet", "--json", str(path))
+            "slopes", "--sigma", "2", "--seed", "1", "--quiet", "--log", str(path))
     assert r.returncode in (0, 1), r.stderr
     doc = json.loads(path.read_text())
     assert doc["controller"] == "simple" and doc["band_deg"] == [-1.0, 1.0] and doc["sigma_n_deg"] == 1.0
@@ -61,7 +61,7 @@ def test_walk_with_the_simple_switching(tmp_path):
 def test_walk_with_the_optimal_policy_of_a_mesh(tmp_path, ci_mesh):
     path = tmp_path / "w.json"
     r = run("walk", str(ci_mesh), "--engine", "fast", "--controller", "optimal", "--steps", "20",
-            "--terrain", "slopes", "--sigma", "3", "--quiet", "--json", str(path))
+            "--terrain", "slopes", "--sigma", "3", "--quiet", "--log", str(path))
     assert r.returncode in (0, 1), r.stderr
     doc = json.loads(path.read_text())
     assert doc["controller"] == "optimal" and doc["mesh"] == str(ci_mesh) and len(doc["steps"]) >= 5
@@ -91,8 +91,9 @@ BAD_INPUTS = [
     ("walk --engine warp", ["--engine", "'warp'", "fast"]),
     ("walk --engine fast --html {tmp}/w.html", ["--html", "--engine drake"]),
     ("walk --engine fast --accuracy 1e-3", ["--accuracy", "--engine drake"]),
-    ("walk --json {tmp}/file/w.json", ["--json", "is a file, not a directory"]),
-    ("walk --json {tmp}/dir", ["--json", "is a directory"]),
+    ("walk --log {tmp}/file/w.json", ["--log", "is a file, not a directory"]),
+    ("walk --log {tmp}/dir", ["--log", "is a directory"]),
+    ("walk --json {tmp}/a.json --log {tmp}/b.json", ["--json", "takes no file", "--log"]),
     ("walk --html {tmp}/file/w.html", ["--html", "not a directory"]),
     ("walk --plots {tmp}/file", ["--plots", "not a directory"]),
     ("walk --engine fast --plots {tmp}/file", ["--plots", "not a directory"]),
@@ -176,10 +177,23 @@ def test_broken_pipe_ends_quietly(tmp_path):
 
 def test_json_omits_the_slope_distribution_on_fixed_terrain(tmp_path):
     path = tmp_path / "new" / "w.json"  # a missing folder is created
-    r = run("walk", "--engine", "fast", "--steps", "1", "--terrain", "sine", "--quiet", "--json", str(path))
+    r = run("walk", "--engine", "fast", "--steps", "1", "--terrain", "sine", "--quiet", "--log", str(path))
     assert r.returncode == 0, r.stderr
     doc = json.loads(path.read_text())
     assert doc["terrain"] == "sine" and "mu_deg" not in doc and "sigma_deg" not in doc
+
+
+def test_walk_json_prints_the_log_on_stdout_and_the_former_spelling_warns(tmp_path):
+    """--json prints on stdout, as every command's (docs/cli.md); ``--json PATH`` is --log PATH, with a warning."""
+    r = run("walk", "--engine", "fast", "--steps", "2", "--terrain", "flat", "--quiet", "--json")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)  # stdout is the JSON alone
+    assert doc["schema"] == "fivelink-walk/1" and len(doc["steps"]) == 2
+    path = tmp_path / "old.json"
+    r = run("walk", "--engine", "fast", "--steps", "2", "--terrain", "flat", "--quiet", "--json", str(path))
+    assert r.returncode == 0, r.stderr
+    assert "steps taken: 2 of 2" in r.stdout and json.loads(path.read_text())["steps"]
+    assert r.stderr.count("fivelink: warning: walk --json PATH is deprecated: use --log") == 1, r.stderr
 
 
 def test_step_rows_file(tmp_path):

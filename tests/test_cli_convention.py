@@ -1,7 +1,8 @@
 """One command-line convention (docs/cli.md, "Conventions"), checked on every subparser the
 parser has, so that a new subcommand (or a new --engine choice) is held to it without editing
 this test: help, examples and exit status; the mesh positional; the usage line complete; the
-help naming only options that exist; --engine and --executor the same everywhere."""
+help naming only options that exist; --json a flag printing on stdout; --engine and --executor
+the same everywhere."""
 import argparse
 import re
 
@@ -61,6 +62,11 @@ def test_every_subcommand_follows_the_convention(name):
     for option in sorted(set(re.findall(r"(?<![\w-])--[a-z][a-z0-9-]*", prose))):
         if option not in _options(parser):
             problems.append(f"its help mentions {option}, which it does not have")
+    # --json: a flag printing on stdout, never a file (walk's former --json PATH is --log PATH)
+    for action in _visible(parser):
+        if "--json" in action.option_strings and (action.nargs != 0 or not (action.help or "").startswith("print")):
+            problems.append(f"--json takes {action.nargs!r} values or does not print ({action.help!r}): a flag that "
+                            "prints one JSON object on stdout")
     # --engine and --executor: the same choices everywhere, the default named in the help
     for action in _visible(parser):
         if "--engine" in action.option_strings:
@@ -78,7 +84,7 @@ def test_the_convention_is_written_down():
     from pathlib import Path
     text = (Path(__file__).resolve().parents[1] / "docs" / "cli.md").read_text()
     assert "## Conventions" in text
-    for rule in ("positional `MESH`", "--engine", "--executor", "exit status", "deprecated"):
+    for rule in ("positional `MESH`", "--engine", "--executor", "exit status", "deprecated", "`--json` prints"):
         assert rule in text, rule
 
 

@@ -35,10 +35,10 @@ def one_error_line(r) -> str:
 # --- 1. output paths, before any simulation, with the option named ---------------------------------
 # /proc exists and root passes os.access there, yet no folder can be made in it: the check must try.
 UNWRITABLE = [
-    ("walk --steps 10 --json /proc/x/y.json", "--json /proc/x/y.json"),
+    ("walk --steps 10 --log /proc/x/y.json", "--log /proc/x/y.json"),
     ("walk --steps 10 --html /proc/x/y.html", "--html /proc/x/y.html"),
     ("walk --steps 10 --plots /proc/x/plots", "--plots /proc/x/plots"),
-    ("walk --engine fast --steps 10 --json /proc/x/y.json", "--json /proc/x/y.json"),
+    ("walk --engine fast --steps 10 --log /proc/x/y.json", "--log /proc/x/y.json"),
     ("walk --engine fast --steps 10 --plots /proc/x/plots", "--plots /proc/x/plots"),
     ("step --in {rows} --out /proc/x/r.csv", "--out /proc/x/r.csv"),
     ("mesh --config ci --executor serial --out /proc/x/m.npz", "--out /proc/x/m.npz"),
@@ -76,8 +76,8 @@ def test_output_checks_leave_no_trace(tmp_path):
 
 @PROC
 def test_an_existing_file_in_a_folder_that_refuses_writes(tmp_path):
-    line = one_error_line(run("walk", "--steps", "1", "--json", "/proc/version"))
-    assert line.startswith("fivelink: error: --json /proc/version: cannot write in folder /proc"), line
+    line = one_error_line(run("walk", "--steps", "1", "--log", "/proc/version"))
+    assert line.startswith("fivelink: error: --log /proc/version: cannot write in folder /proc"), line
 
 
 def test_mesh_out_must_be_npz(tmp_path):

@@ -188,3 +188,16 @@ def test_site_has_no_broken_internal_link(site):
             elif fragment and path.suffix == ".html" and fragment not in anchors(path):
                 broken.append((where, url))
     assert not broken, (len(broken), broken[:15])
+
+
+def test_no_page_has_an_empty_section_navigation(site):
+    """The primary sidebar ("Section Navigation") lists links wherever it is shown; the pages
+    without sub-pages (the CLI and API references, fidelity, ...) have none (issue 33, item 9)."""
+    empty = []
+    for page in _pages(site):
+        text = page.read_text(encoding="utf-8")
+        for nav in re.findall(r'<nav[^>]*aria-label="Section Navigation"[^>]*>(.*?)</nav>', text, re.S):
+            if "<a " not in nav:
+                empty.append(page.relative_to(site.html).as_posix())
+    assert not empty, empty
+    assert 'aria-label="Section Navigation"' not in (site.html / "cli.html").read_text(encoding="utf-8")

@@ -2,6 +2,8 @@
 `errors.UserError` (one line, exit status 2); any other exception is a bug of the package, shown
 with its traceback and a line saying so and where to report it (exit status 1); an import broken
 by a Ctrl-C is an interrupt (130), not a bug."""
+import sys
+
 import pytest
 
 from fivelink_drake import cli
@@ -81,3 +83,24 @@ def test_a_handled_interrupt_clears_cpythons_unhandled_flag():
     flag.value = 1
     interrupt_handled()
     assert flag.value == 0
+
+
+def test_an_interrupt_that_a_ctypes_callback_swallowed_is_delivered_again(monkeypatch):
+    """A Ctrl-C landing in Python code called back from C (llvmlite's callbacks while numba
+    compiles) is "Exception ignored" by ctypes: after `redeliver_swallowed_interrupts` the main
+    thread receives it again (the interrupt was lost: `report` went on, issue 33's trials)."""
+    import ctypes
+    import time
+
+    from fivelink_drake.errors import redeliver_swallowed_interrupts
+    monkeypatch.setattr(sys, "unraisablehook", sys.__unraisablehook__)
+    redeliver_swallowed_interrupts()
+
+    def body():
+        raise KeyboardInterrupt
+
+    callback = ctypes.CFUNCTYPE(None)(body)
+    with pytest.raises(KeyboardInterrupt):
+        callback()  # ctypes swallows it here
+        for _ in range(200):
+            time.sleep(0.005)

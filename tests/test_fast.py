@@ -371,3 +371,16 @@ def test_carried_terms_are_the_recomputed_ones(fast, nominal):
         assert guards_h(xa, K, 0.05, 0.0, 0.0, np.zeros((0, 2)), 0, True, ga) == \
             guards_trig(xb, s, c, K, 0.05, 0.0, 0.0, np.zeros((0, 2)), 0, True, gb)
         assert np.array_equal(ga, gb)
+
+
+@pytest.mark.parametrize("sep, name", [(";", "semicolons"), ("\t", "tabs")])
+@pytest.mark.parametrize("header", [True, False])
+def test_a_rows_file_with_another_delimiter_says_so(tmp_path, sep, name, header):
+    """A CSV saved with ';' (decimal-comma locales) or tabs: the delimiter is named, not 'no rows'
+    (without a header the one-field line was taken for a header) nor '12 fields, got 1'."""
+    path = tmp_path / "rows.csv"
+    row = sep.join(["1", "0", "212.73", "267.5", "0", "0", "-60.1", "-130.8", "0", "0.24", "0.05", "0.5"])
+    path.write_text((sep.join(["controller", "slope_deg"] + [f"q{i}" for i in range(1, 6)]
+                              + [f"qd{i}" for i in range(1, 6)]) + "\n" if header else "") + row + "\n")
+    with pytest.raises(ValueError, match=f"rows.csv:1: fields separated by {name}: the rows file must be comma-separated"):
+        read_rows(path)

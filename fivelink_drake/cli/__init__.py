@@ -16,10 +16,12 @@ from __future__ import annotations
 
 import logging
 import os
+import signal
 import sys
 import traceback
 
-from ..errors import BUG_LINE, UserError, interrupt_handled, is_interrupt
+from ..errors import BUG_LINE, UserError, interrupt_handled, is_interrupt, redeliver_swallowed_interrupts
+from ..errors import end_now as _end_now, started_as_command as _started_as_command
 from .args import EXIT_BAD_INPUT, EXIT_CODES, EXIT_FAILED, Parser, add_model_option, version
 from .options import add_controllers_option
 from .meshes import resolve_aliases
@@ -69,13 +71,24 @@ def main(argv=None) -> int:
     if not _isatty(stderr):  # a log or a pipe: progress bars as a plain line every ~10 s
         sys.stderr = PlainProgress(stderr)
     try:
-        return _main(argv)
+        code = _main(argv)
     finally:
         sys.stderr = stderr
+        if _started_as_command():  # the work is over: a Ctrl-C now must not kill the exit (status -2)
+            signal.signal(signal.SIGINT, _end_now)
+    if code == 130 and _started_as_command():
+        # interrupted: the workers are ended and the line printed. Objects the interrupt left
+        # half-built (llvmlite's, mid-compilation) can crash in their destructors as the
+        # interpreter finalizes (SIGSEGV, status -11): the process ends here instead
+        _end_now(None, None, line=False)
+    return code
 
 
 def _main(argv) -> int:
     try:
+        if signal.getsignal(signal.SIGINT) is _end_now:  # from here a Ctrl-C is handled below
+            signal.signal(signal.SIGINT, signal.default_int_handler)
+        redeliver_swallowed_interrupts()
         return _run(argv)
     except BrokenPipeError:  # the reader went away (`| head`): end quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

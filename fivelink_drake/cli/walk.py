@@ -25,7 +25,7 @@ def add(sub):
         description="Walk the robot from its reference pre-impact state, on the Drake diagram\n"
                     "(reference; playback and plots) or the compiled engine (fast; summary and JSON).",
         epilog=examples("fivelink walk --controller random --steps 8 --terrain sine "
-                         "--json out/walk.json --html out/walk.html --plots out/plots",
+                         "--log out/walk.json --html out/walk.html --plots out/plots",
                          "fivelink walk --engine fast --steps 1000 --terrain slopes --mu 0 --sigma 2 --seed 1 "
                          "--plots out/plots_fast",
                          "fivelink walk --engine fast --steps 1000 --terrain slopes --mu -2 --sigma 2 --controller simple",
@@ -54,7 +54,11 @@ def add(sub):
     add_policy_options(walk)
     add_mesh(walk, "--controller optimal (or simple over more than two controllers) only: the mesh its policy "
                    "is computed on", aliases={"--mesh": {}})
-    walk.add_argument("--json", metavar="PATH", help="write the per-step log (degrees; schema fivelink-walk/1) here")
+    walk.add_argument("--json", action="store_true",
+                      help="print the per-step log (degrees; schema fivelink-walk/1) on stdout instead of text, as "
+                           "every command's --json (the former --json PATH still writes PATH, with a warning: use "
+                           "--log PATH)")
+    walk.add_argument("--log", metavar="PATH", help="write the per-step log (degrees; schema fivelink-walk/1) here")
     walk.add_argument("--html", metavar="PATH",
                       help="write a self-contained playback page here (open it in any browser; no server)")
     walk.add_argument("--plots", metavar="DIR",
@@ -87,6 +91,11 @@ def run(args):
     bar.close()
     written, notes = _write_walk(args, log, meshcat, x0, terrain)  # before printing: a closed pipe must not lose them
     s = log.summary()
+    if args.json:  # the log on stdout, alone: the notes and files written go to stderr
+        print(log.to_json(**_log_meta(args)))
+        for line in notes + [f"wrote {path}" for path in written]:
+            print(line, file=sys.stderr)
+        return 0 if not s["failure"] else 1
     print(f"steps taken: {s['steps']} of {args.steps}"
           + (f"; FAILED at step {s['failed_at_step']}: {s['failure']}" if s["failure"] else "; no fall"))
     if s["steps"]:
@@ -101,8 +110,22 @@ def run(args):
     return 0 if not s["failure"] else 1
 
 
+def _json_convention(args):
+    """--json prints on stdout (docs/cli.md, "Conventions"). The former ``--json PATH`` parses as
+    --json and a MESH that is no mesh (.npz): it is ``--log PATH``, with one warning line."""
+    if not (args.json and args.mesh) or str(args.mesh).endswith(".npz"):
+        return
+    if args.log:
+        raise CliError(f"--json {args.mesh}: --json takes no file (it prints on stdout); the log file is --log "
+                       f"{args.log}")
+    print(f"fivelink: warning: walk --json PATH is deprecated: use --log {args.mesh} (--json alone prints the log "
+          "on stdout, as every command's --json)", file=sys.stderr)
+    args.log, args.mesh, args.json = args.mesh, None, False
+
+
 def _check_walk_args(args):
     """Option combinations and output paths, before any simulation."""
+    _json_convention(args)
     if args.terrain == "slopes":
         args.mu = 0.0 if args.mu is None else args.mu
         args.sigma = 1.0 if args.sigma is None else args.sigma
@@ -127,7 +150,7 @@ def _check_walk_args(args):
         if used:
             raise CliError(f"{' and '.join(used)}: only --engine drake has an integrator and a playback; "
                            "use --engine drake, or drop the option")
-    for option, suffixes in (("json", ()), ("html", (".html", ".htm"))):
+    for option, suffixes in (("log", ()), ("html", (".html", ".htm"))):
         if getattr(args, option):
             output_file(f"--{option}", getattr(args, option), suffixes)
     if args.plots:
@@ -177,20 +200,25 @@ def _walk_engine(args, mesh=None):
     return make_walker("drake", options=options, meshcat=meshcat, **walker_kw(args, mesh)), meshcat
 
 
+def _log_meta(args) -> dict:
+    """What the per-step log records of the walk's options."""
+    meta = {"controller": args.controller, "terrain": args.terrain, "seed": args.seed, "engine": args.engine}
+    if args.controller == "simple":
+        meta.update(sigma_n_deg=args.sigma_n, band_deg=list(args.band))
+    if args.controller == "optimal":
+        meta.update(sigma_n_deg=args.sigma_n, mesh=str(args.mesh))
+    if args.terrain == "slopes":
+        meta.update(mu_deg=args.mu, sigma_deg=args.sigma)
+    return meta
+
+
 def _write_walk(args, log, meshcat, x0, terrain) -> tuple[list, list]:
-    """Write --json, --html and --plots; (the paths written, notes to print)."""
+    """Write --log, --html and --plots; (the paths written, notes to print)."""
     written, notes = [], []
-    if args.json:
-        meta = {"controller": args.controller, "terrain": args.terrain, "seed": args.seed, "engine": args.engine}
-        if args.controller == "simple":
-            meta.update(sigma_n_deg=args.sigma_n, band_deg=list(args.band))
-        if args.controller == "optimal":
-            meta.update(sigma_n_deg=args.sigma_n, mesh=str(args.mesh))
-        if args.terrain == "slopes":
-            meta.update(mu_deg=args.mu, sigma_deg=args.sigma)
-        path = output_file("--json", args.json)
+    if args.log:
+        path = output_file("--log", args.log)
         path.parent.mkdir(parents=True, exist_ok=True)
-        log.to_json(path, **meta)
+        log.to_json(path, **_log_meta(args))
         written.append(path)
     if args.html:
         from ..sim.playback import write_html

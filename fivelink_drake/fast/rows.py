@@ -59,6 +59,7 @@ def _read_csv(path: Path) -> np.ndarray:
             fields = [x.strip() for x in fields]
             if not fields or all(x == "" for x in fields) or fields[0].startswith("#"):
                 continue
+            _check_delimiter(fields, f"{path}:{lineno}")
             if not rows and lineno == _first_content_line(path):
                 try:
                     float(fields[0])
@@ -69,6 +70,19 @@ def _read_csv(path: Path) -> np.ndarray:
                                  f"({', '.join(ROW_COLUMNS)}), got {len(fields)}")
             rows.append([_parse_float(x, f"{path}:{lineno}") for x in fields])
     return np.array(rows, dtype=float).reshape(-1, len(ROW_COLUMNS))
+
+
+OTHER_DELIMITERS = {";": "semicolons", "\t": "tabs", "|": "bars"}
+
+
+def _check_delimiter(fields: list, where: str):
+    """A line that is one field holding another delimiter: a CSV written with ';' (a spreadsheet
+    in a decimal-comma locale), tabs or bars; named here, not read as a header or 'no rows'."""
+    if len(fields) == 1:
+        for mark, name in OTHER_DELIMITERS.items():
+            if mark in fields[0]:
+                raise UserError(f"{where}: fields separated by {name}: the rows file must be comma-separated "
+                                f"({', '.join(ROW_COLUMNS)}), with '.' as the decimal point")
 
 
 def _first_content_line(path: Path) -> int:
