@@ -16,9 +16,37 @@ Importing the package is light: every name is imported when first used (PEP 562)
 """
 from __future__ import annotations
 
-from .errors import catch_early_interrupts as _catch_early_interrupts
+import _signal  # the first statements use only what the interpreter has already loaded: see below
+import os as _os
+import sys as _sys
 
-_catch_early_interrupts()  # first: a Ctrl-C while the ``fivelink`` command imports is its clean exit (errors.py)
+
+def _started_as_command() -> bool:
+    """Whether this process is the ``fivelink`` command (the console script, or ``python -m
+    fivelink_drake.cli``: argv[0] is "-m" while runpy locates it, then the cli's __main__.py),
+    not a program that imported the package (its Ctrl-C is its own)."""
+    argv0 = (getattr(_sys, "argv", None) or [""])[0]
+    return (_os.path.basename(argv0) == "fivelink" or argv0 == "-m"
+            or argv0.endswith(_os.path.join("cli", "__main__.py")))
+
+
+def _end_now(signum=None, frame=None, line: bool = True):
+    """The ``fivelink`` command's Ctrl-C outside `cli.main`'s handling: while it still imports
+    its modules (nothing has started) or after its work (the interpreter shutting down). The
+    process ends at once with the promised line and status 130: no import traceback, no death
+    by the signal (status -2), no crash of a half-built object at exit."""
+    for stream in (_sys.stdout, _sys.stderr):
+        try:
+            stream.flush()
+        except Exception:  # noqa: BLE001 - a closed pipe: nothing more to say on it
+            pass
+    if line:
+        _os.write(2, b"\nfivelink: interrupted\n" if _os.isatty(2) else b"fivelink: interrupted\n")
+    _os._exit(130)
+
+
+if _started_as_command():  # as early as Python lets any code of the package run
+    _signal.signal(_signal.SIGINT, _end_now)
 
 from importlib import import_module  # noqa: E402
 

@@ -15,7 +15,6 @@ its workers, prints ``fivelink: interrupted``, exit status 130).
 from __future__ import annotations
 
 import contextlib
-import os
 import signal
 import sys
 import threading
@@ -104,32 +103,6 @@ def children_spared_sigint():
         signal.pthread_sigmask(signal.SIG_SETMASK, before)
 
 
-# --- Ctrl-C before and after the command's own handling (`cli.main`) ------------------------------
-def end_now(signum=None, frame=None, line: bool = True):
-    """SIGINT outside `main`'s handling: while the command still imports its modules (nothing has
-    started) or after its work ended (the interpreter shutting down). It ends at once with the
-    promised line and status: no import traceback, no death by the signal (status -2)."""
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            stream.flush()
-        except Exception:  # noqa: BLE001 - a closed pipe: nothing more to say on it
-            pass
-    if line:
-        os.write(2, b"\nfivelink: interrupted\n" if os.isatty(2) else b"fivelink: interrupted\n")
-    os._exit(130)
-
-
-def started_as_command() -> bool:
-    """Whether this process is the ``fivelink`` command (the console script, or ``python -m
-    fivelink_drake.cli``: argv[0] is "-m" while runpy locates it, then this package's __main__),
-    not a program that imported the package (its Ctrl-C is its own)."""
-    argv0 = (getattr(sys, "argv", None) or [""])[0]
-    return os.path.basename(argv0) == "fivelink" or argv0 == "-m" or argv0.endswith(os.path.join("cli", "__main__.py"))
-
-
-def catch_early_interrupts():
-    """When this process is the ``fivelink`` command, a Ctrl-C from now until `cli.main` handles
-    it (the package's imports) ends the process at once with the promised line (`end_now`);
-    run as the package's first statement. Elsewhere (a program importing the package) nothing."""
-    if started_as_command():
-        signal.signal(signal.SIGINT, end_now)
+# --- Ctrl-C before and after the command's own handling (`cli.main`): the package's first
+# statements (fivelink_drake/__init__.py, which may import nothing before them)
+from . import _end_now as end_now, _started_as_command as started_as_command  # noqa: E402,F401

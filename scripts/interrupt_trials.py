@@ -161,12 +161,14 @@ def problems(result: dict) -> list:
 
 
 def in_python_startup(result: dict) -> bool:
-    """A failed try whose signal came during Python's own start-up, before any fivelink code ran:
-    the interpreter reports a KeyboardInterrupt while importing its site module (``Fatal Python
-    error: init_import_site``), or dies of the signal with nothing printed (its handler not yet
-    installed). No code of the package can catch those."""
+    """A failed try whose signal came during Python's own start-up, before any code of the
+    package ran: the interpreter dies of the signal with nothing printed (its handler not yet
+    installed), or prints a KeyboardInterrupt traceback with no frame in fivelink_drake (while
+    importing its site module, ``Fatal Python error: init_import_site``, or while runpy looks
+    for the package). No code of the package can catch those."""
     err = result["stderr"]
-    return "init_import_site" in err or (result["code"] == -signal.SIGINT and not err.strip())
+    return (result["code"] == -signal.SIGINT and not err.strip()) or (
+        "KeyboardInterrupt" in err and f"fivelink_drake{os.sep}" not in err)
 
 
 def trials(name, mesh: str, tries: int, seed: int, window: float, tmp: Path, say=print,
@@ -219,6 +221,7 @@ def main():
                     help="count the moment from the command's first child process (its workers computing), not "
                          "from the start (imports); a run that starts no child within 90 s is not a try")
     args = ap.parse_args()
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))  # killed: `run_once`'s finally still ends its run
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     work = Path(tempfile.mkdtemp(prefix="interrupt-"))

@@ -86,7 +86,7 @@ def main(argv=None) -> int:
 
 def _main(argv) -> int:
     try:
-        if signal.getsignal(signal.SIGINT) is _end_now:  # from here a Ctrl-C is handled below
+        if _started_as_command():  # from here a Ctrl-C is handled below (before: `errors.end_now`)
             signal.signal(signal.SIGINT, signal.default_int_handler)
         redeliver_swallowed_interrupts()
         return _run(argv)
