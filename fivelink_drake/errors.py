@@ -39,6 +39,33 @@ def is_interrupt(err: BaseException) -> bool:
     return False
 
 
+def redeliver_swallowed_interrupts():
+    """A Ctrl-C that lands in Python code called back from C that swallows exceptions (ctypes
+    callbacks: llvmlite's, while numba compiles; ``__del__``) is printed as "Exception ignored
+    ..." and lost: the command went on as if never interrupted. From this call on, such a
+    KeyboardInterrupt is delivered again to the main thread (`_thread.interrupt_main`, from a
+    thread, 10 ms later; again if a callback swallows that one too), where the command handles
+    it; other unraisable exceptions are printed as before."""
+    previous = sys.unraisablehook
+    if getattr(previous, "redelivers", False):  # already installed (`cli.main` run again in one process)
+        return
+
+    def hook(unraisable):
+        if isinstance(unraisable.exc_value, KeyboardInterrupt):  # from another thread, once this hook returned
+            threading.Thread(target=_interrupt_main_soon, daemon=True).start()
+        else:
+            previous(unraisable)
+    hook.redelivers = True
+    sys.unraisablehook = hook
+
+
+def _interrupt_main_soon(delay_s: float = 0.01):
+    import _thread
+    import time
+    time.sleep(delay_s)  # the main thread leaves the callback (else it would swallow this one too)
+    _thread.interrupt_main()
+
+
 def interrupt_handled():
     """Tell CPython that the KeyboardInterrupt was handled. When the Ctrl-C lands while an
     extension runs Python code through ``PyRun_String`` (imports of compiled packages do), CPython
@@ -74,3 +101,8 @@ def children_spared_sigint():
         yield
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, before)
+
+
+# --- Ctrl-C before and after the command's own handling (`cli.main`): the package's first
+# statements (fivelink_drake/__init__.py, which may import nothing before them)
+from . import _end_now as end_now, _started_as_command as started_as_command  # noqa: E402,F401
