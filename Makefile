@@ -116,7 +116,7 @@ validate-c1 validate-c2: validate-c%: $(STAMP)
 		--truth $(OUT)/validate/validation.json
 
 # the fidelity study (docs/fidelity.md): the paper's claims measured on the model variants of
-# analysis/variants.py by full simulation (~7 min a variant on 2 cores; resumable), then the
+# model/variants.py by full simulation (~7 min a variant on 2 cores; resumable), then the
 # search over the leg COM offsets (scripts/fidelity_search.py, ~2 min a grid point)
 fidelity: $(STAMP)
 	$(BIN)/python scripts/fidelity.py --out $(OUT)/fidelity --lives 100 --max-steps 1000
