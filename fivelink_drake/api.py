@@ -70,9 +70,23 @@ def load_controllers(name_or_path="paper", model=None, check: bool = True):
     return load_walking_set(name_or_path, model=model)[0]
 
 
-def _controllers(controllers, model):
-    """The set `controllers` names, read under `model`; None (the model's own controllers) as is."""
-    return controllers and load_controllers(controllers, model)
+def _model_and_set(model, controllers):
+    """(ModelSpec, ControllerSet) of a call's `model` and `controllers` (`control.sets.model_and_set`:
+    not given, the literal model and the model's own set); a set given is checked to walk."""
+    from .control.sets import model_and_set
+    from .gaits import check_level_gaits
+    model, cset = model_and_set(model, controllers)
+    if controllers is not None:
+        check_level_gaits(cset, model)
+    return model, cset
+
+
+def _check_given(chain, model, controllers):
+    """Refuse a `model` or `controllers` a call on a mesh (`chain`) names unless it is the mesh's
+    own (`analysis.mesh.artifact.check_given`; the set read under the mesh's model)."""
+    from .analysis.mesh.artifact import check_given
+    check_given(chain.meta, model and load_model(model),
+                controllers and load_controllers(controllers, chain.model, check=False))
 
 
 # --- walking ----------------------------------------------------------------------------------------
@@ -121,11 +135,8 @@ def walk(controller=1, steps: int = 20, terrain="sine", *, engine: str = "drake"
     from .engines import make_walker
     from .model.terrain import Terrain, make_terrain
     from .nominal import reference_guess
-    model = load_model(model)
-    kw = {"model": model}
-    cset = _controllers(controllers, model)
-    if cset is not None:
-        kw["controllers"] = cset
+    model, cset = _model_and_set(model, controllers)
+    kw = {"model": model, "controllers": cset}
     if options is not None:
         kw["options"] = options
     walker = make_walker(engine, **kw)
@@ -188,10 +199,9 @@ def build_mesh(config, out, *, executor: str = "serial", workers=None, resume: b
     from .analysis.mesh.executors import make_executor
     if not str(out).lower().endswith(".npz"):
         raise UserError(f"out={str(out)!r}: the mesh artifact is a .npz file (a numpy archive)")
-    model = load_model(model)
-    cset = _controllers(controllers, model)
+    model, cset = _model_and_set(model, controllers)
     config = config if isinstance(config, MeshConfig) else MeshConfig.named(str(config))
-    if cset is not None and config.controllers == (1, 2):  # the paper's pair, as the shipped configs name it:
+    if config.controllers == (1, 2):  # the paper's pair, as the shipped configs name it:
         config = dataclasses.replace(config, controllers=tuple(range(1, len(cset) + 1)))  # every one of the set
     Path(out).parent.mkdir(parents=True, exist_ok=True)
     run = make_executor(executor, workers)
@@ -217,10 +227,10 @@ class Mesh:
         The controller ids its columns hold.
     closed : bool
         Whether every point's successors are in the mesh (else frontier-closed or stopped).
-    model : ModelSpec or None
-        The model it was built with (None: the literal model).
-    controller_set : ControllerSet or None
-        The set its ids name (None: the model's own controllers).
+    model : ModelSpec
+        The model it was built with.
+    controller_set : ControllerSet
+        The set its ids name (the model's own, ``c1``..``cK``, unless it was built with another).
     build : MeshResult or None
         The build's summary when it was just built (`build_mesh`), else None.
     chain : analysis.questions.mesh.Mesh
@@ -252,10 +262,9 @@ class Mesh:
         from .analysis.questions.mesh import Mesh as Chain
         if not Path(path).is_file():
             raise FileNotFoundError(f"mesh {path}: no such file (build one with fivelink_drake.build_mesh)")
-        if model is not None:  # a model the caller means: checked to be the mesh's
-            model = load_model(model)
-        cset = controllers and load_controllers(controllers, model, check=False)
-        return cls(Chain.load(path, model=model, controllers=cset))
+        chain = Chain.load(path)
+        _check_given(chain, model, controllers)
+        return cls(chain)
 
     path = property(lambda self: self.chain.path)
     points = property(lambda self: self.chain.points)
@@ -277,8 +286,7 @@ class Mesh:
         str
             Its name in the mesh's set (its id as text for the model's own controllers).
         """
-        from .control.sets import controller_id
-        return self.chain.controller_name(controller_id(controller, self.controller_set))
+        return self.chain.controller_name(self.chain.controller_id(controller))
 
     def policy(self, spec, mu: float = 0.0, sigma: float = 1.0, sigma_n=None, band=None, among=None):
         """A controller choice for the question N(mu, sigma) on this mesh (``--controller``).
@@ -303,10 +311,9 @@ class Mesh:
         int, str or Policy
             What `question`, `walk` and `simulate` take.
         """
-        from .control.sets import controller_id
         if not isinstance(spec, str) or spec not in POLICIES:
-            return controller_id(spec, self.controller_set)
-        among = None if among is None else [controller_id(c, self.controller_set) for c in among]
+            return self.chain.controller_id(spec)
+        among = None if among is None else [self.chain.controller_id(c) for c in among]
         return self.chain.policy(spec, mu, sigma, sigma_n, band, among)
 
     def question(self, controller, mu: float, sigma: float, **policy) -> "Question":
@@ -368,7 +375,7 @@ class Question:
         from .results import ChainAnswer
         d = self.chain.answer(burn_in)
         cset = self.mesh.controller_set
-        if cset is not None:  # as analyze: the set, the controller's name, what a policy uses
+        if not self.mesh.chain.own_controllers:  # as analyze: the set, the controller's name, what a policy uses
             from .cli.analyze import set_use
             d.update(controller_set=cset.summary(), **set_use(self.controller, self.mesh.chain))
             if isinstance(self.controller, int):
@@ -455,16 +462,18 @@ def simulate(controller, mu: float, sigma: float, lives: int = 1000, *, mesh=Non
     from .analysis.mesh.executors import make_executor
     from .analysis.truth.montecarlo import run_question
     from .results import SimulationResult
-    if mesh is not None and not isinstance(mesh, Mesh):
-        mesh = Mesh.load(mesh)
-    if model is not None:  # else the mesh's (checked against it when given), or the literal model
-        model = load_model(model)
-    cset = _controllers(controllers, model or (mesh and mesh.model))
+    if mesh is None:
+        model, cset = _model_and_set(model, controllers)
+        chain_mesh = None
+    else:
+        mesh = mesh if isinstance(mesh, Mesh) else Mesh.load(mesh)
+        _check_given(mesh.chain, model, controllers)
+        model, cset, chain_mesh = mesh.model, mesh.controller_set, mesh.chain
     chosen = _simulated_controller(controller, mesh, cset, mu, sigma)
     start = start if isinstance(start, str) else np.asarray(start, float)
     run = None if executor == "serial" else make_executor(executor, workers)
     try:
-        d = run_question(chosen, mu, sigma, lives, start=start, mesh=None if mesh is None else mesh.chain,
+        d = run_question(chosen, mu, sigma, lives, start=start, mesh=chain_mesh,
                          chain=chain, check_liftoff=check_liftoff, burn_in=burn_in, max_steps=max_steps,
                          walkers=walkers, seed=seed, progress=progress, executor=run, model=model, controllers=cset)
     finally:

@@ -26,14 +26,10 @@ ENGINES = ("drake", "fast", "contact")
 def make_walker(engine: str = "drake", model=None, **kwargs):
     """`sim.walker.Walker` ("drake"), `fast.walker.FastWalker` ("fast") or
     `sim.contact.ContactWalker` ("contact") of `model` (a `model.spec.ModelSpec`, a model file's
-    name or path; None: the literal model); kwargs go to the walker, ``controllers`` as a
-    `control.sets.ControllerSet` too (module docstring)."""
+    name or path; None: the literal model); kwargs go to the walker, ``controllers`` a
+    `control.sets.ControllerSet` or {id: ControllerParams} (module docstring)."""
     from .model.spec import load_model
-    model = kwargs["model"] = load_model(model)
-    if "controllers" in kwargs:
-        kwargs["controllers"] = walker_controllers(kwargs["controllers"], model)
-        if kwargs["controllers"] is None:
-            del kwargs["controllers"]
+    kwargs["model"] = load_model(model)
     if engine == "drake":
         from .sim.walker import Walker
         return Walker(**kwargs)
@@ -46,17 +42,6 @@ def make_walker(engine: str = "drake", model=None, **kwargs):
     raise UserError(f"unknown engine {engine!r}: choose one of {ENGINES}")
 
 
-def walker_controllers(controllers, model=None):
-    """{id: ControllerParams} of a `ControllerSet` (None when it is the model's own set) or of a
-    dict as given; None stays None."""
-    from .control.sets import ControllerSet, non_default
-    from .model.spec import load_model
-    if not isinstance(controllers, ControllerSet):
-        return controllers
-    cset = non_default(controllers, load_model(model))
-    return None if cset is None else cset.by_id()
-
-
 def step_rows(engine: str, X, controllers, slopes_deg, progress=None, model=None, controller_set=None):
     """One step per row on the chosen engine: a `records.BatchResult` (drake and contact rows run one
     by one; the contact engine feels the model's friction and contact keys instead of checking a
@@ -67,7 +52,7 @@ def step_rows(engine: str, X, controllers, slopes_deg, progress=None, model=None
     `sim.walker.options_for_model`). controller_set: the `ControllerSet` whose ids the rows'
     controllers are (None: the model's own controllers)."""
     from .fast.stepmap import FastStepMap
-    fast = FastStepMap(walker_controllers(controller_set, model), model=model)
+    fast = FastStepMap(controller_set, model=model)
     if engine == "fast":
         return fast.step_batch(X, controllers, slopes_deg)
     X, _, s, c = fast.validate(X, controllers, slopes_deg)  # same checks before any work

@@ -40,18 +40,18 @@ class Gait:
     converged: bool
 
 
-def step_map(cset: ControllerSet, model=None):
-    """A `FastStepMap` of the set's controllers (ids 1..K) on `model` (None: the literal one)."""
+def step_map(cset: ControllerSet, model):
+    """A `FastStepMap` of the set's controllers (ids 1..K) on `model` (a `model.spec.ModelSpec`)."""
     from .fast.stepmap import FastStepMap
     return FastStepMap(controllers=cset.by_id(), model=model)
 
 
-def level_gaits(cset: ControllerSet, model=None, fast=None, require_converged: bool = False):
-    """({name: Gait} of the controllers that walk, {name: one-line reason} of those that do not).
-    require_converged: also refuse a controller that does not settle to a fixed point within
-    SETTLE_STEPS steps (what a generated family asks: a step length and time of its own)."""
+def level_gaits(cset: ControllerSet, fast, require_converged: bool = False):
+    """({name: Gait} of the controllers that walk, {name: one-line reason} of those that do not)
+    on `fast`, the set's step map under its model (`step_map`). require_converged: also refuse a
+    controller that does not settle to a fixed point within SETTLE_STEPS steps (what a generated
+    family asks: a step length and time of its own)."""
     from .nominal import settle
-    fast = step_map(cset, model) if fast is None else fast
     gaits, refused = {}, {}
     for cid, name in enumerate(cset.names, start=1):
         s = settle(cid, fast.step, cset.by_id(), SETTLE_STEPS, SETTLE_TOL)
@@ -70,26 +70,26 @@ def level_gaits(cset: ControllerSet, model=None, fast=None, require_converged: b
     return gaits, refused
 
 
-def check_level_gaits(cset: ControllerSet, model=None, fast=None) -> dict:
+def check_level_gaits(cset: ControllerSet, model) -> dict:
     """{name: Gait} of every controller, or ControllerSetError naming the first that cannot walk."""
-    gaits, refused = level_gaits(cset, model, fast)
+    gaits, refused = level_gaits(cset, step_map(cset, model))
     if refused:
         more = f" (and {len(refused) - 1} more: {', '.join(list(refused)[1:])})" if len(refused) > 1 else ""
         raise ControllerSetError(f"controller file {cset.source or cset.name}: {next(iter(refused.values()))}{more}")
     return gaits
 
 
-def load_walking_set(name_or_path, model=None):
+def load_walking_set(name_or_path, model):
     """(ControllerSet, {name: Gait}): `load_controller_set` then `check_level_gaits`; every
     problem a ControllerSetError of one line (what `--controllers FILE` should call)."""
     cset = load_controller_set(name_or_path, model=model)
     return cset, check_level_gaits(cset, model)
 
 
-def settle_family(cset: ControllerSet, model=None, require_converged: bool = True):
+def settle_family(cset: ControllerSet, model, require_converged: bool = True):
     """(the family without the controllers that cannot walk, {name: Gait}, [one line per dropped
     controller]); ControllerSetError if none walks."""
-    gaits, refused = level_gaits(cset, model, require_converged=require_converged)
+    gaits, refused = level_gaits(cset, step_map(cset, model), require_converged=require_converged)
     if not gaits:
         raise ControllerSetError(f"controller set {cset.name}: no candidate walks on level ground "
                                  f"({len(refused)} tried; first: {next(iter(refused.values()), '-')})")

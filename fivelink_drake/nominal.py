@@ -40,13 +40,12 @@ class Settling:
     failure: str | None = None
 
 
-def settle(controller: int, step, controllers=None, steps: int = 15, tol: float = 1e-6) -> Settling:
+def settle(controller: int, step, controllers, steps: int = 15, tol: float = 1e-6) -> Settling:
     """Iterate ``step(x, controller, 0.0) -> StepRecord`` from the reference guess of
-    ``controllers[controller]`` (default the shipped `CONTROLLERS`) for at most `steps` steps,
-    stopping once successive pre-impact states differ by less than tol; never raises on a fall."""
-    from .control.params import CONTROLLERS
-    params = (controllers or CONTROLLERS)[controller]
-    x = reference_guess(params)
+    ``controllers[controller]`` ({id: ControllerParams}, the ones `step` walks with) for at most
+    `steps` steps, stopping once successive pre-impact states differ by less than tol; never
+    raises on a fall."""
+    x = reference_guess(controllers[controller])
     residual = np.inf
     for k in range(1, steps + 1):
         rec = step(x, controller, 0.0)
@@ -59,7 +58,7 @@ def settle(controller: int, step, controllers=None, steps: int = 15, tol: float 
     return Settling(x, steps, False, residual)
 
 
-def nominal_state(controller: int, step, controllers=None, steps: int = 15, tol: float = 1e-6) -> np.ndarray:
+def nominal_state(controller: int, step, controllers, steps: int = 15, tol: float = 1e-6) -> np.ndarray:
     """Iterate ``step(x, controller, 0.0) -> StepRecord`` from the reference guess.
 
     Stops after `steps` steps or when successive pre-impact states differ by less than tol

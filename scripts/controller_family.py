@@ -33,6 +33,7 @@ import numpy as np
 from fivelink_drake.control.family import DEFAULT_RANGES, lhs_family
 from fivelink_drake.control.sets import SETS_DIR, controller_set_from_data, load_controller_set
 from fivelink_drake.gaits import settle_family, step_map
+from fivelink_drake.model.spec import load_model
 
 RANGES = DEFAULT_RANGES  # q2_ref 235..275, q5_ref -65..-35, q4_ref1 -60..-30 deg
 BAND_SLOPES = np.arange(-25.0, 13.0)
@@ -46,7 +47,7 @@ SAME_STEP = 0.025  # m
 
 def measure(cset, gaits, seed):
     """{name: {step_length, step_time, band: (lo, hi), down, up}} (m, s, deg, mean steps)."""
-    fast = step_map(cset)
+    fast = step_map(cset, load_model())  # the family is read under the literal model
     ids = np.arange(1, len(cset) + 1)
     x0 = np.array([gaits[n].x for n in cset.names])
     m = {n: {"step_length": gaits[n].step_length, "step_time": gaits[n].step_time} for n in cset.names}
@@ -139,7 +140,7 @@ def main(argv=None):
     pool = controller_set_from_data({"name": "pool", "controllers": {
         **{n: paper.references[i] for i, n in enumerate(paper.names)},
         **{n: lhs.references[i] for i, n in enumerate(lhs.names)}}}, "pool")
-    kept, gaits, dropped = settle_family(pool)
+    kept, gaits, dropped = settle_family(pool, load_model())
     print(f"{len(pool)} candidates, {len(kept)} walk on level ground, {len(dropped)} dropped "
           f"({time.perf_counter() - t0:.0f} s), e.g.:")
     for line in dropped[:5]:

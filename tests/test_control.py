@@ -4,7 +4,7 @@ import pytest
 
 from conftest import random_states
 from fivelink_drake.control.law import S, computed_torque, sliding_mode_v
-from fivelink_drake.control.params import CONTROLLERS, ControllerParams, get_controller
+from fivelink_drake.control.params import CONTROLLERS, ControllerParams
 from fivelink_drake.control.smc import SlidingModeController
 
 
@@ -18,7 +18,7 @@ def test_computed_torque_gives_qc_ddot_equal_v(dynamics):
 
 
 def test_leaf_system_output_matches_the_law(dynamics):
-    ctrl = SlidingModeController()
+    ctrl = SlidingModeController(CONTROLLERS)
     ctx = ctrl.CreateDefaultContext()
     for cid in (1, 2):
         for phase in (0, 1):
@@ -56,7 +56,3 @@ def test_bad_parameters_are_refused(bad):
     with pytest.raises(ValueError, match="controller 'x'"):
         ControllerParams(**{**base, **bad})
 
-
-def test_unknown_controller():
-    with pytest.raises(ValueError, match="unknown controller 3"):
-        get_controller(3)

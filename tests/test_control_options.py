@@ -30,7 +30,7 @@ DEG = np.pi / 180
 ROWS = np.load(Path(__file__).parent / "data" / "default_map_rows.npz")
 REL_TOL = 1e-10
 # Re-recorded when digests became one way from the spec (every as_array entry, options included)
-DIGEST_SHIPPED = "1f75231a2da5e58f"  # controllers_digest()
+DIGEST_SHIPPED = "1f75231a2da5e58f"  # controllers_digest(CONTROLLERS)
 DIGEST_CONTROLLER_1 = "d1590ff52ad91e52"  # controllers_digest({1: CONTROLLERS[1]})
 SWING = "swing_foot_passes"
 LIMIT = 150.0  # N m: below the peak torque of nearly every walking step (median peak ~350 N m)
@@ -85,7 +85,7 @@ def test_explicit_default_options_are_bit_identical(fast, rows):
 
 
 def test_digests_are_computed_one_way_from_the_spec():
-    assert controllers_digest() == DIGEST_SHIPPED
+    assert controllers_digest(CONTROLLERS) == DIGEST_SHIPPED
     assert controllers_digest({1: CONTROLLERS[1]}) == DIGEST_CONTROLLER_1
     # model_hash: the model's digest, the meshed controllers' digest, the integration settings
     import json
@@ -230,7 +230,7 @@ def test_saturated_closed_loop_is_the_plant_under_the_clipped_torque(dynamics, f
 
 def test_leaf_system_clips_its_torque(dynamics):
     from fivelink_drake.control.smc import SlidingModeController
-    free = SlidingModeController(dynamics=dynamics)
+    free = SlidingModeController(CONTROLLERS, dynamics=dynamics)
     capped = SlidingModeController(with_options(torque_limit=LIMIT), dynamics=dynamics)
     wide = SlidingModeController(with_options(torque_limit=1e9), dynamics=dynamics)
     ctx = {s: s.CreateDefaultContext() for s in (free, capped, wide)}
@@ -251,7 +251,7 @@ def test_leaf_system_clips_its_torque(dynamics):
 def test_fast_walker_walks_saturated(fast):
     from fivelink_drake.fast.walker import FastWalker
     from fivelink_drake.nominal import nominal_state
-    x0 = nominal_state(1, fast.step)
+    x0 = nominal_state(1, fast.step, fast.controllers)
     log = FastWalker(controllers=with_options(torque_limit=250.0)).walk(x0, 3, 1)
     assert len(log.records) >= 1
     assert all(np.all(r.diagnostics.peak_torque <= 250.0 * (1 + 1e-12)) for r in log.records)

@@ -35,7 +35,7 @@ def test_paper_set_is_table_iii_bit_for_bit(paper):
         assert np.array_equal(p.digest_array(), CONTROLLERS[cid].digest_array())
         assert np.array_equal(p.as_array(), CONTROLLERS[cid].as_array())
         assert dataclasses.replace(p, name=CONTROLLERS[cid].name) == CONTROLLERS[cid]
-    assert paper.digest() == controllers_digest()
+    assert paper.digest() == controllers_digest(CONTROLLERS)
     literal = controllers_from_model(load_model("literal"))
     assert load_controller_set("paper", model=load_model("literal")).digest() == controllers_digest(literal)
 
@@ -52,7 +52,7 @@ def test_a_set_is_read_like_the_models_table_iii(variant):
 
 def test_step_map_of_the_set_is_the_default_bit_for_bit(paper):
     from fivelink_drake.fast.stepmap import FastStepMap
-    default, ours = FastStepMap(), step_map(paper)
+    default, ours = FastStepMap(), step_map(paper, load_model())
     rng = np.random.default_rng(3)
     base = np.array([[3.7128, 4.6688, 0.0, 0.0, -1.049, -2.283, 0.0, 0.004, 0.001, 0.009],
                      [3.5179, 4.1884, -0.012, -0.013, -0.705, -2.110, 0.006, 0.061, 0.165, 0.036]])
@@ -120,17 +120,17 @@ def test_a_controller_that_cannot_walk_is_refused_in_one_line(tmp_path):
     path.write_text(C3 + C7_FALLS)
     cset = load_controller_set(str(path))  # the file itself is well formed
     with pytest.raises(ControllerSetError) as err:
-        load_walking_set(str(path))
+        load_walking_set(str(path), load_model())
     assert str(err.value) == f"controller file {path}: c7: no level-ground gait: falls at step 3 (swing_knee)"
-    gaits = check_level_gaits(cset.subset(["c3"]))
+    gaits = check_level_gaits(cset.subset(["c3"]), load_model())
     assert gaits["c3"].step_length == pytest.approx(0.671, abs=5e-4)  # the data point
     assert gaits["c3"].step_time == pytest.approx(0.673, abs=5e-4)
-    kept, _, dropped = settle_family(cset)
+    kept, _, dropped = settle_family(cset, load_model())
     assert kept.names == ("c3",) and dropped == ["c7: no level-ground gait: falls at step 3 (swing_knee)"]
 
 
 def test_paper_gaits(paper):
-    _, gaits = load_walking_set("paper")
+    _, gaits = load_walking_set("paper", load_model())
     assert gaits["c1"].step_length == pytest.approx(0.736, abs=1e-3) and gaits["c1"].step_time == pytest.approx(0.842, abs=1e-3)
     assert gaits["c2"].step_length == pytest.approx(0.526, abs=1e-3) and gaits["c2"].step_time == pytest.approx(0.432, abs=1e-3)
     assert all(g.converged for g in gaits.values())
@@ -161,7 +161,7 @@ def test_grid_family():
 # --- the shipped families ----------------------------------------------------------------------------
 @pytest.mark.parametrize("name, k", [("family4", 4), ("family8", 8)])
 def test_shipped_families_nest_and_walk(paper, name, k):
-    fam, gaits = load_walking_set(name)
+    fam, gaits = load_walking_set(name, load_model())
     assert len(fam) == k and fam.names == tuple(f"c{i}" for i in range(1, k + 1))
     smaller = paper if k == 4 else load_controller_set("family4")
     assert fam.subset(smaller.names).by_id() == smaller.by_id()  # family8 ⊇ family4 ⊇ paper

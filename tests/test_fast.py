@@ -34,7 +34,7 @@ def fast():
 
 @pytest.fixture(scope="module")
 def nominal(fast):
-    return {c: nominal_state(c, fast.step) for c in (1, 2)}
+    return {c: nominal_state(c, fast.step, fast.controllers) for c in (1, 2)}
 
 
 def random_states(n, seed):
@@ -72,7 +72,7 @@ def test_point_bias_acceleration_by_finite_difference(K):
 
 def test_closed_loop_matches_drake_controller(swing):
     from fivelink_drake.control.smc import SlidingModeController
-    smc = SlidingModeController(dynamics=swing)
+    smc = SlidingModeController(CONTROLLERS, dynamics=swing)
     K = kn.model_constants(parameters_from_plant().as_array())
     rng = np.random.default_rng(2)
     for _ in range(200):

@@ -21,7 +21,7 @@ def fw():
 
 @pytest.fixture(scope="module")
 def nominal(fw):
-    return {c: nominal_state(c, fw.fast.step) for c in (1, 2)}
+    return {c: nominal_state(c, fw.fast.step, fw.controllers) for c in (1, 2)}
 
 
 @pytest.fixture(scope="module")

@@ -10,6 +10,7 @@ import pytest
 
 from fivelink_drake.cli import main
 from fivelink_drake.control.sets import load_controller_set
+from fivelink_drake.model.spec import load_model
 
 CI_TINY = """[mesh]
 controllers = [{ids}]
@@ -118,7 +119,7 @@ def test_montecarlo_of_a_controller_from_a_file_is_the_python_api(tmp_path):
     from fivelink_drake.gaits import load_walking_set
     path = tmp_path / "mine.toml"
     path.write_text(MINE)
-    cset, gaits = load_walking_set(path)
+    cset, gaits = load_walking_set(path, load_model())
     shipped = [p.digest_array() for name in ("paper", "family4", "family8") for p in load_controller_set(name).params]
     assert not any(np.array_equal(cset["wide"].digest_array(), d) for d in shipped)
     assert gaits["wide"].step_length == pytest.approx(0.671, abs=0.001)
@@ -428,7 +429,7 @@ def test_a_seeding_walk_that_falls_is_followed_by_another(monkeypatch):
     from fivelink_drake.analysis.mesh.config import MeshConfig
     from fivelink_drake.gaits import load_walking_set
     from fivelink_drake.model import terrain
-    cset, _ = load_walking_set("family8")
+    cset, _ = load_walking_set("family8", load_model())
     cfg = dataclasses.replace(MeshConfig.named("family"), controllers=tuple(range(1, 9)))
     seeds = build.observe_seed_states(cfg, controllers=cset)
     assert seeds.shape == (100 + 8, 10) and np.all(np.isfinite(seeds))

@@ -68,11 +68,12 @@ def test_zero_torque_conserves_energy():
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import ConstantVectorSource
     from fivelink_drake.model.terrain import HeightFunction
+    from fivelink_drake.control.params import CONTROLLERS
     from fivelink_drake.sim.hybrid import FiveLinkHybrid, Mode
 
     terrain = HeightFunction(lambda x: -100.0, lambda x: 0.0)
     builder = DiagramBuilder()
-    hybrid = builder.AddSystem(FiveLinkHybrid(terrain, lambda *a: 1, max_step_time=100.0))
+    hybrid = builder.AddSystem(FiveLinkHybrid(terrain, lambda *a: 1, max_step_time=100.0, controllers=CONTROLLERS))
     zero = builder.AddSystem(ConstantVectorSource(np.zeros(4)))
     builder.Connect(zero.get_output_port(), hybrid.torque_port)
     sim = Simulator(builder.Build())

@@ -42,7 +42,7 @@ def literal_map():
 
 @pytest.fixture(scope="module")
 def x_literal(literal_map):
-    return nominal_state(1, literal_map.step)
+    return nominal_state(1, literal_map.step, literal_map.controllers)
 
 
 @pytest.fixture(scope="module")

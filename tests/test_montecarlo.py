@@ -65,7 +65,8 @@ def test_slope_sampler_rounds_to_columns_and_checks_input():
 def nominal2():
     from fivelink_drake.fast.stepmap import FastStepMap
     from fivelink_drake.nominal import nominal_state
-    return nominal_state(2, FastStepMap().step)
+    fast = FastStepMap()
+    return nominal_state(2, fast.step, fast.controllers)
 
 
 def test_simulation_is_seeded_and_independent_of_batch_size(nominal2):

@@ -28,7 +28,8 @@ def bars(monkeypatch):
 def _nominal():
     from fivelink_drake.engines import make_walker
     from fivelink_drake.nominal import nominal_state
-    return nominal_state(1, make_walker("fast").step)
+    walker = make_walker("fast")
+    return nominal_state(1, walker.step, walker.controllers)
 
 
 def test_the_bar_counts_steps_and_estimates_the_total(bars, capsys):

@@ -32,24 +32,22 @@ def failure_names() -> list:
 
 
 def step_map(model=None, controllers=None):
-    """The compiled step map of `model` (a `model.spec.ModelSpec`; None: the literal model) and
-    `controllers` (a `control.sets.ControllerSet`, its ids 1..K; None: the model's own
-    controllers), built once per process and (model, set)."""
-    from ..control.sets import non_default
-    from ..model.spec import load_model
-    model = load_model(model)
-    cset = non_default(controllers, model)  # the default set and None share one map
-    key = (model.digest(), cset and cset.digest())
+    """The compiled step map of `model` (a `model.spec.ModelSpec`) and `controllers` (a
+    `control.sets.ControllerSet`, its ids 1..K), built once per process and (model, set);
+    either not given: `control.sets.model_and_set`'s (the literal model, the model's own set)."""
+    from ..control.sets import model_and_set
+    model, cset = model_and_set(model, controllers)
+    key = (model.digest(), cset.digest())  # the model's own set under any name: one map
     if key not in _MAPS:
         from ..fast.stepmap import FastStepMap
-        _MAPS[key] = FastStepMap(cset and cset.by_id(), model=model)
+        _MAPS[key] = FastStepMap(cset, model=model)
     return _MAPS[key]
 
 
 def settled_nominal(controller: int, model=None, controllers=None) -> "np.ndarray":
     """The level-ground pre-impact state (rad, rad/s) of `controller` (an id of `controllers`, a
-    `ControllerSet`, default the model's own) under `model`, settled with the compiled map
-    (`nominal.nominal_state`)."""
+    `ControllerSet`) under `model` (a `ModelSpec`; either not given: `step_map`'s), settled with
+    the compiled map (`nominal.nominal_state`)."""
     from ..nominal import nominal_state
     fast = step_map(model, controllers)
     return nominal_state(controller, fast.step, fast.controllers)
@@ -57,7 +55,8 @@ def settled_nominal(controller: int, model=None, controllers=None) -> "np.ndarra
 
 def step_rows(X, controllers, slopes_deg, check_liftoff: bool = False, model=None, controller_set=None) -> dict:
     """The compiled step map of `model` on one batch, with the model's failure set applied;
-    `controllers` are ids of `controller_set` (a `ControllerSet`; None: the model's own).
+    `controllers` are ids of `controller_set` (a `ControllerSet`); `model` a `ModelSpec` (either
+    not given: `step_map`'s).
 
     check_liftoff (or the model's ``failures.liftoff``): a step whose starting impact leaves the
     trailing foot on or into the ground (lift-off velocity ≤ 0) fails as ``no_liftoff``; one

@@ -39,7 +39,7 @@ def run(args):
     chosen = policy(args, mesh)
     r = mesh.question(chosen, args.mu, args.sigma).answer(args.burn_in)
     name = controller_name(args, mesh)
-    if mesh.controller_set is not None:  # names only for a set other than the model's own
+    if not mesh.own_controllers:  # names only for a set other than the model's own
         r.update(controller_set=mesh.controller_set.summary(), **({"controller_name": name} if name else {}),
                  **set_use(chosen, mesh))
     for w in r["warnings"]:
@@ -77,7 +77,7 @@ def _shares(r, axis, label=lambda v: f"{v:g}") -> str:
 
 
 def name_of(mesh, controller) -> str:
-    return mesh.controller_name(int(controller)) if mesh.controller_set is not None else f"{int(controller)}"
+    return mesh.controller_name(int(controller))
 
 
 def set_use(chosen, mesh) -> dict:

@@ -8,7 +8,7 @@ import os
 import numpy as np
 
 from .args import CliError, blame, load_model_option, output_dir, output_file, show_progress
-from .options import add_quiet, check_mesh_file, controller_set, examples, model_or_none
+from .options import add_quiet, check_mesh_file, controller_set, examples
 
 
 def config_help() -> str:
@@ -50,7 +50,7 @@ def run(args):
 
     with blame("--config", args.config):
         config = MeshConfig.named(args.config)
-    model = model_or_none(args)
+    model = load_model_option(args)
     cset = controller_set(args, model)
     config = _set_config(config, cset, args)
     if args.scheduler and args.executor != "dask":
@@ -76,7 +76,7 @@ def _set_config(config, cset, args):
     configs name it) become every controller of the set, 1..K; another list is a subset by id,
     checked against the set."""
     import dataclasses
-    if cset is None:
+    if not args.controllers:  # the model's own set: the config's ids as they are (model_hash checks them)
         return config
     ids = tuple(range(1, len(cset) + 1))
     if config.controllers == (1, 2):
@@ -89,17 +89,17 @@ def _set_config(config, cset, args):
 
 
 def run_info(args):
-    from ..analysis.mesh.artifact import load_mesh, mesh_model, question_model
+    from ..analysis.mesh.artifact import check_mesh_model, load_mesh, mesh_model
     from ..analysis.mesh.structure import format_table, quasi_2d_spread
-    from ..model.spec import load_model
+    from ..control.sets import is_model_set
 
     path = args.mesh
     check_mesh_file("MESH", path)
     arrays, meta = load_mesh(path)
-    built = mesh_model(meta) or load_model()
+    built = mesh_model(meta)
     if getattr(args, "model", None):
         with blame("--model", args.model):
-            question_model(load_model_option(args), meta)
+            check_mesh_model(load_model_option(args), meta)
     cset = _mesh_set(args, meta)  # checked against --controllers before anything is printed
     names = meta["failure_names"]
     cause = arrays["cause"]
@@ -108,7 +108,7 @@ def run_info(args):
           f"{'closed' if meta['closed'] else 'NOT closed'}; points per iteration: "
           + " ".join(str(int(v)) for v in arrays["iter_points"]))
     print(f"model: {built.name} ({built.digest()})")
-    if cset is not None:
+    if not is_model_set(cset, built):
         print(f"controller set: {cset.name} ({cset.digest()}): " + ", ".join(
             f"{n} (id {i})" for i, n in enumerate(cset.names, start=1)))
     print("failed transitions: " + (", ".join(f"{names[c]} {k}" for c, k in zip(codes, counts)) or "none"))
@@ -122,11 +122,11 @@ def run_info(args):
 
 
 def _mesh_set(args, meta):
-    """The mesh's controller set (None: the model's own controllers), checked against --controllers."""
-    from ..analysis.mesh.artifact import mesh_controller_set, mesh_model, question_controllers
+    """The mesh's controller set, checked against --controllers."""
+    from ..analysis.mesh.artifact import check_mesh_controllers, mesh_controller_set, mesh_model
     cset = mesh_controller_set(meta)  # ArtifactError (a ValueError: one line) if its record is damaged
     if getattr(args, "controllers", None):
         given = controller_set(args, mesh_model(meta))
         with blame("--controllers", args.controllers):
-            question_controllers(given, meta)
+            check_mesh_controllers(given, meta)
     return cset

@@ -9,7 +9,7 @@ import numpy as np
 from .args import CliError, finite, show_progress
 from .gaps import add_gap_options
 from .options import (add_json, add_question, add_quiet, controller_name, controller_spec, examples,
-                      json_dump, load_mesh, model_or_none, nonnegative_int, policy, positive_int, question_set)
+                      json_dump, load_mesh, nonnegative_int, policy, positive_int, question_model, question_set)
 from .meshes import add_mesh
 from .workers import add_executor, executor_of
 
@@ -67,7 +67,7 @@ def _start_states(args, mesh):
         raise CliError(f"--start must be nominal, qsd, or 10 comma-separated numbers (q1..q5 deg, "
                        f"qd1..qd5 deg/s); got {args.start!r}")
     from ..sim.plausible import walking_state_problem  # degrees typed as radians, or a typo
-    problem = walking_state_problem(vals / DEG, model_or_none(args))
+    problem = walking_state_problem(vals / DEG, question_model(args, mesh))
     if problem:
         raise CliError(f"--start {args.start}: {problem}")
     return vals / DEG, "the given state"
@@ -79,14 +79,13 @@ def run(args):
         raise CliError("--chain walks a mesh's chain: give the mesh, fivelink montecarlo MESH --chain")
     path = args.mesh
     mesh = load_mesh(path, args, "MESH") if path else None
-    cset = question_set(args) if mesh is None else None  # with a mesh: the mesh's (load_mesh checked --controllers)
     start, what = _start_states(args, mesh)
     with executor_of(args, serial=False) as executor:
         run = mcm.run_question(policy(args, mesh), args.mu, args.sigma, args.lives, start=start, mesh=mesh,
                                chain=args.chain, check_liftoff=args.check_liftoff,
                                burn_in=args.burn_in, max_steps=args.max_steps, walkers=args.walkers,
                                seed=args.seed, progress=show_progress(args), executor=executor,
-                               model=model_or_none(args), controllers=cset)
+                               model=question_model(args, mesh), controllers=question_set(args, mesh))
     for w in run["warnings"]:
         print(f"fivelink: warning: {w}", file=sys.stderr)
     if args.json:

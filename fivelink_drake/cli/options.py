@@ -5,7 +5,9 @@ One place for each option name and its meaning (MESH, the positional mesh, is `m
 ``--model``, ``--controllers`` (every command, `add_controllers_option`), ``--seed``,
 ``--quiet``, ``--json``; and the loaders that turn them into objects with one-line errors:
 `load_mesh` (checked against the code, its own model and its controller set), `policy`,
-`controller_spec`, `controller_set`, `model_or_none`.
+`controller_spec`, `controller_set`, `question_model`, `question_set`. The model is always a
+`model.spec.ModelSpec` and the set a `control.sets.ControllerSet` (the model's own when
+--controllers is not given), resolved here once and passed down.
 """
 from __future__ import annotations
 
@@ -76,12 +78,11 @@ def policy(args, mesh=None):
     if gaps is not None:
         return gaps
     spec = controller_spec(args, mesh)
-    if spec == "simple" and mesh is None:
-        cset = question_set(args)
-        if cset is not None:  # the band policy is the paper's pair's; a set's is `policies.BestFixed`
-            raise CliError(f"--controller simple: over the {len(cset)} controllers of set {cset.name} it is the best "
-                           "fixed controller for the estimated slope, chosen on a mesh's chain: give a mesh "
-                           "(montecarlo MESH, walk MESH) or choose a controller")
+    if spec == "simple" and mesh is None and not own_set(args):
+        cset = question_set(args)  # the band policy is the paper's pair's; a set's is `policies.BestFixed`
+        raise CliError(f"--controller simple: over the {len(cset)} controllers of set {cset.name} it is the best "
+                       "fixed controller for the estimated slope, chosen on a mesh's chain: give a mesh "
+                       "(montecarlo MESH, walk MESH) or choose a controller")
     among = among_ids(args, mesh, spec)
     with blame("--controller/--sigma-n/--band", f"{args.controller}/{args.sigma_n:g}/{args.band[0]:g},{args.band[1]:g}"):
         if mesh is None:
@@ -131,38 +132,32 @@ def among_ids(args, mesh, spec):
 
 def controller_spec(args, mesh=None) -> str:
     """--controller as "random", "simple", "optimal" or a controller id (digits): a name (or id)
-    is resolved in the mesh's controller set, else in --controllers' set; without a set, ``cN``
-    names the model's own controller N (an id is passed on as given and checked where it is used)."""
+    is resolved in the mesh's controller set, else in --controllers' set; in the model's own set,
+    ``cN`` names controller N (an id is passed on as given and checked where it is used)."""
     text = str(args.controller)
     if text in POLICY_NAMES:
         return text
-    cset = mesh.controller_set if mesh is not None else question_set(args)
-    if cset is None:
+    if own_set(args, mesh):
         return text[1:] if text[:1] == "c" and text[1:].isdigit() else text
     from ..control.sets import ControllerSetError
     try:
-        return str(cset.resolve(text))
+        return str(question_set(args, mesh).resolve(text))
     except ControllerSetError as err:
         raise CliError(f"--controller {text}: {err}; or random, simple, optimal") from None
 
 
 def controller_name(args, mesh=None, cid=None):
     """The name of controller id `cid` (default: --controller's) in the question's set, or None
-    when there is no set other than the model's own (or the choice is a policy)."""
-    cset = mesh.controller_set if mesh is not None else question_set(args)
+    when that set is the model's own (its controllers are named by id) or the choice is a policy."""
     spec = controller_spec(args, mesh) if cid is None else str(cid)
-    return None if cset is None or not spec.isdigit() else cset.name_of(int(spec))
+    return None if own_set(args, mesh) or not spec.isdigit() else question_set(args, mesh).name_of(int(spec))
 
 
 def question_ids(args, mesh=None) -> tuple:
-    """The ids a command may name: the mesh's, --controllers' (1..K), or the model's own (--model's, or 1, 2)."""
+    """The ids a command may name: the mesh's, else those of --controllers' set or the model's own (1..K)."""
     if mesh is not None:
         return tuple(mesh.controllers)
-    cset = question_set(args)
-    if cset is not None:
-        return tuple(range(1, len(cset) + 1))
-    model = model_or_none(args)
-    return (1, 2) if model is None else tuple(model.controller_ids)
+    return tuple(range(1, len(question_set(args)) + 1))
 
 
 def add_controllers_option(parser):
@@ -172,18 +167,19 @@ def add_controllers_option(parser):
                         help=CONTROLLERS_HELP.format(names=", ".join(available_controller_sets())))
 
 
-def controller_set(args, model=None):
-    """--controllers' `ControllerSet`, read under `model` (a ModelSpec; None: the literal model)
-    and checked to walk on level ground (`gaits.load_walking_set`), or None when not given. A bad
-    file, or a controller that cannot walk: CliError of one line (the message names the file)."""
+def controller_set(args, model):
+    """--controllers' `ControllerSet`, read under `model` (a ModelSpec) and checked to walk on
+    level ground (`gaits.load_walking_set`), or the model's own set when not given
+    (`control.sets.model_controllers`). A bad file, or a controller that cannot walk: CliError of
+    one line (the message names the file)."""
+    from ..control.sets import ControllerSetError, model_controllers
     name = getattr(args, "controllers", None)
     if not name:
-        return None
-    key = (name, None if model is None else model.digest())
+        return model_controllers(model)
+    key = (name, model.digest())
     cached = getattr(args, "_controller_set", None)
     if cached is not None and cached[0] == key:
         return cached[1]
-    from ..control.sets import ControllerSetError
     from ..gaits import load_walking_set
     try:
         cset, _ = load_walking_set(name, model=model)
@@ -193,28 +189,30 @@ def controller_set(args, model=None):
     return cset
 
 
-def question_set(args, model=None):
-    """A mesh-less command's set: --controllers' (under --model), None if absent or the model's own (`non_default`)."""
-    from ..control.sets import non_default
-    model = model_or_none(args) if model is None else model
-    return non_default(controller_set(args, model), model)
+def question_model(args, mesh=None):
+    """The question's `ModelSpec`: the mesh's (`load_mesh` checked --model against it), else
+    --model's (the literal model when not given)."""
+    return mesh.model if mesh is not None else load_model_option(args)
+
+
+def question_set(args, mesh=None):
+    """The question's `ControllerSet`: the mesh's (`load_mesh` checked --controllers against it),
+    else --controllers' read under --model (the model's own when not given)."""
+    return mesh.controller_set if mesh is not None else controller_set(args, load_model_option(args))
+
+
+def own_set(args, mesh=None) -> bool:
+    """Whether the question's set is its model's own (`control.sets.is_model_set`): its controllers
+    are then named by id and answers name no set."""
+    if mesh is not None:
+        return mesh.own_controllers
+    from ..control.sets import is_model_set
+    return is_model_set(question_set(args), question_model(args))
 
 
 def walker_kw(args, mesh=None) -> dict:
-    """`model_kw` plus {"controllers": set} when the mesh's (else --controllers') set is not the model's own."""
-    kw = model_kw(args)
-    cset = mesh.controller_set if mesh is not None else question_set(args, kw.get("model"))
-    return kw if cset is None else {**kw, "controllers": cset}
-
-
-def model_or_none(args):
-    """--model's ModelSpec, or None when not given (the literal model)."""
-    return load_model_option(args) if getattr(args, "model", None) else None
-
-
-def model_kw(args) -> dict:
-    """{"model": spec} for the walkers when --model is given (else the literal model's defaults)."""
-    return {"model": model_or_none(args)} if getattr(args, "model", None) else {}
+    """{"model": ..., "controllers": ...} for `engines.make_walker`: the question's model and set."""
+    return {"model": question_model(args, mesh), "controllers": question_set(args, mesh)}
 
 
 def load_mesh(path, args=None, option="MESH"):
@@ -226,14 +224,14 @@ def load_mesh(path, args=None, option="MESH"):
     check_mesh_file(option, path)
     mesh = Mesh.load(path)
     if args is not None and getattr(args, "model", None):
-        from ..analysis.mesh.artifact import question_model
+        from ..analysis.mesh.artifact import check_mesh_model
         with blame("--model", args.model):
-            question_model(load_model_option(args), mesh.meta)
+            check_mesh_model(load_model_option(args), mesh.meta)
     if args is not None and getattr(args, "controllers", None):
-        from ..analysis.mesh.artifact import question_controllers
+        from ..analysis.mesh.artifact import check_mesh_controllers
         cset = controller_set(args, mesh.model)
         with blame("--controllers", args.controllers):
-            question_controllers(cset, mesh.meta)
+            check_mesh_controllers(cset, mesh.meta)
     return mesh
 
 

@@ -75,8 +75,9 @@ def run(args):
     return 0
 
 
-def _names(args, model, spec, cset=None):
-    from ..analysis.truth.sensitivity import REFERENCES, all_parameters, perturbable, variant_set
+def _names(args, model, spec, cset):
+    from ..analysis.truth.sensitivity import REFERENCES, all_parameters, perturbable
+    from ..control.sets import is_model_set
     if bool(args.param) == bool(args.all):
         raise CliError("give --param NAME[,NAME...] or --all (one of the two)")
     if args.all:
@@ -85,7 +86,7 @@ def _names(args, model, spec, cset=None):
     for name in names:
         with blame("--param", name):
             why = ("with --controllers the Table III references are the controller file's: edit the file instead"
-                   if name in REFERENCES and variant_set(cset, model) is not None else
+                   if name in REFERENCES and not is_model_set(cset, model) else
                    perturbable(model, name, spec if spec.isdigit() else None))
         if why:
             raise CliError(f"--param {name}: {why}")

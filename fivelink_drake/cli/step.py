@@ -7,7 +7,7 @@ import sys
 import numpy as np
 
 from .args import blame, output_file, show_progress
-from .options import examples, model_or_none, question_set
+from .options import examples, question_model, question_set
 
 
 
@@ -38,17 +38,17 @@ def run(args):
     from ..fast.failures import failure_names
 
     results = output_file("--out", args.results, (".csv", ".npy"))
-    cset = question_set(args)  # the rows' controller ids are ids of --controllers' set
+    model, cset = question_model(args), question_set(args)  # the rows' controller ids are ids of the set
     with blame("--in"):  # the rows read, and their controller ids and slopes checked before any work
         X, controllers, slopes = read_rows(args.rows)
-        step_map(model_or_none(args), cset).validate(X, controllers, slopes)
+        step_map(model, cset).validate(X, controllers, slopes)
     from ..sim.plausible import far_rows_warning  # rows far from every walking state (radians for degrees?)
-    far = far_rows_warning(X, model_or_none(args))
+    far = far_rows_warning(X, model)
     if far:
         print(f"fivelink: warning: {far}", file=sys.stderr)
     bar = tqdm(total=len(X), unit="row", desc="rows (drake)", disable=args.engine == "fast" or not show_progress(args),
                file=sys.stderr)
-    result = step_rows(args.engine, X, controllers, slopes, progress=bar.update, model=model_or_none(args),
+    result = step_rows(args.engine, X, controllers, slopes, progress=bar.update, model=model,
                        controller_set=cset)
     bar.close()
     results.parent.mkdir(parents=True, exist_ok=True)

@@ -55,7 +55,7 @@ def _cases(text):
 def _named(controller, mesh):
     """A case's controller: a name of the mesh's controller set as its id (text)."""
     from ..control.sets import ControllerSetError
-    if mesh.controller_set is None or controller in ("random", "simple", "optimal"):
+    if mesh.own_controllers or controller in ("random", "simple", "optimal"):
         return controller
     try:
         return str(mesh.controller_set.resolve(controller))

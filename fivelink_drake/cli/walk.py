@@ -71,7 +71,6 @@ def add(sub):
 def run(args):
     from tqdm import tqdm
 
-    from ..control.params import CONTROLLERS
     from ..sim.nominal import reference_guess
 
     _check_walk_args(args)
@@ -79,8 +78,8 @@ def run(args):
     mesh = load_mesh(args.mesh, args, "MESH") if args.mesh else None
     controller = _walk_controller(args, mesh)
     walker, meshcat = _walk_engine(args, mesh)
-    known = walker.controllers if getattr(args, "model", None) or "controllers" in walker_kw(args, mesh) else CONTROLLERS
-    x0 = reference_guess(known[controller if isinstance(controller, int) else getattr(controller, "start", 1)])
+    start = controller if isinstance(controller, int) else getattr(controller, "start", 1)
+    x0 = reference_guess(walker.controllers[start])
     bar = tqdm(total=args.steps, unit="step", desc=f"walk ({args.engine})", disable=not show_progress(args),
                file=sys.stderr)
     log = walker.walk(x0, args.steps, controller, terrain, args.seed, progress=lambda ev: bar.update(1))

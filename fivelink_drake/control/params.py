@@ -1,7 +1,8 @@
 """Controller parameters (eqs. 7–10): `ControllerParams`, and the literal model's controllers.
 
 Table II (gains) and Table III (reference sets) live in one place, models/literal.toml:
-`CONTROLLERS` and `TABLE_II` are read from it (`controllers_from_model`). Degrees appear only
+`CONTROLLERS` (the literal model's controllers, for tests and examples: no code path defaults
+to it) and `TABLE_II` are read from it (`controllers_from_model`). Degrees appear only
 in the model file and in `ControllerParams.from_degrees`; every field of `ControllerParams` is
 in radians (references) or SI (τ in s, k in rad/s² per rad^(2α-1)/s^(2α-1)). Outputs are
 ordered as qc = [q2, q3, q4, q5] (eq. 5).
@@ -106,17 +107,8 @@ class ControllerParams:
         return self.as_array()
 
 
-def get_controller(cid) -> ControllerParams:
-    """The shipped controller with id 1 or 2, or a ValueError naming the bad id."""
-    try:
-        return CONTROLLERS[int(cid)]
-    except (KeyError, ValueError, TypeError):
-        raise UserError(f"unknown controller {cid!r}: choose one of {sorted(CONTROLLERS)}") from None
-
-
-def controllers_digest(controllers=None) -> str:
-    """Hash of the controller set's parameters (artifact provenance; default the literal model's)."""
-    controllers = CONTROLLERS if controllers is None else controllers
+def controllers_digest(controllers) -> str:
+    """Hash of the controllers' ids and parameters, {id: ControllerParams} (artifact provenance)."""
     data = np.concatenate([np.r_[cid, controllers[cid].digest_array()] for cid in sorted(controllers)])
     return hashlib.sha256(data.tobytes()).hexdigest()[:16]
 

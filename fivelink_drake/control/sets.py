@@ -33,8 +33,8 @@ model's (Table II, the RABBIT convention, no options). So `paper.toml` read with
 Table III is the paper's gives exactly `control.params.controllers_from_model(model)`.
 
 `digest()` hashes every number and id of every controller, not the names (as a model digest
-leaves out the model's name): `paper.toml`'s digest is `controllers_digest()` of today's
-`CONTROLLERS`. Errors are `ControllerSetError`, one line naming the file and the key.
+leaves out the model's name): `paper.toml`'s digest is that of the literal model's own set
+(`model_controllers`). Errors are `ControllerSetError`, one line naming the file and the key.
 Whether each controller walks on level ground is checked above the step map
 (`fivelink_drake.gaits`), not here.
 """
@@ -367,29 +367,57 @@ def _model_defaults(model):
     return model.gains(), options, flip
 
 
-# --- the default set ------------------------------------------------------------------------------
-_DEFAULT_DIGESTS = {}  # model digest -> its own controllers' digest
+# --- the model's own set ---------------------------------------------------------------------------
+_MODEL_SETS = {}  # model digest -> its own ControllerSet
 
 
-def default_digest(model=None) -> str:
-    """The digest of the model's own controllers (Table III of the model file; None: the
-    literal model's): what a set equal to the default set hashes to."""
-    from ..model.spec import load_model
-    model = load_model(model)
+def model_controllers(model) -> ControllerSet:
+    """The model's own controllers as a set: Table III of the model file under its Table II gains
+    and control options (`control.params.controllers_from_model`), ids 1..K named c1..cK, the set
+    named after the model. What every walker, step map, mesh and command uses when no set is
+    given (`as_params`, the CLI's and the API's edges)."""
     key = model.digest()
-    if key not in _DEFAULT_DIGESTS:
+    if key not in _MODEL_SETS:
         from .params import controllers_from_model
-        _DEFAULT_DIGESTS[key] = controllers_digest(controllers_from_model(model))
-    return _DEFAULT_DIGESTS[key]
+        params = controllers_from_model(model)
+        ids = tuple(params)
+        if ids != tuple(range(1, len(ids) + 1)):
+            raise ControllerSetError(f"model {model.name}: Table III's sets are numbered {list(ids)}; "
+                                     "a model's controllers are numbered 1..K")
+        _MODEL_SETS[key] = ControllerSet(name=model.name, names=tuple(f"c{i}" for i in ids),
+                                         params=tuple(params.values()),
+                                         references=tuple(dict(model.table_iii[i]) for i in ids),
+                                         source=model.source)
+    return _MODEL_SETS[key]
 
 
-def non_default(cset, model=None):
-    """`cset`, or None when it is None or holds exactly the model's own controllers (the same
-    ids and numbers, e.g. paper.toml under the literal model): the default set, which every
-    command uses without ``--controllers`` and whose meshes carry no record of it (as
-    `analysis.mesh.artifact.non_literal` does for the literal model)."""
-    if cset is None:
-        return None
+def is_model_set(cset: ControllerSet, model) -> bool:
+    """Whether `cset` holds exactly `model`'s own controllers (the same ids and numbers, e.g.
+    paper.toml under the literal model). The one place the model's own set is told apart: its
+    meshes carry no controller-set record and its digest does not enter `model_hash` (so the
+    digests of meshes built before sets were data still hold), and answers name no set."""
     if not isinstance(cset, ControllerSet):
         raise TypeError(f"a controller set is a ControllerSet (load_controller_set), got {type(cset).__name__}")
-    return None if cset.digest() == default_digest(model) else cset
+    return cset.digest() == model_controllers(model).digest()
+
+
+def model_and_set(model=None, controllers=None) -> tuple:
+    """(ModelSpec, ControllerSet): `model` read (`model.spec.load_model`: a name, path or spec;
+    None the literal model) and `controllers` (a `ControllerSet`, a set file's name or path read
+    under that model; None the model's own, `model_controllers`). The one place a Python entry
+    point (`analysis.mesh.build.build_mesh`, `observe_seed_states`, the CLI's and the API's
+    options) turns "not given" into objects; everything below takes both as objects."""
+    from ..model.spec import load_model
+    model = load_model(model)
+    if controllers is None:
+        return model, model_controllers(model)
+    return model, load_controller_set(controllers, model=model)
+
+
+def as_params(controllers, model) -> dict:
+    """{id: ControllerParams} of `controllers` for an engine of `model`: a `ControllerSet` (its
+    `by_id`), a dict as given, or None for the model's own (`model_controllers`): the engines'
+    constructors (`Walker`, `FastStepMap`, `ContactWalker`) resolve their argument here."""
+    if controllers is None:
+        controllers = model_controllers(model)
+    return controllers.by_id() if isinstance(controllers, ControllerSet) else dict(controllers)

@@ -20,13 +20,12 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from ..errors import UserError
 from ..model.dynamics import SwingDynamics
 from .law import computed_torque, saturate, sliding_mode_v
-from .params import CONTROLLERS
 
 
 class SlidingModeController(LeafSystem):
-    def __init__(self, controllers=None, dynamics: SwingDynamics | None = None):
+    def __init__(self, controllers, dynamics: SwingDynamics | None = None):
         super().__init__()
-        self.controllers = dict(CONTROLLERS if controllers is None else controllers)
+        self.controllers = dict(controllers)  # {id: ControllerParams}
         self.dynamics = dynamics if dynamics is not None else SwingDynamics()
         self.state_port = self.DeclareVectorInputPort("state", 10)
         self.mode_port = self.DeclareVectorInputPort("mode", 2)

@@ -88,21 +88,21 @@ class FastStepMap:
     model: a model file's name, path or `model.spec.ModelSpec` (default: the literal model,
     models/literal.toml): its Table I (`ModelSpec.parameters`, no plant and no pydrake), its
     controllers, and its failure set, which `step_batch` applies to every row
-    (`apply_failures`); controllers: {id: ControllerParams} (default: the model's); params: a
+    (`apply_failures`); controllers: a `ControllerSet` or {id: ControllerParams} (default: the
+    model's own, `control.sets.as_params`); params: a
     `ModelParameters` instead of the model's Table I; method: the integrator,
     "multirate" or "rk4" (`METHODS`, module docstring; default `DEFAULT_METHOD`); h: its step (s),
     a float or {id: float} (default `DEFAULT_STEPS[method]`).
     """
 
     def __init__(self, controllers=None, params=None, h=None, method=None, model=None):
-        from ..control.params import controllers_from_model
+        from ..control.sets import as_params
         from ..model.spec import load_model
         self.model = load_model(model)
         self.failures, self.mu_s = self.model.failures, float(self.model.mu_s)
         if params is None:
             params = self.model.parameters()
-        if controllers is None:
-            controllers = controllers_from_model(self.model)
+        controllers = as_params(controllers, self.model)
         self.method = DEFAULT_METHOD if method is None else method
         if self.method not in METHODS:
             raise UserError(f"unknown method {self.method!r}: choose among {METHODS}")
@@ -290,7 +290,7 @@ def walk_rows(n: int, fast: "FastStepMap | None" = None, seed: int = 0, sigma_de
     ids = np.array(fast.ids)
     if nominal is None:
         from ..nominal import nominal_state
-        nominal = {c: nominal_state(c, fast.step) for c in fast.ids}
+        nominal = {c: nominal_state(c, fast.step, fast.controllers) for c in fast.ids}
     starts = np.array([nominal[c] for c in fast.ids])
     X = starts[rng.integers(len(ids), size=walkers)]
     rows_x, rows_c, rows_s = [], [], []

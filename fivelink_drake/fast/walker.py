@@ -65,7 +65,7 @@ class FastImpactEvent:
 class FastWalker:
     """The walker on the compiled step map.
 
-    controllers: {id: ControllerParams} (default the model's); options: a
+    controllers: a `ControllerSet` or {id: ControllerParams} (default the model's own); options: a
     `sim.walker.WalkerOptions` (only check_liftoff and max_step_time = 3 s are meaningful here;
     friction_limit, impact_friction_limit, scuff_tolerance and record_trajectory raise);
     check_liftoff: overrides options'; method, h:

@@ -61,7 +61,7 @@ def fig4_section(mesh, out, seed: int) -> str:
     from ..plots.figures import walk_fig4
     nominal = mesh.meta.get("nominal_points", {})
     start = mesh.P[nominal["1"]] if "1" in nominal else mesh.P[0]
-    walker = FastWalker(**({"model": mesh.model} if mesh.model is not None else {}))
+    walker = FastWalker(model=mesh.model)
     ids = sorted(walker.controllers)
     log = walker.walk(start, FIG4_STEPS, "random" if len(ids) > 1 else ids[0], SineTerrain(), seed=seed)
     walk_fig4(log, out / "fig4.png")

@@ -70,7 +70,7 @@ from pydrake.systems.framework import DiagramBuilder, EventStatus
 
 from ..errors import UserError
 from ..control.law import phase_of
-from ..control.params import controllers_from_model
+from ..control.sets import as_params
 from ..control.smc import SlidingModeController
 from ..model.coordinates import floating_positions, floating_velocities, relabel
 from ..model.dynamics import SwingDynamics
@@ -126,7 +126,7 @@ class _Step:
 class ContactWalker:
     """The compliant-contact walker (module docstring).
 
-    controllers: {id: ControllerParams} (default: the model's);
+    controllers: a `ControllerSet` or {id: ControllerParams} (default: the model's own);
     model: a model file's name, path or `ModelSpec` (None: the literal model, whose Table I µs =
     0.7 is then felt); contact: `model.spec.ContactParams` overriding the model's ``[contact]``;
     meshcat: a `Meshcat` to record the walk into (playback). After a walk, ``slides`` lists per
@@ -136,7 +136,7 @@ class ContactWalker:
 
     def __init__(self, controllers=None, model=None, contact: ContactParams | None = None, meshcat=None):
         self.model = load_model(model)
-        self.controllers = dict(controllers_from_model(self.model) if controllers is None else controllers)
+        self.controllers = as_params(controllers, self.model)
         self.contact = contact if contact is not None else self.model.contact
         self.mu_s = float(self.model.mu_s)
         self.mu_k = self.contact.kinetic(self.mu_s)

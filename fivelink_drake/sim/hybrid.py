@@ -16,8 +16,8 @@ Witness functions (each guarded by the mode, so an inactive guard is a constant 
     controller whose q4_switch is "swing_foot_passes" this witness is inactive and the switch
     is made by ``arm`` instead (the swing foot passing the stance foot). A step starts in
     phase 1 when its controller's rule already holds after the impact (`control.law.phase_of`).
-    The rules are read from ``controllers`` ({id: ControllerParams}, default the shipped
-    `CONTROLLERS`; pass the diagram's controller set);
+    The rules are read from ``controllers`` ({id: ControllerParams}, required: the diagram's
+    controller set);
   * ``touchdown``: swing-foot height over the ground (+ → -): records the pre-impact state, then
     either terminates (step target reached) or applies the impact and relabeling (eq. 3), moves
     the stance foot to the impact point, takes the next step's ground and asks the policy for
@@ -36,7 +36,6 @@ from pydrake.systems.framework import (BasicVector, EventStatus, LeafSystem, Unr
                                        WitnessFunctionDirection)
 
 from ..control.law import phase_of
-from ..control.params import CONTROLLERS
 from ..model.coordinates import floating_positions
 from ..model.dynamics import SwingDynamics
 from ..model.impact import ImpactModel, ImpactResult
@@ -97,9 +96,9 @@ class FiveLinkHybrid(LeafSystem):
                  impact: ImpactModel | None = None, max_step_time: float = MAX_STEP_TIME_S,
                  on_event: Callable[[ImpactEvent], None] | None = None,
                  impact_check: Callable[[ImpactResult, Ground, tuple], str | None] | None = None,
-                 controllers=None):
+                 *, controllers):
         super().__init__()
-        self.controllers = dict(CONTROLLERS if controllers is None else controllers)
+        self.controllers = dict(controllers)  # {id: ControllerParams}: its q4-switch rules
         self.dynamics = dynamics if dynamics is not None else SwingDynamics()
         self.impact = impact if impact is not None else ImpactModel(self.dynamics)
         self.terrain, self.policy, self.max_step_time = terrain, policy, float(max_step_time)

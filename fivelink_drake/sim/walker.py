@@ -38,8 +38,7 @@ from pydrake.systems.framework import DiagramBuilder, EventStatus
 
 from ..errors import UserError
 from ..checks import check_accuracy, is_real
-from ..control.params import controllers_from_model
-from ..control.sets import controller_id
+from ..control.sets import as_params, controller_id
 from ..control.smc import SlidingModeController
 from ..model.dynamics import SwingDynamics
 from ..model.impact import ImpactModel
@@ -144,7 +143,8 @@ def options_for_model(options: WalkerOptions | None, model) -> WalkerOptions:
 class Walker:
     """The Drake diagram (module docstring).
 
-    controllers: {id: ControllerParams} (default: the model's, or the shipped `CONTROLLERS`);
+    controllers: a `ControllerSet` or {id: ControllerParams} (default: the model's own,
+    `control.sets.as_params`);
     options: `WalkerOptions`; meshcat: a `Meshcat` to draw into (playback); model: a model
     file's name, path or `model.spec.ModelSpec` (default: the literal model,
     models/literal.toml), its failure set merged into options by `options_for_model`.
@@ -152,9 +152,7 @@ class Walker:
 
     def __init__(self, controllers=None, options: WalkerOptions | None = None, meshcat=None, model=None):
         self.model = model = load_model(model)
-        if controllers is None:
-            controllers = controllers_from_model(model)
-        self.controllers = dict(controllers)
+        self.controllers = as_params(controllers, model)
         self.options = options_for_model(options, model)
         self.dynamics = SwingDynamics(model=model)
         self.impact = ImpactModel(self.dynamics, model=model)

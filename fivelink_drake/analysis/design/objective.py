@@ -108,7 +108,7 @@ def nominal_check(entry: dict, name: str, model, margin: float) -> dict:
     free = unsaturated(model)
     cset = candidate_set(entry, name, free)
     fast = step_map(cset, free)
-    gaits, refused = level_gaits(cset, free, fast)
+    gaits, refused = level_gaits(cset, fast)
     if name not in gaits:
         reason = refused[name]
         k = int(reason.split("falls at step ")[1].split()[0]) if "falls at step " in reason else 0
@@ -123,7 +123,7 @@ def nominal_check(entry: dict, name: str, model, margin: float) -> dict:
         code = int(step_rows(gait.x[None], [1], [0.0], False, model, mine)["codes"][0])
         if code:
             v, reason = 1e-3, f"nominal step fails under the model (code {code})"
-        elif name not in level_gaits(mine, model)[0]:  # what `--controllers FILE --model M` settles
+        elif name not in level_gaits(mine, step_map(mine, model))[0]:  # what `--controllers FILE --model M` settles
             v, reason = 1e-3, "no level-ground gait when settled under the saturating model"
     d = {"peak_torque": float(np.max(np.abs(diag.peak_torque))), "max_friction_ratio": diag.max_friction_ratio,
          "impulse_ratio": diag.impulse_ratio, "scuff_depth": diag.scuff_depth, "min_normal_force": diag.min_normal_force,

@@ -227,13 +227,28 @@ def check_model_hash(path, meta: dict, expect_model_hash: str):
                             "(fivelink mesh --config ... --out ...)")
 
 
+def mesh_records(model, cset) -> dict:
+    """The meta entries that record a mesh's model and controller set, read back by `mesh_model`
+    and `mesh_controller_set`: ``model`` (its summary and file text) unless it is the literal
+    model, ``controller_set`` unless it is the model's own set (`control.sets.is_model_set`), so
+    that a mesh of the literal model and its own controllers is written as before models and sets
+    were data."""
+    from ...control.sets import is_model_set
+    out = {}
+    if model.digest() != _literal_digest():
+        out["model"] = {**model.summary(), "toml": model.to_toml()}
+    if not is_model_set(cset, model):
+        out["controller_set"] = {**cset.summary(), "toml": cset.to_toml()}
+    return out
+
+
 def mesh_model(meta: dict | None):
-    """The `model.spec.ModelSpec` a mesh was built with (its file's text is in the meta), or
-    None for the literal model (and for meshes written before models were data)."""
+    """The `model.spec.ModelSpec` a mesh was built with: its record's (`mesh_records`), else the
+    literal model."""
+    from ...model.spec import ModelFileError, load_model, parse_model
     entry = (meta or {}).get("model")
-    if not entry or entry.get("digest") == _literal_digest():
-        return None
-    from ...model.spec import ModelFileError, parse_model
+    if not entry:
+        return load_model()
     try:
         spec = parse_model(entry["toml"], source=f"mesh model {entry.get('name')}")
     except (KeyError, ModelFileError) as err:
@@ -244,27 +259,32 @@ def mesh_model(meta: dict | None):
     return spec
 
 
-def question_model(model, meta: dict | None):
-    """The model a question on a mesh runs: `model` (a ModelSpec, or None for the mesh's own).
-    A model other than the mesh's is refused (its transitions would be another robot's)."""
-    built, given = mesh_model(meta), non_literal(model)
-    if model is None or meta is None:
-        return built if model is None else given
-    if (given and given.digest()) != (built and built.digest()):
-        name = (built.name if built else "literal")
-        raise UserError(f"model {model.name} ({model.digest()}) is not the mesh's model {name}: pass --model {name} "
-                         "or build a mesh for this model (fivelink mesh --model ...)")
-    return built
+def check_mesh_model(model, meta: dict):
+    """Refuse `model` (a ModelSpec the caller names) unless it is the mesh's (`mesh_model`): its
+    transitions would be another robot's."""
+    built = mesh_model(meta)
+    if model.digest() != built.digest():
+        raise UserError(f"model {model.name} ({model.digest()}) is not the mesh's model {built.name}: pass --model "
+                        f"{built.name} or build a mesh for this model (fivelink mesh --model ...)")
+
+
+def check_given(meta: dict, model=None, controllers=None):
+    """Refuse a `model` (a ModelSpec) or `controllers` (a ControllerSet) a caller names on a mesh
+    unless it is the mesh's own (`check_mesh_model`, `check_mesh_controllers`); what is not given
+    is the mesh's."""
+    if model is not None:
+        check_mesh_model(model, meta)
+    if controllers is not None:
+        check_mesh_controllers(controllers, meta)
 
 
 def mesh_controller_set(meta: dict | None):
-    """The `control.sets.ControllerSet` a mesh was built with (its file's text is in the meta,
-    ``controller_set``, read under the mesh's own model), or None for the model's own controllers
-    (and for meshes written before controller sets were data)."""
+    """The `control.sets.ControllerSet` a mesh was built with: its record's (`mesh_records`, read
+    under the mesh's model), else the mesh model's own set (`control.sets.model_controllers`)."""
+    from ...control.sets import ControllerSetError, model_controllers, parse_controller_set
     entry = (meta or {}).get("controller_set")
     if not entry:
-        return None
-    from ...control.sets import ControllerSetError, parse_controller_set
+        return model_controllers(mesh_model(meta))
     try:
         cset = parse_controller_set(entry["toml"], source=f"mesh controller set {entry.get('name')}",
                                     model=mesh_model(meta))
@@ -276,17 +296,14 @@ def mesh_controller_set(meta: dict | None):
     return cset
 
 
-def question_controllers(controllers, meta: dict | None):
-    """The controller set a question on a mesh uses: `controllers` (a ControllerSet, or None
-    for the mesh's own). A set other than the mesh's is refused (its ids would name other
-    controllers than the mesh's transitions were stepped with)."""
-    from ...control.sets import non_default
+def check_mesh_controllers(controllers, meta: dict):
+    """Refuse `controllers` (a ControllerSet the caller names) unless it is the mesh's set
+    (`mesh_controller_set`; any file with the same controllers is): its ids would name other
+    controllers than the mesh's transitions were stepped with."""
+    from ...control.sets import is_model_set
     built = mesh_controller_set(meta)
-    if controllers is None or meta is None:
-        return built if controllers is None else non_default(controllers, mesh_model(meta))
-    given = non_default(controllers, mesh_model(meta))
-    if (given and given.digest()) != (built and built.digest()):
-        if built is None:
+    if controllers.digest() != built.digest():
+        if is_model_set(built, mesh_model(meta)):
             mine = "the model's own controllers: drop --controllers (or pass --controllers paper)"
         else:
             from ...control.sets import SETS_DIR
@@ -296,12 +313,6 @@ def question_controllers(controllers, meta: dict | None):
                     f"{built.name if shipped else source}")
         raise UserError(f"controller set {controllers.name} ({controllers.digest()}) is not the mesh's set, {mine}; "
                          "or build a mesh for this set (fivelink mesh --controllers ...)")
-    return built
-
-
-def non_literal(model):
-    """`model`, or None when it is None or the literal model (whose meshes carry no record)."""
-    return None if model is None or model.digest() == _literal_digest() else model
 
 
 @functools.lru_cache(maxsize=1)

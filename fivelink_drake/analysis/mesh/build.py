@@ -74,24 +74,23 @@ SEED_STRIDE = 1_000_003
 
 def model_hash(config: MeshConfig, model=None, controllers=None) -> str:
     """Hash of what a mesh's transitions depend on besides its config, computed one way: the
-    model's digest (`ModelSpec.digest`: Table I, gains, references, options, failure set; None:
-    the literal model), the meshed controllers' parameters (`controllers_digest` of the config's
-    ids in `controllers`, a `control.sets.ControllerSet`, default the model's own; a set other
-    than the model's own enters with its digest, as its ids name its controllers) and the
-    compiled map's integration settings."""
-    from ...control.params import controllers_digest, controllers_from_model
-    from ...control.sets import non_default
+    model's digest (`ModelSpec.digest`: Table I, gains, references, options, failure set), the
+    meshed controllers' parameters (`controllers_digest` of the config's ids in `controllers`, a
+    `control.sets.ControllerSet`; a set other than the model's own, `is_model_set`, enters with
+    its digest, as its ids name its controllers) and the compiled map's integration settings.
+    Either not given: `control.sets.model_and_set`'s (the literal model, the model's own set)."""
+    from ...control.params import controllers_digest
+    from ...control.sets import is_model_set, model_and_set
     from ...fast import settings  # not `fast.stepmap`: that imports numba (~0.25 s)
-    from ...model.spec import load_model
-    model = load_model(model)
-    known = controllers_from_model(model) if controllers is None else controllers.by_id()
+    model, controllers = model_and_set(model, controllers)
+    known = controllers.by_id()
     missing = [c for c in config.controllers if c not in known]
     if missing:
         raise UserError(f"mesh config: controllers {list(config.controllers)} name ids {missing} that the controller "
                          f"set does not have (ids {', '.join(map(str, sorted(known)))})")
     doc = {"model": model.digest(), "controllers": controllers_digest({c: known[c] for c in config.controllers}),
            "h": settings.DEFAULT_H, "kernel": settings.KERNEL_VERSION,
-           "controller_set": (non_default(controllers, model) or None) and controllers.digest()}
+           "controller_set": None if is_model_set(controllers, model) else controllers.digest()}
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -100,17 +99,14 @@ def observe_seed_states(config: MeshConfig, engine: str = "fast", model=None, co
     after `SEED_WARMUP_STEPS` steps from the first controller's reference guess; a walk that
     falls (a set of controllers that do not all walk on each other's states) keeps its states
     and is followed by another from the same guess, seed + `SEED_STRIDE` (on `model`,
-    a `model.spec.ModelSpec`, default the literal one; the config's controllers are ids of
-    `controllers`, a `ControllerSet`, default the model's own)."""
-    from ...control.params import controllers_from_model
-    from ...control.sets import non_default
+    a `model.spec.ModelSpec`; the config's controllers are ids of `controllers`, a `ControllerSet`;
+    either not given: `control.sets.model_and_set`'s)."""
+    from ...control.sets import model_and_set
     from ...engines import make_walker
-    from ...model.spec import load_model
     from ...model.terrain import SineTerrain
     from ...nominal import reference_guess
-    model = load_model(model)
-    cset = non_default(controllers, model)
-    known = controllers_from_model(model) if cset is None else cset.by_id()
+    model, cset = model_and_set(model, controllers)
+    known = cset.by_id()
     controllers = {c: known[c] for c in config.controllers}
     walker = make_walker(engine, controllers=controllers, model=model)
     x0 = reference_guess(controllers[config.controllers[0]])
@@ -167,11 +163,10 @@ class MeshBuilder(Checkpoints, GuidedGrowth):
 
     def __init__(self, config: MeshConfig, out, executor=None, resume: bool = False,
                  progress: bool = True, seed_fn=observe_seed_states, model=None, controllers=None):
-        from ...control.sets import non_default
-        from .artifact import non_literal
-        self.model = non_literal(model)
-        self.cset = non_default(controllers, self.model)  # None: the model's own controllers
-        if (self.model is not None or self.cset is not None) and seed_fn is observe_seed_states:
+        from ...control.sets import model_and_set
+        from .artifact import mesh_records
+        self.model, self.cset = model_and_set(model, controllers)
+        if seed_fn is observe_seed_states:
             seed_fn = functools.partial(observe_seed_states, model=self.model, controllers=self.cset)
         self.config, self.out = config, Path(out)
         self.executor = executor or SerialExecutor()
@@ -181,11 +176,7 @@ class MeshBuilder(Checkpoints, GuidedGrowth):
         self._cache = {}  # (iteration, parents) -> that iteration's step results (`_results`)
         self.L = None  # the metric's map z = L x, fixed once the seeds are known (`_metric`)
         self.meta = {"config": config.mesh_dict(), "config_digest": config.digest(),
-                     "model_hash": model_hash(config, self.model, self.cset)}
-        if self.model is not None:
-            self.meta["model"] = {**self.model.summary(), "toml": self.model.to_toml()}
-        if self.cset is not None:  # `artifact.mesh_controller_set` reads it back
-            self.meta["controller_set"] = {**self.cset.summary(), "toml": self.cset.to_toml()}
+                     "model_hash": model_hash(config, self.model, self.cset), **mesh_records(self.model, self.cset)}
 
     def _z(self, X) -> np.ndarray:
         return np.asarray(X) @ self.L.T
@@ -262,7 +253,7 @@ class MeshBuilder(Checkpoints, GuidedGrowth):
         tag = self.meta["config_digest"]
         check = self.config.check_liftoff
         tasks = ((f"{tag}-{it}-{b}", (X[b * B:(b + 1) * B], c[b * B:(b + 1) * B], s[b * B:(b + 1) * B], check,
-                                      self.model) + ((self.cset,) if self.cset is not None else ())) for b in todo)
+                                      self.model, self.cset)) for b in todo)
         bar = self._bar(it, len(X), len(P), (nb - len(todo)) * B)
         for key, res in self.executor.run(tasks):
             b = int(key.rsplit("-", 1)[1])
@@ -370,7 +361,7 @@ def _versions() -> dict:
 def build_mesh(config: MeshConfig, out, executor=None, resume=False, progress=True, seed_fn=observe_seed_states,
                model=None, controllers=None):
     """Grow the mesh of `config` into the artifact `out` (module docstring); `model` a
-    `model.spec.ModelSpec` (default the literal one), `controllers` a `control.sets.ControllerSet`
-    whose ids the config's controllers are (default the model's own; recorded in the artifact's
-    meta, ``controller_set``, when it is another set)."""
+    `model.spec.ModelSpec`, `controllers` a `control.sets.ControllerSet` whose ids the config's
+    controllers are (either not given: `control.sets.model_and_set`'s; recorded in the
+    artifact's meta as `artifact.mesh_records` says)."""
     return MeshBuilder(config, out, executor, resume, progress, seed_fn, model, controllers).run()

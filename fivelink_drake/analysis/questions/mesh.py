@@ -2,14 +2,15 @@
 
 `Mesh.load(path)` reads an artifact of `analysis.mesh.build` (lazily: an array is read when
 first used), checks it against the code (its model hash, `mesh.artifact.check_model_hash`) and
-against a model the caller names (`mesh.artifact.question_model`), and keeps what every
+against a model and controller set the caller names (`mesh.artifact.check_given`), and keeps what every
 question needs, each computed once and read from the object:
 
 * ``P`` (n, 10) points (rad, rad/s), ``M`` (n, ncol) the map (n: the failure state),
   ``columns`` (ncol, 2) (controller id, slope deg), ``controllers`` (ids), ``slopes`` (deg);
-* ``model`` (the `model.spec.ModelSpec` it was built with; None for the literal model),
-  ``controller_set`` (the `control.sets.ControllerSet` whose ids its columns name; None for the
-  model's own controllers), `controller_name`, ``check_liftoff`` (its failure set), ``config``;
+* ``model`` (the `model.spec.ModelSpec` it was built with), ``controller_set`` (the
+  `control.sets.ControllerSet` whose ids its columns name), ``own_controllers`` (whether that
+  is the model's own set: then its controllers are named by id), `controller_name`,
+  ``check_liftoff`` (its failure set), ``config``;
 * `nominal_point` / `nominal_state`: the point and state a question starts from (the
   controller's level-ground pre-impact state; controller 1's for "random" and the switching
   policies), `nominal_points` for every controller;
@@ -29,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from ..chain.markov import mesh_controllers, start_controller
-from ..mesh.artifact import check_model_hash, load_mesh, mesh_controller_set, mesh_model, question_controllers, question_model
+from ..mesh.artifact import check_given, check_model_hash, load_mesh, mesh_controller_set, mesh_model
 from ..executors import settled_nominal
 
 
@@ -50,10 +51,7 @@ class Mesh(Mapping):
         arrays, meta = load_mesh(path, lazy=lazy)
         check_model_hash(path, meta, model_hash(MeshConfig(**meta["config"]), mesh_model(meta),
                                                 mesh_controller_set(meta)))
-        if model is not None:
-            question_model(model, meta)
-        if controllers is not None:
-            question_controllers(controllers, meta)
+        check_given(meta, model, controllers)
         return cls(arrays, meta, path)
 
     # --- the artifact ---------------------------------------------------------------------------
@@ -96,17 +94,29 @@ class Mesh(Mapping):
 
     @functools.cached_property
     def model(self):
-        """The mesh's `model.spec.ModelSpec`, or None when it is the literal model."""
+        """The mesh's `model.spec.ModelSpec` (`mesh.artifact.mesh_model`)."""
         return mesh_model(self.meta)
 
     @functools.cached_property
     def controller_set(self):
-        """The mesh's `control.sets.ControllerSet`, or None when it is the model's own controllers."""
+        """The mesh's `control.sets.ControllerSet` (`mesh.artifact.mesh_controller_set`)."""
         return mesh_controller_set(self.meta)
+
+    @functools.cached_property
+    def own_controllers(self) -> bool:
+        """Whether the mesh's set is its model's own (`control.sets.is_model_set`)."""
+        from ...control.sets import is_model_set
+        return is_model_set(self.controller_set, self.model)
 
     def controller_name(self, cid) -> str:
         """The name of controller id `cid` in the mesh's set (its id as text for the model's own)."""
-        return str(cid) if self.controller_set is None else self.controller_set.name_of(int(cid))
+        return str(cid) if self.own_controllers else self.controller_set.name_of(int(cid))
+
+    def controller_id(self, spec) -> int:
+        """The id `spec` names (`control.sets.controller_id`): a name of the mesh's set, or for the
+        model's own set an id or ``cN`` (checked against the mesh's columns by the question)."""
+        from ...control.sets import controller_id
+        return controller_id(spec) if self.own_controllers else controller_id(spec, self.controller_set)
 
     @property
     def check_liftoff(self) -> bool:
@@ -130,7 +140,7 @@ class Mesh(Mapping):
                 self._nominal[c] = int(np.argmin(np.sum(((self.P - x) @ L.T) ** 2, axis=1)))
         return self._nominal[c]
 
-    def nominal_state(self, controller, model=None) -> np.ndarray:
+    def nominal_state(self, controller) -> np.ndarray:
         """The nominal pre-impact state a simulation of the question starts from: the mesh's own
         point when the mesh was seeded with it (chain and simulation then start from the same
         state), else settled with the compiled map (`nominal`)."""
@@ -138,7 +148,7 @@ class Mesh(Mapping):
         known = self.meta.get("nominal_points") or {}
         if str(c) in known:
             return np.array(self.P[int(known[str(c)])])
-        return settled_nominal(c, model if model is not None else self.model, self.controller_set)
+        return settled_nominal(c, self.model, self.controller_set)
 
     def nominal_points(self) -> dict:
         """{controller: the mesh point of its nominal state}."""
@@ -157,7 +167,7 @@ class Mesh(Mapping):
         band = tuple(BAND if band is None else band)
         key = (str(spec), float(mu), float(sigma), sigma_n, band) if spec == "optimal" else (str(spec), sigma_n, band)
         among = None if among is None else tuple(sorted({int(c) for c in among}))
-        if spec == "simple" and (self.controllers != [1, 2] or self.controller_set is not None or among):  # BestFixed
+        if spec == "simple" and (self.controllers != [1, 2] or not self.own_controllers or among):  # BestFixed
             key += (float(sigma),)
         key += (among,)
         if key not in self._policies:
@@ -167,10 +177,9 @@ class Mesh(Mapping):
     def question(self, controller, mu: float, sigma: float):
         """The `question.Question` of `controller` (an id, "random" or a policy object) on slopes
         ~ N(mu, sigma) deg, built (and checked) once."""
-        from ...control.sets import controller_id
         from .question import Question
         if not (callable(controller) or (isinstance(controller, str) and controller == "random")):
-            controller = controller_id(controller, self.controller_set)  # "c2", "2", 2: the same question
+            controller = self.controller_id(controller)  # "c2", "2", 2: the same question
         key = (controller if isinstance(controller, str) else
                str(controller) if isinstance(controller, (int, np.integer)) else id(controller), float(mu), float(sigma))
         if key not in self._questions:

@@ -54,9 +54,10 @@ def unlimited(cset):
 def start_state(model, cset, name):
     """(pre-impact state, how it was found) of controller `name`: its level gait under the model
     (failures off), else under the model without its torque limit; ValueError if neither."""
-    from ...gaits import level_gaits
+    from ...gaits import level_gaits, step_map
     for limit, how in ((True, "gait under the model"), (False, "gait without the torque limit")):
-        gaits, refused = level_gaits((cset if limit else unlimited(cset)).subset([name]), without_failures(model, limit))
+        one = (cset if limit else unlimited(cset)).subset([name])
+        gaits, refused = level_gaits(one, step_map(one, without_failures(model, limit)))
         if name in gaits:
             return gaits[name].x, how
     raise UserError(f"controller {name}: no level-ground gait under {model.name}, with or without its limit "

@@ -66,9 +66,10 @@ class Study:
     """One variant's measurements, each simulated once (`mean`, `gait` memoize)."""
 
     def __init__(self, model, lives: int = 200, max_steps: int = 2000, seed: int = 0):
+        from ...control.sets import model_controllers
         from ..executors import step_map
         self.model, self.lives, self.max_steps, self.seed = model, lives, max_steps, seed
-        self.fast = step_map(model)
+        self.fast = step_map(model, model_controllers(model))
         self._means, self._nominal = {}, {}
 
     def nominal(self, cid: int):

@@ -277,6 +277,7 @@ def run_question(controller, mu: float, sigma: float, lives: int, *, start="nomi
     the model's own controllers; a set other than the mesh's is refused); when it is not the
     model's own, the summary records it (``controller_set``) and the controller's name.
     """
+    from ...control.sets import is_model_set
     model, cset, ids, slopes, check_liftoff, q = _question_setup(controller, mu, sigma, mesh, check_liftoff, model,
                                                                  controllers)
     warnings = [] if q is None else list(q.checks)
@@ -298,8 +299,8 @@ def run_question(controller, mu: float, sigma: float, lives: int, *, start="nomi
                 "simulation", "slopes": "mesh columns" if mesh is not None else "continuous",
                 "start": start if isinstance(start, str) else np.rad2deg(start).tolist(),
                 "check_liftoff": bool(check_liftoff), "seed": int(seed), "warnings": warnings,
-                "model": (model or _literal()).summary()})
-    if cset is not None:
+                "model": model.summary()})
+    if not is_model_set(cset, model):
         out["controller_set"] = cset.summary()
         if isinstance(controller, (int, np.integer)) or (isinstance(controller, str) and controller.isdigit()):
             out["controller_name"] = cset.name_of(int(controller))
@@ -325,14 +326,18 @@ def _job(setup, controller, start, mesh, lives, max_steps, walkers, seed) -> dic
 def _question_setup(controller, mu, sigma, mesh, check_liftoff, model, controllers):
     """(model, controller set, ids, slope sampler, check_liftoff, mesh question or None) of a
     `run_question`: the mesh's model, set, slope columns and failure set when a mesh is given;
-    an unknown controller refused before any work."""
-    from ...control.sets import non_default
-    from ..mesh.artifact import question_controllers, question_model
-    model = question_model(model, None if mesh is None else mesh.meta)
-    cset = (non_default(controllers, model) if mesh is None else question_controllers(controllers, mesh.meta))
+    an unknown controller refused before any work. `model` and `controllers` are what the caller
+    names: on a mesh, checked to be its own (not given: the mesh's); without one, read by
+    `control.sets.model_and_set` (not given: the literal model, the model's own set)."""
+    from ...control.sets import model_and_set
+    from ..mesh.artifact import check_given
     q, slopes = None, SlopeSampler(mu, sigma)
-    ids = (1, 2) if cset is None else tuple(range(1, len(cset) + 1))
-    if mesh is not None:
+    if mesh is None:
+        model, cset = model_and_set(model, controllers)
+        ids = tuple(range(1, len(cset) + 1))
+    else:
+        check_given(mesh.meta, model, controllers)
+        model, cset = mesh.model, mesh.controller_set
         q = mesh.question(controller, mu, sigma)
         ids = tuple(mesh.controllers)
         slopes = SlopeSampler(mu, sigma, tuple(mesh.slopes))
@@ -359,12 +364,7 @@ def gap_task(controller):
     return getattr(controller, "task", None) if getattr(controller, "sees_gap", False) else None
 
 
-def _literal():
-    from ...model.spec import load_model
-    return load_model()
-
-
-def _starts(start, controller, ids, mesh, q, lives, seed, model=None, cset=None):
+def _starts(start, controller, ids, mesh, q, lives, seed, model, cset):
     """Start states: drawn from the chain's quasi-stationary distribution ("qsd"), the nominal
     state (the mesh's own point when it has one), or the given state."""
     if isinstance(start, str) and start == "qsd":
@@ -374,7 +374,7 @@ def _starts(start, controller, ids, mesh, q, lives, seed, model=None, cset=None)
         return mesh["P"][idx]
     if isinstance(start, str) and start == "nominal":
         if mesh is not None:
-            return mesh.nominal_state(controller, model)
+            return mesh.nominal_state(controller)
         from ..chain.markov import start_controller
         from ..executors import settled_nominal
         return settled_nominal(start_controller(controller, ids), model, cset)

@@ -64,22 +64,24 @@ def variant(model, name: str, factor: float, controller):
     return model.with_value(name, model.value(name, ref) * factor, controller=ref)
 
 
-def variant_set(cset, model):
-    """The controller set `cset` read again under `model` (a variant: its Table II gains and
-    options apply to the controllers that do not give their own), or None for the model's own."""
-    if cset is None:
-        return None
-    from ...control.sets import non_default, parse_controller_set
-    return non_default(parse_controller_set(cset.to_toml(), source=cset.source or cset.name, model=model), model)
+def variant_set(cset, base, model):
+    """The question's controller set `cset` (a `ControllerSet` under the `base` model) under
+    `model`, a variant of it: the variant's own controllers when `cset` is the base model's own
+    (`control.sets.is_model_set`: a perturbed Table III reference is then felt), else `cset` read
+    again under the variant (its Table II gains and options apply to the controllers that do not
+    give their own; the file's references stay)."""
+    from ...control.sets import is_model_set, model_controllers, parse_controller_set
+    if is_model_set(cset, base):
+        return model_controllers(model)
+    return parse_controller_set(cset.to_toml(), source=cset.source or cset.name, model=model)
 
 
-def _lives(model, controller, mu, sigma, lives, seed, max_steps, walkers, executor, progress, cset=None):
+def _lives(model, controller, mu, sigma, lives, seed, max_steps, walkers, executor, progress, cset):
     """(LifeTable, None) or (None, why this variant has no nominal state); `cset`: the question's
-    controller set (`variant_set`), None for the model's own controllers."""
+    controller set under `model` (`variant_set`)."""
     from ..chain.markov import start_controller
     from ..executors import settled_nominal
-    cset = variant_set(cset, model)
-    ids = model.controller_ids if cset is None else tuple(range(1, len(cset) + 1))
+    ids = tuple(range(1, len(cset) + 1))
     try:
         x0 = settled_nominal(start_controller(controller, ids), model, cset)
     except (RuntimeError, ValueError) as err:  # it falls, or its reference guess is no state at all
@@ -132,20 +134,23 @@ def sensitivity(model, controller, mu: float, sigma: float, names, rel: float, l
     JSON object of `fivelink sensitivity --json`. progress: a callable(text) told of each
     simulation as it starts (or None). controller_set: a `control.sets.ControllerSet` whose ids
     `controller` names (read again under every variant, `variant_set`; its Table III references
-    are the file's, so they are not perturbed); default the model's own controllers."""
+    are the file's, so they are not perturbed, unless it is the model's own set; not given: the
+    model's own, `control.sets.model_and_set`)."""
+    from ...control.sets import is_model_set, model_and_set
+    model, controller_set = model_and_set(model, controller_set)
     if not 0 < rel < 1:
         raise UserError(f"the relative change R must lie in (0, 1), got {rel}")
-    controller_set = variant_set(controller_set, model)  # None for the model's own controllers
+    own = is_model_set(controller_set, model)
     for name in names:
         why = ("with --controllers the Table III references are the controller file's: edit the file instead"
-               if controller_set is not None and name in REFERENCES else perturbable(model, name, controller))
+               if not own and name in REFERENCES else perturbable(model, name, controller))
         if why:
             raise ModelFileError(f"--param {name}: {why}")
     say = progress or (lambda text: None)
     run = dict(mu=mu, sigma=sigma, lives=lives, seed=seed, max_steps=max_steps, walkers=walkers, executor=executor,
-               progress=False, cset=controller_set)
+               progress=False)
     say("base model")
-    base, base_err = _lives(model, controller, **run)
+    base, base_err = _lives(model, controller, **run, cset=variant_set(controller_set, model, model))
     out = {"question": {"controller": str(controller), "mu_deg": mu, "sigma_deg": sigma, "lives": lives, "rel": rel,
                         "seed": seed, "max_steps": max_steps, "start": "each variant's own nominal state",
                         "model": model.summary(), "base": _entry(base, base_err),
@@ -153,7 +158,7 @@ def sensitivity(model, controller, mu: float, sigma: float, names, rel: float, l
                         "elasticity_ci": f"paired bootstrap, {BOOT} resamples of lives, percentile 95% interval",
                         "estimator": "sample mean; exponential MLE (sum of lengths / failures) if any life is censored"},
            "parameters": {}}
-    if controller_set is not None:
+    if not own:
         out["question"]["controller_set"] = controller_set.summary()
     for name in names:
         ref = _ref_controller(name, controller)
@@ -162,7 +167,8 @@ def sensitivity(model, controller, mu: float, sigma: float, names, rel: float, l
         for side, factor in (("minus", 1 - rel), ("plus", 1 + rel)):
             say(f"{name} x {factor:g}")
             try:
-                tables[side] = _lives(variant(model, name, factor, controller), controller, **run)
+                other = variant(model, name, factor, controller)
+                tables[side] = _lives(other, controller, **run, cset=variant_set(controller_set, model, other))
             except (ValueError, ModelFileError) as err:  # an unphysical value (e.g. a COM off its link)
                 tables[side] = (None, str(err))
         entry = {"value": value, "unit": _unit(name), "mean_base": _entry(base, base_err).get("mean"),
@@ -178,10 +184,14 @@ def sensitivity(model, controller, mu: float, sigma: float, names, rel: float, l
 
 
 def all_parameters(model, controller, controller_set=None) -> tuple[list, dict]:
-    """(the parameters `--all` perturbs, {skipped name: why})."""
+    """(the parameters `--all` perturbs, {skipped name: why}) for `controller` of `controller_set`
+    (a `ControllerSet`; not given: the model's own) under `model`."""
+    from ...control.sets import is_model_set, model_and_set
+    model, controller_set = model_and_set(model, controller_set)
     keep, skipped = [], {}
+    own = is_model_set(controller_set, model)
     for name in PARAMETERS:
-        if name in REFERENCES and variant_set(controller_set, model) is not None:
+        if name in REFERENCES and not own:
             skipped[name] = "with --controllers the references are the controller file's"
             continue
         if name in REFERENCES and not str(controller).isdigit():
