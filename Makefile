@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 OUT ?= out
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test docs bench parity contact-parity mesh mesh-c1 mesh-c2 mesh-paper mesh-family4 mesh-family8 validate-family4 validate-family8 how-many validate validate-c1 validate-c2 fidelity design clean
+.PHONY: venv demo test docs bench parity contact-parity mesh mesh-c1 mesh-c2 mesh-paper mesh-family4 mesh-family8 validate-family4 validate-family8 mesh-designed validate-designed fig9-designed how-many validate validate-c1 validate-c2 fidelity design clean
 
 venv: $(STAMP)
 
@@ -89,6 +89,27 @@ validate-family8: $(STAMP)
 	$(BIN)/fivelink validate $(OUT)/mesh_family8.npz --out $(OUT)/validate_family8 --cases $(FAMILY8_CASES) \
 		--budget 300000 --no-continuous
 
+# the designed set (configs/controllers/designed.toml) under the physical limits (models/limits.toml):
+# its mesh (configs/designed.toml: family.toml's method, probes on Table V's four terrains), the
+# chain against simulation on Table V's terrains (each designed controller on its own and the
+# others, the optimal policy over the set) and Fig. 9 over the set (docs/design.md), resuming if interrupted
+DESIGNED = --model limits --controllers designed
+DESIGNED_CASES ?= level:0:2,level:0:3,level:-4:1.5,level:4:2,level:5:1,down:-4:1.5,down:0:3,up:4:2,up:0:3,optimal:0:3,optimal:4:2
+DESIGNED_BUDGET ?= 40000
+mesh-designed: $(STAMP)
+	mkdir -p $(OUT)
+	$(BIN)/fivelink mesh --config designed $(DESIGNED) --out $(OUT)/mesh_designed.npz \
+		$(if $(wildcard $(OUT)/mesh_designed.npz.ckpt),--resume,)
+
+validate-designed: $(STAMP)
+	test -f $(OUT)/mesh_designed.npz || $(MAKE) mesh-designed
+	$(BIN)/fivelink validate $(OUT)/mesh_designed.npz $(DESIGNED) --out $(OUT)/validate_designed \
+		--cases $(DESIGNED_CASES) --budget $(DESIGNED_BUDGET) --no-continuous
+
+fig9-designed: $(STAMP)
+	test -f $(OUT)/mesh_designed.npz || $(MAKE) mesh-designed
+	$(BIN)/python scripts/fig9.py $(OUT)/mesh_designed.npz $(OUT)/fig9_designed --questions=0:3,4:2 --budget 5000
+
 HOW_MANY_MESH ?= $(OUT)/mesh_family8.npz
 how-many: $(STAMP)
 	test -f $(HOW_MANY_MESH) || $(MAKE) $(patsubst $(OUT)/mesh_%.npz,mesh-%,$(HOW_MANY_MESH))
@@ -122,27 +143,29 @@ fidelity: $(STAMP)
 	$(BIN)/python scripts/fidelity.py --out $(OUT)/fidelity --lives 100 --max-steps 1000
 	$(BIN)/python scripts/fidelity_search.py --out $(OUT)/fidelity_search
 
-# configs/controllers/designed.toml (docs/design.md): three `fivelink design` runs under the limits
-# model (scuffing off in the lives: the ramp terrain's trailing-foot artifact, docs/design.md),
-# each resumable; down starts from the level design's best after 50 generations. Then joined
-# (level and down: up does not settle under the limits as merged, docs/design.md).
-LEVEL_GENERATIONS ?= 62
-UP_GENERATIONS ?= 81
-DESIGN = $(BIN)/fivelink design --model limits --no-rough-scuff --executor process --remeasure-lives 1000
+# configs/controllers/designed.toml (docs/design.md): `fivelink design` runs under the limits model as
+# shipped, each resumable, warm-started from the previous round's designs (configs/controllers/
+# design_starts.toml); up in two stages (the second from the first's best with more lives), down
+# not re-searched (it settles and walks under the current engines). Then joined.
+UP_GENERATIONS ?= 40
+UP2_GENERATIONS ?= 25
+LEVEL_GENERATIONS ?= 14
+STARTS = configs/controllers/design_starts.toml
+DESIGN = $(BIN)/fivelink design --model limits --executor process --workers 1
+resume = $(if $(wildcard $(OUT)/design/$(1).ckpt),--resume,)
 design: $(STAMP)
 	mkdir -p $(OUT)/design
-	$(DESIGN) --mu 0 --sigma 2 --name level --generations 50 --workers 2 --remeasure-lives 0 \
-		--out $(OUT)/design/level.toml $(if $(wildcard $(OUT)/design/level.ckpt),--resume,)
-	cp $(OUT)/design/level.toml $(OUT)/design/level50.toml
-	$(DESIGN) --mu 0 --sigma 2 --name level --generations $(LEVEL_GENERATIONS) --workers 2 --remeasure-cap 30 \
-		--out $(OUT)/design/level.toml --resume
-	$(DESIGN) --mu 4 --sigma 2 --name up --start 2 --generations $(UP_GENERATIONS) --workers 2 --remeasure-cap 30 \
-		--out $(OUT)/design/up.toml $(if $(wildcard $(OUT)/design/up.ckpt),--resume,)
-	$(DESIGN) --mu -4 --sigma 1.5 --name down --controllers $(OUT)/design/level50.toml --start level --lives 12 \
-		--horizon 120 --generations 6 --workers 2 --remeasure-cap 30 \
-		--out $(OUT)/design/down.toml $(if $(wildcard $(OUT)/design/down.ckpt),--resume,)
+	$(DESIGN) --mu 4 --sigma 2 --name up --controllers $(STARTS) --start up --sigma0 0.04 \
+		--generations $(UP_GENERATIONS) --remeasure-lives 1000 --remeasure-cap 1000 \
+		--out $(OUT)/design/up1.toml $(call resume,up1)
+	$(DESIGN) --mu 4 --sigma 2 --name up --controllers $(OUT)/design/up1.toml --start up --lives 24 --horizon 300 \
+		--sigma0 0.025 --generations $(UP2_GENERATIONS) --remeasure-lives 1000 --remeasure-cap 1000 \
+		--out $(OUT)/design/up.toml $(call resume,up)
+	$(DESIGN) --mu 0 --sigma 2 --name level --controllers $(STARTS) --start level --lives 32 --horizon 600 \
+		--sigma0 0.03 --impact-margin 0.3 --generations $(LEVEL_GENERATIONS) --remeasure-lives 300 \
+		--remeasure-cap 1000 --out $(OUT)/design/level.toml $(call resume,level)
 	$(BIN)/python -m fivelink_drake.analysis.design.output configs/controllers/designed.toml \
-		$(OUT)/design/level.toml $(OUT)/design/down.toml  # up: docs/design.md
+		$(OUT)/design/level.toml $(OUT)/design/up.toml $(STARTS):down
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache
