@@ -63,7 +63,7 @@ def main():
     clean = {k: v for k, v in data.items() if k != "policies"}
     clean["steps"] = {n: {str(s): v for s, v in d.items()} for n, d in data["steps"].items()}
     clean["mesh"] = {"path": args.mesh, "points": mesh.points, "model": (mesh.meta.get("model") or {}).get("name"),
-                     "controller_set": None if mesh.controller_set is None else mesh.controller_set.name}
+                     "controller_set": None if mesh.own_controllers else mesh.controller_set.name}
     clean.update(points=points, sim_wall_s=time.perf_counter() - t0)
     text = json.dumps(clean, default=float, indent=1).replace("Infinity", "null").replace("NaN", "null")
     (out / "fig9.json").write_text(text)

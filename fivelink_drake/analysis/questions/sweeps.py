@@ -22,16 +22,17 @@ NAMES = ("controller 1", "controller 2", "simple switching", "optimal")
 def fixed_names(mesh=None) -> list:
     """The fixed controllers' curves: "controller 1", "controller 2" on a mesh of the model's own
     pair, the set's controller names on a mesh of a controller set."""
-    cset = getattr(mesh, "controller_set", None)
-    return ["controller 1", "controller 2"] if cset is None else list(cset.names)
+    if getattr(mesh, "own_controllers", True):
+        return ["controller 1", "controller 2"]
+    return list(mesh.controller_set.names)
 
 
 def fixed_policies(sigma_n: float = SIGMA_N, mesh=None, sigma: float = 1.0) -> dict:
     """{curve name: policy} of the fixed controllers and the simple switching (module docstring);
     over a controller set the simple switching depends on σ (`Mesh.policy("simple")`)."""
-    cset = getattr(mesh, "controller_set", None)
-    if cset is None:
+    if getattr(mesh, "own_controllers", True):
         return {"controller 1": Fixed(1), "controller 2": Fixed(2), "simple switching": SimpleSwitching(sigma_n)}
+    cset = mesh.controller_set
     out = {name: Fixed(cset.id_of(name)) for name in cset.names}
     out["simple switching"] = mesh.policy("simple", 0.0, sigma, sigma_n)
     return out

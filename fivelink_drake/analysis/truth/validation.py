@@ -91,8 +91,7 @@ def paper_case(mesh, case) -> bool:
     """Whether `case` is one of Table V's rows of the paper: its controller ids name the paper's
     controllers (a mesh of the model's own pair or of the `paper` set), not another set's (on
     the designed set, id 1 is `level`)."""
-    cset = getattr(mesh, "controller_set", None)
-    return case in TABLE_V and (cset is None or cset.name == "paper")
+    return case in TABLE_V and (getattr(mesh, "own_controllers", True) or mesh.controller_set.name == "paper")
 
 
 def question(mesh, case):
