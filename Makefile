@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 OUT ?= out
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test docs bench parity contact-parity mesh mesh-c1 mesh-c2 mesh-paper mesh-family4 mesh-family8 validate-family4 validate-family8 how-many validate validate-c1 validate-c2 fidelity design clean
+.PHONY: venv demo test docs bench parity contact-parity mesh mesh-c1 mesh-c2 mesh-paper mesh-family4 mesh-family8 validate-family4 validate-family8 mesh-designed validate-designed fig9-designed how-many validate validate-c1 validate-c2 fidelity design clean
 
 venv: $(STAMP)
 
@@ -22,8 +22,8 @@ $(STAMP): pyproject.toml
 
 demo: $(STAMP)
 	mkdir -p $(OUT)
-	$(BIN)/fivelink walk --controller 1 --steps 8 --terrain sine --json $(OUT)/walk1.json --html $(OUT)/walk1.html --plots $(OUT)/plots1
-	$(BIN)/fivelink walk --controller 2 --steps 8 --terrain sine --json $(OUT)/walk2.json --html $(OUT)/walk2.html --plots $(OUT)/plots2
+	$(BIN)/fivelink walk --controller 1 --steps 8 --terrain sine --log $(OUT)/walk1.json --html $(OUT)/walk1.html --plots $(OUT)/plots1
+	$(BIN)/fivelink walk --controller 2 --steps 8 --terrain sine --log $(OUT)/walk2.json --html $(OUT)/walk2.html --plots $(OUT)/plots2
 	rm -rf $(OUT)/mesh_ci.npz.ckpt
 	$(BIN)/fivelink mesh --config ci --out $(OUT)/mesh_ci.npz --executor serial --quiet
 	$(BIN)/fivelink analyze $(OUT)/mesh_ci.npz --controller 2 --mu 5 --sigma 1.5
@@ -89,6 +89,27 @@ validate-family8: $(STAMP)
 	$(BIN)/fivelink validate $(OUT)/mesh_family8.npz --out $(OUT)/validate_family8 --cases $(FAMILY8_CASES) \
 		--budget 300000 --no-continuous
 
+# the designed set (configs/controllers/designed.toml) under the physical limits (models/limits.toml):
+# its mesh (configs/designed.toml: family.toml's method, probes on Table V's four terrains), the
+# chain against simulation on Table V's terrains (each designed controller on its own and the
+# others, the optimal policy over the set) and Fig. 9 over the set (docs/design.md), resuming if interrupted
+DESIGNED = --model limits --controllers designed
+DESIGNED_CASES ?= level:0:2,level:0:3,level:-4:1.5,level:4:2,level:5:1,down:-4:1.5,down:0:3,up:4:2,up:0:3,optimal:0:3,optimal:4:2
+DESIGNED_BUDGET ?= 40000
+mesh-designed: $(STAMP)
+	mkdir -p $(OUT)
+	$(BIN)/fivelink mesh --config designed $(DESIGNED) --out $(OUT)/mesh_designed.npz \
+		$(if $(wildcard $(OUT)/mesh_designed.npz.ckpt),--resume,)
+
+validate-designed: $(STAMP)
+	test -f $(OUT)/mesh_designed.npz || $(MAKE) mesh-designed
+	$(BIN)/fivelink validate $(OUT)/mesh_designed.npz $(DESIGNED) --out $(OUT)/validate_designed \
+		--cases $(DESIGNED_CASES) --budget $(DESIGNED_BUDGET) --no-continuous
+
+fig9-designed: $(STAMP)
+	test -f $(OUT)/mesh_designed.npz || $(MAKE) mesh-designed
+	$(BIN)/python scripts/fig9.py $(OUT)/mesh_designed.npz $(OUT)/fig9_designed --questions=0:3,4:2 --budget 5000
+
 HOW_MANY_MESH ?= $(OUT)/mesh_family8.npz
 how-many: $(STAMP)
 	test -f $(HOW_MANY_MESH) || $(MAKE) $(patsubst $(OUT)/mesh_%.npz,mesh-%,$(HOW_MANY_MESH))
@@ -116,7 +137,7 @@ validate-c1 validate-c2: validate-c%: $(STAMP)
 		--truth $(OUT)/validate/validation.json
 
 # the fidelity study (docs/fidelity.md): the paper's claims measured on the model variants of
-# analysis/variants.py by full simulation (~7 min a variant on 2 cores; resumable), then the
+# model/variants.py by full simulation (~7 min a variant on 2 cores; resumable), then the
 # search over the leg COM offsets (scripts/fidelity_search.py, ~2 min a grid point)
 fidelity: $(STAMP)
 	$(BIN)/python scripts/fidelity.py --out $(OUT)/fidelity --lives 100 --max-steps 1000

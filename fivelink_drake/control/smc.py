@@ -20,13 +20,12 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from ..errors import UserError
 from ..model.dynamics import SwingDynamics
 from .law import computed_torque, saturate, sliding_mode_v
-from .params import CONTROLLERS
 
 
 class SlidingModeController(LeafSystem):
-    def __init__(self, controllers=None, dynamics: SwingDynamics | None = None):
+    def __init__(self, controllers, dynamics: SwingDynamics | None = None):
         super().__init__()
-        self.controllers = dict(CONTROLLERS if controllers is None else controllers)
+        self.controllers = dict(controllers)  # {id: ControllerParams}
         self.dynamics = dynamics if dynamics is not None else SwingDynamics()
         self.state_port = self.DeclareVectorInputPort("state", 10)
         self.mode_port = self.DeclareVectorInputPort("mode", 2)
@@ -42,8 +41,8 @@ class SlidingModeController(LeafSystem):
         q, qd = np.asarray(x[:5]), np.asarray(x[5:])
         params = self.params(cid)
         v = sliding_mode_v(params, int(round(phase)), q, qd)
-        d = self.dynamics
-        return saturate(params, computed_torque(d.mass_matrix(q), d.bias(q, qd), d.B, v))
+        D, H = self.dynamics.mass_matrix_and_bias(q, qd)
+        return saturate(params, computed_torque(D, H, self.dynamics.B, v))
 
     def _calc_torque(self, context, output):
         x = self.state_port.Eval(context)

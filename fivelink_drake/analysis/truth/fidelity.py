@@ -66,9 +66,10 @@ class Study:
     """One variant's measurements, each simulated once (`mean`, `gait` memoize)."""
 
     def __init__(self, model, lives: int = 200, max_steps: int = 2000, seed: int = 0):
+        from ...control.sets import model_controllers
         from ..executors import step_map
         self.model, self.lives, self.max_steps, self.seed = model, lives, max_steps, seed
-        self.fast = step_map(model)
+        self.fast = step_map(model, model_controllers(model))
         self._means, self._nominal = {}, {}
 
     def nominal(self, cid: int):
@@ -264,23 +265,3 @@ SHORT_TITLES = {"table5_c1_m4": "V: C1 N(−4,1.5)", "table5_c1_0": "V: C1 N(0,3
                 "table5_c2_5": "V: C2 N(5,1)", "c1_level": "C1 > C2 level", "simple_wins": "simple wins",
                 "c1_faster": "C1 faster", "clearance": "clearance", "friction": "friction", "fig4_ranges": "Fig. 4",
                 "safe_bounds": "Figs. 7–8"}
-
-
-def markdown_table(results: dict) -> str:
-    """Variants as rows, claims as columns (✓ / ✗), then each cell's measurement by claim."""
-    head = "| variant | " + " | ".join(SHORT_TITLES[c] for c in CLAIMS) + " | claims |"
-    lines = [head, "|---|" + "---|" * (len(CLAIMS) + 1)]
-    for n, r in results.items():
-        lines.append(f"| `{n}` | " + " | ".join("✓" if r["rows"][c]["pass"] else "✗" for c in CLAIMS)
-                     + f" | **{r['score']}** |")
-    for c in CLAIMS:
-        lines += ["", f"**{CLAIM_TITLES[c]}**", ""]
-        lines += [f"* `{n}`: {'✓' if r['rows'][c]['pass'] else '✗'} {_short(r['rows'][c]['text'], 160)}"
-                  for n, r in results.items()]
-    return "\n".join(lines)
-
-
-def _short(text: str, n: int = 90) -> str:
-    """A cell's text for the table: a missing gait's reason cut to its first clause."""
-    text = text.split(" (states are")[0].replace("not measurable: ", "")
-    return text if len(text) <= n else text[:n - 1] + "…"

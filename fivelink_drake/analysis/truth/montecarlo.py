@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import sys
 import time
 from collections import Counter
 
@@ -34,57 +33,11 @@ import numpy as np
 
 from ...errors import UserError
 from ..chain.lives import LifeTable
+from .life_progress import LifeProgress  # noqa: F401 - re-exported (callers import it from here)
 from .sampling import SlopeSampler, controller_chooser  # noqa: F401 - re-exported (callers import them from here)
 
 
 # --- full simulation ----------------------------------------------------------------------------
-class LifeProgress:
-    """Progress of a Monte Carlo run, counted in steps (a life can take thousands): a tqdm bar on
-    stderr when `show` (a string `show` is its label), the lives ended as a second figure
-    (``lives 3/1000 ended``), and an ETA from an estimate of the total steps.
-
-    The estimate: the steps taken plus the expected steps of the lives not ended, each
-    min(m, max_steps - its age) with m the constant-hazard mean (steps of the ended lives plus
-    the ages of the running ones, over the ended lives: `LifeTable`'s estimator for censored
-    lives, which short lives ending first do not bias low). Until a life has ended there is no
-    total and no ETA, only steps and steps/s. With `expected` (steps, e.g. the chain's prediction
-    for lives of several questions, whose ended lives say nothing of each other's) the total is
-    that, raised to the steps taken if they exceed it."""
-
-    def __init__(self, lives: int, max_steps: int, show, expected=None):
-        from tqdm import tqdm
-        self.lives, self.cap, self.ended, self.ended_steps, self.steps = int(lives), int(max_steps), 0, 0, 0
-        self.expected = expected
-        self.bar = tqdm(total=None, unit=" step", unit_scale=True, disable=not show, file=sys.stderr, smoothing=0.05,
-                        desc=show if isinstance(show, str) else "steps", postfix=self._postfix())
-
-    def _postfix(self) -> str:
-        return f"lives {self.ended:,}/{self.lives:,} ended"
-
-    def update(self, steps: int, ended_lengths=(), ages=()):
-        """`steps` more steps taken, the lives of lengths `ended_lengths` ended, `ages`: the
-        steps taken so far by each running life (empty when unknown: chunks on an executor)."""
-        self.steps += int(steps)
-        ended_lengths = np.asarray(ended_lengths, dtype=float)
-        self.ended += len(ended_lengths)
-        self.ended_steps += float(ended_lengths.sum())
-        if self.bar.disable:
-            return
-        if self.expected is not None:
-            self.bar.total = int(max(self.steps, self.expected))
-        elif self.ended:
-            ages = np.asarray(ages, dtype=float)
-            mean = (self.ended_steps + float(ages.sum())) / self.ended
-            unstarted = self.lives - self.ended - len(ages)
-            remaining = unstarted * min(mean, self.cap) + float(np.minimum(mean, self.cap - ages).clip(0).sum())
-            self.bar.total = max(self.steps, int(round(self.steps + remaining)))
-        self.bar.set_postfix_str(self._postfix(), refresh=False)
-        self.bar.update(int(steps))
-
-    def close(self):
-        self.bar.close()
-
-
 def simulate_lives(starts, lives: int, slopes: SlopeSampler, controller="1", *, ids=(1, 2),
                    check_liftoff: bool = False, max_steps: int = 1_000_000, walkers: int = 512,
                    seed: int = 0, progress: bool = False, failure_names=None, first_life: int = 0,
@@ -263,7 +216,7 @@ def _joined(chunks, wall) -> LifeTable:
 def run_question(controller, mu: float, sigma: float, lives: int, *, start="nominal", mesh=None,
                  chain: bool = False, check_liftoff: bool = False, burn_in: int = 10,
                  max_steps: int = 1_000_000, walkers: int = 512, seed: int = 0, progress: bool = False,
-                 executor=None, model=None, controllers=None) -> dict:
+                 executor=None, model=None, controllers=None, engine: str = "fast", checkpoint=None) -> dict:
     """Mean steps before failure for `controller` on slopes ~ N(mu, sigma), as a summary dict.
 
     Without a mesh: full simulation on continuous slopes from `start` ("nominal": the
@@ -276,7 +229,11 @@ def run_question(controller, mu: float, sigma: float, lives: int, *, start="nomi
     a `control.sets.ControllerSet` whose ids `controller` names (default: the mesh's set, else
     the model's own controllers; a set other than the mesh's is refused); when it is not the
     model's own, the summary records it (``controller_set``) and the controller's name.
+    engine: "fast" (the compiled map), "contact" (`contact_lives`: the same lives and slope
+    streams on Drake's compliant contact, serially, resumable from `checkpoint`) or "drake" (the
+    same on the reference Drake diagram).
     """
+    from ...control.sets import is_model_set
     model, cset, ids, slopes, check_liftoff, q = _question_setup(controller, mu, sigma, mesh, check_liftoff, model,
                                                                  controllers)
     warnings = [] if q is None else list(q.checks)
@@ -286,20 +243,27 @@ def run_question(controller, mu: float, sigma: float, lives: int, *, start="nomi
         if not (isinstance(start, str) and start in ("nominal", "qsd")):
             raise UserError("on a mesh's chain, --start must be nominal or qsd")
         table = q.chain_lives(lives, seed=seed, max_steps=max_steps, start=start)
+    elif engine in ("contact", "drake"):
+        from .contact_lives import contact_lives
+        table = contact_lives(**_job((model, cset, ids, slopes, check_liftoff, q), controller, start, mesh, lives,
+                                     max_steps, walkers, seed), checkpoint=checkpoint, engine=engine,
+                              progress=progress and f"{engine} engine: controller {controller}, N({mu:g}, {sigma:g}) deg")
     else:
         table = simulate_lives(**_job((model, cset, ids, slopes, check_liftoff, q), controller, start, mesh, lives,
                                       max_steps, walkers, seed), executor=executor,
                                progress=progress and (f"simulation: controller {controller}, N({mu:g}, {sigma:g}) deg, "
                                                       + ("mesh columns" if mesh is not None else "continuous")))
     out = table.summary(burn_in)
+    if engine != "fast":
+        out["short_steps"] = table.short_steps
     if gap_task(controller) is not None:
         out["gaps"] = gap_task(controller).summary()
     out.update({"controller": str(controller), "mu_deg": mu, "sigma_deg": sigma, "kind": "chain" if chain else
                 "simulation", "slopes": "mesh columns" if mesh is not None else "continuous",
                 "start": start if isinstance(start, str) else np.rad2deg(start).tolist(),
-                "check_liftoff": bool(check_liftoff), "seed": int(seed), "warnings": warnings,
-                "model": (model or _literal()).summary()})
-    if cset is not None:
+                "check_liftoff": bool(check_liftoff), "seed": int(seed), "warnings": warnings, "engine": engine,
+                "model": model.summary()})
+    if not is_model_set(cset, model):
         out["controller_set"] = cset.summary()
         if isinstance(controller, (int, np.integer)) or (isinstance(controller, str) and controller.isdigit()):
             out["controller_name"] = cset.name_of(int(controller))
@@ -325,14 +289,18 @@ def _job(setup, controller, start, mesh, lives, max_steps, walkers, seed) -> dic
 def _question_setup(controller, mu, sigma, mesh, check_liftoff, model, controllers):
     """(model, controller set, ids, slope sampler, check_liftoff, mesh question or None) of a
     `run_question`: the mesh's model, set, slope columns and failure set when a mesh is given;
-    an unknown controller refused before any work."""
-    from ...control.sets import non_default
-    from ..mesh.artifact import question_controllers, question_model
-    model = question_model(model, None if mesh is None else mesh.meta)
-    cset = (non_default(controllers, model) if mesh is None else question_controllers(controllers, mesh.meta))
+    an unknown controller refused before any work. `model` and `controllers` are what the caller
+    names: on a mesh, checked to be its own (not given: the mesh's); without one, read by
+    `control.sets.model_and_set` (not given: the literal model, the model's own set)."""
+    from ...control.sets import model_and_set
+    from ..mesh.artifact import check_given
     q, slopes = None, SlopeSampler(mu, sigma)
-    ids = (1, 2) if cset is None else tuple(range(1, len(cset) + 1))
-    if mesh is not None:
+    if mesh is None:
+        model, cset = model_and_set(model, controllers)
+        ids = tuple(range(1, len(cset) + 1))
+    else:
+        check_given(mesh.meta, model, controllers)
+        model, cset = mesh.model, mesh.controller_set
         q = mesh.question(controller, mu, sigma)
         ids = tuple(mesh.controllers)
         slopes = SlopeSampler(mu, sigma, tuple(mesh.slopes))
@@ -359,12 +327,7 @@ def gap_task(controller):
     return getattr(controller, "task", None) if getattr(controller, "sees_gap", False) else None
 
 
-def _literal():
-    from ...model.spec import load_model
-    return load_model()
-
-
-def _starts(start, controller, ids, mesh, q, lives, seed, model=None, cset=None):
+def _starts(start, controller, ids, mesh, q, lives, seed, model, cset):
     """Start states: drawn from the chain's quasi-stationary distribution ("qsd"), the nominal
     state (the mesh's own point when it has one), or the given state."""
     if isinstance(start, str) and start == "qsd":
@@ -374,7 +337,7 @@ def _starts(start, controller, ids, mesh, q, lives, seed, model=None, cset=None)
         return mesh["P"][idx]
     if isinstance(start, str) and start == "nominal":
         if mesh is not None:
-            return mesh.nominal_state(controller, model)
+            return mesh.nominal_state(controller)
         from ..chain.markov import start_controller
         from ..executors import settled_nominal
         return settled_nominal(start_controller(controller, ids), model, cset)
