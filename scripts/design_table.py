@@ -1,14 +1,16 @@
 """Table V's terrains, controller sets side by side: `scripts/limits_table.py` outputs joined.
 
     python scripts/design_table.py out/limits_paper_literal.json out/limits_paper_limits.json \
-        out/limits_designed.json [--label "paper, paper's failure set" ...]
+        out/limits_designed.json [--label "paper, paper's failure set" ...] [--json docs/design_table.json]
 
 Each JSON is one `limits_table.py --json` run (a model and a controller set, rows per
 controller and terrain: full simulation). Prints one markdown table, a row per (terrain, run):
 the controller, mean life (95% interval; the sample mean when no life was censored, else the
 exponential maximum-likelihood mean), lives / cap / censored, cost of transport, peak |Ft/Fn|
 (swing, impact), least clearance before arming, peak applied torque and speed over the steps
-walked (docs/design.md); then each run's command and model digest.
+walked (docs/design.md); then each run's command and model digest. ``--json``: the joined runs
+({"runs": [{"label", "model", "controllers", "command", "nominal", "terrains"}]}), the file
+`fivelink report`'s designed-set section reads (docs/design_table.json is shipped).
 """
 from __future__ import annotations
 
@@ -53,6 +55,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("runs", nargs="+", metavar="JSON", help="limits_table.py --json outputs")
     ap.add_argument("--label", action="append", default=[], help="a label per JSON, in order (default: model, set)")
+    ap.add_argument("--json", help="also write the joined runs here")
     args = ap.parse_args(argv)
     runs = []
     for k, path in enumerate(args.runs):
@@ -66,6 +69,9 @@ def main(argv=None) -> int:
         label = args.label[k] if k < len(args.label) else f"{run['controllers']['name']}, {run['model']['name']}"
         runs.append((label, run))
     print(markdown(runs))
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"runs": [dict(run, label=label) for label, run in runs]}, f, indent=1, default=float)
     return 0
 
 

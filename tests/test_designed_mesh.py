@@ -108,3 +108,21 @@ def test_fig9_over_the_designed_set(tiny):
     opt = np.asarray(data["steps"]["optimal"][2.0])
     for name in names(False, mesh):
         assert np.all(opt >= np.asarray(data["steps"][name][2.0]) * (1 - 1e-6)), name
+
+
+def test_the_report_s_design_section_reads_stored_runs_and_asks_the_chain_only_of_its_own(tiny, tmp_path):
+    from fivelink_drake.analysis.questions.mesh import Mesh
+    from fivelink_drake.report.sections import design_section
+    mesh = Mesh.load(tiny)
+    row = {"controller": "level", "mu": 0.0, "sigma": 3.0, "lives": 100, "cap": 1000, "censored": 0, "mean_life": 12.5,
+           "ci95": [10.0, 15.0], "cost_of_transport": 0.5, "friction_ratio": 0.6, "impact_ratio": 0.5,
+           "least_clearance_m": 0.0, "peak_torque": 100.0, "speed_m_s": 0.9}
+    ours = {"label": "designed, limits", "model": mesh.meta["model"], "controllers": mesh.controller_set.summary(),
+            "command": "x", "terrains": [row]}
+    other = dict(ours, label="another set", controllers={"name": "other", "digest": "0" * 16}, terrains=[row])
+    path = tmp_path / "t.json"
+    path.write_text(json.dumps({"runs": [ours, other]}))
+    html = design_section(mesh, path)
+    chain = mesh.answer(1, 0.0, 3.0)
+    assert f"{chain:.4g}" in html and "1 of 2" in html and html.count("12.5") == 2
+    assert "no table at" in design_section(mesh, tmp_path / "missing.json")

@@ -34,6 +34,9 @@ def add(sub):
     rep.add_argument("--how-many", metavar="JSON",
                      help="a how-many-controllers study (scripts/how_many.py's how_many.json) for its section "
                           "(default: the study shipped in docs/how_many_family8.json)")
+    rep.add_argument("--design-table", metavar="JSON",
+                     help="Table V's terrains for the paper's and the designed controllers (scripts/design_table.py's "
+                          "--json; default: the table shipped in docs/design_table.json)")
     rep.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     add_workers(rep, "Fig. 9's four σ, forked beside the other sections")
     rep.set_defaults(func=run)
@@ -52,9 +55,12 @@ def run(args):
         raise CliError(f"--fidelity {args.fidelity}: no such file; run `python scripts/fidelity.py --out DIR`")
     if args.how_many and not Path(args.how_many).is_file():
         raise CliError(f"--how-many {args.how_many}: no such file; run `make how-many` (scripts/how_many.py)")
+    if args.design_table and not Path(args.design_table).is_file():
+        raise CliError(f"--design-table {args.design_table}: no such file; run `python scripts/design_table.py ... --json FILE`")
     say = None if args.quiet else (lambda text: print(f"fivelink report: {text}", file=sys.stderr, flush=True))
     say and say(f"{mesh.points:,} points; writing {out}/index.html")
     path = build_report(mesh, out, Path(args.mesh).name, mus, not args.no_optimal, args.budget, args.seed,
-                        args.validation, args.fidelity, progress=say, workers=args.workers, how_many=args.how_many)
+                        args.validation, args.fidelity, progress=say, workers=args.workers, how_many=args.how_many,
+                        design_table=args.design_table)
     print(f"wrote {path}")
     return 0

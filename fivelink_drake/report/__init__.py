@@ -15,17 +15,19 @@ from . import sections as sec
 from .forked import Jobs, one_thread
 from .page import page
 
-PAGE_ORDER = ("mesh", "fig4", "safety", "fig9", "table5", "validation", "fidelity", "how_many")  # the sections on the page
+PAGE_ORDER = ("mesh", "fig4", "safety", "fig9", "table5", "design", "validation", "fidelity", "how_many")  # the sections on the page
 
 
 def build_report(mesh, out, mesh_name: str, mus=MUS, optimal: bool = True, budget: int = 3000,
-                 seed: int = 0, validation=None, fidelity=None, progress=None, workers=None, how_many=None) -> Path:
+                 seed: int = 0, validation=None, fidelity=None, progress=None, workers=None, how_many=None,
+                 design_table=None) -> Path:
     """Write DIR/index.html and its PNGs for a `Mesh`; the page's path. ``progress``: called
     with a line of text as each section starts (and as each σ of Fig. 9 is done). Fig. 9's four
     σ are started first, in `workers` forked processes (default: 2 on a machine of two or more
     cores; `report.forked`), and the other sections are computed meanwhile; the page is the same for
     any number of workers. ``how_many``: a `scripts/how_many.py` how_many.json (default: the
-    study shipped in docs/how_many_family8.json)."""
+    study shipped in docs/how_many_family8.json). ``design_table``: a `scripts/design_table.py --json`
+    output (default: docs/design_table.json)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -38,6 +40,7 @@ def build_report(mesh, out, mesh_name: str, mus=MUS, optimal: bool = True, budge
                 "fig4": (f"Fig. 4: a {sec.FIG4_STEPS}-step walk", lambda: sec.fig4_section(mesh, out, seed)),
                 "safety": ("safe sets (Figs. 5–8)", lambda: sec.safety_section(mesh, out, validation)),
                 "table5": ("Table V", lambda: sec.table5_section(mesh, budget, seed)),
+                "design": ("designed controllers", lambda: sec.design_section(mesh, design_table)),
                 "validation": ("validation", lambda: sec.validation_section(validation)),
                 "fidelity": ("fidelity study",
                              lambda: sec.fidelity_section(fidelity, (mesh.meta.get("model") or {}).get("name", "literal"))),

@@ -30,6 +30,7 @@ img{max-width:100%;display:block;margin:.5em 0;border:1px solid #eee}
 
 
 NAV = (("mesh", "Mesh"), ("fig4", "Fig. 4"), ("safety", "Safe sets"), ("fig9", "Fig. 9"), ("table5", "Table V"),
+       ("design", "Designed"),
        ("validation", "Validation"), ("fidelity", "Fidelity"), ("how-many", "How many controllers"))
 
 

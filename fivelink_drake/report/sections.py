@@ -26,7 +26,7 @@ from ..analysis.questions.safety import safety_report
 from ..analysis.questions.policies import SIGMA_N
 from ..analysis.questions.sweeps import names, sigma_curves
 from ..analysis.truth.montecarlo import run_question
-from ..analysis.truth.validation import TABLE_V, check_points, lives_for
+from ..analysis.truth.validation import TABLE_V, check_points, lives_for, paper_case
 from ..resources import study_json
 from .page import fmt, img, kv_table, section, table
 
@@ -56,18 +56,21 @@ def mesh_section(mesh) -> str:
 
 def fig4_section(mesh, out, seed: int) -> str:
     """Fig. 4 from a fast walk (module docstring); the walk's length, end and spread in the text."""
+    from ..analysis.executors import step_map
     from ..fast.walker import FastWalker
     from ..model.terrain import SineTerrain
     from ..plots.figures import walk_fig4
     nominal = mesh.meta.get("nominal_points", {})
     start = mesh.P[nominal["1"]] if "1" in nominal else mesh.P[0]
-    walker = FastWalker(**({"model": mesh.model} if mesh.model is not None else {}))
+    walker = FastWalker(fast=step_map(mesh.model, mesh.controller_set))  # the mesh's model and controllers
     ids = sorted(walker.controllers)
     log = walker.walk(start, FIG4_STEPS, "random" if len(ids) > 1 else ids[0], SineTerrain(), seed=seed)
-    walk_fig4(log, out / "fig4.png")
     end = f"fell at step {len(log.steps) + 1} ({log.failure})" if log.failure else "no fall"
     body = (f"<p>{len(log.steps)} pre-impact states of a walk on eq. 11's terrain, controller drawn at random "
-            f"each step, seed {seed}: {html.escape(end)}.</p>" + img("fig4.png"))
+            f"each step, seed {seed}: {html.escape(end)}.</p>")
+    if log.steps:  # a walk that falls at its first step has no section to draw
+        walk_fig4(log, out / "fig4.png")
+        body += img("fig4.png")
     return section("fig4", "Fig. 4: Poincaré section", body, _fig4_note(log))
 
 
@@ -168,6 +171,8 @@ def _fig9_note(data, points) -> str:
 def table5_rows(mesh, budget: int, seed: int) -> list:
     rows = []
     for (c, mu, sg), paper in TABLE_V.items():
+        if not paper_case(mesh, (c, mu, sg)):  # another set's ids 1, 2 are not the paper's controllers
+            continue
         q = mesh.question(c, mu, sg)
         mc = q.chain_lives(1000, seed=seed, max_steps=MC_MAX_STEPS).summary()
         exact = q.steps_exact_nominal
@@ -181,6 +186,11 @@ def table5_section(mesh, budget, seed) -> str:
     header = ["controller", "µ", "σ", "eq. 15", "exact from nominal", "mesh MC", "full simulation (mesh slopes)",
               "paper eq. 15", "paper mesh MC", "paper full simulation"]
     rows = table5_rows(mesh, budget, seed)
+    if not rows:
+        name = html.escape(mesh.controller_set.name)
+        return section("table5", "Table V", f"<p>This mesh's controllers (the set <code>{name}</code>: "
+                       f"{html.escape(', '.join(mesh.controller_set.names))}) are not the paper's two: Table V's rows "
+                       "(the paper's controllers 1 and 2 on its four terrains) are not asked of it.</p>")
     return section("table5", "Table V", table(header, rows), _table5_note(mesh, rows))
 
 
@@ -237,6 +247,52 @@ def fidelity_section(path=None, mesh_model_name: str = "literal") -> str:
             f"each claim and variant). Source: {path}.")
     return section("fidelity", "Fidelity to the paper: its claims on model variants", table(header, rows), note)
 
+
+
+DESIGN_TABLE_JSON = study_json("design_table.json")  # the shipped runs of scripts/design_table.py
+
+
+def design_section(mesh, path=None) -> str:
+    """Table V's terrains for the paper's and the designed controllers, by full simulation, from a
+    stored `scripts/design_table.py --json` (default docs/design_table.json): mean life (95%),
+    cost of transport, peak |Ft/Fn|, least clearance, peak torque and speed per run; beside each
+    row of a run whose model and controller set are this mesh's, the chain's exact mean from the
+    nominal state on this mesh (its slope columns: not like with like with the continuous-slope
+    simulation; the like-with-like check is the validation section)."""
+    path = Path(path) if path else DESIGN_TABLE_JSON
+    if not path.is_file():
+        return section("design", "Designed controllers under the limits", f"<p>no table at {html.escape(str(path))}: "
+                       "run <code>python scripts/design_table.py ... --json FILE</code></p>")
+    runs = json.loads(path.read_text())["runs"]
+    ours = [_mesh_run(mesh, run) for run in runs]
+    rows = []
+    for run, mine in zip(runs, ours):
+        for r in run["terrains"]:
+            chain = mesh.answer(mesh.controller_set.resolve(r["controller"]), r["mu"], r["sigma"]) if mine else None
+            lo, hi = r["ci95"]
+            rows.append((f"N({r['mu']:g}°, {r['sigma']:g}°)", run["label"], r["controller"], r["mean_life"],
+                         f"{max(lo, 0.0):.4g} … {hi:.4g}", f"{r['lives']}, {r['cap']}, {r['censored']}", chain,
+                         r["cost_of_transport"], r["friction_ratio"], r["impact_ratio"],
+                         100 * r["least_clearance_m"], r["peak_torque"], r["speed_m_s"]))
+    rows.sort(key=lambda row: row[0])
+    header = ["terrain", "run", "controller", "mean life (simulation)", "95%", "lives, cap, censored",
+              "chain, this mesh", "CoT", "|Ft/Fn| swing", "|Ft/Fn| impact", "least clearance (cm)", "peak torque (N m)",
+              "speed (m/s)"]
+    sources = "; ".join(f"{html.escape(run['label'])}: model {run['model']['name']} ({run['model']['digest']}), "
+                        f"controllers {run['controllers']['name']}, <code>{html.escape(run.get('command', '?'))}</code>"
+                        for run in runs)
+    note = (f"From stored runs, not from this mesh: each simulated cell is full simulation on continuous slopes "
+            f"(lives to the cap; the sample mean, or the exponential estimator when some are censored; "
+            f"docs/design.md). The chain column is this mesh's, for the runs of its own model and controller set "
+            f"({sum(ours)} of {len(runs)}). Source: {html.escape(str(path))}; {sources}.")
+    return section("design", "Table V's terrains: the paper's and the designed controllers", table(header, rows), note)
+
+
+def _mesh_run(mesh, run) -> bool:
+    """Whether a stored run is of this mesh's model and controller set (same digests)."""
+    cset, model = mesh.controller_set, (mesh.meta.get("model") or {})
+    return (cset is not None and run["controllers"].get("digest") == cset.digest()
+            and run["model"].get("digest") == model.get("digest"))
 
 
 def bounded_text(row: dict, settings: dict) -> str:
