@@ -51,6 +51,13 @@ def markdown(runs: list) -> str:
     return "\n".join(lines)
 
 
+def _portable(run: dict) -> dict:
+    """A run without the file paths its model and set were read from (machine-specific)."""
+    for key in ("model", "controllers"):
+        run[key] = {k: v for k, v in run[key].items() if k != "source"}
+    return run
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("runs", nargs="+", metavar="JSON", help="limits_table.py --json outputs")
@@ -71,7 +78,7 @@ def main(argv=None) -> int:
     print(markdown(runs))
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({"runs": [dict(run, label=label) for label, run in runs]}, f, indent=1, default=float)
+            json.dump({"runs": [_portable(dict(run, label=label)) for label, run in runs]}, f, indent=1, default=float)
     return 0
 
 
