@@ -94,8 +94,8 @@ validate-family8: $(STAMP)
 # chain against simulation on Table V's terrains (each designed controller on its own and the
 # others, the optimal policy over the set) and Fig. 9 over the set (docs/design.md), resuming if interrupted
 DESIGNED = --model limits --controllers designed
-DESIGNED_CASES ?= level:0:2,level:0:3,level:-4:1.5,level:4:2,level:5:1,down:-4:1.5,down:0:3,up:4:2,up:0:3,optimal:0:3,optimal:4:2
-DESIGNED_BUDGET ?= 40000
+DESIGNED_CASES ?= level:0:2,level:0:3,level:4:2,level:5:1,down:0:3,down:4:2,up:4:2,up:0:3,optimal:0:3,optimal:4:2
+DESIGNED_BUDGET ?= 4000
 mesh-designed: $(STAMP)
 	mkdir -p $(OUT)
 	$(BIN)/fivelink mesh --config designed $(DESIGNED) --out $(OUT)/mesh_designed.npz \
@@ -108,7 +108,7 @@ validate-designed: $(STAMP)
 
 fig9-designed: $(STAMP)
 	test -f $(OUT)/mesh_designed.npz || $(MAKE) mesh-designed
-	$(BIN)/python scripts/fig9.py $(OUT)/mesh_designed.npz $(OUT)/fig9_designed --questions=0:3,4:2 --budget 5000
+	$(BIN)/python scripts/fig9.py $(OUT)/mesh_designed.npz $(OUT)/fig9_designed --questions=0:3,4:2 --budget 3000
 
 HOW_MANY_MESH ?= $(OUT)/mesh_family8.npz
 how-many: $(STAMP)

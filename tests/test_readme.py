@@ -32,6 +32,9 @@ SKIPPED = {  # command as written in the README -> why it is not run here
     "make validate-family8": "needs make mesh-family8; 6 min",
     "make mesh-family8": "builds the 8-controller mesh, 25 min",
     "make how-many": "needs make mesh-family8; 30 min in one process",
+    "make mesh-designed": "builds the designed set's mesh under the limits, minutes (docs/design.md); "
+                          "tests/test_designed_mesh.py builds a tiny one",
+    "make validate-designed": "needs make mesh-designed; minutes (docs/design.md)",
     "make docs": "builds the documentation site; tests/test_docs.py builds it",
     "fivelink sensitivity --controller 1 --mu 0 --sigma 3 --param p_tip --rel 0.05 --lives 2000":
         "8 min on 2 cores (3 x 2000 lives); tests/test_cli_honest.py runs sensitivity on 2 lives",
