@@ -54,7 +54,9 @@ def test_contact_lives_are_capped_censored_and_resumable(tmp_path):
 def test_slippery_lives_end_in_slip():
     model = patched(load_model(), {"table_i.mu_s": 0.05}, "test")
     from fivelink_drake.analysis.truth.montecarlo import _starts
-    x0 = _starts("nominal", "2", (1, 2), None, None, 2, 0)
+    from fivelink_drake.control.sets import model_controllers
+    literal = load_model()
+    x0 = _starts("nominal", "2", (1, 2), None, None, 2, 0, literal, model_controllers(literal))
     table = contact_lives(x0, 2, SlopeSampler(0.0, 1.0), "2", max_steps=5, model=model)
     assert table.causes == {"slip": 2} and list(table.lengths) == [1, 1] and table.estimator == "sample mean"
 
