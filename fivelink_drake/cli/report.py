@@ -35,8 +35,8 @@ def add(sub):
                      help="a how-many-controllers study (scripts/how_many.py's how_many.json) for its section "
                           "(default: the study shipped in docs/how_many_family8.json)")
     rep.add_argument("--design-table", metavar="JSON",
-                     help="Table V's terrains for the paper's and the designed controllers (scripts/design_table.py's "
-                          "--json; default: the table shipped in docs/design_table.json)")
+                     help="Table V's terrains for the paper's and the designed controllers (the output of "
+                          "`scripts/design_table.py ... --json FILE`; default: the table shipped in docs/design_table.json)")
     rep.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     add_workers(rep, "Fig. 9's four σ, forked beside the other sections")
     rep.set_defaults(func=run)
