@@ -103,7 +103,9 @@ class SimulationResult(_Result):
     when every life ran to its fall; with censored lives the exponential maximum-likelihood
     mean). ``residual_*``: the same for the life left after ``burn_in`` steps (to compare with
     eq. 15); ``causes``: failures by name; ``kind``: "simulation" or "chain"; ``slopes``:
-    "continuous" or "mesh columns"; ``model``: the model's name, digest and source.
+    "continuous" or "mesh columns"; ``model``: the model's name, digest and source; ``engine``:
+    "fast" (the compiled map), "drake" or "contact"; ``short_steps``: the walker engines' completed
+    steps shorter than 10 cm (a shuffle, docs/contact.md).
     """
 
     mean: float
@@ -131,9 +133,11 @@ class SimulationResult(_Result):
     seed: int
     warnings: tuple
     model: dict
+    engine: str = "fast"                # the engine that walked the lives
     gaps: dict | None = None            # the footstep task's gaps, for its policies
     controller_set: dict | None = None  # a set other than the model's own controllers,
     controller_name: str | None = None  # and the controller's name in it
     mean_cost_of_transport: float | None = None  # Σ work / (m g Σ length) of the steps walked (simulation)
+    short_steps: int | None = None      # the drake and contact engines' steps shorter than 10 cm
 
-    OPTIONAL = ("gaps", "controller_set", "controller_name", "mean_cost_of_transport")
+    OPTIONAL = ("gaps", "controller_set", "controller_name", "mean_cost_of_transport", "short_steps")

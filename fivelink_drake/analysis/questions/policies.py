@@ -265,7 +265,7 @@ def make_policy(spec, mesh=None, mu: float = 0.0, sigma: float = 1.0, sigma_n: f
     "optimal" (`optimal_policy` for this question over every controller of the mesh; needs the
     mesh, and starts from the best nominal point when the mesh is a `mesh.Mesh`). "simple" is
     the paper's `SimpleSwitching(sigma_n, band)` between controllers 1 and 2 without a mesh or on
-    a mesh of exactly the model's own two (no ``controller_set``), and on a mesh of a controller
+    a mesh of exactly the model's own two (``own_controllers``), and on a mesh of a controller
     set (K of them, `control.sets`) the best fixed controller for the estimated slope
     (`BestFixed`, for the question's σ). A mesh of one controller is refused. `among`: the
     controller ids "simple" (over a set) and "optimal" may choose (`choosable`; default all)."""
@@ -279,7 +279,7 @@ def make_policy(spec, mesh=None, mu: float = 0.0, sigma: float = 1.0, sigma_n: f
         raise UserError(f"the {spec} switching policy chooses among two or more controllers (controllers 1 and 2 "
                          f"on the paper's meshes); this mesh has only {ids} (a scoped mesh: use the default mesh)")
     if spec == "simple":
-        if ids is None or (ids == [1, 2] and getattr(mesh, "controller_set", None) is None and among is None):
+        if ids is None or (ids == [1, 2] and getattr(mesh, "own_controllers", True) and among is None):
             return SimpleSwitching(sigma_n, band)
         if not hasattr(mesh, "nominal_point"):
             raise UserError("the simple switching over more than two controllers is chosen on a mesh's chain: "
