@@ -289,9 +289,8 @@ def design_section(mesh, path=None) -> str:
 
 def _mesh_run(mesh, run) -> bool:
     """Whether a stored run is of this mesh's model and controller set (same digests)."""
-    cset, model = mesh.controller_set, (mesh.meta.get("model") or {})
-    return (cset is not None and run["controllers"].get("digest") == cset.digest()
-            and run["model"].get("digest") == model.get("digest"))
+    return (run["controllers"].get("digest") == mesh.controller_set.digest()
+            and run["model"].get("digest") == mesh.model.digest())
 
 
 HOW_MANY_JSON = study_json("how_many_family8.json")  # the shipped study (K = 1, 2, 4, 8)
